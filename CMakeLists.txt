@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because Debian 12's PCL config pulls in VTK, which needs MPI::MPI_C.
+project(semnav VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+option(SEMNAV_BUILD_TESTS "Build the tests" ON)
+option(SEMNAV_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+if(SEMNAV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(SEMNAV_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+# semnav_add_test(NAME src... LIBS lib...): one GoogleTest executable registered in CTest.
+function(semnav_add_test name)
+  if(NOT SEMNAV_BUILD_TESTS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+# Layering (one way): core <- sim, storage, api <- server. Each target links only what it may use.
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(storage)
+add_subdirectory(api)
+add_subdirectory(server)
+add_subdirectory(tests)
+if(SEMNAV_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,96 @@
+// The contract between the api layer and the process that owns the robot loop (server/).
+// The api never touches core objects: it reads immutable snapshots and submits commands that
+// the robot loop executes on its own thread, answering through a future.
+#pragma once
+
+#include <cstdint>
+#include <future>
+#include <optional>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::api {
+
+// A person as the robot perceives it (tracker output; empty until tracking exists).
+struct PersonView {
+  int track_id = 0;
+  double x = 0.0, y = 0.0;    // m, map frame
+  double vx = 0.0, vy = 0.0;  // m/s, map frame
+};
+
+// Simulator ground truth, published only when the robot is simulated. For the viewer and for
+// evaluation; nothing in core reads it.
+struct SimPersonTruth {
+  int id = 0;                 // world-file person index
+  std::string name;
+  bool is_user = false;       // the person the app drives
+  double x = 0.0, y = 0.0;    // m, map frame
+  double theta = 0.0;         // rad, body facing
+  double vx = 0.0, vy = 0.0;  // m/s
+};
+struct SimTruth {
+  Pose2 robot_pose;
+  std::vector<SimPersonTruth> people;
+};
+
+// One immutable picture of the robot, published by the robot loop every tick.
+struct StateSnapshot {
+  std::uint64_t tick = 0;          // robot-loop tick counter
+  double sim_time = 0.0;           // s, robot clock (the simulator's clock in simulation)
+  Pose2 robot_pose;                // map frame (the robot's own estimate)
+  Twist2 robot_velocity;           // measured body velocity
+  Twist2 command;                  // velocity command sent to the base this tick
+  bool estop_engaged = false;
+  bool teleop_active = false;
+  std::vector<PersonView> people;
+  std::shared_ptr<const LaserScan> front_scan;  // latest front scan; may be null
+  std::shared_ptr<const SimTruth> sim;          // null unless simulated
+};
+
+// Something that happened, pushed on the stream. `type` is a stable snake_case name.
+struct Event {
+  std::uint64_t seq = 0;   // strictly increasing, assigned by the backend
+  double sim_time = 0.0;   // s
+  std::string type;        // e.g. "estop_engaged", "estop_released"
+  std::string message;     // human-readable
+};
+
+struct HealthInfo {
+  std::string version;
+  double uptime_s = 0.0;              // wall-clock seconds since the server started
+  double sim_time = 0.0;              // s
+  double loop_rate_hz = 0.0;          // measured robot-loop ticks per wall second
+  double realtime_factor = 0.0;       // measured sim seconds per wall second
+  std::string world;                  // name of the loaded world
+  std::string database;               // database path
+};
+
+// Commands the api may send to the robot loop.
+struct CmdVel {
+  Twist2 twist;  // desired body velocity; the robot loop enforces limits
+};
+struct EngageEstop {};
+struct ReleaseEstop {};
+using Command = std::variant<CmdVel, EngageEstop, ReleaseEstop>;
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+
+  // The latest snapshot; never null once the server is serving.
+  virtual std::shared_ptr<const StateSnapshot> Snapshot() const = 0;
+  // The metric map handed to planning (the world's static occupancy grid).
+  virtual std::shared_ptr<const OccupancyGrid> Map() const = 0;
+  // Queues a command for the robot loop; the future resolves when the loop has executed it.
+  virtual std::future<Status> Submit(Command command) = 0;
+  // Events with seq > after_seq, oldest first (a bounded history; old ones are dropped).
+  virtual std::vector<Event> EventsSince(std::uint64_t after_seq) const = 0;
+  virtual HealthInfo Health() const = 0;
+};
+
+}  // namespace semnav::api

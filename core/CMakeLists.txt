@@ -1,0 +1,23 @@
+# semnav_core: pure algorithms. Allowed dependencies: Eigen, Ceres, PCL, OpenCV. No sockets, SQL,
+# JSON, threads or wall clock.
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
+find_package(PCL REQUIRED COMPONENTS common features segmentation surface)
+
+add_library(semnav_core
+  src/types.cpp
+  src/motion/unicycle.cpp
+  src/control/command_gate.cpp
+)
+target_include_directories(semnav_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(semnav_core PUBLIC Eigen3::Eigen)
+# PCL, Ceres and OpenCV stay private to the translation units that use them (build hygiene).
+target_link_libraries(semnav_core PRIVATE Ceres::ceres ${OpenCV_LIBS} ${PCL_LIBRARIES})
+target_include_directories(semnav_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+
+semnav_add_test(semnav_core_test
+  SOURCES
+    src/types_test.cpp
+    src/motion/unicycle_test.cpp
+    src/control/command_gate_test.cpp
+  LIBS semnav_core)
