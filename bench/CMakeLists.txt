@@ -1,1 +1,11 @@
-# bench: filled in by its owner
+# Google Benchmark programs: speed is measured here, never with timed assertions in tests.
+# Run: ./build/bench/<name> (see README.md, "Benchmarks").
+function(semnav_add_bench name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark benchmark::benchmark_main)
+endfunction()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim_bench.cpp)
+  semnav_add_bench(semnav_sim_bench SOURCES sim_bench.cpp LIBS semnav_sim semnav_core)
+endif()

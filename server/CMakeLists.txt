@@ -1,1 +1,43 @@
-# server: filled in by its owner
+# server/: the executables that wire core, sim, storage and api together.
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_library(semnav_server_loop STATIC robot_loop.cpp)
+target_include_directories(semnav_server_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
+target_link_libraries(semnav_server_loop PUBLIC semnav_sim semnav_core Threads::Threads)
+target_include_directories(semnav_server_loop PUBLIC ${PROJECT_SOURCE_DIR}/api/include)
+semnav_add_test(semnav_server_test SOURCES robot_loop_test.cpp LIBS semnav_server_loop)
+
+add_executable(semnav-server main.cpp)
+target_include_directories(semnav-server PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(semnav-server PRIVATE
+  SEMNAV_VERSION="${PROJECT_VERSION}"
+  SEMNAV_WEB_ROOT="${PROJECT_SOURCE_DIR}/web_client")
+target_link_libraries(semnav-server PRIVATE semnav_server_loop semnav_api semnav_sim
+  semnav_storage semnav_core Threads::Threads)
+
+add_executable(semnav-eval
+  eval_main.cpp
+  eval/experiments.cpp
+  eval/plot.cpp
+  eval/scripted_driver.cpp
+  eval/smoke.cpp)
+target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(semnav-eval PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
+target_link_libraries(semnav-eval PRIVATE semnav_sim semnav_core nlohmann_json::nlohmann_json
+  ${OpenCV_LIBS})
+target_include_directories(semnav-eval SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+if(SEMNAV_BUILD_TESTS)
+  # The smoke experiment end to end: a scenario test of the simulator with its own checks.
+  add_test(NAME semnav_eval_smoke
+    COMMAND semnav-eval smoke --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval)
+  add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
+  set_tests_properties(semnav_eval_list PROPERTIES PASS_REGULAR_EXPRESSION "smoke")
+  add_test(NAME semnav_server_help COMMAND semnav-server --help)
+  set_tests_properties(semnav_server_help PROPERTIES
+    PASS_REGULAR_EXPRESSION "--world FILE.*--host.*--port.*--db FILE.*--realtime-factor.*--seed")
+  add_test(NAME semnav_server_bad_flag COMMAND semnav-server --port 99999)
+  set_tests_properties(semnav_server_bad_flag PROPERTIES WILL_FAIL TRUE)
+endif()

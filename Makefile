@@ -1,0 +1,26 @@
+# The two commands: `make run` and `make test` (see README.md).
+BUILD ?= build
+JOBS ?= 2
+CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
+ARGS ?=
+
+.PHONY: run test build deps test-deps clean
+
+run: deps build
+	./$(BUILD)/server/semnav-server $(ARGS)
+
+test: test-deps build
+	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
+
+build:
+	cmake -S . -B $(BUILD) $(CMAKE_FLAGS)
+	cmake --build $(BUILD) -j$(JOBS)
+
+deps:
+	scripts/install_deps.sh
+
+test-deps:
+	scripts/install_deps.sh --test
+
+clean:
+	rm -rf $(BUILD)

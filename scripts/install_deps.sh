@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs what semnav needs on Debian 12. Idempotent: does nothing when everything is present.
+#   scripts/install_deps.sh          build + run dependencies
+#   scripts/install_deps.sh --test   also the test dependencies (chromium, node packages)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PKGS=(build-essential cmake ccache pkg-config
+      libeigen3-dev libceres-dev libpcl-dev libopencv-dev libboost-dev nlohmann-json3-dev
+      libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev)
+if [[ "${1:-}" == "--test" ]]; then
+  PKGS+=(chromium nodejs npm)
+fi
+
+missing=()
+for p in "${PKGS[@]}"; do
+  # nodejs/npm may come from outside Debian's packages: accept the commands being present.
+  if [[ "$p" == nodejs ]] && command -v node >/dev/null; then continue; fi
+  if [[ "$p" == npm ]] && command -v npm >/dev/null; then continue; fi
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if (( ${#missing[@]} )); then
+  echo "install_deps: installing ${missing[*]}"
+  if [[ $(id -u) -ne 0 ]]; then
+    SUDO=sudo
+  else
+    SUDO=
+  fi
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+if [[ "${1:-}" == "--test" ]]; then
+  # Browser-test tooling, pinned in tests/browser/package-lock.json. Reinstall when the lock changes.
+  if [[ -f tests/browser/package-lock.json ]]; then
+    stamp=tests/browser/node_modules/.semnav-lock
+    if [[ ! -f "$stamp" ]] || ! cmp -s tests/browser/package-lock.json "$stamp"; then
+      (cd tests/browser && npm ci --no-audit --no-fund --loglevel=error)
+      cp tests/browser/package-lock.json "$stamp"
+    fi
+  fi
+fi
+echo "install_deps: ok"

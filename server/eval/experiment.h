@@ -1,0 +1,47 @@
+// semnav-eval experiments: each writes DIR/<name>.json (+ PNG plots) and prints a table.
+// Evaluation code may read simulator ground truth to score; the core never does.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "semnav/core/status.h"
+
+namespace semnav::eval {
+
+struct EvalContext {
+  std::string out_dir = "results";  // where EXPERIMENT.json and plots go
+  std::uint64_t seed = 1;           // simulator seed
+  bool quick = false;               // a shorter run, for tests
+};
+
+// One pass/fail expectation of an experiment, reported in the JSON and the table.
+struct Check {
+  std::string name;
+  bool passed = false;
+  std::string detail;
+};
+
+struct ExperimentResult {
+  nlohmann::json json;               // written to DIR/<name>.json (checks are added)
+  std::vector<Check> checks;
+  std::vector<std::string> plots;    // paths of PNG files written
+  std::vector<std::pair<std::string, std::string>> table;  // (quantity, value) rows printed
+};
+
+struct Experiment {
+  std::string name;
+  std::string description;
+  std::function<Result<ExperimentResult>(const EvalContext&)> run;
+};
+
+// All experiments, in the order `semnav-eval --list` prints them.
+const std::vector<Experiment>& Experiments();
+
+// Individual experiments.
+Result<ExperimentResult> RunSmoke(const EvalContext& ctx);
+
+}  // namespace semnav::eval

@@ -1,0 +1,23 @@
+// PNG plots for semnav-eval (OpenCV drawing): paths over the occupancy grid.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::eval {
+
+struct PlotSeries {
+  std::string label;
+  std::vector<Pose2> poses;  // map frame
+  unsigned char b = 0, g = 0, r = 0;  // line colour
+};
+
+// Draws the grid (free white, occupied black, unknown grey) with the series on top, a legend and
+// a title, and writes it as PNG.
+Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>& series,
+                       const std::string& title, const std::string& path);
+
+}  // namespace semnav::eval

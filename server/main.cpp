@@ -1,0 +1,200 @@
+// semnav-server: one process that runs the robot loop (simulated office by default) and serves
+// the REST + WebSocket API and the web viewer on one port. See README.md and --help.
+#include <pthread.h>
+#include <signal.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "robot_loop.h"
+#include "semnav/api/http_server.h"
+#include "semnav/sim/simulator.h"
+#include "semnav/sim/world.h"
+#include "semnav/storage/database.h"
+
+namespace {
+
+constexpr const char* kHelp = R"(semnav-server: semantic-map robot server (simulated office by default)
+
+Usage: semnav-server [options]
+
+Options:
+  --world FILE            world file (JSON, see sim/worlds/README.md); default: the built-in office
+  --host ADDR             address to listen on (default 127.0.0.1)
+  --port N                TCP port for HTTP and WebSocket; 0 picks a free port and prints it
+                          (default 8080)
+  --db FILE               SQLite database (default ./data/semnav.db; created if missing)
+  --realtime-factor X     simulation speed in sim seconds per wall second (default 1.0;
+                          0 = as fast as possible)
+  --seed N                simulator random seed (default 1)
+  --web-root DIR          directory with the web client (default: the source tree's web_client/)
+  --no-camera             do not render the RGB-D camera (saves CPU when nothing uses it)
+  -h, --help              show this help and exit
+
+The server prints "semnav-server listening on http://HOST:PORT/" once it serves, and stops
+cleanly on SIGINT or SIGTERM.
+)";
+
+struct Flags {
+  std::optional<std::string> world;
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  std::string db = "data/semnav.db";
+  double realtime_factor = 1.0;
+  std::uint64_t seed = 1;
+  std::string web_root = SEMNAV_WEB_ROOT;
+  bool camera = true;
+};
+
+int Fail(const std::string& message) {
+  std::cerr << "semnav-server: " << message << "\n";
+  return 2;
+}
+
+template <class T>
+bool ParseNumber(std::string_view s, T* out) {
+  if constexpr (std::is_floating_point_v<T>) {
+    try {
+      size_t pos = 0;
+      const double v = std::stod(std::string(s), &pos);
+      if (pos != s.size() || !std::isfinite(v)) return false;
+      *out = static_cast<T>(v);
+      return true;
+    } catch (...) {
+      return false;
+    }
+  } else {
+    const auto r = std::from_chars(s.data(), s.data() + s.size(), *out);
+    return r.ec == std::errc() && r.ptr == s.data() + s.size();
+  }
+}
+
+// Returns an exit code if the program should exit now.
+std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    auto value = [&](std::string_view name) -> std::optional<std::string_view> {
+      if (i + 1 >= argc) {
+        Fail(std::string(name) + " needs a value (see --help)");
+        return std::nullopt;
+      }
+      return std::string_view(argv[++i]);
+    };
+    if (a == "-h" || a == "--help") {
+      std::cout << kHelp;
+      return 0;
+    } else if (a == "--world") {
+      auto v = value(a);
+      if (!v) return 2;
+      f->world = std::string(*v);
+    } else if (a == "--host") {
+      auto v = value(a);
+      if (!v) return 2;
+      f->host = std::string(*v);
+    } else if (a == "--port") {
+      auto v = value(a);
+      if (!v) return 2;
+      if (!ParseNumber(*v, &f->port) || f->port < 0 || f->port > 65535)
+        return Fail("--port must be an integer in 0..65535");
+    } else if (a == "--db") {
+      auto v = value(a);
+      if (!v) return 2;
+      f->db = std::string(*v);
+    } else if (a == "--realtime-factor") {
+      auto v = value(a);
+      if (!v) return 2;
+      if (!ParseNumber(*v, &f->realtime_factor) || f->realtime_factor < 0)
+        return Fail("--realtime-factor must be a number >= 0");
+    } else if (a == "--seed") {
+      auto v = value(a);
+      if (!v) return 2;
+      if (!ParseNumber(*v, &f->seed)) return Fail("--seed must be a non-negative integer");
+    } else if (a == "--web-root") {
+      auto v = value(a);
+      if (!v) return 2;
+      f->web_root = std::string(*v);
+    } else if (a == "--no-camera") {
+      f->camera = false;
+    } else {
+      return Fail("unknown option '" + std::string(a) + "' (see --help)");
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace semnav;
+  Flags flags;
+  if (auto code = ParseFlags(argc, argv, &flags)) return *code;
+
+  // Block the stop signals in every thread; the main thread waits for them with sigwait.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  auto world = flags.world ? sim::LoadWorldFile(*flags.world)
+                           : sim::ParseWorld(sim::DefaultWorldJson());
+  if (!world) return Fail("cannot load world: " + world.error().message);
+  const std::string world_name = world->name;
+
+  sim::SimulatorOptions sim_options;
+  sim_options.seed = flags.seed;
+  sim_options.enable_camera = flags.camera;
+  if (auto s = sim_options.Validate(); !s) return Fail(s.error().message);
+  auto simulator = sim::Simulator::Create(std::move(*world), sim_options);
+  if (!simulator) return Fail("cannot start the simulator: " + simulator.error().message);
+
+  auto db = storage::Database::Open(flags.db);
+  if (!db) return Fail("cannot open database '" + flags.db + "': " + db.error().message);
+
+  server::RobotLoopOptions loop_options;
+  loop_options.realtime_factor = flags.realtime_factor;
+  loop_options.world_name = world_name;
+  loop_options.database_path = flags.db;
+  if (auto s = loop_options.Validate(); !s) return Fail(s.error().message);
+  server::RobotLoop loop(std::move(*simulator), loop_options);
+
+  // The world's occupancy map is the metric map handed to planning; keep it with the semantic map.
+  if (auto s = (*db)->SaveOccupancyMap(world_name, *loop.Map()); !s)
+    return Fail("cannot store the occupancy map: " + s.error().message);
+
+  api::ServerOptions http_options;
+  http_options.host = flags.host;
+  http_options.port = static_cast<std::uint16_t>(flags.port);
+  http_options.web_root = flags.web_root;
+  if (auto s = http_options.Validate(); !s) return Fail(s.error().message);
+
+  loop.Start();
+  auto http = api::HttpServer::Start(loop, http_options);
+  if (!http) {
+    loop.Stop();
+    return Fail("cannot serve on " + flags.host + ":" + std::to_string(flags.port) + ": " +
+                http.error().message);
+  }
+  std::cout << "semnav-server listening on http://" << flags.host << ":" << (*http)->port() << "/"
+            << std::endl;
+  std::cout << "semnav-server: viewer at http://" << flags.host << ":" << (*http)->port()
+            << "/  (world '" << world_name << "', database " << flags.db << ", Ctrl-C stops)"
+            << std::endl;
+
+  int sig = 0;
+  sigwait(&stop_signals, &sig);
+  std::cout << "semnav-server: stopping (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")"
+            << std::endl;
+  (*http)->Stop();
+  loop.Stop();
+  (*db)->Close();
+  std::cout << "semnav-server: stopped, database closed" << std::endl;
+  return 0;
+}

@@ -1,0 +1,87 @@
+// The robot loop: the only writer of robot state. A fixed-rate thread that, each tick, executes
+// queued API commands, steps the simulator (the robot stand-in), runs perception and control, and
+// publishes an immutable StateSnapshot. It implements the api::Backend contract.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "semnav/api/backend.h"
+#include "semnav/core/control/command_gate.h"
+#include "semnav/sim/simulator.h"
+
+namespace semnav::server {
+
+struct RobotLoopOptions {
+  double realtime_factor = 1.0;   // sim seconds per wall second; <= 0 runs as fast as possible
+  std::size_t event_history = 256;  // events kept for stream subscribers
+  CommandGateOptions gate;        // deadman timeout and velocity limits
+  std::string world_name;         // for health reports
+  std::string database_path;      // for health reports
+
+  Status Validate() const;
+};
+
+class RobotLoop final : public api::Backend {
+ public:
+  RobotLoop(std::unique_ptr<sim::Simulator> sim, const RobotLoopOptions& options);
+  ~RobotLoop() override;
+
+  void Start();  // spawns the loop thread
+  void Stop();   // joins it; pending commands are answered with kUnavailable
+
+  // api::Backend
+  std::shared_ptr<const api::StateSnapshot> Snapshot() const override;
+  std::shared_ptr<const OccupancyGrid> Map() const override;
+  std::future<Status> Submit(api::Command command) override;
+  std::vector<api::Event> EventsSince(std::uint64_t after_seq) const override;
+  api::HealthInfo Health() const override;
+
+ private:
+  struct Pending {
+    api::Command command;
+    std::promise<Status> done;
+  };
+
+  void Run();
+  void Tick();
+  Status Execute(const api::Command& command);
+  void Emit(std::string type, std::string message);
+  void Publish();
+
+  RobotLoopOptions options_;
+  std::unique_ptr<sim::Simulator> sim_;
+  std::shared_ptr<const OccupancyGrid> map_;
+  CommandGate gate_;
+
+  // Loop-thread state.
+  bool was_teleop_active_ = false;
+  std::shared_ptr<const LaserScan> last_front_scan_;
+  std::uint64_t tick_ = 0;
+
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+
+  mutable std::mutex queue_mutex_;
+  std::deque<Pending> queue_;
+
+  std::atomic<std::shared_ptr<const api::StateSnapshot>> snapshot_;
+
+  mutable std::mutex events_mutex_;
+  std::deque<api::Event> events_;
+  std::uint64_t next_event_seq_ = 1;
+
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::atomic<double> loop_rate_hz_{0.0};
+  std::atomic<double> measured_rtf_{0.0};
+  std::atomic<double> sim_time_{0.0};
+};
+
+}  // namespace semnav::server
