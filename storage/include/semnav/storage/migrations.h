@@ -1,0 +1,21 @@
+// The schema as an ordered list of forward migrations. Migration i (1-based) takes a database
+// from user_version i-1 to i. Released migrations are never edited: a schema change is a new
+// entry appended at the end, and kSchemaVersion follows the list's length.
+#pragma once
+
+#include <span>
+
+namespace semnav::storage {
+
+struct Migration {
+  int version;          // user_version after this migration
+  const char* name;     // short description
+  const char* sql;      // one or more statements, run inside one transaction
+};
+
+// All migrations, ordered by version, versions 1..kSchemaVersion without gaps.
+std::span<const Migration> Migrations();
+
+inline constexpr int kSchemaVersion = 1;
+
+}  // namespace semnav::storage

@@ -1,0 +1,111 @@
+#include "sqlite_util.h"
+
+#include <cassert>
+
+namespace semnav::storage::internal {
+
+ErrorCode CodeFor(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return ErrorCode::kCorrupt;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return ErrorCode::kUnavailable;
+    case SQLITE_CONSTRAINT:
+    case SQLITE_MISMATCH:
+    case SQLITE_TOOBIG:
+    case SQLITE_RANGE:
+      return ErrorCode::kInvalidArgument;
+    case SQLITE_IOERR:
+    case SQLITE_CANTOPEN:
+    case SQLITE_FULL:
+    case SQLITE_READONLY:
+    case SQLITE_PERM:
+    case SQLITE_NOLFS:
+    case SQLITE_PROTOCOL:
+      return ErrorCode::kIo;
+    default:
+      return ErrorCode::kInternal;
+  }
+}
+
+std::unexpected<Error> SqlError(sqlite3* db, int rc, const std::string& what) {
+  std::string msg = what + ": " + sqlite3_errstr(rc);
+  if (db != nullptr) {
+    const char* detail = sqlite3_errmsg(db);
+    if (detail != nullptr && std::string(detail) != sqlite3_errstr(rc)) msg += std::string(" (") + detail + ")";
+  }
+  return MakeError(CodeFor(rc), msg);
+}
+
+Status Exec(sqlite3* db, const std::string& sql, const std::string& what) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    std::string msg = what + ": " + (err != nullptr ? err : sqlite3_errstr(rc));
+    sqlite3_free(err);
+    return MakeError(CodeFor(rc), msg);
+  }
+  return OkStatus();
+}
+
+Result<Stmt*> Stmt::Prepare(sqlite3* db, const char* sql, Stmt& out) {
+  assert(out.stmt_ == nullptr);
+  const int rc = sqlite3_prepare_v2(db, sql, -1, &out.stmt_, nullptr);
+  if (rc != SQLITE_OK) return SqlError(db, rc, std::string("prepare '") + sql + "'");
+  return &out;
+}
+
+Result<int> UserVersion(sqlite3* db) {
+  Stmt s;
+  if (auto r = Stmt::Prepare(db, "PRAGMA user_version", s); !r) return std::unexpected(r.error());
+  const int rc = sqlite3_step(s.get());
+  if (rc != SQLITE_ROW) return SqlError(db, rc, "read user_version");
+  return sqlite3_column_int(s.get(), 0);
+}
+
+Result<int> ApplyMigrations(sqlite3* db, std::span<const Migration> migrations) {
+  for (size_t i = 0; i < migrations.size(); ++i) {
+    assert(migrations[i].version == static_cast<int>(i) + 1 && "migrations must be 1..N");
+  }
+  const int latest = static_cast<int>(migrations.size());
+  auto current = UserVersion(db);
+  if (!current) return current;
+  if (*current > latest) {
+    return MakeError(ErrorCode::kFailedPrecondition,
+                     "database schema version " + std::to_string(*current) +
+                         " is newer than this build supports (" + std::to_string(latest) +
+                         "); upgrade semnav");
+  }
+  if (*current < 0) {
+    return MakeError(ErrorCode::kCorrupt, "negative schema version " + std::to_string(*current));
+  }
+  for (int v = *current + 1; v <= latest; ++v) {
+    const Migration& m = migrations[v - 1];
+    // IMMEDIATE takes the write lock up front, so two processes opening the same fresh file
+    // cannot both run the same migration; the loser re-reads the version after waiting.
+    if (auto s = Exec(db, "BEGIN IMMEDIATE", "begin migration"); !s) return std::unexpected(s.error());
+    auto now = UserVersion(db);
+    if (!now) {
+      Exec(db, "ROLLBACK", "rollback");
+      return now;
+    }
+    if (*now >= v) {  // someone else migrated meanwhile
+      Exec(db, "ROLLBACK", "rollback");
+      if (*now > latest) return ApplyMigrations(db, migrations);  // reports the newer version
+      v = *now;
+      continue;
+    }
+    auto s = Exec(db, m.sql, "migration v" + std::to_string(v) + " (" + m.name + ")");
+    if (s) s = Exec(db, "PRAGMA user_version = " + std::to_string(v), "set user_version");
+    if (s) s = Exec(db, "COMMIT", "commit migration");
+    if (!s) {
+      Exec(db, "ROLLBACK", "rollback");
+      return std::unexpected(s.error());
+    }
+  }
+  return UserVersion(db);
+}
+
+}  // namespace semnav::storage::internal
