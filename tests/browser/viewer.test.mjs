@@ -1,0 +1,329 @@
+#!/usr/bin/env node
+// End-to-end test of the web viewer: a real semnav-server, headless Debian chromium, the page's
+// debug hooks (window.semnav), canvas pixels and the REST API.
+//   node viewer.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
+// Prints "browser: N passed, M failed" last and exits non-zero on any failure.
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { chromium } from 'playwright-core';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const args = process.argv.slice(2);
+const flag = (name, fallback) => {
+  const i = args.indexOf(name);
+  return i >= 0 && i + 1 < args.length ? args[i + 1] : fallback;
+};
+const serverPath = flag('--server');
+const artifacts = path.resolve(flag('--artifacts', path.join(os.tmpdir(), 'semnav-browser-artifacts')));
+const webRoot = path.resolve(flag('--web-root', path.join(here, '..', '..', 'web_client')));
+const chromiumPath = flag('--chromium', process.env.CHROMIUM || '/usr/bin/chromium');
+const WAIT_MS = 20000;  // upper bound for waiting on something to appear (never an assertion)
+
+if (!serverPath) {
+  console.error('usage: viewer.test.mjs --server <semnav-server> --artifacts <dir>');
+  console.log('browser: 0 passed, 1 failed');
+  process.exit(2);
+}
+fs.mkdirSync(artifacts, { recursive: true });
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'semnav-browser-'));
+
+// ---- tiny harness ------------------------------------------------------------------------------
+let passed = 0, failed = 0;
+class AssertionError extends Error {}
+function check(cond, message) {
+  if (!cond) throw new AssertionError(message);
+}
+async function test(name, fn) {
+  const t0 = Date.now();
+  try {
+    await fn();
+    passed++;
+    console.log(`ok   - ${name} (${Date.now() - t0} ms)`);
+  } catch (e) {
+    failed++;
+    console.log(`FAIL - ${name}: ${e instanceof AssertionError ? e.message : e.stack || e}`);
+  }
+}
+
+// ---- server ------------------------------------------------------------------------------------
+let server = null;
+let serverLog = '';
+function startServer() {
+  return new Promise((resolve, reject) => {
+    const db = path.join(tmp, 'viewer-test.db');
+    server = spawn(serverPath, ['--port', '0', '--host', '127.0.0.1', '--db', db, '--web-root', webRoot],
+      { stdio: ['ignore', 'pipe', 'pipe'] });
+    let out = '';
+    const timer = setTimeout(() => reject(new Error(`server did not report listening in time:\n${serverLog}`)), 60000);
+    server.stdout.on('data', (d) => {
+      out += d; serverLog += d;
+      const m = out.match(/semnav-server listening on (http:\/\/[^\s/]+)\//);
+      if (m) { clearTimeout(timer); resolve(m[1]); }
+    });
+    server.stderr.on('data', (d) => { serverLog += d; });
+    server.on('exit', (code, sig) => {
+      clearTimeout(timer);
+      reject(new Error(`server exited early (code ${code}, signal ${sig}):\n${serverLog}`));
+    });
+  });
+}
+async function stopServer() {
+  if (!server || server.exitCode !== null || server.signalCode !== null) return;
+  const exited = new Promise((r) => server.once('exit', r));
+  server.kill('SIGTERM');
+  const t = setTimeout(() => server.kill('SIGKILL'), 10000);
+  await exited;
+  clearTimeout(t);
+}
+
+async function getJson(base, p) {
+  const r = await fetch(base + p);
+  check(r.ok, `GET ${p} answered ${r.status}`);
+  return r.json();
+}
+
+// ---- browser helpers ---------------------------------------------------------------------------
+const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+async function newContext(name, options) {
+  const dir = fs.mkdtempSync(path.join(tmp, `profile-${name}-`));
+  return chromium.launchPersistentContext(dir, {
+    executablePath: chromiumPath, headless: true, args: CHROMIUM_ARGS, ...options,
+  });
+}
+
+function watchPage(page, label) {
+  const problems = [];
+  page.on('pageerror', (e) => problems.push(`${label}: uncaught ${e.message}`));
+  page.on('console', (m) => {
+    // A refused command (409 while e-stopped) is expected; anything else is a problem.
+    if (m.type() === 'error' && !/status of 409/.test(m.text())) problems.push(`${label}: console error ${m.text()}`);
+  });
+  return problems;
+}
+
+async function waitLive(page) {
+  await page.waitForFunction(() => window.semnav && window.semnav.map && window.semnav.connected &&
+    window.semnav.lastState && window.semnav.lastState.robot && window.semnav.frames > 0, null, { timeout: WAIT_MS });
+  // Let at least one frame be drawn with the state present.
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+}
+
+// RGBA of the canvas at CSS-pixel points (x, y) relative to the canvas.
+function samplePixels(page, points) {
+  return page.evaluate((pts) => {
+    const c = document.getElementById('map');
+    const k = c.width / c.getBoundingClientRect().width;
+    const ctx = c.getContext('2d');
+    return pts.map((p) => Array.from(ctx.getImageData(Math.round(p.x * k), Math.round(p.y * k), 1, 1).data));
+  }, points);
+}
+const isRobotBlue = ([r, g, b]) => b > 150 && r < 90 && g < 150;
+const isDark = ([r, g, b]) => r + g + b < 240;
+const isLight = ([r, g, b]) => r > 225 && g > 225 && b > 225;
+
+// Checks the grid is drawn y-up: occupied cells (whose vertically mirrored cell is free) are dark
+// on screen and the mirrored cells are light.
+async function checkMapPixels(page, map) {
+  const robot = await page.evaluate(() => window.semnav.lastState.robot.pose);
+  const picks = [];
+  const { width: W, height: H, cells, resolution: res, origin } = map;
+  const stride = Math.max(1, Math.floor((W * H) / 4000));
+  for (let i = 0; i < W * H && picks.length < 60; i += stride) {
+    const col = i % W, row = Math.floor(i / W);
+    const mirror = (H - 1 - row) * W + col;
+    if (cells[i] !== 100 || cells[mirror] !== 0) continue;
+    const x = origin.x + (col + 0.5) * res, y = origin.y + (row + 0.5) * res;
+    const my = origin.y + (H - 1 - row + 0.5) * res;
+    if (Math.hypot(x - robot.x, y - robot.y) < 1.0 || Math.hypot(x - robot.x, my - robot.y) < 1.0) continue;
+    picks.push({ occ: { x, y }, free: { x, y: my } });
+  }
+  check(picks.length >= 10, `map has too few occupied cells with a free mirror cell (${picks.length})`);
+  const screen = await page.evaluate((ps) => ps.map((p) => ({
+    occ: window.semnav.worldToScreen(p.occ.x, p.occ.y), free: window.semnav.worldToScreen(p.free.x, p.free.y),
+  })), picks);
+  const occPx = await samplePixels(page, screen.map((s) => s.occ));
+  const freePx = await samplePixels(page, screen.map((s) => s.free));
+  const dark = occPx.filter(isDark).length, light = freePx.filter(isLight).length;
+  // Scan dots and people may cover a few samples; the majority must show the grid itself.
+  check(dark >= 0.8 * picks.length, `only ${dark}/${picks.length} occupied cells are drawn dark`);
+  check(light >= 0.8 * picks.length, `only ${light}/${picks.length} free cells are drawn light`);
+  return { samples: picks.length, dark, light };
+}
+
+async function checkRobotDrawn(page) {
+  const pos = await page.evaluate(() => window.semnav.robotScreenPos());
+  check(pos && Number.isFinite(pos.x) && Number.isFinite(pos.y), 'robotScreenPos() gave no position');
+  const size = await page.evaluate(() => {
+    const r = document.getElementById('map').getBoundingClientRect();
+    return { w: r.width, h: r.height };
+  });
+  check(pos.x >= 0 && pos.y >= 0 && pos.x < size.w && pos.y < size.h,
+    `robot is off the canvas at (${pos.x.toFixed(0)}, ${pos.y.toFixed(0)}) in ${size.w}x${size.h}`);
+  // Sample the centre and a ring at 60 % of the footprint radius, away from the heading mark.
+  const r = pos.radius * 0.6;
+  const pts = [{ x: pos.x, y: pos.y }, { x: pos.x - r, y: pos.y }, { x: pos.x, y: pos.y + r }, { x: pos.x, y: pos.y - r }];
+  const px = await samplePixels(page, pts);
+  const blue = px.filter(isRobotBlue).length;
+  check(blue >= 3, `robot colour not found at its screen position: ${JSON.stringify(px)}`);
+  return pos;
+}
+
+// ---- the tests ---------------------------------------------------------------------------------
+let base;
+try {
+  base = await startServer();
+  console.log(`server: ${base} (web root ${webRoot})`);
+} catch (e) {
+  console.log(`FAIL - start server: ${e.message}`);
+  console.log('browser: 0 passed, 1 failed');
+  process.exit(1);
+}
+
+let desktop = null, phone = null;
+try {
+  desktop = await newContext('desktop', { viewport: { width: 1280, height: 800 } });
+  const page = desktop.pages()[0] || await desktop.newPage();
+  const pageProblems = watchPage(page, 'desktop');
+
+  await test('desktop: map and robot are drawn', async () => {
+    await page.goto(base + '/', { waitUntil: 'load' });
+    await waitLive(page);
+    const apiMap = await getJson(base, '/api/v1/map');
+    const pageMap = await page.evaluate(() => {
+      const m = window.semnav.map;
+      return { width: m.width, height: m.height, resolution: m.resolution, n: m.cells.length };
+    });
+    check(pageMap.width === apiMap.width && pageMap.height === apiMap.height && pageMap.n === apiMap.cells.length,
+      `page map ${JSON.stringify(pageMap)} differs from the API's ${apiMap.width}x${apiMap.height}`);
+    const grid = await checkMapPixels(page, apiMap);
+    const pos = await checkRobotDrawn(page);
+    const status = await page.textContent('#conn');
+    check(/live/.test(status), `status bar says "${status}", expected live`);
+    console.log(`     map ${apiMap.width}x${apiMap.height} @ ${apiMap.resolution} m; grid samples ${grid.dark}/${grid.samples} dark, ` +
+      `${grid.light}/${grid.samples} light; robot at (${pos.x.toFixed(0)}, ${pos.y.toFixed(0)}) px`);
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
+  await test('desktop: holding forward drives the robot forward', async () => {
+    await waitLive(page);
+    const before = await page.evaluate(() => window.semnav.lastState);
+    const apiBefore = await getJson(base, '/api/v1/state');
+    const btn = await page.locator('#btn-forward').boundingBox();
+    check(btn, 'forward button not visible');
+    await page.mouse.move(btn.x + btn.width / 2, btn.y + btn.height / 2);
+    await page.mouse.down();
+    await page.waitForTimeout(1500);
+    const during = await page.evaluate(() => window.semnav.lastState);
+    await page.mouse.up();
+    // Wait for the robot to come to rest after the zero command.
+    await page.waitForFunction((tick) => {
+      const s = window.semnav.lastState;
+      return s.tick > tick && Math.abs(s.command.linear) < 1e-9 && Math.abs(s.robot.velocity.linear) < 0.02;
+    }, during.tick, { timeout: WAIT_MS });
+    const after = await page.evaluate(() => window.semnav.lastState);
+    const apiAfter = await getJson(base, '/api/v1/state');
+    const p0 = before.robot.pose, p1 = after.robot.pose;
+    const fwd = (p1.x - p0.x) * Math.cos(p0.theta) + (p1.y - p0.y) * Math.sin(p0.theta);
+    const q0 = apiBefore.robot.pose, q1 = apiAfter.robot.pose;
+    const apiFwd = (q1.x - q0.x) * Math.cos(q0.theta) + (q1.y - q0.y) * Math.sin(q0.theta);
+    console.log(`     moved ${fwd.toFixed(3)} m forward (page state), ${apiFwd.toFixed(3)} m (GET /api/v1/state); ` +
+      `peak command ${during.command.linear.toFixed(2)} m/s, sim time ${before.sim_time.toFixed(1)} -> ${after.sim_time.toFixed(1)} s`);
+    check(during.command.linear > 0, `no forward command while held (command ${JSON.stringify(during.command)})`);
+    check(during.teleop_active === true, 'teleop_active was false while the button was held');
+    check(fwd > 0.1, `robot moved only ${fwd.toFixed(3)} m forward in the page's state`);
+    check(apiFwd > 0.1, `robot moved only ${apiFwd.toFixed(3)} m forward according to the API`);
+    check(Math.abs(p1.theta - p0.theta) < 0.2, `heading changed by ${(p1.theta - p0.theta).toFixed(3)} rad driving straight`);
+    await checkRobotDrawn(page);
+    await page.click('#center');
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    const centred = await page.evaluate(() => {
+      const p = window.semnav.robotScreenPos();
+      const r = document.getElementById('map').getBoundingClientRect();
+      return { dx: p.x - r.width / 2, dy: p.y - r.height / 2 };
+    });
+    check(Math.hypot(centred.dx, centred.dy) < 40, `center-on-robot left the robot ${JSON.stringify(centred)} px off centre`);
+    await page.click('#zoom-out');
+    await page.click('#zoom-out');
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.screenshot({ path: path.join(artifacts, 'viewer-desktop.png') });
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
+  await test('desktop: E-STOP is shown, blocks driving and releases', async () => {
+    await page.click('#btn-estop');
+    await page.waitForFunction(() => document.getElementById('estop-state').dataset.engaged === 'true' &&
+      window.semnav.lastState.estop.engaged === true, null, { timeout: WAIT_MS });
+    const label = await page.textContent('#estop-state');
+    check(/E-STOP ENGAGED/.test(label), `e-stop label reads "${label}"`);
+    check(await page.isVisible('#estop-banner'), 'e-stop banner not visible');
+    const st = await getJson(base, '/api/v1/state');
+    check(st.estop && st.estop.engaged === true, 'API does not report the e-stop engaged');
+    await page.waitForSelector('#events li[data-event="estop_engaged"]', { timeout: WAIT_MS });
+    // Driving while e-stopped is refused and the refusal is shown in words.
+    await page.keyboard.down('ArrowUp');
+    await page.waitForSelector('#error:not([hidden])', { timeout: WAIT_MS });
+    await page.keyboard.up('ArrowUp');
+    const msg = (await page.textContent('#error-text')).trim();
+    check(msg.length > 10 && !/^\{/.test(msg), `error shown is not plain words: "${msg}"`);
+    console.log(`     refusal shown: "${msg}"`);
+    await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-estop.png') });
+    await page.click('#btn-release');
+    await page.waitForFunction(() => document.getElementById('estop-state').dataset.engaged === 'false' &&
+      window.semnav.lastState.estop.engaged === false, null, { timeout: WAIT_MS });
+    check(!(await page.isVisible('#estop-banner')), 'e-stop banner still visible after release');
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
+  await desktop.close();
+  desktop = null;
+
+  phone = await newContext('phone', {
+    viewport: { width: 390, height: 844 }, deviceScaleFactor: 3, isMobile: true, hasTouch: true,
+  });
+  const ppage = phone.pages()[0] || await phone.newPage();
+  const phoneProblems = watchPage(ppage, 'phone');
+  await test('phone 390x844: loads, draws and nothing overflows horizontally', async () => {
+    await ppage.goto(base + '/', { waitUntil: 'load' });
+    await waitLive(ppage);
+    await checkRobotDrawn(ppage);
+    const layout = await ppage.evaluate(() => {
+      const vw = document.documentElement.clientWidth;
+      const over = [];
+      for (const el of document.querySelectorAll('body *')) {
+        const r = el.getBoundingClientRect();
+        if (r.width === 0 && r.height === 0) continue;
+        if (r.right > vw + 0.5 || r.left < -0.5) over.push(`${el.tagName.toLowerCase()}#${el.id}.${el.className} [${r.left.toFixed(0)},${r.right.toFixed(0)}]`);
+      }
+      const small = [...document.querySelectorAll('button')]
+        .filter((b) => b.offsetParent !== null)
+        .map((b) => ({ id: b.id || b.textContent, ...b.getBoundingClientRect().toJSON() }))
+        .filter((b) => b.width < 40 || b.height < 40).map((b) => b.id);
+      return { vw, scrollWidth: document.documentElement.scrollWidth, over, small, innerWidth: window.innerWidth };
+    });
+    console.log(`     viewport ${layout.innerWidth}px, document ${layout.scrollWidth}px wide`);
+    check(layout.scrollWidth <= layout.vw, `page scrolls horizontally: ${layout.scrollWidth} > ${layout.vw}`);
+    check(layout.over.length === 0, `elements overflow the viewport: ${layout.over.slice(0, 5).join(', ')}`);
+    check(layout.small.length === 0, `touch targets under 40 px: ${layout.small.join(', ')}`);
+    for (const id of ['#btn-forward', '#btn-back', '#btn-left', '#btn-right', '#btn-estop', '#btn-release', '#center']) {
+      check(await ppage.isVisible(id), `${id} not visible on the phone`);
+    }
+    await ppage.screenshot({ path: path.join(artifacts, 'viewer-phone.png'), fullPage: true });
+    check(phoneProblems.length === 0, phoneProblems.join('; '));
+  });
+} catch (e) {
+  failed++;
+  console.log(`FAIL - browser session: ${e.stack || e}`);
+} finally {
+  if (desktop) await desktop.close().catch(() => {});
+  if (phone) await phone.close().catch(() => {});
+  await stopServer();
+  fs.rmSync(tmp, { recursive: true, force: true });
+}
+if (failed) console.log(`server log:\n${serverLog.split('\n').slice(-30).join('\n')}`);
+console.log(`artifacts: ${artifacts}`);
+console.log(`browser: ${passed} passed, ${failed} failed`);
+process.exit(failed ? 1 : 0);

@@ -1,0 +1,62 @@
+// Thin REST client for the semnav API: JSON in, JSON out, errors turned into plain words.
+
+// An API failure with the server's machine-readable code and a sentence for people.
+export class ApiError extends Error {
+  constructor(code, message, status) {
+    super(message);
+    this.code = code;
+    this.status = status;
+  }
+}
+
+const FRIENDLY = {
+  failed_precondition: 'The robot refused',
+  conflict: 'The robot is busy',
+  invalid_argument: 'Bad request',
+  invalid_json: 'Bad request',
+  unavailable: 'The robot is not answering',
+  not_found: 'Not found',
+  internal: 'Server error',
+  network: 'Cannot reach the server',
+};
+
+// "The robot refused: e-stop is engaged" from an ApiError or any other error.
+export function describeError(err) {
+  if (err instanceof ApiError) {
+    const lead = FRIENDLY[err.code] || `Error (${err.code})`;
+    return err.message ? `${lead}: ${err.message}` : lead;
+  }
+  return `Unexpected error: ${err && err.message ? err.message : err}`;
+}
+
+export async function request(method, path, body) {
+  let res;
+  try {
+    res = await fetch(path, {
+      method,
+      headers: body === undefined ? {} : { 'Content-Type': 'application/json' },
+      body: body === undefined ? undefined : JSON.stringify(body),
+      cache: 'no-store',
+    });
+  } catch (e) {
+    throw new ApiError('network', 'check that semnav-server is running', 0);
+  }
+  let data = null;
+  const text = await res.text();
+  if (text) {
+    try { data = JSON.parse(text); } catch { data = null; }
+  }
+  if (!res.ok) {
+    const e = data && data.error ? data.error : {};
+    throw new ApiError(e.code || `http_${res.status}`, e.message || res.statusText, res.status);
+  }
+  return data;
+}
+
+export const api = {
+  map: () => request('GET', '/api/v1/map'),
+  state: () => request('GET', '/api/v1/state'),
+  cmdVel: (linear, angular) => request('POST', '/api/v1/cmd_vel', { linear, angular }),
+  estop: () => request('POST', '/api/v1/estop'),
+  releaseEstop: () => request('DELETE', '/api/v1/estop'),
+};

@@ -1,0 +1,283 @@
+// semnav viewer: draws the map, robot, scan and people from the live stream and drives the robot.
+import { api, describeError } from './api.js';
+import { MapView } from './map_view.js';
+
+const TELEOP_PERIOD_MS = 200;       // resend period while a drive button is held (deadman 0.5 s)
+const TELEOP_LINEAR = 0.5;          // m/s
+const TELEOP_ANGULAR = 1.0;         // rad/s
+const MAX_EVENTS = 8;
+const RECONNECT_MIN_MS = 500;
+const RECONNECT_MAX_MS = 10000;
+
+const $ = (id) => document.getElementById(id);
+const view = new MapView($('map'));
+
+const app = {
+  lastState: null,
+  map: null,
+  connected: false,
+  events: [],
+  lastSeq: 0,
+  errors: 0,
+};
+
+// ---- debug hooks (read-only) ------------------------------------------------------------------
+window.semnav = Object.freeze({
+  get lastState() { return app.lastState; },
+  get map() { return app.map; },
+  get connected() { return app.connected; },
+  get frames() { return view.frames; },
+  get scale() { return view.scale; },
+  robotScreenPos: () => view.robotScreenPos(),
+  worldToScreen: (x, y) => view.toScreen(x, y),
+});
+
+// ---- errors -----------------------------------------------------------------------------------
+let errorTimer = null;
+function showError(err) {
+  app.errors++;
+  $('error-text').textContent = typeof err === 'string' ? err : describeError(err);
+  $('error').hidden = false;
+  clearTimeout(errorTimer);
+  errorTimer = setTimeout(() => { $('error').hidden = true; }, 8000);
+}
+$('error-close').addEventListener('click', () => { $('error').hidden = true; });
+
+// ---- map --------------------------------------------------------------------------------------
+async function loadMap() {
+  for (let attempt = 0; ; attempt++) {
+    try {
+      const map = await api.map();
+      view.setMap(map);
+      app.map = map;
+      return;
+    } catch (e) {
+      if (attempt === 0) showError(`Cannot load the map. ${describeError(e)}`);
+      await new Promise((r) => setTimeout(r, Math.min(RECONNECT_MAX_MS, RECONNECT_MIN_MS * 2 ** attempt)));
+    }
+  }
+}
+
+// ---- status bar -------------------------------------------------------------------------------
+const fmt = (v, d = 2) => (Number.isFinite(v) ? v.toFixed(d) : '–');
+
+function setConnection(state, text) {
+  const el = $('conn');
+  el.dataset.state = state;
+  el.textContent = text;
+}
+
+function renderStatus(s) {
+  $('sim-time').textContent = `${fmt(s.sim_time, 1)} s`;
+  const p = s.robot && s.robot.pose;
+  $('pose').textContent = p ? `${fmt(p.x)}, ${fmt(p.y)} m · ${fmt(p.theta * 180 / Math.PI, 0)}°` : '–';
+  const v = s.robot && s.robot.velocity;
+  $('speed').textContent = v ? `${fmt(v.linear)} m/s · ${fmt(v.angular)} rad/s` : '–';
+  setEstopUi(!!(s.estop && s.estop.engaged));
+}
+
+function setEstopUi(engaged) {
+  const el = $('estop-state');
+  el.dataset.engaged = String(engaged);
+  el.textContent = engaged ? 'E-STOP ENGAGED' : 'E-stop off';
+  $('estop-banner').hidden = !engaged;
+  document.body.classList.toggle('estopped', engaged);
+}
+
+// ---- events -----------------------------------------------------------------------------------
+function addEvent(ev) {
+  if (typeof ev.seq === 'number') {
+    if (ev.seq <= app.lastSeq) return;  // duplicate after a reconnect
+    app.lastSeq = ev.seq;
+  }
+  app.events.unshift(ev);
+  app.events.length = Math.min(app.events.length, MAX_EVENTS);
+  const list = $('events');
+  list.replaceChildren(...app.events.map((e) => {
+    const li = document.createElement('li');
+    li.dataset.event = e.event || '';
+    const t = document.createElement('span');
+    t.className = 'ev-time';
+    t.textContent = `${fmt(e.sim_time, 1)} s`;
+    const name = document.createElement('span');
+    name.className = 'ev-name';
+    name.textContent = e.event || 'event';
+    const msg = document.createElement('span');
+    msg.className = 'ev-msg';
+    msg.textContent = e.message || '';
+    li.append(t, name, msg);
+    return li;
+  }));
+}
+
+// ---- live stream with reconnect ---------------------------------------------------------------
+let backoff = RECONNECT_MIN_MS;
+function connect() {
+  const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
+  setConnection('connecting', 'connecting…');
+  let ws;
+  try {
+    ws = new WebSocket(`${proto}//${location.host}/api/v1/stream`);
+  } catch (e) {
+    scheduleReconnect();
+    return;
+  }
+  ws.onopen = () => {
+    app.connected = true;
+    backoff = RECONNECT_MIN_MS;
+    setConnection('live', 'live');
+  };
+  ws.onmessage = (msg) => {
+    let m;
+    try { m = JSON.parse(msg.data); } catch { return; }
+    if (m.type === 'state') {
+      app.lastState = m;
+      view.setState(m);
+      renderStatus(m);
+    } else if (m.type === 'event') {
+      addEvent(m);
+    }
+  };
+  ws.onclose = () => {
+    const was = app.connected;
+    app.connected = false;
+    if (was) releaseAll();  // never keep driving blind
+    scheduleReconnect();
+  };
+  ws.onerror = () => { /* onclose follows */ };
+}
+
+function scheduleReconnect() {
+  const wait = backoff;
+  backoff = Math.min(RECONNECT_MAX_MS, backoff * 2);
+  let left = Math.ceil(wait / 1000);
+  setConnection('down', `offline · retry in ${left}s`);
+  const tick = setInterval(() => {
+    left -= 1;
+    if (left > 0) setConnection('down', `offline · retry in ${left}s`);
+  }, 1000);
+  setTimeout(() => { clearInterval(tick); connect(); }, wait);
+}
+
+// ---- teleop -----------------------------------------------------------------------------------
+const held = new Set();      // 'forward' | 'back' | 'left' | 'right'
+let teleopTimer = null;
+let sending = false;
+
+function currentCommand() {
+  const lin = (held.has('forward') ? 1 : 0) - (held.has('back') ? 1 : 0);
+  const ang = (held.has('left') ? 1 : 0) - (held.has('right') ? 1 : 0);
+  return { linear: lin * TELEOP_LINEAR, angular: ang * TELEOP_ANGULAR };
+}
+
+async function sendCommand(cmd) {
+  try {
+    await api.cmdVel(cmd.linear, cmd.angular);
+  } catch (e) {
+    showError(e);
+  }
+}
+
+function sendTick() {
+  if (held.size === 0 || sending) return;
+  sending = true;
+  sendCommand(currentCommand()).finally(() => { sending = false; });
+}
+
+function updateButtons() {
+  for (const b of document.querySelectorAll('.dir')) b.classList.toggle('active', held.has(b.dataset.dir));
+}
+
+function press(dir) {
+  if (held.has(dir)) return;
+  held.add(dir);
+  updateButtons();
+  sendTick();
+  if (!teleopTimer) teleopTimer = setInterval(sendTick, TELEOP_PERIOD_MS);
+}
+
+function release(dir) {
+  if (!held.delete(dir)) return;
+  updateButtons();
+  if (held.size === 0) {
+    clearInterval(teleopTimer);
+    teleopTimer = null;
+    sendCommand({ linear: 0, angular: 0 });
+  } else {
+    sendTick();
+  }
+}
+
+function releaseAll() {
+  for (const d of [...held]) release(d);
+}
+
+for (const b of document.querySelectorAll('.dir')) {
+  const dir = b.dataset.dir;
+  b.addEventListener('pointerdown', (e) => {
+    e.preventDefault();
+    b.setPointerCapture(e.pointerId);
+    press(dir);
+  });
+  for (const type of ['pointerup', 'pointercancel', 'lostpointercapture']) {
+    b.addEventListener(type, () => release(dir));
+  }
+  b.addEventListener('contextmenu', (e) => e.preventDefault());
+  // Keyboard activation of a focused button (Enter/Space) acts as a short press.
+  b.addEventListener('keydown', (e) => {
+    if ((e.key === ' ' || e.key === 'Enter') && !e.repeat) { e.preventDefault(); press(dir); }
+  });
+  b.addEventListener('keyup', (e) => {
+    if (e.key === ' ' || e.key === 'Enter') release(dir);
+  });
+}
+
+const KEYS = { ArrowUp: 'forward', ArrowDown: 'back', ArrowLeft: 'left', ArrowRight: 'right' };
+window.addEventListener('keydown', (e) => {
+  const dir = KEYS[e.key];
+  if (!dir) return;
+  e.preventDefault();
+  press(dir);
+});
+window.addEventListener('keyup', (e) => {
+  const dir = KEYS[e.key];
+  if (dir) release(dir);
+});
+window.addEventListener('blur', releaseAll);
+document.addEventListener('visibilitychange', () => { if (document.hidden) releaseAll(); });
+
+// ---- e-stop -----------------------------------------------------------------------------------
+$('btn-estop').addEventListener('click', async () => {
+  releaseAll();
+  try {
+    const r = await api.estop();
+    setEstopUi(!!(r && r.engaged));
+  } catch (e) {
+    showError(e);
+  }
+});
+$('btn-release').addEventListener('click', async () => {
+  try {
+    const r = await api.releaseEstop();
+    setEstopUi(!!(r && r.engaged));
+  } catch (e) {
+    showError(e);
+  }
+});
+
+// ---- view tools -------------------------------------------------------------------------------
+$('center').addEventListener('click', () => {
+  if (!view.centerOnRobot()) showError('No robot pose yet: waiting for the live stream.');
+});
+$('follow').addEventListener('click', () => {
+  view.follow = !view.follow;
+  $('follow').setAttribute('aria-pressed', String(view.follow));
+  if (view.follow) view.centerOnRobot();
+});
+$('map').addEventListener('viewmoved', () => $('follow').setAttribute('aria-pressed', 'false'));
+const zoomCenter = (f) => view.zoomAt(f, view.cssWidth / 2, view.cssHeight / 2);
+$('zoom-in').addEventListener('click', () => zoomCenter(1.4));
+$('zoom-out').addEventListener('click', () => zoomCenter(1 / 1.4));
+
+loadMap();
+connect();

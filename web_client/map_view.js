@@ -1,0 +1,357 @@
+// Canvas renderer of the map frame (x right, y up) with pan/zoom. All world units are metres.
+
+export const COLORS = {
+  background: '#dfe3e8',
+  free: [248, 249, 251],
+  occupied: [38, 48, 61],
+  unknown: [196, 202, 211],
+  robot: '#1565d8',
+  robotEdge: '#0b3a80',
+  scan: '#e5322d',
+  track: '#f28c00',
+  truth: 'rgba(123, 77, 196, 0.55)',
+  user: '#13a36b',
+  grid: 'rgba(38, 48, 61, 0.06)',
+};
+
+const ROBOT_RADIUS = 0.3;   // m, footprint
+const PERSON_RADIUS = 0.25; // m, drawn body radius
+
+export class MapView {
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext('2d');
+    this.mapImage = null;   // offscreen canvas, one pixel per cell, north up
+    this.map = null;
+    this.state = null;
+    this.center = { x: 0, y: 0 };  // m, map point at the canvas centre
+    this.scale = 40;               // px per m (CSS pixels)
+    this.follow = false;
+    this.cssWidth = 1;
+    this.cssHeight = 1;
+    this.dirty = true;
+    this.frames = 0;
+    this.pointers = new Map();
+    this.gesture = null;
+    this.userMoved = false;
+    this._bindInput();
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    const loop = () => {
+      if (this.dirty) this.draw();
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  resize() {
+    const r = this.canvas.getBoundingClientRect();
+    const dpr = window.devicePixelRatio || 1;
+    this.cssWidth = Math.max(1, r.width);
+    this.cssHeight = Math.max(1, r.height);
+    this.canvas.width = Math.round(this.cssWidth * dpr);
+    this.canvas.height = Math.round(this.cssHeight * dpr);
+    if (this.map && !this.userMoved) this.fitMap();
+    this.invalidate();
+  }
+
+  invalidate() { this.dirty = true; }
+
+  // --- coordinates -------------------------------------------------------------------------
+  toScreen(x, y) {
+    return {
+      x: this.cssWidth / 2 + (x - this.center.x) * this.scale,
+      y: this.cssHeight / 2 - (y - this.center.y) * this.scale,
+    };
+  }
+  toWorld(sx, sy) {
+    return {
+      x: this.center.x + (sx - this.cssWidth / 2) / this.scale,
+      y: this.center.y - (sy - this.cssHeight / 2) / this.scale,
+    };
+  }
+
+  // --- data --------------------------------------------------------------------------------
+  setMap(map) {
+    const { width, height, cells } = map;
+    if (!(width > 0 && height > 0) || !Array.isArray(cells) || cells.length !== width * height) {
+      throw new Error(`map is inconsistent: ${width}x${height} with ${cells ? cells.length : 0} cells`);
+    }
+    const off = document.createElement('canvas');
+    off.width = width;
+    off.height = height;
+    const octx = off.getContext('2d');
+    const img = octx.createImageData(width, height);
+    for (let row = 0; row < height; row++) {
+      // Map row 0 is the lowest y; image row 0 is the top: flip.
+      const imgRow = height - 1 - row;
+      for (let col = 0; col < width; col++) {
+        const v = cells[row * width + col];
+        let c;
+        if (v < 0) c = COLORS.unknown;
+        else if (v >= 50) c = COLORS.occupied;
+        else if (v === 0) c = COLORS.free;
+        else { // 1..49: shade between free and occupied
+          const t = v / 100;
+          c = COLORS.free.map((f, i) => Math.round(f + (COLORS.occupied[i] - f) * t));
+        }
+        const k = (imgRow * width + col) * 4;
+        img.data[k] = c[0]; img.data[k + 1] = c[1]; img.data[k + 2] = c[2]; img.data[k + 3] = 255;
+      }
+    }
+    octx.putImageData(img, 0, 0);
+    this.mapImage = off;
+    this.map = map;
+    if (!this.userMoved) this.fitMap();
+    this.invalidate();
+  }
+
+  setState(state) {
+    this.state = state;
+    if (this.follow && state && state.robot) {
+      this.center = { x: state.robot.pose.x, y: state.robot.pose.y };
+    }
+    this.invalidate();
+  }
+
+  fitMap() {
+    const m = this.map;
+    if (!m) return;
+    const w = m.width * m.resolution, h = m.height * m.resolution;
+    this.center = { x: m.origin.x + w / 2, y: m.origin.y + h / 2 };
+    const margin = 16;
+    this.scale = Math.max(2, Math.min((this.cssWidth - margin) / w, (this.cssHeight - margin) / h));
+    this.invalidate();
+  }
+
+  centerOnRobot() {
+    const s = this.state;
+    if (!s || !s.robot) return false;
+    this.center = { x: s.robot.pose.x, y: s.robot.pose.y };
+    this.scale = Math.max(this.scale, 45);
+    this.userMoved = true;
+    this.invalidate();
+    return true;
+  }
+
+  zoomAt(factor, sx, sy) {
+    const before = this.toWorld(sx, sy);
+    this.scale = Math.min(400, Math.max(2, this.scale * factor));
+    const after = this.toWorld(sx, sy);
+    this.center.x += before.x - after.x;
+    this.center.y += before.y - after.y;
+    this.userMoved = true;
+    this.invalidate();
+  }
+
+  robotScreenPos() {
+    const s = this.state;
+    if (!s || !s.robot) return null;
+    const p = this.toScreen(s.robot.pose.x, s.robot.pose.y);
+    const r = this.canvas.getBoundingClientRect();
+    return { x: p.x, y: p.y, clientX: r.left + p.x, clientY: r.top + p.y, radius: ROBOT_RADIUS * this.scale };
+  }
+
+  // --- input -------------------------------------------------------------------------------
+  _bindInput() {
+    const c = this.canvas;
+    const local = (e) => {
+      const r = c.getBoundingClientRect();
+      return { x: e.clientX - r.left, y: e.clientY - r.top };
+    };
+    c.addEventListener('wheel', (e) => {
+      e.preventDefault();
+      const p = local(e);
+      this.zoomAt(Math.exp(-e.deltaY * 0.0015), p.x, p.y);
+    }, { passive: false });
+    c.addEventListener('pointerdown', (e) => {
+      c.setPointerCapture(e.pointerId);
+      this.pointers.set(e.pointerId, local(e));
+      this._startGesture();
+    });
+    c.addEventListener('pointermove', (e) => {
+      if (!this.pointers.has(e.pointerId)) return;
+      this.pointers.set(e.pointerId, local(e));
+      this._moveGesture();
+    });
+    const end = (e) => {
+      if (!this.pointers.delete(e.pointerId)) return;
+      this._startGesture();
+    };
+    c.addEventListener('pointerup', end);
+    c.addEventListener('pointercancel', end);
+    c.addEventListener('dblclick', (e) => { const p = local(e); this.zoomAt(1.6, p.x, p.y); });
+  }
+
+  _startGesture() {
+    const pts = [...this.pointers.values()];
+    if (pts.length === 0) { this.gesture = null; return; }
+    const mid = pts.length === 1 ? pts[0] : { x: (pts[0].x + pts[1].x) / 2, y: (pts[0].y + pts[1].y) / 2 };
+    const dist = pts.length >= 2 ? Math.hypot(pts[0].x - pts[1].x, pts[0].y - pts[1].y) : 0;
+    this.gesture = { anchor: this.toWorld(mid.x, mid.y), dist, scale: this.scale };
+  }
+
+  _moveGesture() {
+    const g = this.gesture;
+    const pts = [...this.pointers.values()];
+    if (!g || pts.length === 0) return;
+    const mid = pts.length === 1 ? pts[0] : { x: (pts[0].x + pts[1].x) / 2, y: (pts[0].y + pts[1].y) / 2 };
+    if (pts.length >= 2 && g.dist > 0) {
+      const dist = Math.hypot(pts[0].x - pts[1].x, pts[0].y - pts[1].y);
+      this.scale = Math.min(400, Math.max(2, g.scale * dist / g.dist));
+    }
+    // Keep the world point under the fingers where it was grabbed.
+    this.center.x = g.anchor.x - (mid.x - this.cssWidth / 2) / this.scale;
+    this.center.y = g.anchor.y + (mid.y - this.cssHeight / 2) / this.scale;
+    this.userMoved = true;
+    this.follow = false;
+    this.canvas.dispatchEvent(new CustomEvent('viewmoved'));
+    this.invalidate();
+  }
+
+  // --- drawing -----------------------------------------------------------------------------
+  draw() {
+    this.dirty = false;
+    this.frames++;
+    const ctx = this.ctx;
+    const dpr = this.canvas.width / this.cssWidth;
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.fillStyle = COLORS.background;
+    ctx.fillRect(0, 0, this.cssWidth, this.cssHeight);
+
+    if (this.map && this.mapImage) {
+      const m = this.map;
+      const tl = this.toScreen(m.origin.x, m.origin.y + m.height * m.resolution);
+      ctx.imageSmoothingEnabled = false;
+      ctx.drawImage(this.mapImage, tl.x, tl.y, m.width * m.resolution * this.scale,
+        m.height * m.resolution * this.scale);
+      this._drawGrid();
+    }
+    const s = this.state;
+    if (!s) return;
+    if (s.sim) this._drawTruth(s.sim);
+    if (s.scan && s.robot) this._drawScan(s.scan, s.robot.pose);
+    for (const p of s.people || []) this._drawTrack(p);
+    if (s.robot) this._drawRobot(s.robot.pose, s.estop && s.estop.engaged);
+  }
+
+  _drawGrid() {
+    // 1 m grid lines, only when zoomed in enough to be useful.
+    if (this.scale < 12) return;
+    const ctx = this.ctx;
+    const a = this.toWorld(0, this.cssHeight), b = this.toWorld(this.cssWidth, 0);
+    ctx.strokeStyle = COLORS.grid;
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    for (let x = Math.ceil(a.x); x <= b.x; x++) {
+      const sx = Math.round(this.toScreen(x, 0).x) + 0.5;
+      ctx.moveTo(sx, 0); ctx.lineTo(sx, this.cssHeight);
+    }
+    for (let y = Math.ceil(a.y); y <= b.y; y++) {
+      const sy = Math.round(this.toScreen(0, y).y) + 0.5;
+      ctx.moveTo(0, sy); ctx.lineTo(this.cssWidth, sy);
+    }
+    ctx.stroke();
+  }
+
+  _arrow(x, y, vx, vy, color, seconds = 1.0) {
+    const speed = Math.hypot(vx, vy);
+    if (!(speed > 0.05)) return;
+    const ctx = this.ctx;
+    const a = this.toScreen(x, y), b = this.toScreen(x + vx * seconds, y + vy * seconds);
+    const ang = Math.atan2(b.y - a.y, b.x - a.x);
+    const head = Math.min(10, 0.4 * Math.hypot(b.x - a.x, b.y - a.y) + 4);
+    ctx.strokeStyle = color; ctx.fillStyle = color; ctx.lineWidth = 2;
+    ctx.beginPath(); ctx.moveTo(a.x, a.y); ctx.lineTo(b.x, b.y); ctx.stroke();
+    ctx.beginPath();
+    ctx.moveTo(b.x, b.y);
+    ctx.lineTo(b.x - head * Math.cos(ang - 0.45), b.y - head * Math.sin(ang - 0.45));
+    ctx.lineTo(b.x - head * Math.cos(ang + 0.45), b.y - head * Math.sin(ang + 0.45));
+    ctx.closePath(); ctx.fill();
+  }
+
+  _label(text, x, y, color) {
+    const ctx = this.ctx;
+    ctx.font = '600 12px system-ui, sans-serif';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'bottom';
+    ctx.lineWidth = 3;
+    ctx.strokeStyle = 'rgba(255,255,255,0.9)';
+    ctx.strokeText(text, x, y);
+    ctx.fillStyle = color;
+    ctx.fillText(text, x, y);
+  }
+
+  _drawTruth(sim) {
+    const ctx = this.ctx;
+    const r = Math.max(4, PERSON_RADIUS * this.scale);
+    for (const p of sim.people || []) {
+      const c = this.toScreen(p.x, p.y);
+      const color = p.is_user ? COLORS.user : COLORS.truth;
+      ctx.setLineDash(p.is_user ? [] : [4, 3]);
+      ctx.lineWidth = p.is_user ? 3 : 2;
+      ctx.strokeStyle = color;
+      ctx.fillStyle = p.is_user ? 'rgba(19,163,107,0.18)' : 'rgba(123,77,196,0.10)';
+      ctx.beginPath(); ctx.arc(c.x, c.y, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+      ctx.setLineDash([]);
+      // facing tick
+      const f = this.toScreen(p.x + Math.cos(p.theta) * PERSON_RADIUS * 1.4, p.y + Math.sin(p.theta) * PERSON_RADIUS * 1.4);
+      ctx.beginPath(); ctx.moveTo(c.x, c.y); ctx.lineTo(f.x, f.y); ctx.stroke();
+      this._arrow(p.x, p.y, p.vx, p.vy, color);
+      const name = p.is_user ? `${p.name || 'user'} (user)` : (p.name || `#${p.id}`);
+      this._label(name, c.x, c.y - r - 3, p.is_user ? COLORS.user : 'rgba(90,55,150,0.9)');
+    }
+  }
+
+  _drawScan(scan, pose) {
+    const ctx = this.ctx;
+    const m = scan.mount || { x: 0, y: 0, theta: 0 };
+    // sensor pose in the map = robot pose ∘ mount
+    const ct = Math.cos(pose.theta), st = Math.sin(pose.theta);
+    const sx = pose.x + ct * m.x - st * m.y;
+    const sy = pose.y + st * m.x + ct * m.y;
+    const sth = pose.theta + m.theta;
+    const size = Math.max(2, Math.min(4, 0.04 * this.scale));
+    ctx.fillStyle = COLORS.scan;
+    const ranges = scan.ranges || [];
+    for (let i = 0; i < ranges.length; i++) {
+      const rr = ranges[i];
+      if (rr === null || !Number.isFinite(rr) || rr < scan.range_min || rr > scan.range_max) continue;
+      const a = sth + scan.angle_min + i * scan.angle_increment;
+      const p = this.toScreen(sx + rr * Math.cos(a), sy + rr * Math.sin(a));
+      ctx.fillRect(p.x - size / 2, p.y - size / 2, size, size);
+    }
+  }
+
+  _drawTrack(p) {
+    const ctx = this.ctx;
+    const c = this.toScreen(p.x, p.y);
+    const r = Math.max(4, PERSON_RADIUS * 0.8 * this.scale);
+    ctx.fillStyle = COLORS.track;
+    ctx.strokeStyle = '#8a4f00';
+    ctx.lineWidth = 1.5;
+    ctx.beginPath(); ctx.arc(c.x, c.y, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    this._arrow(p.x, p.y, p.vx, p.vy, COLORS.track);
+    this._label(`T${p.track_id}`, c.x, c.y - r - 3, '#8a4f00');
+  }
+
+  _drawRobot(pose, estop) {
+    const ctx = this.ctx;
+    const c = this.toScreen(pose.x, pose.y);
+    const r = Math.max(5, ROBOT_RADIUS * this.scale);
+    ctx.fillStyle = COLORS.robot;
+    ctx.strokeStyle = estop ? '#d11' : COLORS.robotEdge;
+    ctx.lineWidth = estop ? 4 : 2;
+    ctx.beginPath(); ctx.arc(c.x, c.y, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    // heading: white wedge from the centre to the front edge
+    const hx = Math.cos(pose.theta), hy = -Math.sin(pose.theta);
+    ctx.strokeStyle = '#ffffff';
+    ctx.lineWidth = Math.max(2, r * 0.18);
+    ctx.lineCap = 'round';
+    ctx.beginPath();
+    ctx.moveTo(c.x + hx * r * 0.25, c.y + hy * r * 0.25);
+    ctx.lineTo(c.x + hx * r * 0.95, c.y + hy * r * 0.95);
+    ctx.stroke();
+    ctx.lineCap = 'butt';
+  }
+}
