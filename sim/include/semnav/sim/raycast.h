@@ -1,0 +1,123 @@
+// Ray casting against the simulated world. Every solid is a vertical prism of a convex 2D shape
+// (oriented box, circle, ellipse) between z0 and z1, or a sphere; the floor is the plane z = 0.
+// A ray hits a prism where its xy-interval inside the 2D shape overlaps its z-interval inside
+// [z0, z1]; planar lasers are the same test with dz = 0. Static prisms live in a uniform 2D grid
+// (Amanatides-Woo traversal); dynamic ones (people, door leaves) are grouped behind a bounding
+// circle and tested linearly.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace semnav::sim {
+
+enum class Shape : std::uint8_t { kBox, kCylinder, kEllipse, kSphere };
+
+enum class SurfaceKind : std::uint8_t {
+  kNone,
+  kFloor,
+  kWall,
+  kDoorFrame,
+  kDoorLeaf,
+  kDoorSign,
+  kTableTop,
+  kTableLeg,
+  kObject,
+  kPersonLeg,
+  kPersonTorso,
+  kPersonHead,
+  kPersonArm,
+};
+
+// Visibility bits: which sensors see a primitive.
+inline constexpr std::uint8_t kSeenByLaser = 1;
+inline constexpr std::uint8_t kSeenByCamera = 2;
+inline constexpr std::uint8_t kBlocksBase = 4;  // part of the base's collision world
+inline constexpr std::uint8_t kSeenByAll = kSeenByLaser | kSeenByCamera | kBlocksBase;
+
+struct Prim {
+  Shape shape = Shape::kBox;
+  SurfaceKind kind = SurfaceKind::kNone;
+  std::uint8_t albedo = 128;
+  std::uint8_t visibility = kSeenByAll;
+  int owner = -1;             // e.g. person index / door index, -1 if none
+  Eigen::Vector2d center{0, 0};  // m (sphere: xy of the centre)
+  double cos_yaw = 1.0, sin_yaw = 0.0;
+  double a = 0.0;  // m: box half length / ellipse semi-axis along yaw / radius
+  double b = 0.0;  // m: box half width / ellipse semi-axis across yaw
+  double z0 = 0.0, z1 = 0.0;  // m: prism z range (sphere: z0 = centre height, z1 unused)
+
+  static Prim Box(const Eigen::Vector2d& c, double half_len, double half_wid, double yaw, double z0,
+                  double z1);
+  // Box spanning a segment, with the given thickness.
+  static Prim Segment(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double thickness,
+                      double z0, double z1);
+  static Prim Cylinder(const Eigen::Vector2d& c, double r, double z0, double z1);
+  static Prim Ellipse(const Eigen::Vector2d& c, double a, double b, double yaw, double z0,
+                      double z1);
+  static Prim Sphere(const Eigen::Vector3d& c, double r);
+
+  Prim& With(SurfaceKind k, int albedo_value, std::uint8_t vis = kSeenByAll, int owner_id = -1);
+
+  // xy bounding box.
+  Eigen::Vector2d BoxMin() const;
+  Eigen::Vector2d BoxMax() const;
+  double ZMax() const;
+  double ZMin() const;
+  // Entry distance t >= t_min of ray o + t d into this solid, or +inf.
+  double Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min) const;
+  // True if the 2D footprint comes within `radius` of point p (approximate for ellipses:
+  // the Minkowski sum is replaced by the ellipse with inflated semi-axes).
+  bool FootprintWithin(const Eigen::Vector2d& p, double radius) const;
+  // True if the footprint contains p, the footprint inflated by `margin` on each side.
+  bool FootprintContains(const Eigen::Vector2d& p, double margin) const;
+};
+
+struct Hit {
+  double t = 0.0;                       // ray parameter (distance if d is a unit vector)
+  SurfaceKind kind = SurfaceKind::kNone;
+  std::uint8_t albedo = 0;
+  int owner = -1;
+  bool hit() const { return kind != SurfaceKind::kNone; }
+};
+
+class Scene {
+ public:
+  // Builds the static grid. cell_size in m.
+  void SetStatic(std::vector<Prim> prims, double cell_size = 0.5);
+  // Replaces the dynamic prims; each group shares one bounding circle.
+  void ClearDynamic();
+  void AddDynamicGroup(const std::vector<Prim>& prims);
+
+  // First hit along o + t d for t in [t_min, t_max] among prims with (visibility & mask);
+  // the floor plane z = 0 (albedo floor_albedo) is included when `floor` is true.
+  Hit Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
+           std::uint8_t mask, bool floor = true) const;
+
+  const std::vector<Prim>& static_prims() const { return static_; }
+  const std::vector<Prim>& dynamic_prims() const { return dynamic_; }
+  Eigen::Vector2d bounds_min() const { return lo_; }
+  Eigen::Vector2d bounds_max() const { return hi_; }
+  int floor_albedo = 90;
+
+ private:
+  struct GroupBound {
+    Eigen::Vector2d center;
+    double radius;
+    double z0, z1;
+    int begin, end;
+  };
+  std::vector<Prim> static_;
+  std::vector<Prim> dynamic_;
+  std::vector<GroupBound> groups_;
+  // Grid: cell (i, j) lists static prim indices in cells_[offsets_[k] .. offsets_[k+1]).
+  Eigen::Vector2d lo_{0, 0}, hi_{0, 0};
+  double cell_ = 0.5;
+  int nx_ = 0, ny_ = 0;
+  double z_top_ = 0.0;
+  std::vector<int> offsets_;
+  std::vector<int> cells_;
+};
+
+}  // namespace semnav::sim

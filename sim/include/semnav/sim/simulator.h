@@ -1,0 +1,239 @@
+// The built-in simulator: a unicycle base with two planar lasers, an RGB-D camera on a pan mast,
+// a skeleton tracker and wheel odometry, in a world of walls, tables, doors and scripted people.
+// Deterministic: a fixed-step sim clock (no wall clock, no threads) and seeded noise with one RNG
+// stream per sensor, so the same world + options give identical outputs. Sensor models:
+// sim/README.md.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "semnav/core/motion/unicycle.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+#include "semnav/sim/raycast.h"
+#include "semnav/sim/world.h"
+
+namespace semnav::sim {
+
+struct LaserOptions {
+  Pose2 mount{0.0, 0.0, 0.0};  // sensor pose in the base frame (m, rad)
+  double height = 0.15;        // m, scan plane above the floor
+  double angle_min = -2.35619449;  // rad (-135 deg)
+  int beams = 1081;
+  double angle_increment = 0.00436332313;  // rad (0.25 deg)
+  double range_min = 0.1;      // m
+  double range_max = 30.0;     // m; beyond: +inf
+  double rate = 40.0;          // Hz
+  double range_sigma = 0.01;   // m, Gaussian range noise (0 = exact)
+
+  Status Validate() const;
+};
+
+struct CameraOptions {
+  double mast_x = 0.0;        // m, mast position in the base frame
+  double mast_y = 0.0;        // m
+  double height = 1.3;        // m, optical centre above the floor
+  double tilt = 0.15;         // rad, downward tilt
+  double pan_min = -2.6;      // rad
+  double pan_max = 2.6;       // rad
+  double pan_rate = 3.0;      // rad/s, slew rate of the pan motor
+  int width = 640;            // px
+  int height_px = 480;        // px
+  double hfov = 1.01229097;   // rad (58 deg)
+  double vfov = 0.78539816;   // rad (45 deg)
+  double min_depth = 0.5;     // m; closer: NaN
+  double max_depth = 6.0;     // m; farther: NaN (gray still rendered up to render_range)
+  double render_range = 10.0;  // m, rays stop here (gray = 0 beyond)
+  double depth_sigma0 = 0.0012;  // m: sigma_z = sigma0 + sigma2 * (z - 0.4)^2
+  double depth_sigma2 = 0.0019;  // 1/m
+  double gray_sigma = 2.0;    // gray-level noise
+  double rate = 10.0;         // Hz
+  // Skeleton tracker.
+  double skeleton_min_range = 0.5;  // m, torso depth
+  double skeleton_max_range = 4.5;  // m
+  double joint_sigma = 0.02;        // m, per-axis joint noise
+  double pointing_error = 0.035;    // rad, sigma of the natural aiming error of a pointing arm
+
+  Status Validate() const;
+};
+
+// Odometry noise on each step's travelled increment (ds, dtheta) (Thrun et al. style):
+// ds' = ds + N(0, (k_dd*|ds| + k_dt*|dtheta|)), dtheta' = dtheta + N(0, (k_tt*|dtheta| +
+// k_td*|ds|)); odometry integrates the noisy increments. All zero = exact odometry.
+struct OdometryNoise {
+  double k_dd = 0.02;  // m/m
+  double k_dt = 0.0;   // m/rad
+  double k_tt = 0.02;  // rad/rad
+  double k_td = 0.01;  // rad/m
+
+  Status Validate() const;
+};
+
+struct PeopleOptions {
+  double turn_rate = 4.0;         // rad/s, body turning speed
+  double user_walk_speed = 1.0;   // m/s, for SetUserGoal
+  double robot_clearance = 0.25;  // m, people stop rather than come closer to the base's rim
+  double door_speed = 2.0;        // rad/s, door leaf swing speed (spring closing and opening)
+  double stride_cycle = 1.4;      // m walked per full gait cycle (two steps)
+
+  Status Validate() const;
+};
+
+// Back laser defaults: torso height (1.1 m), mounted facing backwards (yaw = pi), 240 deg,
+// 0.36 deg steps, 20 m range, 10 Hz.
+LaserOptions DefaultBackLaser();
+
+struct SimulatorOptions {
+  double dt = 0.025;  // s, fixed step
+  std::uint64_t seed = 1;
+  LaserOptions front_laser;  // ankle height, forward (UTM-30LX-like)
+  LaserOptions back_laser = DefaultBackLaser();  // torso height, facing backwards
+  CameraOptions camera;
+  OdometryNoise odometry;
+  UnicycleLimits base_limits;
+  PeopleOptions people;
+  bool enable_camera = true;     // RGB-D frames (the expensive part)
+  bool enable_skeletons = true;  // skeleton frames at the camera rate
+
+  // All noise off (lasers, depth, gray, joints, odometry, pointing error): for exact tests.
+  static SimulatorOptions Noiseless();
+  Status Validate() const;
+};
+
+struct PersonTruth {
+  int id = 0;
+  std::string name;
+  bool is_user = false;
+  Pose2 pose;                        // theta = body facing
+  Eigen::Vector2d velocity{0, 0};    // m/s, map frame
+  bool pointing = false;
+  Eigen::Vector3d pointing_target{0, 0, 0};  // map frame, valid while pointing
+  bool walking = false;
+  int action_index = 0;              // current script action (== script size when done)
+  std::string holding_door;          // door being held, empty if none
+  Eigen::Vector2d left_foot{0, 0}, right_foot{0, 0};  // leg centres (m)
+  std::array<Eigen::Vector3d, kJointCount> joints;  // map frame, noise-free
+};
+
+struct DoorTruth {
+  std::string name;
+  double angle = 0.0;  // rad, current leaf yaw
+  bool held = false;
+  bool closed = false;  // within 0.02 rad of closed_angle
+};
+
+class Simulator {
+ public:
+  static Result<std::unique_ptr<Simulator>> Create(World world, const SimulatorOptions& options);
+
+  // Body velocity command; the base tracks it under base_limits (StepVelocity), integrates with
+  // IntegrateUnicycle and stops at contact with walls, tables, door leaves or people.
+  void SetCommand(const Twist2& command);
+  // Advances one dt: people and doors, then the base, then the sensors due this step.
+  void Step();
+
+  double time() const { return static_cast<double>(steps_) * options_.dt; }
+  std::uint64_t step_count() const { return steps_; }
+  Odometry odometry() const { return odom_; }
+  // Ground truth: evaluation/tests/viewer only.
+  Pose2 true_pose() const { return pose_; }
+  Twist2 true_velocity() const { return velocity_; }
+  int contact_count() const { return contact_count_; }  // number of contact events
+  bool in_contact() const { return in_contact_; }
+
+  std::optional<LaserScan> TakeFrontScan();
+  std::optional<LaserScan> TakeBackScan();
+  std::optional<RgbdFrame> TakeRgbd();
+  std::optional<SkeletonFrame> TakeSkeletons();
+
+  // Target pan (rad) of the camera mast relative to the base, clamped to its limits; the mast
+  // slews there at pan_rate.
+  void SetCameraPan(double pan);
+  double camera_pan() const { return pan_; }
+  // Optical frame in the base frame at the current pan.
+  Eigen::Isometry3d CameraInBase() const;
+  CameraIntrinsics Intrinsics() const;
+
+  std::vector<PersonTruth> people() const;
+  std::vector<DoorTruth> doors() const;
+  // Walks the user to `goal` at user_walk_speed, overriding their script until reached.
+  void SetUserGoal(const Eigen::Vector2d& goal);
+  // The user points at `target` (map frame) for `duration` s (interrupts a user goal).
+  void UserPoint(const Eigen::Vector3d& target, double duration);
+
+  // Static world rasterized: walls, door frames, table footprints, door signs; not people, not
+  // door leaves. A cell is occupied when its centre lies within the footprint grown by half a
+  // cell.
+  OccupancyGrid StaticOccupancy(double resolution = 0.05) const;
+  const World& world() const { return world_; }
+  const SimulatorOptions& options() const { return options_; }
+
+  // Renders sensors immediately at the current state (used by Step; exposed for tests/bench).
+  LaserScan RenderLaser(const LaserOptions& laser, std::mt19937_64* rng) const;
+  RgbdFrame RenderRgbd(std::mt19937_64* rng) const;
+  SkeletonFrame RenderSkeletons(std::mt19937_64* rng) const;
+  const Scene& scene() const { return scene_; }
+
+ private:
+  struct PersonState {
+    Pose2 pose;
+    Eigen::Vector2d velocity{0, 0};
+    double speed_smooth = 0.0;
+    double gait_phase = 0.0;
+    size_t action = 0;
+    double action_time = 0.0;
+    bool walking = false;
+    bool pointing = false;
+    Eigen::Vector3d point_target{0, 0, 0};
+    int holding_door = -1;
+    std::optional<Eigen::Vector2d> goal;  // user override
+    double override_point_time = 0.0;     // user override pointing remaining
+    double point_err_yaw = 0.0, point_err_pitch = 0.0;  // rad, natural aiming error
+  };
+
+  Simulator(World world, const SimulatorOptions& options);
+  void BuildStatic();
+  void UpdatePeople();
+  void UpdateDoors();
+  void UpdateBase();
+  void RebuildDynamic();
+  bool BaseCollides(const Pose2& p, double margin = 0.0) const;
+  void StepPersonScript(size_t i);
+  bool WalkToward(size_t i, const Eigen::Vector2d& target, double speed);
+  void TurnToward(size_t i, double yaw);
+  void StartPointing(size_t i, const Eigen::Vector3d& target);
+  std::array<Eigen::Vector3d, kJointCount> Joints(size_t i) const;
+  void LegPositions(size_t i, Eigen::Vector2d* left, Eigen::Vector2d* right) const;
+  std::vector<Prim> PersonPrims(size_t i) const;
+  Prim DoorLeafPrim(size_t d) const;
+  std::uint64_t Period(double rate) const;
+
+  World world_;
+  SimulatorOptions options_;
+  Scene scene_;
+  std::uint64_t steps_ = 0;
+  Pose2 pose_;
+  Twist2 velocity_;
+  Twist2 command_;
+  Odometry odom_;
+  int contact_count_ = 0;
+  bool in_contact_ = false;
+  double pan_ = 0.0, pan_target_ = 0.0;
+  std::vector<PersonState> people_;
+  std::vector<double> door_angle_;
+  std::vector<bool> door_held_;
+  std::mt19937_64 rng_front_, rng_back_, rng_camera_, rng_skeleton_, rng_odom_, rng_people_;
+  std::optional<LaserScan> front_scan_, back_scan_;
+  std::optional<RgbdFrame> rgbd_;
+  std::optional<SkeletonFrame> skeletons_;
+};
+
+}  // namespace semnav::sim

@@ -1,0 +1,347 @@
+#include "semnav/sim/raycast.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+namespace semnav::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Interval [*lo, *hi] of t where lo_b <= p + t q <= hi_b; false if empty.
+inline bool Slab(double p, double q, double lo_b, double hi_b, double* lo, double* hi) {
+  if (std::abs(q) < 1e-15) return p >= lo_b && p <= hi_b;
+  const double inv = 1.0 / q;
+  double t0 = (lo_b - p) * inv, t1 = (hi_b - p) * inv;
+  if (t0 > t1) std::swap(t0, t1);
+  *lo = std::max(*lo, t0);
+  *hi = std::min(*hi, t1);
+  return *lo <= *hi;
+}
+
+// Interval of t inside the unit circle for the 2D ray p + t q.
+inline bool UnitCircle(double px, double py, double qx, double qy, double* lo, double* hi) {
+  const double a = qx * qx + qy * qy;
+  if (a < 1e-24) {
+    return px * px + py * py <= 1.0;  // vertical ray: inside for all t or never
+  }
+  const double b = px * qx + py * qy;
+  const double c = px * px + py * py - 1.0;
+  const double disc = b * b - a * c;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  *lo = std::max(*lo, (-b - s) / a);
+  *hi = std::min(*hi, (-b + s) / a);
+  return *lo <= *hi;
+}
+
+}  // namespace
+
+Prim Prim::Box(const Eigen::Vector2d& c, double half_len, double half_wid, double yaw, double z0,
+               double z1) {
+  Prim p;
+  p.shape = Shape::kBox;
+  p.center = c;
+  p.cos_yaw = std::cos(yaw);
+  p.sin_yaw = std::sin(yaw);
+  p.a = half_len;
+  p.b = half_wid;
+  p.z0 = z0;
+  p.z1 = z1;
+  return p;
+}
+
+Prim Prim::Segment(const Eigen::Vector2d& from, const Eigen::Vector2d& to, double thickness,
+                   double z0, double z1) {
+  const Eigen::Vector2d d = to - from;
+  return Box(0.5 * (from + to), 0.5 * d.norm(), 0.5 * thickness, std::atan2(d.y(), d.x()), z0, z1);
+}
+
+Prim Prim::Cylinder(const Eigen::Vector2d& c, double r, double z0, double z1) {
+  Prim p;
+  p.shape = Shape::kCylinder;
+  p.center = c;
+  p.a = p.b = r;
+  p.z0 = z0;
+  p.z1 = z1;
+  return p;
+}
+
+Prim Prim::Ellipse(const Eigen::Vector2d& c, double a, double b, double yaw, double z0,
+                   double z1) {
+  Prim p = Box(c, a, b, yaw, z0, z1);
+  p.shape = Shape::kEllipse;
+  return p;
+}
+
+Prim Prim::Sphere(const Eigen::Vector3d& c, double r) {
+  Prim p;
+  p.shape = Shape::kSphere;
+  p.center = c.head<2>();
+  p.a = p.b = r;
+  p.z0 = c.z();
+  p.z1 = c.z();
+  return p;
+}
+
+Prim& Prim::With(SurfaceKind k, int albedo_value, std::uint8_t vis, int owner_id) {
+  kind = k;
+  albedo = static_cast<std::uint8_t>(std::clamp(albedo_value, 0, 255));
+  visibility = vis;
+  owner = owner_id;
+  return *this;
+}
+
+Eigen::Vector2d Prim::BoxMin() const {
+  if (shape == Shape::kBox || shape == Shape::kEllipse) {
+    const double ex = std::abs(cos_yaw) * a + std::abs(sin_yaw) * b;
+    const double ey = std::abs(sin_yaw) * a + std::abs(cos_yaw) * b;
+    return center - Eigen::Vector2d(ex, ey);
+  }
+  return center - Eigen::Vector2d(a, a);
+}
+
+Eigen::Vector2d Prim::BoxMax() const { return 2.0 * center - BoxMin(); }
+double Prim::ZMax() const { return shape == Shape::kSphere ? z0 + a : z1; }
+double Prim::ZMin() const { return shape == Shape::kSphere ? z0 - a : z0; }
+
+double Prim::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min) const {
+  double lo = -kInf, hi = kInf;
+  const double px = o.x() - center.x(), py = o.y() - center.y();
+  switch (shape) {
+    case Shape::kSphere: {
+      const double pz = o.z() - z0;
+      const double qa = d.squaredNorm();
+      const double qb = px * d.x() + py * d.y() + pz * d.z();
+      const double qc = px * px + py * py + pz * pz - a * a;
+      const double disc = qb * qb - qa * qc;
+      if (disc < 0 || qa < 1e-24) return kInf;
+      const double t = (-qb - std::sqrt(disc)) / qa;
+      return t >= t_min ? t : kInf;
+    }
+    case Shape::kCylinder:
+      if (!UnitCircle(px / a, py / a, d.x() / a, d.y() / a, &lo, &hi)) return kInf;
+      break;
+    case Shape::kBox: {
+      const double lx = cos_yaw * px + sin_yaw * py, ly = -sin_yaw * px + cos_yaw * py;
+      const double qx = cos_yaw * d.x() + sin_yaw * d.y(), qy = -sin_yaw * d.x() + cos_yaw * d.y();
+      if (!Slab(lx, qx, -a, a, &lo, &hi) || !Slab(ly, qy, -b, b, &lo, &hi)) return kInf;
+      break;
+    }
+    case Shape::kEllipse: {
+      const double lx = cos_yaw * px + sin_yaw * py, ly = -sin_yaw * px + cos_yaw * py;
+      const double qx = cos_yaw * d.x() + sin_yaw * d.y(), qy = -sin_yaw * d.x() + cos_yaw * d.y();
+      if (!UnitCircle(lx / a, ly / b, qx / a, qy / b, &lo, &hi)) return kInf;
+      break;
+    }
+  }
+  if (!Slab(o.z(), d.z(), z0, z1, &lo, &hi)) return kInf;
+  // An entry before t_min means the origin is inside or the solid is behind: not a hit.
+  return lo >= t_min ? lo : kInf;
+}
+
+bool Prim::FootprintWithin(const Eigen::Vector2d& p, double radius) const {
+  const Eigen::Vector2d d = p - center;
+  switch (shape) {
+    case Shape::kCylinder:
+    case Shape::kSphere:
+      return d.norm() <= a + radius;
+    case Shape::kBox: {
+      const double lx = cos_yaw * d.x() + sin_yaw * d.y(), ly = -sin_yaw * d.x() + cos_yaw * d.y();
+      const double ex = std::max(0.0, std::abs(lx) - a), ey = std::max(0.0, std::abs(ly) - b);
+      return ex * ex + ey * ey <= radius * radius;
+    }
+    case Shape::kEllipse: {
+      const double lx = cos_yaw * d.x() + sin_yaw * d.y(), ly = -sin_yaw * d.x() + cos_yaw * d.y();
+      const double ex = lx / (a + radius), ey = ly / (b + radius);
+      return ex * ex + ey * ey <= 1.0;
+    }
+  }
+  return false;
+}
+
+bool Prim::FootprintContains(const Eigen::Vector2d& p, double margin) const {
+  const Eigen::Vector2d d = p - center;
+  switch (shape) {
+    case Shape::kCylinder:
+    case Shape::kSphere:
+      return d.norm() <= a + margin;
+    case Shape::kBox: {
+      const double lx = cos_yaw * d.x() + sin_yaw * d.y(), ly = -sin_yaw * d.x() + cos_yaw * d.y();
+      return std::abs(lx) <= a + margin && std::abs(ly) <= b + margin;
+    }
+    case Shape::kEllipse:
+      return FootprintWithin(p, margin);
+  }
+  return false;
+}
+
+void Scene::SetStatic(std::vector<Prim> prims, double cell_size) {
+  assert(cell_size > 0);
+  static_ = std::move(prims);
+  cell_ = cell_size;
+  lo_ = Eigen::Vector2d(-1, -1);
+  hi_ = Eigen::Vector2d(1, 1);
+  z_top_ = 0.0;
+  if (!static_.empty()) {
+    lo_ = static_[0].BoxMin();
+    hi_ = static_[0].BoxMax();
+  }
+  for (const Prim& p : static_) {
+    lo_ = lo_.cwiseMin(p.BoxMin());
+    hi_ = hi_.cwiseMax(p.BoxMax());
+    z_top_ = std::max(z_top_, p.ZMax());
+  }
+  lo_ -= Eigen::Vector2d(cell_, cell_);
+  hi_ += Eigen::Vector2d(cell_, cell_);
+  nx_ = std::max(1, static_cast<int>(std::ceil((hi_.x() - lo_.x()) / cell_)));
+  ny_ = std::max(1, static_cast<int>(std::ceil((hi_.y() - lo_.y()) / cell_)));
+  hi_ = lo_ + Eigen::Vector2d(nx_ * cell_, ny_ * cell_);
+  std::vector<std::vector<int>> lists(static_cast<size_t>(nx_) * ny_);
+  for (int k = 0; k < static_cast<int>(static_.size()); ++k) {
+    const Prim& p = static_[k];
+    const Eigen::Vector2d mn = p.BoxMin(), mx = p.BoxMax();
+    const int i0 = std::clamp(static_cast<int>((mn.x() - lo_.x()) / cell_), 0, nx_ - 1);
+    const int i1 = std::clamp(static_cast<int>((mx.x() - lo_.x()) / cell_), 0, nx_ - 1);
+    const int j0 = std::clamp(static_cast<int>((mn.y() - lo_.y()) / cell_), 0, ny_ - 1);
+    const int j1 = std::clamp(static_cast<int>((mx.y() - lo_.y()) / cell_), 0, ny_ - 1);
+    for (int j = j0; j <= j1; ++j) {
+      for (int i = i0; i <= i1; ++i) {
+        // Skip cells the footprint does not touch (long diagonal walls).
+        const Eigen::Vector2d cc = lo_ + Eigen::Vector2d((i + 0.5) * cell_, (j + 0.5) * cell_);
+        if (!p.FootprintWithin(cc, cell_ * 0.7072)) continue;
+        lists[static_cast<size_t>(j) * nx_ + i].push_back(k);
+      }
+    }
+  }
+  offsets_.assign(lists.size() + 1, 0);
+  cells_.clear();
+  for (size_t c = 0; c < lists.size(); ++c) {
+    cells_.insert(cells_.end(), lists[c].begin(), lists[c].end());
+    offsets_[c + 1] = static_cast<int>(cells_.size());
+  }
+}
+
+void Scene::ClearDynamic() {
+  dynamic_.clear();
+  groups_.clear();
+}
+
+void Scene::AddDynamicGroup(const std::vector<Prim>& prims) {
+  if (prims.empty()) return;
+  GroupBound g;
+  Eigen::Vector2d mn = prims[0].BoxMin(), mx = prims[0].BoxMax();
+  g.z0 = prims[0].ZMin();
+  g.z1 = prims[0].ZMax();
+  for (const Prim& p : prims) {
+    mn = mn.cwiseMin(p.BoxMin());
+    mx = mx.cwiseMax(p.BoxMax());
+    g.z0 = std::min(g.z0, p.ZMin());
+    g.z1 = std::max(g.z1, p.ZMax());
+  }
+  g.center = 0.5 * (mn + mx);
+  g.radius = 0.5 * (mx - mn).norm();
+  g.begin = static_cast<int>(dynamic_.size());
+  dynamic_.insert(dynamic_.end(), prims.begin(), prims.end());
+  g.end = static_cast<int>(dynamic_.size());
+  groups_.push_back(g);
+}
+
+Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
+                std::uint8_t mask, bool floor) const {
+  Hit best;
+  best.t = t_max;
+  // Analytic floor, and the world's top: nothing is hit above z_top.
+  if (d.z() < 0 && o.z() > 0) {
+    const double tf = -o.z() / d.z();
+    if (floor && tf >= t_min && tf < best.t) {
+      best.t = tf;
+      best.kind = SurfaceKind::kFloor;
+      best.albedo = static_cast<std::uint8_t>(floor_albedo);
+    }
+  }
+  double t_end = best.t;
+  if (d.z() > 0) {
+    double z_top = z_top_;
+    for (const GroupBound& g : groups_) z_top = std::max(z_top, g.z1);
+    if (o.z() >= z_top) t_end = std::min(t_end, t_min);
+    else t_end = std::min(t_end, (z_top - o.z()) / d.z());
+  }
+
+  // Dynamic groups.
+  for (const GroupBound& g : groups_) {
+    // Bounding cylinder test.
+    double lo = t_min, hi = t_end;
+    const double r = g.radius;
+    if (!UnitCircle((o.x() - g.center.x()) / r, (o.y() - g.center.y()) / r, d.x() / r, d.y() / r,
+                    &lo, &hi))
+      continue;
+    if (!Slab(o.z(), d.z(), g.z0, g.z1, &lo, &hi)) continue;
+    if (lo > best.t) continue;
+    for (int k = g.begin; k < g.end; ++k) {
+      const Prim& p = dynamic_[k];
+      if (!(p.visibility & mask)) continue;
+      const double t = p.Intersect(o, d, t_min);
+      if (t < best.t) {
+        best.t = t;
+        best.kind = p.kind;
+        best.albedo = p.albedo;
+        best.owner = p.owner;
+      }
+    }
+  }
+
+  // Static grid traversal along the xy projection.
+  double t0 = t_min, t1 = std::min(t_end, best.t);
+  if (!Slab(o.x(), d.x(), lo_.x(), hi_.x() - 1e-9, &t0, &t1)) return best;
+  if (!Slab(o.y(), d.y(), lo_.y(), hi_.y() - 1e-9, &t0, &t1)) return best;
+  const double sx = o.x() + t0 * d.x(), sy = o.y() + t0 * d.y();
+  int i = std::clamp(static_cast<int>((sx - lo_.x()) / cell_), 0, nx_ - 1);
+  int j = std::clamp(static_cast<int>((sy - lo_.y()) / cell_), 0, ny_ - 1);
+  const int step_i = d.x() > 0 ? 1 : -1, step_j = d.y() > 0 ? 1 : -1;
+  const double inv_x = std::abs(d.x()) > 1e-15 ? 1.0 / d.x() : kInf;
+  const double inv_y = std::abs(d.y()) > 1e-15 ? 1.0 / d.y() : kInf;
+  auto next_boundary = [&](int c, int step, double origin, double oc, double inv) {
+    if (std::isinf(inv)) return kInf;
+    const double edge = origin + (c + (step > 0 ? 1 : 0)) * cell_;
+    return (edge - oc) * inv;
+  };
+  double t_next_x = next_boundary(i, step_i, lo_.x(), o.x(), inv_x);
+  double t_next_y = next_boundary(j, step_j, lo_.y(), o.y(), inv_y);
+  const double dt_x = std::isinf(inv_x) ? kInf : cell_ * std::abs(inv_x);
+  const double dt_y = std::isinf(inv_y) ? kInf : cell_ * std::abs(inv_y);
+  double t_cell_start = t0;
+  while (true) {
+    const size_t c = static_cast<size_t>(j) * nx_ + i;
+    for (int k = offsets_[c]; k < offsets_[c + 1]; ++k) {
+      const Prim& p = static_[cells_[k]];
+      if (!(p.visibility & mask)) continue;
+      const double t = p.Intersect(o, d, t_min);
+      if (t < best.t) {
+        best.t = t;
+        best.kind = p.kind;
+        best.albedo = p.albedo;
+        best.owner = p.owner;
+      }
+    }
+    const double t_cell_end = std::min(t_next_x, t_next_y);
+    if (best.t <= t_cell_end || t_cell_end >= t1) break;
+    t_cell_start = t_cell_end;
+    if (t_next_x < t_next_y) {
+      i += step_i;
+      t_next_x += dt_x;
+      if (i < 0 || i >= nx_) break;
+    } else {
+      j += step_j;
+      t_next_y += dt_y;
+      if (j < 0 || j >= ny_) break;
+    }
+  }
+  (void)t_cell_start;
+  if (best.kind == SurfaceKind::kNone) best.t = kInf;
+  return best;
+}
+
+}  // namespace semnav::sim

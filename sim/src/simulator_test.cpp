@@ -1,0 +1,407 @@
+#include "semnav/sim/simulator.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <string>
+
+namespace semnav::sim {
+namespace {
+
+World MustParse(const std::string& json) {
+  auto w = ParseWorld(json);
+  EXPECT_TRUE(w.has_value()) << (w ? "" : w.error().message);
+  return w ? *w : World{};
+}
+
+std::unique_ptr<Simulator> MustCreate(World world, const SimulatorOptions& options) {
+  auto sim = Simulator::Create(std::move(world), options);
+  EXPECT_TRUE(sim.has_value()) << (sim ? "" : sim.error().message);
+  return sim ? std::move(*sim) : nullptr;
+}
+
+SimulatorOptions Exact() {
+  SimulatorOptions o = SimulatorOptions::Noiseless();
+  o.enable_camera = false;
+  return o;
+}
+
+// Range of the beam closest to `angle` (sensor frame).
+double RangeAt(const LaserScan& s, double angle) {
+  const long i = std::lround((angle - s.angle_min) / s.angle_increment);
+  return s.ranges.at(static_cast<size_t>(i));
+}
+
+TEST(SimulatorTest, LaserHitsWallsAtTheAnalyticDistance) {
+  // A wall facing the robot at x = 5 and a wall at 45 deg on the line x + y = 6 (left).
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "walls": [{"from": [5, -20], "to": [5, 0.5]}, {"from": [0.5, 5.5], "to": [5.5, 0.5]}]})"),
+                        Exact());
+  sim->Step();
+  auto scan = sim->TakeFrontScan();
+  ASSERT_TRUE(scan.has_value());
+  EXPECT_FALSE(sim->TakeFrontScan().has_value());  // taken
+  ASSERT_EQ(scan->ranges.size(), 1081u);
+  EXPECT_NEAR(RangeAt(*scan, 0.0), 4.95, 1e-5);  // ranges are floats
+  for (double a : {-0.3, -0.7, -1.1}) {
+    const double angle = scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
+    EXPECT_NEAR(RangeAt(*scan, angle), 4.95 / std::cos(angle), 1e-5) << angle;
+  }
+  const double perp = 6.0 / std::sqrt(2.0) - 0.05;
+  for (double a : {M_PI / 4, 0.6, 1.1}) {
+    const double angle = scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
+    EXPECT_NEAR(RangeAt(*scan, angle), perp / std::cos(angle - M_PI / 4), 1e-5) << angle;
+  }
+  // Behind the robot there is nothing (270 deg scan ends at +-135 deg).
+  EXPECT_TRUE(std::isinf(scan->ranges.front()));
+}
+
+struct Cluster {
+  Eigen::Vector2d centroid{0, 0};
+  int n = 0;
+};
+
+std::vector<Cluster> Clusters(const LaserScan& s, const Pose2& sensor) {
+  std::vector<Cluster> out;
+  double prev = INFINITY;
+  for (size_t i = 0; i < s.ranges.size(); ++i) {
+    const double r = s.ranges[i];
+    if (!std::isfinite(r)) {
+      prev = INFINITY;
+      continue;
+    }
+    if (!std::isfinite(prev) || std::abs(r - prev) > 0.1) out.emplace_back();
+    const double a = sensor.theta + s.BeamAngle(i);
+    out.back().centroid += Eigen::Vector2d(sensor.x + r * std::cos(a), sensor.y + r * std::sin(a));
+    ++out.back().n;
+    prev = r;
+  }
+  for (Cluster& c : out) c.centroid /= c.n;
+  return out;
+}
+
+TEST(SimulatorTest, FrontLaserSeesTwoLegsAndBackLaserAnEllipticTorso) {
+  SimulatorOptions o = Exact();
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"), o);
+  sim->Step();
+  auto front = sim->TakeFrontScan();
+  ASSERT_TRUE(front.has_value());
+  const auto legs = Clusters(*front, Compose(sim->true_pose(), o.front_laser.mount));
+  ASSERT_EQ(legs.size(), 2u);
+  for (const Cluster& c : legs) {
+    EXPECT_GE(c.n, 3);
+    // Hit points lie on the front of a leg circle (r 0.06) centred at (3, +-0.1).
+    EXPECT_NEAR(c.centroid.x(), 3.0 - 0.06, 0.02);
+    EXPECT_NEAR(std::abs(c.centroid.y()), 0.1, 0.02);
+  }
+  EXPECT_LT(legs[0].centroid.y() * legs[1].centroid.y(), 0);
+
+  // Turn the robot around: the backward-facing torso laser now looks at the person.
+  auto sim2 = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 3.14159265]},
+      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"), o);
+  for (int i = 0; i < 4; ++i) sim2->Step();
+  auto back = sim2->TakeBackScan();
+  ASSERT_TRUE(back.has_value());
+  const Pose2 sensor = Compose(sim2->true_pose(), o.back_laser.mount);
+  double y_min = 1, y_max = -1;
+  int n = 0;
+  for (size_t i = 0; i < back->ranges.size(); ++i) {
+    const double r = back->ranges[i];
+    if (!std::isfinite(r)) continue;
+    const double a = sensor.theta + back->BeamAngle(i);
+    const double x = sensor.x + r * std::cos(a), y = sensor.y + r * std::sin(a);
+    // On the ellipse (semi-axes 0.13 along the facing = map x, 0.22 across).
+    EXPECT_NEAR(std::pow((x - 3) / 0.13, 2) + std::pow(y / 0.22, 2), 1.0, 1e-4);
+    y_min = std::min(y_min, y);
+    y_max = std::max(y_max, y);
+    ++n;
+  }
+  EXPECT_GE(n, 10);
+  EXPECT_GT(y_max - y_min, 0.35);
+}
+
+TEST(SimulatorTest, CameraDepthOnWallAndFloorIsAnalytic) {
+  SimulatorOptions o = SimulatorOptions::Noiseless();
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "walls": [{"from": [4, -10], "to": [4, 10], "height": 3.0}]})"), o);
+  for (int i = 0; i < 4; ++i) sim->Step();
+  auto f = sim->TakeRgbd();
+  ASSERT_TRUE(f.has_value());
+  const CameraIntrinsics& k = f->intrinsics;
+  ASSERT_EQ(f->points.size(), 640u * 480u);
+  const Eigen::Isometry3d cam = f->camera_in_base;  // robot at the origin: base = map
+  int wall = 0, floor = 0;
+  for (int v : {0, 100, 200, 300, 479}) {
+    for (int u : {0, 320, 639}) {
+      const Eigen::Vector3d ray((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+      const Eigen::Vector3d d = cam.linear() * ray, c = cam.translation();
+      const double t_wall = (3.95 - c.x()) / d.x();
+      const double t_floor = d.z() < 0 ? -c.z() / d.z() : INFINITY;
+      const double z = std::min(t_wall, t_floor);
+      const size_t idx = static_cast<size_t>(v) * k.width + u;
+      ASSERT_TRUE(std::isfinite(f->points[idx].z())) << u << "," << v;
+      EXPECT_NEAR(f->points[idx].z(), z, 1e-4) << u << "," << v;
+      EXPECT_NEAR((f->points[idx].cast<double>() - ray * z).norm(), 0.0, 1e-4);
+      if (t_wall < t_floor) {
+        ++wall;
+        EXPECT_EQ(f->gray[idx], Albedo::kWall);
+      } else {
+        ++floor;
+        EXPECT_EQ(f->gray[idx], Albedo::kFloor);
+      }
+    }
+  }
+  EXPECT_GT(wall, 0);
+  EXPECT_GT(floor, 0);
+}
+
+TEST(SimulatorTest, SkeletonOfAPointingUserFollowsTheArm) {
+  SimulatorOptions o = SimulatorOptions::Noiseless();
+  o.enable_camera = false;
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "people": [{"id": 7, "name": "u", "user": true, "start": [2.5, 0.3, 3.14159265]},
+                 {"id": 8, "name": "far", "start": [9, 0, 0]}]})"), o);
+  const Eigen::Vector3d target(1.5, 3.0, 0.75);
+  sim->UserPoint(target, 5.0);
+  for (int i = 0; i < 8; ++i) sim->Step();
+  auto frame = sim->TakeSkeletons();
+  ASSERT_TRUE(frame.has_value());
+  ASSERT_EQ(frame->skeletons.size(), 1u);  // the far person is beyond 4.5 m
+  const Skeleton& s = frame->skeletons[0];
+  EXPECT_EQ(s.user_id, 7);
+  const Eigen::Isometry3d cam = frame->camera_in_base;  // base = map at the origin
+  const Eigen::Vector3d sh = cam * s[Joint::kRightShoulder], el = cam * s[Joint::kRightElbow],
+                        hand = cam * s[Joint::kRightHand], head = cam * s[Joint::kHead];
+  const Eigen::Vector3d aim = (target - sh).normalized();
+  EXPECT_NEAR((hand - sh).normalized().dot(aim), 1.0, 1e-9);
+  EXPECT_NEAR((el - sh).normalized().dot(aim), 1.0, 1e-9);
+  EXPECT_NEAR(head.z(), 1.75 - 0.1, 1e-9);
+  EXPECT_NEAR(head.x(), 2.5, 1e-9);
+  // The left arm hangs down.
+  const Eigen::Vector3d lh = cam * s[Joint::kLeftHand], ls = cam * s[Joint::kLeftShoulder];
+  EXPECT_LT(lh.z(), ls.z() - 0.5);
+  auto truth = sim->people();
+  EXPECT_TRUE(truth[0].pointing);
+}
+
+TEST(SimulatorTest, OccupancyMarksWallsAndTablesButNotCorridorsOrDoorLeaves) {
+  auto world = ParseWorld(DefaultWorldJson());
+  ASSERT_TRUE(world.has_value());
+  auto sim = MustCreate(*world, Exact());
+  const OccupancyGrid g = sim->StaticOccupancy(0.05);
+  ASSERT_GT(g.width, 0);
+  auto at = [&](double x, double y) {
+    const Eigen::Vector2i c = g.CellOf({x, y});
+    EXPECT_TRUE(g.InBounds(c.x(), c.y()));
+    return g.At(c.x(), c.y());
+  };
+  EXPECT_EQ(at(10.0, 1.2), OccupancyGrid::kOccupied);   // corridor wall
+  EXPECT_EQ(at(22.0, 5.0), OccupancyGrid::kOccupied);   // east wall
+  EXPECT_EQ(at(14.5, 4.8), OccupancyGrid::kOccupied);   // under the lab table top
+  EXPECT_EQ(at(17.2, 4.5), OccupancyGrid::kOccupied);   // second lab table
+  EXPECT_EQ(at(10.0, 0.0), OccupancyGrid::kFree);       // corridor
+  EXPECT_EQ(at(20.8, 10.0), OccupancyGrid::kFree);      // vertical corridor leg
+  EXPECT_EQ(at(15.9, 4.8), OccupancyGrid::kFree);       // between the tables
+  EXPECT_EQ(at(2.0, 0.5), OccupancyGrid::kFree);        // robot start
+  EXPECT_EQ(at(3.45, 1.2), OccupancyGrid::kFree);       // open door gap (leaves excluded)
+  EXPECT_EQ(at(22.0, 9.95), OccupancyGrid::kFree);      // closed door gap (leaves excluded)
+  EXPECT_LT(sim->scene().static_prims().size(), 300u);
+}
+
+TEST(SimulatorTest, SameSeedIsIdenticalDifferentSeedDiffers) {
+  auto world = ParseWorld(DefaultWorldJson());
+  ASSERT_TRUE(world.has_value());
+  SimulatorOptions o;
+  o.enable_camera = true;
+  auto run = [&](std::uint64_t seed, std::vector<float>* ranges, std::vector<float>* depth,
+                 Odometry* odom) {
+    o.seed = seed;
+    auto sim = MustCreate(*world, o);
+    sim->SetCommand({0.4, 0.3});
+    for (int i = 0; i < 80; ++i) {
+      sim->Step();
+      if (auto s = sim->TakeFrontScan()) *ranges = s->ranges;
+      if (auto f = sim->TakeRgbd()) {
+        depth->clear();
+        for (size_t p = 0; p < f->points.size(); p += 97) depth->push_back(f->points[p].z());
+      }
+    }
+    *odom = sim->odometry();
+  };
+  std::vector<float> r1, r2, r3, d1, d2, d3;
+  Odometry o1, o2, o3;
+  run(5, &r1, &d1, &o1);
+  run(5, &r2, &d2, &o2);
+  run(6, &r3, &d3, &o3);
+  ASSERT_FALSE(r1.empty());
+  ASSERT_FALSE(d1.empty());
+  EXPECT_EQ(0, std::memcmp(r1.data(), r2.data(), r1.size() * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(d1.data(), d2.data(), d1.size() * sizeof(float)));
+  EXPECT_EQ(o1.pose.x, o2.pose.x);
+  EXPECT_EQ(o1.pose.theta, o2.pose.theta);
+  EXPECT_NE(0, std::memcmp(r1.data(), r3.data(), r1.size() * sizeof(float)));
+  EXPECT_NE(o1.pose.x, o3.pose.x);
+}
+
+TEST(SimulatorTest, WalkerReachesItsWaypointAndSpringDoorCloses) {
+  auto world = ParseWorld(DefaultWorldJson());
+  ASSERT_TRUE(world.has_value());
+  auto sim = MustCreate(*world, Exact());
+  size_t dana = 0;
+  for (size_t i = 0; i < world->people.size(); ++i)
+    if (world->people[i].name == "Dana") dana = i;
+  const Eigen::Vector2d wp = world->people[dana].script[0].to;
+  const double expected = (wp - Eigen::Vector2d(world->people[dana].start.x, world->people[dana].start.y)).norm() / 1.1;
+  bool reached = false;
+  bool saw_door_open = false;
+  for (int i = 0; i < 1000 && !reached; ++i) {
+    sim->Step();
+    const auto p = sim->people()[dana];
+    if (p.action_index == 1) {
+      reached = true;
+      EXPECT_NEAR(p.pose.x, wp.x(), 1e-9);
+      EXPECT_NEAR(p.pose.y, wp.y(), 1e-9);
+      EXPECT_NEAR(sim->time(), expected, 0.05);
+    }
+    for (const DoorTruth& d : sim->doors())
+      if (d.name == "door_211" && i == 0) saw_door_open = !d.closed;
+  }
+  EXPECT_TRUE(reached);
+  EXPECT_TRUE(saw_door_open);
+  for (const DoorTruth& d : sim->doors()) {
+    if (d.name == "door_211") {
+      EXPECT_TRUE(d.closed);  // spring door, nobody holds it
+    }
+    if (d.name == "door_214") {
+      EXPECT_FALSE(d.closed);  // plain door stays open
+    }
+  }
+  // The conversation pair faces each other.
+  const auto people = sim->people();
+  for (const auto& p : people) {
+    if (p.name != "Bob" && p.name != "Carol") continue;
+    for (const auto& q : people) {
+      if (q.name == p.name || (q.name != "Bob" && q.name != "Carol")) continue;
+      EXPECT_NEAR(WrapAngle(std::atan2(q.pose.y - p.pose.y, q.pose.x - p.pose.x) - p.pose.theta),
+                  0.0, 1e-6);
+    }
+  }
+}
+
+TEST(SimulatorTest, HeldSpringDoorStaysOpenThenCloses) {
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "doors": [{"name": "d", "hinge": [3, 2], "width": 0.9, "closed_angle": 0,
+                 "open_angle": 1.5707963, "spring": true}],
+      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 1.5, 0],
+                  "script": [{"action": "hold_door", "door": "d", "duration": 3}]}]})"), Exact());
+  EXPECT_TRUE(sim->doors()[0].closed);
+  for (int i = 0; i < 80; ++i) sim->Step();  // 2 s
+  EXPECT_TRUE(sim->doors()[0].held);
+  EXPECT_NEAR(sim->doors()[0].angle, 1.5707963, 1e-6);
+  for (int i = 0; i < 120; ++i) sim->Step();  // 5 s: released at 3 s, ~0.8 s to close
+  EXPECT_FALSE(sim->doors()[0].held);
+  EXPECT_TRUE(sim->doors()[0].closed);
+}
+
+TEST(SimulatorTest, UserGoalWalksTheUser) {
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "people": [{"id": 1, "name": "u", "user": true, "start": [2, 0, 0]}]})"), Exact());
+  sim->SetUserGoal({6, 1});
+  for (int i = 0; i < 100; ++i) sim->Step();  // 2.5 s at 1 m/s
+  auto p = sim->people()[0];
+  EXPECT_TRUE(p.walking);
+  EXPECT_NEAR(p.velocity.norm(), 1.0, 1e-9);
+  // Walking legs are apart fore-aft at some point of the gait.
+  for (int i = 0; i < 200; ++i) sim->Step();
+  p = sim->people()[0];
+  EXPECT_NEAR(p.pose.x, 6, 1e-9);
+  EXPECT_NEAR(p.pose.y, 1, 1e-9);
+  EXPECT_FALSE(p.walking);
+}
+
+TEST(SimulatorTest, OdometryExactWithoutNoiseAndBoundedDriftWithNoise) {
+  const World world = MustParse(R"({"name": "empty", "robot": {"start": [1, 2, 0.5]}})");
+  auto exact = MustCreate(world, Exact());
+  SimulatorOptions noisy = Exact();
+  noisy.odometry = OdometryNoise{};
+  auto drift = MustCreate(world, noisy);
+  EXPECT_DOUBLE_EQ(exact->odometry().pose.x, 1.0);
+  for (int i = 0; i < 800; ++i) {  // 20 s circle
+    exact->SetCommand({0.6, 0.4});
+    drift->SetCommand({0.6, 0.4});
+    exact->Step();
+    drift->Step();
+  }
+  const Pose2 t = exact->true_pose(), od = exact->odometry().pose;
+  EXPECT_NEAR(od.x, t.x, 1e-9);
+  EXPECT_NEAR(od.y, t.y, 1e-9);
+  EXPECT_NEAR(WrapAngle(od.theta - t.theta), 0.0, 1e-9);
+  EXPECT_NEAR(exact->odometry().twist.linear, 0.6, 1e-12);
+  const Pose2 t2 = drift->true_pose(), od2 = drift->odometry().pose;
+  EXPECT_NEAR(t2.x, t.x, 1e-12);  // noise does not move the true robot
+  const double err = std::hypot(od2.x - t2.x, od2.y - t2.y);
+  EXPECT_GT(err, 1e-3);
+  EXPECT_LT(err, 1.0);  // ~12 m driven, 2% noise
+}
+
+TEST(SimulatorTest, BaseRespectsAccelerationLimitsAndStopsAtAWall) {
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "walls": [{"from": [3, -5], "to": [3, 5]}]})"), Exact());
+  const UnicycleLimits lim = sim->options().base_limits;
+  double prev = 0.0;
+  sim->SetCommand({5.0, 0.0});  // above the limit
+  for (int i = 0; i < 400; ++i) {
+    sim->Step();
+    const double v = sim->true_velocity().linear;
+    EXPECT_LE(v, lim.max_linear + 1e-12);
+    if (sim->contact_count() == 0) {
+      EXPECT_LE(std::abs(v - prev), lim.max_linear_accel * 0.025 + 1e-12);
+    }
+    prev = v;
+  }
+  EXPECT_EQ(sim->contact_count(), 1);
+  EXPECT_TRUE(sim->in_contact());
+  EXPECT_EQ(sim->true_velocity().linear, 0.0);
+  EXPECT_LT(sim->true_pose().x, 3.0 - 0.05 - 0.3);
+  EXPECT_GT(sim->true_pose().x, 3.0 - 0.05 - 0.3 - 0.03);
+  // Backing off clears the contact; driving in again counts a second one.
+  sim->SetCommand({-0.3, 0});
+  for (int i = 0; i < 40; ++i) sim->Step();
+  EXPECT_FALSE(sim->in_contact());
+  sim->SetCommand({0.5, 0});
+  for (int i = 0; i < 200; ++i) sim->Step();
+  EXPECT_EQ(sim->contact_count(), 2);
+  // Garbage commands do nothing bad.
+  sim->SetCommand({NAN, INFINITY});
+  sim->Step();
+  EXPECT_TRUE(std::isfinite(sim->true_pose().x));
+}
+
+TEST(SimulatorTest, CreateRejectsBadOptionsAndCollidingStart) {
+  const World world = MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
+      "walls": [{"from": [0.1, -5], "to": [0.1, 5]}]})");
+  auto bad = Simulator::Create(world, Exact());
+  ASSERT_FALSE(bad.has_value());
+  EXPECT_NE(bad.error().message.find("robot.start"), std::string::npos);
+  SimulatorOptions o;
+  o.dt = 0;
+  EXPECT_FALSE(Simulator::Create(World{}, o).has_value());
+  o = SimulatorOptions{};
+  o.front_laser.beams = 0;
+  EXPECT_FALSE(Simulator::Create(World{}, o).has_value());
+  EXPECT_TRUE(Simulator::Create(World{}, SimulatorOptions{}).has_value());
+}
+
+TEST(SimulatorTest, CameraPanIsClampedAndSlews) {
+  auto sim = MustCreate(World{}, Exact());
+  sim->SetCameraPan(10.0);
+  sim->Step();
+  EXPECT_NEAR(sim->camera_pan(), 3.0 * 0.025, 1e-12);
+  for (int i = 0; i < 100; ++i) sim->Step();
+  EXPECT_DOUBLE_EQ(sim->camera_pan(), sim->options().camera.pan_max);
+}
+
+}  // namespace
+}  // namespace semnav::sim
