@@ -124,6 +124,7 @@ function connect() {
   }
   ws.onopen = () => {
     app.connected = true;
+    app.lastSeq = 0;  // the server pushes only events newer than the connection (seq may restart)
     backoff = RECONNECT_MIN_MS;
     setConnection('live', 'live');
   };

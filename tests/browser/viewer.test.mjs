@@ -126,31 +126,37 @@ const isDark = ([r, g, b]) => r + g + b < 240;
 const isLight = ([r, g, b]) => r > 225 && g > 225 && b > 225;
 
 // Checks the grid is drawn y-up: occupied cells (whose vertically mirrored cell is free) are dark
-// on screen and the mirrored cells are light.
+// on screen and the mirrored cells are light. Only cells on the canvas and >= 3 px wide are used.
 async function checkMapPixels(page, map) {
-  const robot = await page.evaluate(() => window.semnav.lastState.robot.pose);
-  const picks = [];
+  const view = await page.evaluate(() => {
+    const r = document.getElementById('map').getBoundingClientRect();
+    return { w: r.width, h: r.height, scale: window.semnav.scale, robot: window.semnav.lastState.robot.pose };
+  });
   const { width: W, height: H, cells, resolution: res, origin } = map;
-  const stride = Math.max(1, Math.floor((W * H) / 4000));
-  for (let i = 0; i < W * H && picks.length < 60; i += stride) {
+  check(view.scale * res >= 3, `cells are only ${(view.scale * res).toFixed(2)} px wide; zoom in first`);
+  const candidates = [];
+  for (let i = 0; i < W * H; i++) {
     const col = i % W, row = Math.floor(i / W);
-    const mirror = (H - 1 - row) * W + col;
-    if (cells[i] !== 100 || cells[mirror] !== 0) continue;
+    if (cells[i] !== 100 || cells[(H - 1 - row) * W + col] !== 0) continue;
     const x = origin.x + (col + 0.5) * res, y = origin.y + (row + 0.5) * res;
     const my = origin.y + (H - 1 - row + 0.5) * res;
-    if (Math.hypot(x - robot.x, y - robot.y) < 1.0 || Math.hypot(x - robot.x, my - robot.y) < 1.0) continue;
-    picks.push({ occ: { x, y }, free: { x, y: my } });
+    if (Math.hypot(x - view.robot.x, y - view.robot.y) < 1.0 || Math.hypot(x - view.robot.x, my - view.robot.y) < 1.0) continue;
+    candidates.push({ occ: { x, y }, free: { x, y: my } });
   }
-  check(picks.length >= 10, `map has too few occupied cells with a free mirror cell (${picks.length})`);
   const screen = await page.evaluate((ps) => ps.map((p) => ({
     occ: window.semnav.worldToScreen(p.occ.x, p.occ.y), free: window.semnav.worldToScreen(p.free.x, p.free.y),
-  })), picks);
-  const occPx = await samplePixels(page, screen.map((s) => s.occ));
-  const freePx = await samplePixels(page, screen.map((s) => s.free));
+  })), candidates);
+  const inside = (p) => p.x >= 2 && p.y >= 2 && p.x < view.w - 2 && p.y < view.h - 2;
+  const visible = screen.filter((s) => inside(s.occ) && inside(s.free));
+  const stride = Math.max(1, Math.floor(visible.length / 80));
+  const picks = visible.filter((_, i) => i % stride === 0).slice(0, 80);
+  check(picks.length >= 10, `too few visible occupied cells with a free mirror cell (${picks.length})`);
+  const occPx = await samplePixels(page, picks.map((s) => s.occ));
+  const freePx = await samplePixels(page, picks.map((s) => s.free));
   const dark = occPx.filter(isDark).length, light = freePx.filter(isLight).length;
-  // Scan dots and people may cover a few samples; the majority must show the grid itself.
-  check(dark >= 0.8 * picks.length, `only ${dark}/${picks.length} occupied cells are drawn dark`);
-  check(light >= 0.8 * picks.length, `only ${light}/${picks.length} free cells are drawn light`);
+  // Scan dots, people and overlays may cover a few samples; the grid itself must dominate.
+  check(dark >= 0.85 * picks.length, `only ${dark}/${picks.length} occupied cells are drawn dark`);
+  check(light >= 0.85 * picks.length, `only ${light}/${picks.length} free cells are drawn light`);
   return { samples: picks.length, dark, light };
 }
 
@@ -199,8 +205,16 @@ try {
     });
     check(pageMap.width === apiMap.width && pageMap.height === apiMap.height && pageMap.n === apiMap.cells.length,
       `page map ${JSON.stringify(pageMap)} differs from the API's ${apiMap.width}x${apiMap.height}`);
-    const grid = await checkMapPixels(page, apiMap);
     const pos = await checkRobotDrawn(page);
+    // Zoom in (buttons zoom about the canvas centre) until a cell spans >= 3 px, then sample.
+    const scale0 = await page.evaluate(() => window.semnav.scale);
+    for (let i = 0; i < 8 && (await page.evaluate(() => window.semnav.scale)) * apiMap.resolution < 3.5; i++) {
+      await page.click('#zoom-in');
+    }
+    const scale1 = await page.evaluate(() => window.semnav.scale);
+    check(scale1 > scale0, `zoom-in did not zoom (${scale0} -> ${scale1} px/m)`);
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    const grid = await checkMapPixels(page, apiMap);
     const status = await page.textContent('#conn');
     check(/live/.test(status), `status bar says "${status}", expected live`);
     console.log(`     map ${apiMap.width}x${apiMap.height} @ ${apiMap.resolution} m; grid samples ${grid.dark}/${grid.samples} dark, ` +
@@ -237,17 +251,19 @@ try {
     check(fwd > 0.1, `robot moved only ${fwd.toFixed(3)} m forward in the page's state`);
     check(apiFwd > 0.1, `robot moved only ${apiFwd.toFixed(3)} m forward according to the API`);
     check(Math.abs(p1.theta - p0.theta) < 0.2, `heading changed by ${(p1.theta - p0.theta).toFixed(3)} rad driving straight`);
-    await checkRobotDrawn(page);
     await page.click('#center');
     await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await checkRobotDrawn(page);
     const centred = await page.evaluate(() => {
       const p = window.semnav.robotScreenPos();
       const r = document.getElementById('map').getBoundingClientRect();
       return { dx: p.x - r.width / 2, dy: p.y - r.height / 2 };
     });
     check(Math.hypot(centred.dx, centred.dy) < 40, `center-on-robot left the robot ${JSON.stringify(centred)} px off centre`);
+    const zs0 = await page.evaluate(() => window.semnav.scale);
     await page.click('#zoom-out');
-    await page.click('#zoom-out');
+    const zs1 = await page.evaluate(() => window.semnav.scale);
+    check(zs1 < zs0, `zoom-out did not zoom out (${zs0} -> ${zs1} px/m)`);
     await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop.png') });
     check(pageProblems.length === 0, pageProblems.join('; '));
