@@ -276,6 +276,12 @@ $('follow').addEventListener('click', () => {
   if (view.follow) view.centerOnRobot();
 });
 $('map').addEventListener('viewmoved', () => $('follow').setAttribute('aria-pressed', 'false'));
+$('fit').addEventListener('click', () => {
+  view.follow = false;
+  $('follow').setAttribute('aria-pressed', 'false');
+  view.userMoved = false;
+  view.fitMap();
+});
 const zoomCenter = (f) => view.zoomAt(f, view.cssWidth / 2, view.cssHeight / 2);
 $('zoom-in').addEventListener('click', () => zoomCenter(1.4));
 $('zoom-out').addEventListener('click', () => zoomCenter(1 / 1.4));

@@ -264,6 +264,9 @@ try {
     await page.click('#zoom-out');
     const zs1 = await page.evaluate(() => window.semnav.scale);
     check(zs1 < zs0, `zoom-out did not zoom out (${zs0} -> ${zs1} px/m)`);
+    await page.click('#fit');
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await checkRobotDrawn(page);
     await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop.png') });
     check(pageProblems.length === 0, pageProblems.join('; '));
