@@ -90,9 +90,11 @@ const CHROMIUM_ARGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable
   '--disable-background-networking', '--disable-component-update', '--disable-sync'];
 async function newContext(name, options) {
   const dir = fs.mkdtempSync(path.join(tmp, `profile-${name}-`));
-  return chromium.launchPersistentContext(dir, {
+  const context = await chromium.launchPersistentContext(dir, {
     executablePath: chromiumPath, headless: true, args: CHROMIUM_ARGS, ...options,
   });
+  context.setDefaultTimeout(WAIT_MS);
+  return context;
 }
 
 function watchPage(page, label) {
