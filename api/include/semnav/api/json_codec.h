@@ -1,0 +1,43 @@
+// JSON encoders/decoders for the API message shapes (see /openapi.yaml). Used by HttpServer and
+// reusable by tools (e.g. semnav-eval). Encoders never throw on odd data: non-finite numbers
+// become null, laser ranges without a return become null.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "semnav/api/backend.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::api {
+
+// {x, y, theta}
+nlohmann::json ToJson(const Pose2& pose);
+// {stamp, mount {x,y,theta}, height, angle_min, angle_increment, range_min, range_max,
+//  ranges [m rounded to mm, null for no return]}
+nlohmann::json ToJson(const LaserScan& scan);
+// The GET /api/v1/state body: sim_time, tick, robot {pose, velocity}, command, estop {engaged},
+// teleop_active, people, sim (object or null); plus "scan" (object or null) if include_scan.
+nlohmann::json ToJson(const StateSnapshot& snapshot, bool include_scan);
+// resolution, origin {x, y}, width, height, cells (row-major, row 0 at lowest y).
+nlohmann::json ToJson(const OccupancyGrid& grid);
+// The stream message {"type":"event", seq, sim_time, event, message}.
+nlohmann::json ToJson(const Event& event);
+// HealthInfo fields plus "status":"ok".
+nlohmann::json ToJson(const HealthInfo& health);
+// {"error": {"code": code, "message": message}}
+nlohmann::json ErrorJson(std::string_view code, std::string_view message);
+
+// Serializes without throwing (invalid UTF-8 is replaced).
+std::string Dump(const nlohmann::json& json);
+
+// Parses a request body as JSON (kInvalidArgument with the parser's message on failure).
+Result<nlohmann::json> ParseJsonBody(std::string_view body);
+// {"linear": m/s, "angular": rad/s}: both required, finite numbers; no other fields.
+Result<CmdVel> CmdVelFromJson(const nlohmann::json& json);
+// ParseJsonBody + CmdVelFromJson.
+Result<CmdVel> ParseCmdVel(std::string_view body);
+
+}  // namespace semnav::api

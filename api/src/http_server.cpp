@@ -1,0 +1,491 @@
+// The only translation unit of semnav_api that includes Boost.Beast. Structure follows the
+// Beast "advanced_server" idea: one listener, HTTP sessions that upgrade to WebSocket sessions
+// on /api/v1/stream, every session on its own strand.
+#include "semnav/api/http_server.h"
+
+#include <atomic>
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <boost/optional.hpp>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include "router.h"
+#include "semnav/api/json_codec.h"
+
+namespace semnav::api {
+namespace {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;
+
+constexpr std::size_t kHeaderLimit = 16 * 1024;        // bytes, request line + headers
+constexpr std::size_t kMaxClientMessage = 4 * 1024;    // bytes, WebSocket message from a client
+constexpr std::size_t kMaxQueuedEvents = 256;          // per WebSocket session, then close
+constexpr std::size_t kMaxDrainBytes = 4 * 1024 * 1024;  // bytes read after a 413 before closing
+constexpr auto kWsHandshakeTimeout = std::chrono::seconds(5);
+constexpr auto kStopGrace = std::chrono::milliseconds(600);  // then io_context::stop()
+constexpr std::string_view kStreamPath = "/api/v1/stream";
+
+std::chrono::steady_clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(s));
+}
+
+class Session {
+ public:
+  virtual ~Session() = default;
+  // Closes the session from any thread (posts to the session's strand).
+  virtual void Shutdown() = 0;
+  // Closes the socket at once; only while no io thread runs.
+  virtual void ForceClose() = 0;
+};
+
+// State shared by the listener and all sessions.
+struct Shared {
+  Shared(Backend& backend, const ServerOptions& opts)
+      : options(opts), router(backend, opts, stopping) {}
+
+  // False once the server is stopping (the caller must then close itself).
+  bool Add(const std::shared_ptr<Session>& s) {
+    std::lock_guard lock(mutex);
+    if (stopping.load()) return false;
+    sessions.emplace(s.get(), s);
+    return true;
+  }
+  void Remove(Session* s) {
+    std::lock_guard lock(mutex);
+    sessions.erase(s);
+  }
+
+  ServerOptions options;
+  std::atomic<bool> stopping{false};
+  internal::Router router;
+  std::mutex mutex;
+  std::unordered_map<Session*, std::weak_ptr<Session>> sessions;
+};
+
+// ---------------------------------------------------------------------------------------------
+class WebSocketSession : public Session, public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(tcp::socket&& socket, std::shared_ptr<Shared> shared)
+      : ws_(std::move(socket)), timer_(ws_.get_executor()), shared_(std::move(shared)) {}
+  ~WebSocketSession() override { shared_->Remove(this); }
+
+  void Run(http::request<http::string_body> req) {
+    if (!shared_->Add(shared_from_this())) return;  // stopping: drop the connection
+    beast::get_lowest_layer(ws_).expires_never();   // the websocket stream has its own timeouts
+    websocket::stream_base::timeout t;
+    t.handshake_timeout = kWsHandshakeTimeout;
+    t.idle_timeout = Seconds(shared_->options.request_timeout);
+    t.keep_alive_pings = true;  // a client that stops answering is dropped
+    ws_.set_option(t);
+    ws_.set_option(websocket::stream_base::decorator(
+        [](websocket::response_type& res) { res.set(http::field::server, "semnav"); }));
+    ws_.read_message_max(kMaxClientMessage);
+    ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+  }
+
+  void Shutdown() override {
+    net::post(ws_.get_executor(), [self = shared_from_this()] {
+      self->Close(websocket::close_code::going_away);
+    });
+  }
+  void ForceClose() override {
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().close(ec);
+  }
+
+ private:
+  void OnAccept(beast::error_code ec) {
+    if (ec) return;
+    accepted_ = true;
+    if (closing_) return Close(websocket::close_code::going_away);
+    const auto history = shared_->router.backend().EventsSince(0);
+    after_seq_ = history.empty() ? 0 : history.back().seq;  // only new events are pushed
+    DoRead();
+    next_tick_ = std::chrono::steady_clock::now();
+    Tick();
+  }
+
+  void DoRead() {
+    ws_.async_read(read_buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+  }
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec) {  // client closed, timed out, or sent something too big
+      closing_ = true;
+      timer_.cancel();
+      return;
+    }
+    read_buffer_.consume(read_buffer_.size());  // client messages carry no meaning (yet)
+    DoRead();
+  }
+
+  void Tick() {
+    if (closing_) return;
+    Backend& backend = shared_->router.backend();
+    if (auto frame = shared_->router.StateFrame(backend.Snapshot())) pending_state_ = std::move(frame);
+    for (const Event& e : backend.EventsSince(after_seq_)) {
+      after_seq_ = std::max(after_seq_, e.seq);
+      events_.push_back(std::make_shared<const std::string>(Dump(ToJson(e))));
+    }
+    if (events_.size() > kMaxQueuedEvents) return Close(websocket::close_code::try_again_later);
+    MaybeWrite();
+
+    const auto period = Seconds(1.0 / shared_->options.stream_rate_hz);
+    const auto now = std::chrono::steady_clock::now();
+    next_tick_ += period;
+    if (next_tick_ < now) next_tick_ = now + period;  // fell behind: do not burst
+    timer_.expires_at(next_tick_);
+    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (!ec) self->Tick();
+    });
+  }
+
+  // Events first (in order, never dropped), then the newest state (older ones are replaced).
+  void MaybeWrite() {
+    if (writing_ || closing_) return;
+    if (!events_.empty()) {
+      writing_ = std::move(events_.front());
+      events_.pop_front();
+    } else if (pending_state_) {
+      writing_ = std::move(pending_state_);
+      pending_state_.reset();
+    } else {
+      return;
+    }
+    ws_.text(true);
+    ws_.async_write(net::buffer(*writing_),
+                    beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+  }
+  void OnWrite(beast::error_code ec, std::size_t) {
+    writing_.reset();
+    if (ec) {
+      closing_ = true;
+      timer_.cancel();
+      beast::get_lowest_layer(ws_).close();
+      return;
+    }
+    MaybeWrite();
+  }
+
+  void Close(websocket::close_code code) {
+    if (close_sent_) return;
+    closing_ = true;
+    timer_.cancel();
+    if (!accepted_) return;  // OnAccept will close
+    close_sent_ = true;
+    ws_.async_close(code, [self = shared_from_this()](beast::error_code) {});
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  net::steady_timer timer_;
+  std::shared_ptr<Shared> shared_;
+  beast::flat_buffer read_buffer_;
+  std::deque<std::shared_ptr<const std::string>> events_;
+  std::shared_ptr<const std::string> pending_state_;
+  std::shared_ptr<const std::string> writing_;
+  std::chrono::steady_clock::time_point next_tick_;
+  std::uint64_t after_seq_ = 0;
+  bool accepted_ = false;
+  bool closing_ = false;
+  bool close_sent_ = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+class HttpSession : public Session, public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(tcp::socket&& socket, std::shared_ptr<Shared> shared)
+      : stream_(std::move(socket)), shared_(std::move(shared)) {}
+  ~HttpSession() override { shared_->Remove(this); }
+
+  void Run() {
+    if (!shared_->Add(shared_from_this())) return;
+    net::dispatch(stream_.get_executor(),
+                  beast::bind_front_handler(&HttpSession::DoRead, shared_from_this()));
+  }
+
+  void Shutdown() override {
+    net::post(stream_.get_executor(), [self = shared_from_this()] {
+      beast::error_code ec;
+      self->stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+      self->stream_.close();
+    });
+  }
+  void ForceClose() override {
+    beast::error_code ec;
+    stream_.socket().close(ec);
+  }
+
+ private:
+  void DoRead() {
+    parser_.emplace();
+    parser_->body_limit(shared_->options.body_limit);
+    parser_->header_limit(kHeaderLimit);
+    stream_.expires_after(Seconds(shared_->options.request_timeout));
+    http::async_read(stream_, buffer_, *parser_,
+                     beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
+  }
+
+  void OnRead(beast::error_code ec, std::size_t) {
+    if (ec == http::error::end_of_stream) return DoClose();
+    if (ec == http::error::body_limit) {
+      return Send(internal::ErrorResponse(413, "payload_too_large",
+                                          "request body exceeds " +
+                                              std::to_string(shared_->options.body_limit) + " bytes"),
+                  /*keep_alive=*/false, /*head=*/false, /*drain=*/true);
+    }
+    if (ec && ec.category() == http::make_error_code(http::error::bad_target).category() &&
+        ec != http::error::partial_message) {
+      return Send(internal::ErrorResponse(400, "bad_request", "malformed HTTP request: " + ec.message()),
+                  false, false, true);
+    }
+    if (ec) return DoClose();  // timeout, reset, ...
+
+    http::request<http::string_body> req = parser_->release();
+    const std::string_view target(req.target().data(), req.target().size());
+    const std::string_view path = target.substr(0, target.find('?'));
+    if (websocket::is_upgrade(req)) {
+      if (path == kStreamPath && !shared_->stopping.load()) {
+        std::make_shared<WebSocketSession>(stream_.release_socket(), shared_)->Run(std::move(req));
+        return;
+      }
+      return Send(internal::ErrorResponse(404, "not_found", "no WebSocket endpoint here"), false,
+                  false, false);
+    }
+    internal::HttpRequest r;
+    r.method = std::string(req.method_string());
+    r.target = std::string(target);
+    r.body = std::move(req.body());
+    Send(shared_->router.Handle(r), req.keep_alive() && !shared_->stopping.load(),
+         req.method() == http::verb::head, false);
+  }
+
+  void Send(internal::HttpResponse r, bool keep_alive, bool head, bool drain) {
+    auto res = std::make_shared<http::response<http::string_body>>(
+        static_cast<http::status>(r.status), 11);
+    res->set(http::field::server, "semnav");
+    res->set(http::field::content_type, r.content_type);
+    res->set(http::field::cache_control, "no-store");
+    for (const auto& [name, value] : r.headers) res->set(name, value);
+    res->keep_alive(keep_alive);
+    if (head) {
+      res->content_length(r.body.size());
+    } else {
+      res->body() = std::move(r.body);
+      res->prepare_payload();
+    }
+    res_ = res;
+    stream_.expires_after(Seconds(shared_->options.request_timeout));
+    if (head) {
+      auto sr = std::make_shared<http::response_serializer<http::string_body>>(*res);
+      serializer_ = sr;
+      http::async_write_header(stream_, *sr,
+                               beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                                         keep_alive, drain));
+      return;
+    }
+    http::async_write(stream_, *res,
+                      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
+                                                keep_alive, drain));
+  }
+
+  void OnWrite(bool keep_alive, bool drain, beast::error_code ec, std::size_t) {
+    res_.reset();
+    serializer_.reset();
+    if (ec) return DoClose();
+    if (drain) return DoDrain();
+    if (!keep_alive) return DoClose();
+    DoRead();
+  }
+
+  // After an early error answer, read and discard what the client is still sending so that
+  // closing the socket does not reset the connection before the client has read the answer.
+  void DoDrain() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return DoClose();
+    drain_buffer_.resize(16 * 1024);
+    ReadDrain();
+  }
+  void ReadDrain() {
+    stream_.expires_after(std::chrono::seconds(1));
+    stream_.async_read_some(net::buffer(drain_buffer_),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                              self->drained_ += n;
+                              if (ec || self->drained_ > kMaxDrainBytes) return self->DoClose();
+                              self->ReadDrain();
+                            });
+  }
+
+  void DoClose() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    stream_.close();
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<Shared> shared_;
+  beast::flat_buffer buffer_;
+  boost::optional<http::request_parser<http::string_body>> parser_;
+  std::shared_ptr<http::response<http::string_body>> res_;
+  std::shared_ptr<http::response_serializer<http::string_body>> serializer_;
+  std::vector<char> drain_buffer_;
+  std::size_t drained_ = 0;
+};
+
+Result<net::ip::address> ParseHost(const std::string& host) {
+  if (host == "localhost") return net::ip::make_address("127.0.0.1");
+  beast::error_code ec;
+  auto addr = net::ip::make_address(host, ec);
+  if (ec) return MakeError(ErrorCode::kInvalidArgument, "host must be a numeric IP address or localhost: " + host);
+  return addr;
+}
+
+}  // namespace
+
+Status ServerOptions::Validate() const {
+  if (auto a = ParseHost(host); !a) return std::unexpected(a.error());
+  if (body_limit == 0 || body_limit > 64u * 1024u * 1024u) {
+    return MakeError(ErrorCode::kInvalidArgument, "body_limit must be in [1, 64 MiB]");
+  }
+  if (!std::isfinite(request_timeout) || request_timeout <= 0.0 || request_timeout > 3600.0) {
+    return MakeError(ErrorCode::kInvalidArgument, "request_timeout must be in (0, 3600] s");
+  }
+  if (!std::isfinite(stream_rate_hz) || stream_rate_hz <= 0.0 || stream_rate_hz > 100.0) {
+    return MakeError(ErrorCode::kInvalidArgument, "stream_rate_hz must be in (0, 100] Hz");
+  }
+  if (threads < 1 || threads > 64) return MakeError(ErrorCode::kInvalidArgument, "threads must be in [1, 64]");
+  if (!std::isfinite(command_timeout) || command_timeout <= 0.0 || command_timeout > 60.0) {
+    return MakeError(ErrorCode::kInvalidArgument, "command_timeout must be in (0, 60] s");
+  }
+  return OkStatus();
+}
+
+struct HttpServer::Impl {
+  Impl(Backend& backend, const ServerOptions& options)
+      : shared(std::make_shared<Shared>(backend, options)), acceptor(net::make_strand(ioc)) {}
+
+  void DoAccept() {
+    acceptor.async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
+      if (!acceptor.is_open() || shared->stopping.load()) return;
+      if (!ec) std::make_shared<HttpSession>(std::move(socket), shared)->Run();
+      DoAccept();  // transient errors (e.g. out of descriptors) do not stop the listener
+    });
+  }
+
+  void RunThread() {
+    for (;;) {
+      try {
+        ioc.run();
+        break;
+      } catch (const std::exception& e) {
+        std::cerr << "semnav api: io thread caught exception: " << e.what() << "\n";
+      }
+    }
+    {
+      std::lock_guard lock(run_mutex);
+      --running;
+    }
+    run_cv.notify_all();
+  }
+
+  std::shared_ptr<Shared> shared;
+  net::io_context ioc;
+  tcp::acceptor acceptor;
+  std::vector<std::thread> threads;
+  std::uint16_t port = 0;
+  std::mutex run_mutex;
+  std::condition_variable run_cv;
+  int running = 0;
+  std::atomic<bool> stopped{false};
+};
+
+HttpServer::HttpServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+HttpServer::~HttpServer() { Stop(); }
+
+std::uint16_t HttpServer::port() const { return impl_->port; }
+
+Result<std::unique_ptr<HttpServer>> HttpServer::Start(Backend& backend, const ServerOptions& options) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  if (!options.web_root.empty()) {
+    std::error_code fec;
+    if (!std::filesystem::is_directory(options.web_root, fec)) {
+      return MakeError(ErrorCode::kNotFound, "web_root is not a directory: " + options.web_root);
+    }
+  }
+  auto impl = std::make_unique<Impl>(backend, options);
+  const tcp::endpoint endpoint(*ParseHost(options.host), options.port);
+  beast::error_code ec;
+  impl->acceptor.open(endpoint.protocol(), ec);
+  if (!ec) impl->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+  if (!ec) impl->acceptor.bind(endpoint, ec);
+  if (!ec) impl->acceptor.listen(net::socket_base::max_listen_connections, ec);
+  if (ec) {
+    return MakeError(ErrorCode::kUnavailable, "cannot listen on " + options.host + ":" +
+                                                  std::to_string(options.port) + ": " + ec.message());
+  }
+  impl->port = impl->acceptor.local_endpoint(ec).port();
+  impl->DoAccept();
+  impl->running = options.threads;
+  for (int i = 0; i < options.threads; ++i) {
+    impl->threads.emplace_back([raw = impl.get()] { raw->RunThread(); });
+  }
+  return std::unique_ptr<HttpServer>(new HttpServer(std::move(impl)));
+}
+
+void HttpServer::Stop() {
+  Impl& m = *impl_;
+  if (m.stopped.exchange(true)) return;
+  std::vector<std::shared_ptr<Session>> live;
+  {
+    std::lock_guard lock(m.shared->mutex);
+    m.shared->stopping.store(true);
+    for (auto& [raw, weak] : m.shared->sessions) {
+      if (auto s = weak.lock()) live.push_back(std::move(s));
+    }
+  }
+  net::post(m.acceptor.get_executor(), [&m] {
+    beast::error_code ec;
+    m.acceptor.close(ec);
+  });
+  for (auto& s : live) s->Shutdown();
+  live.clear();  // sessions must be able to finish
+  {
+    std::unique_lock lock(m.run_mutex);
+    if (!m.run_cv.wait_for(lock, kStopGrace, [&m] { return m.running == 0; })) m.ioc.stop();
+  }
+  for (auto& t : m.threads) t.join();
+  m.threads.clear();
+  // Sessions that did not finish in the grace period (e.g. a peer that never answered the close
+  // frame): close their sockets now so peers see the end, and let aborted handlers run out.
+  {
+    std::lock_guard lock(m.shared->mutex);
+    for (auto& [raw, weak] : m.shared->sessions) {
+      if (auto s = weak.lock()) live.push_back(std::move(s));
+    }
+  }
+  for (auto& s : live) s->ForceClose();
+  live.clear();
+  m.ioc.restart();
+  m.ioc.poll();
+}
+
+}  // namespace semnav::api

@@ -1,0 +1,546 @@
+// HttpServer against a test-double Backend: every endpoint, every error mapping, static files,
+// the WebSocket stream and shutdown with clients attached.
+#include "semnav/api/http_server.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "semnav/api/json_codec.h"
+#include "test_client.h"
+
+namespace semnav::api {
+namespace {
+
+using nlohmann::json;
+using testing::HttpClient;
+using testing::HttpResult;
+using testing::WsClient;
+using testing::WsMessage;
+
+// In-memory Backend: commands are recorded; e-stop semantics as the contract describes (a
+// CmdVel while engaged fails with kFailedPrecondition); `forced_answer` overrides the answer;
+// `answer_commands = false` leaves futures pending (a stuck robot loop).
+class FakeBackend : public Backend {
+ public:
+  FakeBackend() {
+    auto s = std::make_shared<StateSnapshot>();
+    s->tick = 42;
+    s->sim_time = 4.2;
+    s->robot_pose = {1.0, 2.0, 0.25};
+    s->people.push_back({7, 3.0, 4.0, 0.5, 0.0});
+    auto scan = std::make_shared<LaserScan>();
+    scan->angle_min = -1.5;
+    scan->angle_increment = 0.01;
+    scan->range_max = 30.0;
+    scan->ranges.assign(300, 2.0f);
+    scan->ranges[5] = std::numeric_limits<float>::infinity();
+    s->front_scan = scan;
+    snapshot_ = s;
+    auto g = std::make_shared<OccupancyGrid>();
+    g->resolution = 0.05;
+    g->origin = {-1.0, -1.0};
+    g->width = 4;
+    g->height = 3;
+    g->cells = {0, 0, 100, -1, 0, 100, 0, 0, 100, 100, 100, 0};
+    map_ = g;
+  }
+
+  std::shared_ptr<const StateSnapshot> Snapshot() const override {
+    std::lock_guard lock(mu_);
+    return snapshot_;
+  }
+  std::shared_ptr<const OccupancyGrid> Map() const override { return map_; }
+  std::future<Status> Submit(Command command) override {
+    std::lock_guard lock(mu_);
+    commands_.push_back(command);
+    std::promise<Status> p;
+    auto f = p.get_future();
+    if (!answer_commands_) {
+      held_.push_back(std::move(p));
+      return f;
+    }
+    Status answer = OkStatus();
+    if (std::holds_alternative<EngageEstop>(command)) {
+      estop_ = true;
+    } else if (std::holds_alternative<ReleaseEstop>(command)) {
+      estop_ = false;
+    } else if (estop_) {
+      answer = MakeError(ErrorCode::kFailedPrecondition, "e-stop engaged");
+    }
+    if (forced_answer_) answer = std::unexpected(*forced_answer_);
+    p.set_value(answer);
+    return f;
+  }
+  std::vector<Event> EventsSince(std::uint64_t after_seq) const override {
+    std::lock_guard lock(mu_);
+    std::vector<Event> out;
+    for (const Event& e : events_) {
+      if (e.seq > after_seq) out.push_back(e);
+    }
+    return out;
+  }
+  HealthInfo Health() const override {
+    HealthInfo h;
+    h.version = "test";
+    h.world = "fake";
+    h.loop_rate_hz = 50.0;
+    return h;
+  }
+
+  void Emit(std::string type, std::string message) {
+    std::lock_guard lock(mu_);
+    events_.push_back(Event{++seq_, 1.0, std::move(type), std::move(message)});
+  }
+  void ForceAnswer(std::optional<Error> e) {
+    std::lock_guard lock(mu_);
+    forced_answer_ = std::move(e);
+  }
+  void SetAnswering(bool on) {
+    std::lock_guard lock(mu_);
+    answer_commands_ = on;
+  }
+  std::vector<Command> commands() const {
+    std::lock_guard lock(mu_);
+    return commands_;
+  }
+
+ private:
+  mutable std::mutex mu_;
+  std::shared_ptr<const StateSnapshot> snapshot_;
+  std::shared_ptr<const OccupancyGrid> map_;
+  std::vector<Command> commands_;
+  std::vector<std::promise<Status>> held_;
+  std::vector<Event> events_;
+  std::uint64_t seq_ = 0;
+  bool estop_ = false;
+  bool answer_commands_ = true;
+  std::optional<Error> forced_answer_;
+};
+
+class HttpServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::random_device rd;
+    dir_ = std::filesystem::temp_directory_path() / ("semnav_api_test_" + std::to_string(rd()));
+    std::filesystem::create_directories(dir_ / "www" / "sub");
+    Write(dir_ / "www" / "index.html", "<html>viewer</html>");
+    Write(dir_ / "www" / "app.js", "console.log(1);");
+    Write(dir_ / "www" / "style.css", "body{}");
+    Write(dir_ / "www" / "logo.png", std::string("\x89PNG\r\n", 6));
+    Write(dir_ / "www" / "sub" / "icon.svg", "<svg/>");
+    Write(dir_ / "secret.txt", "top secret");
+  }
+  void TearDown() override {
+    server_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  static void Write(const std::filesystem::path& p, const std::string& text) {
+    std::ofstream(p, std::ios::binary) << text;
+  }
+  void StartServer(ServerOptions options = {}) {
+    options.port = 0;
+    if (options.web_root.empty()) options.web_root = (dir_ / "www").string();
+    auto server = HttpServer::Start(backend_, options);
+    ASSERT_TRUE(server.has_value()) << server.error().message;
+    server_ = std::move(*server);
+    client_ = std::make_unique<HttpClient>("127.0.0.1", server_->port());
+  }
+  HttpResult Get(const std::string& target) { return client_->Request("GET", target); }
+  HttpResult Post(const std::string& target, const std::string& body) {
+    return client_->Request("POST", target, body, {{"Content-Type", "application/json"}});
+  }
+  // Asserts the standard error shape and returns the code.
+  static std::string ErrorCodeOf(const HttpResult& r) {
+    json j = json::parse(r.body, nullptr, false);
+    if (j.is_discarded() || !j.contains("error") || !j["error"]["code"].is_string() ||
+        !j["error"]["message"].is_string()) {
+      ADD_FAILURE() << "not an error body: " << r.body;
+      return "";
+    }
+    return j["error"]["code"];
+  }
+
+  std::filesystem::path dir_;
+  FakeBackend backend_;
+  std::unique_ptr<HttpServer> server_;
+  std::unique_ptr<HttpClient> client_;
+};
+
+TEST_F(HttpServerTest, OptionsValidate) {
+  EXPECT_TRUE(ServerOptions{}.Validate().has_value());
+  auto bad = [](auto mutate) {
+    ServerOptions o;
+    mutate(o);
+    return o.Validate();
+  };
+  EXPECT_FALSE(bad([](ServerOptions& o) { o.host = "not a host"; }).has_value());
+  EXPECT_FALSE(bad([](ServerOptions& o) { o.body_limit = 0; }).has_value());
+  EXPECT_FALSE(bad([](ServerOptions& o) { o.request_timeout = -1; }).has_value());
+  EXPECT_FALSE(bad([](ServerOptions& o) { o.stream_rate_hz = std::nan(""); }).has_value());
+  EXPECT_FALSE(bad([](ServerOptions& o) { o.threads = 0; }).has_value());
+  auto r = HttpServer::Start(backend_, [] {
+    ServerOptions o;
+    o.threads = 0;
+    return o;
+  }());
+  ASSERT_FALSE(r.has_value());
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+}
+
+TEST_F(HttpServerTest, PortInUseIsUnavailable) {
+  StartServer();
+  ServerOptions o;
+  o.port = server_->port();
+  auto second = HttpServer::Start(backend_, o);
+  ASSERT_FALSE(second.has_value());
+  EXPECT_EQ(second.error().code, ErrorCode::kUnavailable);
+  EXPECT_EQ(Get("/api/v1/health").status, 200);  // the first one is unaffected
+}
+
+TEST_F(HttpServerTest, Health) {
+  StartServer();
+  HttpResult r = Get("/api/v1/health");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.headers["content-type"], "application/json");
+  json j = json::parse(r.body);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["version"], "test");
+  EXPECT_EQ(j["world"], "fake");
+  EXPECT_DOUBLE_EQ(j["loop_rate_hz"].get<double>(), 50.0);
+
+  HttpResult head = client_->Request("HEAD", "/api/v1/health");
+  ASSERT_TRUE(head.ok) << head.error;
+  EXPECT_EQ(head.status, 200);
+  EXPECT_TRUE(head.body.empty());
+  EXPECT_EQ(head.headers["content-length"], std::to_string(r.body.size()));
+}
+
+TEST_F(HttpServerTest, StateWithAndWithoutScan) {
+  StartServer();
+  HttpResult r = Get("/api/v1/state");
+  ASSERT_EQ(r.status, 200) << r.body;
+  json j = json::parse(r.body);
+  EXPECT_EQ(j["tick"], 42);
+  EXPECT_DOUBLE_EQ(j["robot"]["pose"]["theta"].get<double>(), 0.25);
+  EXPECT_EQ(j["people"][0]["track_id"], 7);
+  EXPECT_TRUE(j["sim"].is_null());
+  EXPECT_FALSE(j.contains("scan"));
+
+  r = Get("/api/v1/state?scan=1");
+  ASSERT_EQ(r.status, 200);
+  j = json::parse(r.body);
+  ASSERT_TRUE(j["scan"].is_object());
+  EXPECT_EQ(j["scan"]["ranges"].size(), 300u);
+  EXPECT_TRUE(j["scan"]["ranges"][5].is_null());
+  EXPECT_DOUBLE_EQ(j["scan"]["ranges"][0].get<double>(), 2.0);
+}
+
+TEST_F(HttpServerTest, Map) {
+  StartServer();
+  HttpResult r = Get("/api/v1/map");
+  ASSERT_EQ(r.status, 200);
+  json j = json::parse(r.body);
+  EXPECT_EQ(j["width"], 4);
+  EXPECT_EQ(j["height"], 3);
+  EXPECT_DOUBLE_EQ(j["origin"]["x"].get<double>(), -1.0);
+  ASSERT_EQ(j["cells"].size(), 12u);
+  EXPECT_EQ(j["cells"][2], 100);
+  EXPECT_EQ(j["cells"][3], -1);
+  EXPECT_EQ(Get("/api/v1/map").body, r.body);  // cached encoding is identical
+}
+
+TEST_F(HttpServerTest, CmdVelIsSubmitted) {
+  StartServer();
+  HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.4, "angular": -0.2})");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body), json::parse(R"({"ok":true})"));
+  auto cmds = backend_.commands();
+  ASSERT_EQ(cmds.size(), 1u);
+  ASSERT_TRUE(std::holds_alternative<CmdVel>(cmds[0]));
+  EXPECT_DOUBLE_EQ(std::get<CmdVel>(cmds[0]).twist.linear, 0.4);
+  EXPECT_DOUBLE_EQ(std::get<CmdVel>(cmds[0]).twist.angular, -0.2);
+}
+
+TEST_F(HttpServerTest, CmdVelBadBodies) {
+  StartServer();
+  HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.4,)");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(ErrorCodeOf(r), "invalid_json");
+  for (const char* body : {R"({"linear": 1e999, "angular": 0})", R"({"linear": "fast", "angular": 0})",
+                           R"({"linear": 0.1})", R"({"linear": 0, "angular": 0, "lateral": 1})",
+                           R"([0.1, 0.2])"}) {
+    r = Post("/api/v1/cmd_vel", body);
+    EXPECT_EQ(r.status, 400) << body;
+    const std::string code = ErrorCodeOf(r);
+    EXPECT_TRUE(code == "invalid_argument" || code == "invalid_json") << body << " -> " << code;
+  }
+  EXPECT_TRUE(backend_.commands().empty());  // nothing reached the robot loop
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+}
+
+TEST_F(HttpServerTest, EstopBlocksCmdVelUntilReleased) {
+  StartServer();
+  HttpResult r = client_->Request("POST", "/api/v1/estop");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["engaged"], true);
+  r = Post("/api/v1/cmd_vel", R"({"linear": 0.4, "angular": 0})");
+  EXPECT_EQ(r.status, 409);
+  EXPECT_EQ(ErrorCodeOf(r), "failed_precondition");
+  r = client_->Request("DELETE", "/api/v1/estop");
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(json::parse(r.body)["engaged"], false);
+  EXPECT_EQ(Post("/api/v1/cmd_vel", R"({"linear": 0.4, "angular": 0})").status, 200);
+}
+
+TEST_F(HttpServerTest, BackendErrorCodesMapToHttp) {
+  StartServer();
+  const std::vector<std::tuple<ErrorCode, int, std::string>> cases = {
+      {ErrorCode::kInvalidArgument, 400, "invalid_argument"},
+      {ErrorCode::kNotFound, 404, "not_found"},
+      {ErrorCode::kFailedPrecondition, 409, "failed_precondition"},
+      {ErrorCode::kConflict, 409, "conflict"},
+      {ErrorCode::kUnavailable, 503, "unavailable"},
+      {ErrorCode::kIo, 500, ErrorCodeName(ErrorCode::kIo)},
+      {ErrorCode::kInternal, 500, "internal"}};
+  for (const auto& [code, status, name] : cases) {
+    backend_.ForceAnswer(Error{code, "forced"});
+    HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0, "angular": 0})");
+    EXPECT_EQ(r.status, status) << name;
+    EXPECT_EQ(ErrorCodeOf(r), name);
+  }
+}
+
+TEST_F(HttpServerTest, StuckRobotLoopGives503) {
+  ServerOptions o;
+  o.command_timeout = 0.3;
+  StartServer(o);
+  backend_.SetAnswering(false);
+  HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0, "angular": 0})");
+  EXPECT_EQ(r.status, 503);
+  EXPECT_EQ(ErrorCodeOf(r), "unavailable");
+  backend_.SetAnswering(true);
+  EXPECT_EQ(Post("/api/v1/cmd_vel", R"({"linear": 0, "angular": 0})").status, 200);
+}
+
+TEST_F(HttpServerTest, NotFoundAndMethodNotAllowed) {
+  StartServer();
+  HttpResult r = Get("/api/v1/nope");
+  EXPECT_EQ(r.status, 404);
+  EXPECT_EQ(ErrorCodeOf(r), "not_found");
+  r = Get("/nope.html");
+  EXPECT_EQ(r.status, 404);
+  r = Get("/api/v1/cmd_vel");
+  EXPECT_EQ(r.status, 405);
+  EXPECT_EQ(ErrorCodeOf(r), "method_not_allowed");
+  EXPECT_EQ(r.headers["allow"], "POST");
+  r = client_->Request("PUT", "/api/v1/estop", "{}");
+  EXPECT_EQ(r.status, 405);
+  EXPECT_EQ(r.headers["allow"], "POST, DELETE");
+  r = Post("/api/v1/state", "{}");
+  EXPECT_EQ(r.status, 405);
+  EXPECT_EQ(r.headers["allow"], "GET, HEAD");
+  r = Get("/api/v1/stream");  // no upgrade
+  EXPECT_EQ(r.status, 426);
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+}
+
+TEST_F(HttpServerTest, BodyOverLimitIs413AndServerKeepsServing) {
+  ServerOptions o;
+  o.body_limit = 1024;
+  StartServer(o);
+  HttpResult r = Post("/api/v1/cmd_vel", std::string(100 * 1024, ' '));
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.status, 413);
+  EXPECT_EQ(ErrorCodeOf(r), "payload_too_large");
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+  // Just under the limit is fine (and then rejected only for its content).
+  r = Post("/api/v1/cmd_vel", R"({"linear": 0, "angular": 0})" + std::string(900, ' '));
+  EXPECT_EQ(r.status, 200) << r.body;
+}
+
+TEST_F(HttpServerTest, MalformedRequestIs400) {
+  StartServer();
+  HttpClient raw("127.0.0.1", server_->port());
+  HttpResult r = raw.Raw("GARBAGE\r\n\r\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(ErrorCodeOf(r), "bad_request");
+  r = raw.Raw("GET /api/v1/health HTTP/1.1\r\nHost: x\r\nContent-Length: zz\r\n\r\n");
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+}
+
+TEST_F(HttpServerTest, KeepAliveReusesOneConnection) {
+  StartServer();
+  for (int i = 0; i < 5; ++i) {
+    HttpResult r = Get("/api/v1/state");
+    ASSERT_EQ(r.status, 200);
+    EXPECT_TRUE(r.keep_alive);
+  }
+  EXPECT_EQ(Get("/api/v1/nope").status, 404);  // errors keep the connection too
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+  EXPECT_EQ(client_->connections(), 1);
+}
+
+TEST_F(HttpServerTest, StaticFiles) {
+  StartServer();
+  HttpResult r = Get("/");
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(r.body, "<html>viewer</html>");
+  EXPECT_EQ(r.headers["content-type"], "text/html; charset=utf-8");
+  r = Get("/app.js");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.headers["content-type"], "text/javascript; charset=utf-8");
+  r = Get("/style.css");
+  EXPECT_EQ(r.headers["content-type"], "text/css; charset=utf-8");
+  r = Get("/logo.png");
+  EXPECT_EQ(r.headers["content-type"], "image/png");
+  EXPECT_EQ(r.body.size(), 6u);
+  r = Get("/sub/icon.svg");
+  EXPECT_EQ(r.status, 200);
+  EXPECT_EQ(r.headers["content-type"], "image/svg+xml");
+  r = Post("/index.html", "x");
+  EXPECT_EQ(r.status, 405);
+  EXPECT_EQ(Get("/missing.js").status, 404);
+}
+
+TEST_F(HttpServerTest, PathTraversalRefused) {
+  StartServer();
+  for (const char* target : {"/../secret.txt", "/sub/../../secret.txt", "/%2e%2e/secret.txt",
+                             "/..%2fsecret.txt", "/sub/%2E%2E/%2E%2E/secret.txt", "/%00",
+                             "/%zz"}) {
+    HttpResult r = Get(target);
+    ASSERT_TRUE(r.ok) << target << ": " << r.error;
+    EXPECT_TRUE(r.status == 400 || r.status == 404) << target << " -> " << r.status;
+    EXPECT_EQ(r.body.find("top secret"), std::string::npos) << target;
+  }
+  EXPECT_EQ(Get("/").status, 200);
+}
+
+TEST_F(HttpServerTest, NoWebRootMeansNoStaticFiles) {
+  ServerOptions o;
+  o.port = 0;
+  auto server = HttpServer::Start(backend_, o);
+  ASSERT_TRUE(server.has_value());
+  HttpClient c("127.0.0.1", (*server)->port());
+  EXPECT_EQ(c.Request("GET", "/").status, 404);
+  EXPECT_EQ(c.Request("GET", "/api/v1/health").status, 200);
+  o.web_root = (dir_ / "does-not-exist").string();
+  EXPECT_FALSE(HttpServer::Start(backend_, o).has_value());
+}
+
+TEST_F(HttpServerTest, StreamPushesStateAndEvents) {
+  StartServer();
+  WsClient ws("127.0.0.1", server_->port());
+  std::string error;
+  ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
+
+  int states = 0;
+  const auto window_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1200);
+  while (std::chrono::steady_clock::now() < window_end) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        window_end - std::chrono::steady_clock::now());
+    WsMessage m = ws.Read(std::max(left, std::chrono::milliseconds(1)));
+    if (m.kind == WsMessage::kTimeout) break;
+    ASSERT_EQ(m.kind, WsMessage::kText) << m.text;
+    json j = json::parse(m.text);
+    ASSERT_EQ(j["type"], "state");
+    EXPECT_EQ(j["tick"], 42);
+    ASSERT_TRUE(j["scan"].is_object());
+    EXPECT_EQ(j["scan"]["ranges"].size(), 300u);
+    ++states;
+  }
+  EXPECT_GE(states, 5);
+
+  // Messages from the client are ignored; the stream goes on.
+  ASSERT_TRUE(ws.Send("hello?"));
+  backend_.Emit("estop_engaged", "emergency stop engaged");
+  bool got_event = false;
+  for (int i = 0; i < 50 && !got_event; ++i) {
+    WsMessage m = ws.Read(std::chrono::milliseconds(2000));
+    ASSERT_EQ(m.kind, WsMessage::kText) << m.text;
+    json j = json::parse(m.text);
+    if (j["type"] == "event") {
+      EXPECT_EQ(j["seq"], 1);
+      EXPECT_EQ(j["event"], "estop_engaged");
+      EXPECT_EQ(j["message"], "emergency stop engaged");
+      got_event = true;
+    }
+  }
+  EXPECT_TRUE(got_event);
+
+  // A second client only sees events emitted after it connected.
+  WsClient late("127.0.0.1", server_->port());
+  ASSERT_TRUE(late.Connect("/api/v1/stream", &error)) << error;
+  backend_.Emit("estop_released", "released");
+  bool late_event = false;
+  for (int i = 0; i < 50 && !late_event; ++i) {
+    WsMessage m = late.Read(std::chrono::milliseconds(2000));
+    ASSERT_EQ(m.kind, WsMessage::kText);
+    json j = json::parse(m.text);
+    if (j["type"] == "event") {
+      EXPECT_EQ(j["seq"], 2);
+      late_event = true;
+    }
+  }
+  EXPECT_TRUE(late_event);
+}
+
+TEST_F(HttpServerTest, UpgradeOnOtherPathRefused) {
+  StartServer();
+  WsClient ws("127.0.0.1", server_->port());
+  EXPECT_FALSE(ws.Connect("/api/v1/state"));
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+}
+
+TEST_F(HttpServerTest, StopClosesConnectedClients) {
+  StartServer();
+  WsClient ws("127.0.0.1", server_->port());
+  ASSERT_TRUE(ws.Connect("/api/v1/stream"));
+  ASSERT_EQ(ws.Read(std::chrono::milliseconds(2000)).kind, WsMessage::kText);
+  ASSERT_EQ(Get("/api/v1/health").status, 200);  // leaves an idle keep-alive connection
+
+  // Stop from another thread while this one keeps reading (as a browser would).
+  std::thread stopper([this] {
+    const auto t0 = std::chrono::steady_clock::now();
+    server_->Stop();
+    std::cout << "Stop() took "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
+              << " s\n";
+  });
+  // Drain what was queued; the stream must end with a close frame, not hang.
+  WsMessage m;
+  for (int i = 0; i < 50; ++i) {
+    m = ws.Read(std::chrono::milliseconds(3000));
+    if (m.kind != WsMessage::kText) break;
+  }
+  stopper.join();
+  EXPECT_EQ(m.kind, WsMessage::kClosed) << m.text;
+  server_->Stop();  // idempotent
+  EXPECT_FALSE(Get("/api/v1/health").ok);  // nothing listens any more
+}
+
+TEST_F(HttpServerTest, StopWithUnresponsiveClientStillEndsTheConnection) {
+  StartServer();
+  WsClient ws("127.0.0.1", server_->port());
+  ASSERT_TRUE(ws.Connect("/api/v1/stream"));
+  server_->Stop();  // the client does not read meanwhile: no close handshake possible
+  WsMessage m;
+  for (int i = 0; i < 50; ++i) {
+    m = ws.Read(std::chrono::milliseconds(3000));
+    if (m.kind != WsMessage::kText) break;
+  }
+  EXPECT_NE(m.kind, WsMessage::kTimeout);  // closed or reset, but not left hanging
+}
+
+}  // namespace
+}  // namespace semnav::api

@@ -1,0 +1,150 @@
+#include "semnav/api/json_codec.h"
+
+#include <cmath>
+
+namespace semnav::api {
+namespace {
+
+using nlohmann::json;
+
+// Finite numbers pass; NaN/inf become null (JSON has no representation for them).
+json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json TwistJson(const Twist2& t) { return {{"linear", Num(t.linear)}, {"angular", Num(t.angular)}}; }
+
+}  // namespace
+
+json ToJson(const Pose2& pose) {
+  return {{"x", Num(pose.x)}, {"y", Num(pose.y)}, {"theta", Num(pose.theta)}};
+}
+
+json ToJson(const LaserScan& scan) {
+  json ranges = json::array();
+  auto& arr = ranges.get_ref<json::array_t&>();
+  arr.reserve(scan.ranges.size());
+  for (float r : scan.ranges) {
+    if (std::isfinite(r)) {
+      arr.emplace_back(std::round(static_cast<double>(r) * 1000.0) / 1000.0);
+    } else {
+      arr.emplace_back(nullptr);
+    }
+  }
+  return {{"stamp", Num(scan.stamp)},
+          {"mount", ToJson(scan.mount)},
+          {"height", Num(scan.height)},
+          {"angle_min", Num(scan.angle_min)},
+          {"angle_increment", Num(scan.angle_increment)},
+          {"range_min", Num(scan.range_min)},
+          {"range_max", Num(scan.range_max)},
+          {"ranges", std::move(ranges)}};
+}
+
+json ToJson(const StateSnapshot& s, bool include_scan) {
+  json people = json::array();
+  for (const PersonView& p : s.people) {
+    people.push_back({{"track_id", p.track_id},
+                      {"x", Num(p.x)},
+                      {"y", Num(p.y)},
+                      {"vx", Num(p.vx)},
+                      {"vy", Num(p.vy)}});
+  }
+  json sim = nullptr;
+  if (s.sim) {
+    json truth = json::array();
+    for (const SimPersonTruth& p : s.sim->people) {
+      truth.push_back({{"id", p.id},
+                       {"name", p.name},
+                       {"is_user", p.is_user},
+                       {"x", Num(p.x)},
+                       {"y", Num(p.y)},
+                       {"theta", Num(p.theta)},
+                       {"vx", Num(p.vx)},
+                       {"vy", Num(p.vy)}});
+    }
+    sim = {{"robot_pose", ToJson(s.sim->robot_pose)}, {"people", std::move(truth)}};
+  }
+  json out = {{"sim_time", Num(s.sim_time)},
+              {"tick", s.tick},
+              {"robot", {{"pose", ToJson(s.robot_pose)}, {"velocity", TwistJson(s.robot_velocity)}}},
+              {"command", TwistJson(s.command)},
+              {"estop", {{"engaged", s.estop_engaged}}},
+              {"teleop_active", s.teleop_active},
+              {"people", std::move(people)},
+              {"sim", std::move(sim)}};
+  if (include_scan) out["scan"] = s.front_scan ? ToJson(*s.front_scan) : json(nullptr);
+  return out;
+}
+
+json ToJson(const OccupancyGrid& grid) {
+  json cells = json::array();
+  auto& arr = cells.get_ref<json::array_t&>();
+  arr.reserve(grid.cells.size());
+  for (std::int8_t c : grid.cells) arr.emplace_back(static_cast<int>(c));
+  return {{"resolution", Num(grid.resolution)},
+          {"origin", {{"x", Num(grid.origin.x())}, {"y", Num(grid.origin.y())}}},
+          {"width", grid.width},
+          {"height", grid.height},
+          {"cells", std::move(cells)}};
+}
+
+json ToJson(const Event& e) {
+  return {{"type", "event"},
+          {"seq", e.seq},
+          {"sim_time", Num(e.sim_time)},
+          {"event", e.type},
+          {"message", e.message}};
+}
+
+json ToJson(const HealthInfo& h) {
+  return {{"status", "ok"},
+          {"version", h.version},
+          {"uptime_s", Num(h.uptime_s)},
+          {"sim_time", Num(h.sim_time)},
+          {"loop_rate_hz", Num(h.loop_rate_hz)},
+          {"realtime_factor", Num(h.realtime_factor)},
+          {"world", h.world},
+          {"database", h.database}};
+}
+
+json ErrorJson(std::string_view code, std::string_view message) {
+  return {{"error", {{"code", std::string(code)}, {"message", std::string(message)}}}};
+}
+
+std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
+Result<json> ParseJsonBody(std::string_view body) {
+  json j = json::parse(body.begin(), body.end(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return MakeError(ErrorCode::kInvalidArgument, "request body is not valid JSON");
+  return j;
+}
+
+Result<CmdVel> CmdVelFromJson(const json& j) {
+  if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
+  for (const auto& [key, value] : j.items()) {
+    if (key != "linear" && key != "angular") {
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+    }
+  }
+  CmdVel out;
+  for (const char* key : {"linear", "angular"}) {
+    auto it = j.find(key);
+    if (it == j.end()) return MakeError(ErrorCode::kInvalidArgument, std::string("missing field '") + key + "'");
+    if (!it->is_number()) {
+      return MakeError(ErrorCode::kInvalidArgument, std::string("field '") + key + "' must be a number");
+    }
+    const double v = it->get<double>();
+    if (!std::isfinite(v)) {
+      return MakeError(ErrorCode::kInvalidArgument, std::string("field '") + key + "' must be finite");
+    }
+    (key[0] == 'l' ? out.twist.linear : out.twist.angular) = v;
+  }
+  return out;
+}
+
+Result<CmdVel> ParseCmdVel(std::string_view body) {
+  auto j = ParseJsonBody(body);
+  if (!j) return std::unexpected(j.error());
+  return CmdVelFromJson(*j);
+}
+
+}  // namespace semnav::api

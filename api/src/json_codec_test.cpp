@@ -1,0 +1,111 @@
+#include "semnav/api/json_codec.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace semnav::api {
+namespace {
+
+TEST(JsonCodec, ParseCmdVelAcceptsFiniteNumbers) {
+  auto cmd = ParseCmdVel(R"({"linear": 0.5, "angular": -1})");
+  ASSERT_TRUE(cmd.has_value()) << cmd.error().message;
+  EXPECT_DOUBLE_EQ(cmd->twist.linear, 0.5);
+  EXPECT_DOUBLE_EQ(cmd->twist.angular, -1.0);
+}
+
+TEST(JsonCodec, ParseCmdVelRejectsBadInput) {
+  for (const char* body :
+       {"", "{", "[]", "null", "3", R"({"linear": 0.5})", R"({"angular": 0.5})",
+        R"({"linear": "1", "angular": 0})", R"({"linear": true, "angular": 0})",
+        R"({"linear": null, "angular": 0})", R"({"linear": 1e999, "angular": 0})",
+        R"({"linear": 0, "angular": 0, "extra": 1})", R"({"linear": [1], "angular": 0})",
+        R"({"linear": NaN, "angular": 0})"}) {
+    auto cmd = ParseCmdVel(body);
+    ASSERT_FALSE(cmd.has_value()) << body;
+    EXPECT_EQ(cmd.error().code, ErrorCode::kInvalidArgument) << body;
+  }
+}
+
+TEST(JsonCodec, ScanRangesRoundedToMillimetresAndNullWithoutReturn) {
+  LaserScan scan;
+  scan.stamp = 1.5;
+  scan.angle_min = -1.0;
+  scan.angle_increment = 0.5;
+  scan.range_max = 20.0;
+  scan.ranges = {1.23456f, std::numeric_limits<float>::infinity(),
+                 std::numeric_limits<float>::quiet_NaN(), 0.0004f};
+  const nlohmann::json j = ToJson(scan);
+  ASSERT_EQ(j["ranges"].size(), 4u);
+  EXPECT_DOUBLE_EQ(j["ranges"][0].get<double>(), 1.235);
+  EXPECT_TRUE(j["ranges"][1].is_null());
+  EXPECT_TRUE(j["ranges"][2].is_null());
+  EXPECT_DOUBLE_EQ(j["ranges"][3].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(j["angle_increment"].get<double>(), 0.5);
+  EXPECT_TRUE(j["mount"].contains("theta"));
+}
+
+TEST(JsonCodec, StateShape) {
+  StateSnapshot s;
+  s.tick = 7;
+  s.sim_time = 0.7;
+  s.robot_pose = {1.0, 2.0, 0.5};
+  s.robot_velocity = {0.2, -0.1};
+  s.command = {0.3, 0.0};
+  s.estop_engaged = true;
+  s.people.push_back({3, 4.0, 5.0, 0.1, 0.2});
+  nlohmann::json j = ToJson(s, false);
+  EXPECT_EQ(j["tick"], 7);
+  EXPECT_DOUBLE_EQ(j["robot"]["pose"]["y"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(j["robot"]["velocity"]["angular"].get<double>(), -0.1);
+  EXPECT_DOUBLE_EQ(j["command"]["linear"].get<double>(), 0.3);
+  EXPECT_EQ(j["estop"]["engaged"], true);
+  EXPECT_EQ(j["teleop_active"], false);
+  EXPECT_EQ(j["people"][0]["track_id"], 3);
+  EXPECT_TRUE(j["sim"].is_null());
+  EXPECT_FALSE(j.contains("scan"));
+
+  auto truth = std::make_shared<SimTruth>();
+  truth->robot_pose = {1.1, 2.1, 0.4};
+  truth->people.push_back({0, "alice", true, 1.0, 1.0, 0.0, 0.0, 0.0});
+  s.sim = truth;
+  s.robot_pose.x = std::numeric_limits<double>::quiet_NaN();
+  j = ToJson(s, true);
+  EXPECT_TRUE(j["scan"].is_null());
+  EXPECT_TRUE(j["robot"]["pose"]["x"].is_null());
+  EXPECT_EQ(j["sim"]["people"][0]["name"], "alice");
+  EXPECT_EQ(j["sim"]["people"][0]["is_user"], true);
+  EXPECT_DOUBLE_EQ(j["sim"]["robot_pose"]["x"].get<double>(), 1.1);
+}
+
+TEST(JsonCodec, GridEventHealthError) {
+  OccupancyGrid g;
+  g.resolution = 0.1;
+  g.origin = {-1.0, -2.0};
+  g.width = 2;
+  g.height = 1;
+  g.cells = {0, 100};
+  nlohmann::json j = ToJson(g);
+  EXPECT_EQ(j["cells"], nlohmann::json::parse("[0,100]"));
+  EXPECT_DOUBLE_EQ(j["origin"]["y"].get<double>(), -2.0);
+
+  j = ToJson(Event{5, 1.0, "estop_engaged", "stop"});
+  EXPECT_EQ(j["type"], "event");
+  EXPECT_EQ(j["seq"], 5);
+  EXPECT_EQ(j["event"], "estop_engaged");
+
+  HealthInfo h;
+  h.version = "0.1.0";
+  j = ToJson(h);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["version"], "0.1.0");
+
+  j = ErrorJson("not_found", "x");
+  EXPECT_EQ(j["error"]["code"], "not_found");
+  // Invalid UTF-8 must not throw when serialized.
+  EXPECT_NO_THROW(Dump(ErrorJson("bad", "\xff\xfe")));
+}
+
+}  // namespace
+}  // namespace semnav::api

@@ -1,0 +1,269 @@
+#include "router.h"
+
+#include <algorithm>
+#include <chrono>
+#include <exception>
+#include <fstream>
+#include <future>
+#include <optional>
+#include <sstream>
+#include <system_error>
+
+#include "semnav/api/json_codec.h"
+
+namespace semnav::api::internal {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr std::uintmax_t kMaxStaticFileBytes = 32u * 1024u * 1024u;
+
+std::string_view MimeType(const fs::path& p) {
+  const std::string ext = p.extension().string();
+  if (ext == ".html" || ext == ".htm") return "text/html; charset=utf-8";
+  if (ext == ".js" || ext == ".mjs") return "text/javascript; charset=utf-8";
+  if (ext == ".css") return "text/css; charset=utf-8";
+  if (ext == ".json" || ext == ".map") return "application/json";
+  if (ext == ".png") return "image/png";
+  if (ext == ".svg") return "image/svg+xml";
+  if (ext == ".jpg" || ext == ".jpeg") return "image/jpeg";
+  if (ext == ".ico") return "image/x-icon";
+  if (ext == ".txt") return "text/plain; charset=utf-8";
+  if (ext == ".wasm") return "application/wasm";
+  return "application/octet-stream";
+}
+
+int HexValue(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// Percent-decodes a URL path; nullopt-like empty optional on a malformed escape.
+std::optional<std::string> PercentDecode(std::string_view in) {
+  std::string out;
+  out.reserve(in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    if (in[i] != '%') {
+      out.push_back(in[i]);
+      continue;
+    }
+    if (i + 2 >= in.size()) return std::nullopt;
+    const int hi = HexValue(in[i + 1]), lo = HexValue(in[i + 2]);
+    if (hi < 0 || lo < 0) return std::nullopt;
+    out.push_back(static_cast<char>(hi * 16 + lo));
+    i += 2;
+  }
+  return out;
+}
+
+// Value of `key` in a query string "a=1&b=2", or nullopt.
+std::optional<std::string_view> QueryValue(std::string_view query, std::string_view key) {
+  while (!query.empty()) {
+    const size_t amp = query.find('&');
+    std::string_view item = query.substr(0, amp);
+    const size_t eq = item.find('=');
+    if (item.substr(0, eq) == key) {
+      return eq == std::string_view::npos ? std::string_view() : item.substr(eq + 1);
+    }
+    if (amp == std::string_view::npos) break;
+    query.remove_prefix(amp + 1);
+  }
+  return std::nullopt;
+}
+
+HttpResponse Json(int status, const nlohmann::json& body) {
+  HttpResponse r;
+  r.status = status;
+  r.body = Dump(body);
+  return r;
+}
+
+HttpResponse MethodNotAllowed(std::string_view allow) {
+  HttpResponse r = ErrorResponse(405, "method_not_allowed", "method not allowed; allowed: " + std::string(allow));
+  r.headers.emplace_back("Allow", std::string(allow));
+  return r;
+}
+
+HttpResponse FromError(const Error& e) { return ErrorResponse(HttpStatusFor(e.code), ErrorCodeName(e.code), e.message); }
+
+}  // namespace
+
+int HttpStatusFor(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidArgument:
+      return 400;
+    case ErrorCode::kNotFound:
+      return 404;
+    case ErrorCode::kFailedPrecondition:
+    case ErrorCode::kConflict:
+      return 409;
+    case ErrorCode::kUnavailable:
+      return 503;
+    default:
+      return 500;
+  }
+}
+
+HttpResponse ErrorResponse(int status, std::string_view code, std::string_view message) {
+  return Json(status, ErrorJson(code, message));
+}
+
+Router::Router(Backend& backend, const ServerOptions& options, const std::atomic<bool>& stopping)
+    : backend_(backend), options_(options), stopping_(stopping) {
+  if (!options_.web_root.empty()) {
+    std::error_code ec;
+    web_root_ = fs::weakly_canonical(fs::absolute(options_.web_root, ec), ec);
+    if (ec) web_root_.clear();
+  }
+}
+
+HttpResponse Router::Handle(const HttpRequest& req) {
+  try {
+    const size_t q = req.target.find('?');
+    const std::string_view target(req.target);
+    const std::string_view path = target.substr(0, q);
+    const std::string_view query = q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
+    const bool get = req.method == "GET" || req.method == "HEAD";
+
+    if (path == "/api/v1/health") return get ? Health() : MethodNotAllowed("GET, HEAD");
+    if (path == "/api/v1/state") return get ? State(query) : MethodNotAllowed("GET, HEAD");
+    if (path == "/api/v1/map") return get ? Map() : MethodNotAllowed("GET, HEAD");
+    if (path == "/api/v1/stream") {
+      if (!get) return MethodNotAllowed("GET");
+      HttpResponse r = ErrorResponse(426, "upgrade_required", "this endpoint is a WebSocket; send an Upgrade request");
+      r.headers.emplace_back("Upgrade", "websocket");
+      return r;
+    }
+    if (path == "/api/v1/cmd_vel") {
+      if (req.method != "POST") return MethodNotAllowed("POST");
+      auto json = ParseJsonBody(req.body);
+      if (!json) return ErrorResponse(400, "invalid_json", json.error().message);
+      auto cmd = CmdVelFromJson(*json);
+      if (!cmd) return FromError(cmd.error());
+      return RunCommand(*cmd, R"({"ok":true})");
+    }
+    if (path == "/api/v1/estop") {
+      if (req.method == "POST") return RunCommand(EngageEstop{}, R"({"engaged":true})");
+      if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
+      return MethodNotAllowed("POST, DELETE");
+    }
+    if (path == "/api" || path.starts_with("/api/")) {
+      return ErrorResponse(404, "not_found", "no such endpoint: " + std::string(path));
+    }
+    return Static(req, path);
+  } catch (const std::exception& e) {
+    return ErrorResponse(500, "internal", std::string("unexpected failure: ") + e.what());
+  }
+}
+
+HttpResponse Router::Health() { return Json(200, ToJson(backend_.Health())); }
+
+HttpResponse Router::State(std::string_view query) {
+  const auto snapshot = backend_.Snapshot();
+  if (!snapshot) return ErrorResponse(503, "unavailable", "no state published yet");
+  const auto scan = QueryValue(query, "scan");
+  const bool include_scan = scan && (*scan == "1" || *scan == "true");
+  return Json(200, ToJson(*snapshot, include_scan));
+}
+
+HttpResponse Router::Map() {
+  const auto grid = backend_.Map();
+  if (!grid) return ErrorResponse(503, "unavailable", "no map loaded");
+  std::shared_ptr<const std::string> body;
+  {
+    std::lock_guard lock(cache_mutex_);
+    if (map_body_ && map_key_.lock() == grid) body = map_body_;
+  }
+  if (!body) {
+    body = std::make_shared<const std::string>(Dump(ToJson(*grid)));
+    std::lock_guard lock(cache_mutex_);
+    map_key_ = grid;
+    map_body_ = body;
+  }
+  HttpResponse r;
+  r.body = *body;
+  return r;
+}
+
+std::shared_ptr<const std::string> Router::StateFrame(const std::shared_ptr<const StateSnapshot>& s) {
+  if (!s) return nullptr;
+  {
+    std::lock_guard lock(cache_mutex_);
+    if (frame_body_ && frame_key_.lock() == s) return frame_body_;
+  }
+  nlohmann::json j = ToJson(*s, /*include_scan=*/true);
+  j["type"] = "state";
+  auto body = std::make_shared<const std::string>(Dump(j));
+  std::lock_guard lock(cache_mutex_);
+  frame_key_ = s;
+  frame_body_ = body;
+  return body;
+}
+
+HttpResponse Router::RunCommand(Command command, std::string ok_body) {
+  std::future<Status> future = backend_.Submit(std::move(command));
+  if (!future.valid()) return ErrorResponse(503, "unavailable", "robot loop did not accept the command");
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(options_.command_timeout));
+  // Short slices so a server shutdown is not held up by a stuck robot loop.
+  while (future.wait_for(std::chrono::milliseconds(20)) != std::future_status::ready) {
+    if (stopping_.load() || std::chrono::steady_clock::now() >= deadline) {
+      return ErrorResponse(503, "unavailable", "robot loop did not answer in time");
+    }
+  }
+  Status status;
+  try {
+    status = future.get();
+  } catch (const std::future_error&) {
+    return ErrorResponse(503, "unavailable", "robot loop dropped the command");
+  }
+  if (!status) return FromError(status.error());
+  HttpResponse r;
+  r.body = std::move(ok_body);
+  return r;
+}
+
+HttpResponse Router::Static(const HttpRequest& req, std::string_view raw_path) {
+  if (web_root_.empty()) return ErrorResponse(404, "not_found", "not found");
+  const auto decoded = PercentDecode(raw_path);
+  if (!decoded || decoded->empty() || decoded->front() != '/' ||
+      decoded->find('\0') != std::string::npos || decoded->find('\\') != std::string::npos) {
+    return ErrorResponse(400, "bad_request", "malformed path");
+  }
+  fs::path rel;
+  std::string_view rest(*decoded);
+  while (!rest.empty()) {
+    const size_t slash = rest.find('/');
+    const std::string_view seg = rest.substr(0, slash);
+    if (seg == "..") return ErrorResponse(400, "bad_request", "path traversal is not allowed");
+    if (!seg.empty() && seg != ".") rel /= std::string(seg);
+    if (slash == std::string_view::npos) break;
+    rest.remove_prefix(slash + 1);
+  }
+  if (rel.empty() || decoded->back() == '/') rel /= "index.html";
+
+  std::error_code ec;
+  const fs::path full = fs::weakly_canonical(web_root_ / rel, ec);
+  if (ec) return ErrorResponse(404, "not_found", "not found");
+  // Symlinks must not lead out of the web root either.
+  const auto [root_end, _] = std::mismatch(web_root_.begin(), web_root_.end(), full.begin(), full.end());
+  if (root_end != web_root_.end()) return ErrorResponse(404, "not_found", "not found");
+  if (!fs::is_regular_file(full, ec)) return ErrorResponse(404, "not_found", "not found");
+  if (req.method != "GET" && req.method != "HEAD") return MethodNotAllowed("GET, HEAD");
+  const auto size = fs::file_size(full, ec);
+  if (ec || size > kMaxStaticFileBytes) return ErrorResponse(500, "internal", "file cannot be served");
+
+  std::ifstream in(full, std::ios::binary);
+  if (!in) return ErrorResponse(500, "io", "cannot read file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  HttpResponse r;
+  r.content_type = std::string(MimeType(full));
+  r.body = std::move(ss).str();
+  return r;
+}
+
+}  // namespace semnav::api::internal

@@ -1,0 +1,69 @@
+// Beast-free request routing: turns a parsed HTTP request into a response using the Backend.
+// Kept apart from the socket code so it compiles fast and reads clearly.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "semnav/api/backend.h"
+#include "semnav/api/http_server.h"
+
+namespace semnav::api::internal {
+
+struct HttpRequest {
+  std::string method;  // upper case, e.g. "GET"
+  std::string target;  // path plus optional query, e.g. "/api/v1/state?scan=1"
+  std::string body;
+};
+
+struct HttpResponse {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;  // extra headers, e.g. Allow
+};
+
+// HTTP status for an ErrorCode (invalid_argument 400, not_found 404, failed_precondition and
+// conflict 409, unavailable 503, others 500).
+int HttpStatusFor(ErrorCode code);
+HttpResponse ErrorResponse(int status, std::string_view code, std::string_view message);
+
+class Router {
+ public:
+  // `stopping` aborts waits on the robot loop early when the server shuts down.
+  Router(Backend& backend, const ServerOptions& options, const std::atomic<bool>& stopping);
+
+  HttpResponse Handle(const HttpRequest& request);
+
+  // The encoded stream state frame ({"type":"state", ..., "scan"}) for a snapshot; shared by
+  // all sessions (encoded once per snapshot).
+  std::shared_ptr<const std::string> StateFrame(const std::shared_ptr<const StateSnapshot>& s);
+
+  Backend& backend() { return backend_; }
+
+ private:
+  HttpResponse Health();
+  HttpResponse State(std::string_view query);
+  HttpResponse Map();
+  HttpResponse RunCommand(Command command, std::string ok_body);
+  HttpResponse Static(const HttpRequest& request, std::string_view path);
+
+  Backend& backend_;
+  ServerOptions options_;
+  const std::atomic<bool>& stopping_;
+  std::filesystem::path web_root_;  // canonical; empty = no static files
+
+  std::mutex cache_mutex_;
+  std::weak_ptr<const OccupancyGrid> map_key_;
+  std::shared_ptr<const std::string> map_body_;
+  std::weak_ptr<const StateSnapshot> frame_key_;
+  std::shared_ptr<const std::string> frame_body_;
+};
+
+}  // namespace semnav::api::internal
