@@ -86,6 +86,18 @@ Prim Prim::Sphere(const Eigen::Vector3d& c, double r) {
   return p;
 }
 
+Prim Prim::Capsule(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r) {
+  Prim p;
+  p.shape = Shape::kCapsule;
+  p.p0 = p0;
+  p.p1 = p1;
+  p.a = p.b = r;
+  p.center = 0.5 * (p0 + p1).head<2>();
+  p.z0 = std::min(p0.z(), p1.z()) - r;
+  p.z1 = std::max(p0.z(), p1.z()) + r;
+  return p;
+}
+
 Prim& Prim::With(SurfaceKind k, int albedo_value, std::uint8_t vis, int owner_id) {
   kind = k;
   albedo = static_cast<std::uint8_t>(std::clamp(albedo_value, 0, 255));
@@ -95,6 +107,7 @@ Prim& Prim::With(SurfaceKind k, int albedo_value, std::uint8_t vis, int owner_id
 }
 
 Eigen::Vector2d Prim::BoxMin() const {
+  if (shape == Shape::kCapsule) return p0.head<2>().cwiseMin(p1.head<2>()) - Eigen::Vector2d(a, a);
   if (shape == Shape::kBox || shape == Shape::kEllipse) {
     const double ex = std::abs(cos_yaw) * a + std::abs(sin_yaw) * b;
     const double ey = std::abs(sin_yaw) * a + std::abs(cos_yaw) * b;
@@ -103,14 +116,59 @@ Eigen::Vector2d Prim::BoxMin() const {
   return center - Eigen::Vector2d(a, a);
 }
 
-Eigen::Vector2d Prim::BoxMax() const { return 2.0 * center - BoxMin(); }
+Eigen::Vector2d Prim::BoxMax() const {
+  if (shape == Shape::kCapsule) return p0.head<2>().cwiseMax(p1.head<2>()) + Eigen::Vector2d(a, a);
+  return 2.0 * center - BoxMin();
+}
 double Prim::ZMax() const { return shape == Shape::kSphere ? z0 + a : z1; }
 double Prim::ZMin() const { return shape == Shape::kSphere ? z0 - a : z0; }
+
+namespace {
+// Distance from p to the 2D segment a-b.
+double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+// Ray o + t d (d need not be unit) against a capsule; entry t or +inf.
+double CapsuleIntersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& pa,
+                        const Eigen::Vector3d& pb, double r, double t_min) {
+  const Eigen::Vector3d ba = pb - pa, oa = o - pa;
+  const double baba = ba.dot(ba), bard = ba.dot(d), baoa = ba.dot(oa), rdoa = d.dot(oa),
+               oaoa = oa.dot(oa), rdrd = d.dot(d);
+  const double qa = baba * rdrd - bard * bard;
+  const double qb = baba * rdoa - baoa * bard;
+  const double qc = baba * oaoa - baoa * baoa - r * r * baba;
+  double best = kInf;
+  if (qa > 1e-18) {
+    const double h = qb * qb - qa * qc;
+    if (h >= 0) {
+      const double t = (-qb - std::sqrt(h)) / qa;
+      const double y = baoa + t * bard;
+      if (y > 0 && y < baba && t >= t_min) return t;
+    }
+  }
+  // End spheres.
+  for (const Eigen::Vector3d* c : {&pa, &pb}) {
+    const Eigen::Vector3d oc = o - *c;
+    const double b = d.dot(oc), cc = oc.dot(oc) - r * r;
+    const double h = b * b - rdrd * cc;
+    if (h < 0) continue;
+    const double t = (-b - std::sqrt(h)) / rdrd;
+    if (t >= t_min && t < best) best = t;
+  }
+  return best;
+}
+}  // namespace
 
 double Prim::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min) const {
   double lo = -kInf, hi = kInf;
   const double px = o.x() - center.x(), py = o.y() - center.y();
   switch (shape) {
+    case Shape::kCapsule:
+      return CapsuleIntersect(o, d, p0, p1, a, t_min);
     case Shape::kSphere: {
       const double pz = o.z() - z0;
       const double qa = d.squaredNorm();
@@ -145,6 +203,8 @@ double Prim::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
 bool Prim::FootprintWithin(const Eigen::Vector2d& p, double radius) const {
   const Eigen::Vector2d d = p - center;
   switch (shape) {
+    case Shape::kCapsule:
+      return SegmentDistance(p, p0.head<2>(), p1.head<2>()) <= a + radius;
     case Shape::kCylinder:
     case Shape::kSphere:
       return d.norm() <= a + radius;
@@ -165,6 +225,8 @@ bool Prim::FootprintWithin(const Eigen::Vector2d& p, double radius) const {
 bool Prim::FootprintContains(const Eigen::Vector2d& p, double margin) const {
   const Eigen::Vector2d d = p - center;
   switch (shape) {
+    case Shape::kCapsule:
+      return FootprintWithin(p, margin);
     case Shape::kCylinder:
     case Shape::kSphere:
       return d.norm() <= a + margin;
@@ -250,7 +312,7 @@ void Scene::AddDynamicGroup(const std::vector<Prim>& prims) {
 }
 
 Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
-                std::uint8_t mask, bool floor) const {
+                std::uint8_t mask, bool floor, const int* group_subset, int n_subset) const {
   Hit best;
   best.t = t_max;
   // Analytic floor, and the world's top: nothing is hit above z_top.
@@ -271,12 +333,17 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   }
 
   // Dynamic groups.
-  for (const GroupBound& g : groups_) {
+  const int n_groups = group_subset ? n_subset : static_cast<int>(groups_.size());
+  for (int gi = 0; gi < n_groups; ++gi) {
+    const GroupBound& g = groups_[group_subset ? group_subset[gi] : gi];
     // Bounding cylinder test.
     double lo = t_min, hi = t_end;
-    const double r = g.radius;
-    if (!UnitCircle((o.x() - g.center.x()) / r, (o.y() - g.center.y()) / r, d.x() / r, d.y() / r,
-                    &lo, &hi))
+    // Distance of the xy line from the group centre vs its radius (cheap reject).
+    const double px = o.x() - g.center.x(), py = o.y() - g.center.y();
+    const double qq = d.x() * d.x() + d.y() * d.y();
+    const double cross = px * d.y() - py * d.x();
+    if (qq > 1e-24 && cross * cross > g.radius * g.radius * qq) continue;
+    if (!UnitCircle(px / g.radius, py / g.radius, d.x() / g.radius, d.y() / g.radius, &lo, &hi))
       continue;
     if (!Slab(o.z(), d.z(), g.z0, g.z1, &lo, &hi)) continue;
     if (lo > best.t) continue;
@@ -313,11 +380,20 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   const double dt_x = std::isinf(inv_x) ? kInf : cell_ * std::abs(inv_x);
   const double dt_y = std::isinf(inv_y) ? kInf : cell_ * std::abs(inv_y);
   double t_cell_start = t0;
+  // Mailbox: prims spanning several cells (walls) are tested once per ray.
+  constexpr int kMailbox = 8;
+  int tested[kMailbox];
+  int n_tested = 0;
   while (true) {
     const size_t c = static_cast<size_t>(j) * nx_ + i;
     for (int k = offsets_[c]; k < offsets_[c + 1]; ++k) {
-      const Prim& p = static_[cells_[k]];
+      const int id = cells_[k];
+      const Prim& p = static_[id];
       if (!(p.visibility & mask)) continue;
+      bool seen = false;
+      for (int m = 0; m < std::min(n_tested, kMailbox); ++m) seen |= tested[m] == id;
+      if (seen) continue;
+      tested[n_tested++ % kMailbox] = id;
       const double t = p.Intersect(o, d, t_min);
       if (t < best.t) {
         best.t = t;

@@ -19,6 +19,12 @@ TEST(PrimTest, BoxCylinderEllipseSphereEntryDistances) {
   EXPECT_NEAR(Prim::Ellipse({3, 0}, 0.13, 0.22, 0.0, 0, 1).Intersect(o, kX, 0), 2.87, 1e-12);
   EXPECT_NEAR(Prim::Ellipse({3, 0}, 0.13, 0.22, M_PI / 2, 0, 1).Intersect(o, kX, 0), 2.78, 1e-12);
   EXPECT_NEAR(Prim::Sphere({3, 0, 0.5}, 0.1).Intersect(o, kX, 0), 2.9, 1e-12);
+  // Capsule: vertical limb hit on its side, horizontal one hit on its end cap, and with a
+  // non-unit direction the parameter scales.
+  EXPECT_NEAR(Prim::Capsule({3, 0, 0}, {3, 0, 1}, 0.05).Intersect(o, kX, 0), 2.95, 1e-12);
+  EXPECT_NEAR(Prim::Capsule({3, 0, 0.5}, {4, 0, 0.5}, 0.05).Intersect(o, kX, 0), 2.95, 1e-12);
+  EXPECT_NEAR(Prim::Capsule({3, 0, 0}, {3, 0, 1}, 0.05).Intersect(o, 2 * kX, 0), 1.475, 1e-12);
+  EXPECT_TRUE(std::isinf(Prim::Capsule({3, 1, 0}, {3, 1, 1}, 0.05).Intersect(o, kX, 0)));
   // Outside the z range: miss; a ray starting inside: miss.
   EXPECT_TRUE(std::isinf(Prim::Cylinder({3, 0}, 0.25, 0.6, 1).Intersect(o, kX, 0)));
   EXPECT_TRUE(std::isinf(Prim::Cylinder({0, 0}, 0.25, 0, 1).Intersect(o, kX, 0)));
@@ -37,7 +43,8 @@ TEST(SceneTest, GridTraversalEqualsBruteForce) {
   for (int i = 0; i < 150; ++i) {
     const Eigen::Vector2d c(pos(rng), pos(rng));
     const double z0 = unit(rng), z1 = z0 + 0.1 + 2 * unit(rng);
-    switch (i % 4) {
+    switch (i % 5) {
+      case 4: prims.push_back(Prim::Capsule({c.x(), c.y(), z0 + 0.2}, {c.x() + unit(rng) - 0.5, c.y() + unit(rng) - 0.5, z0 + 1.0}, 0.05 + 0.1 * unit(rng))); break;
       case 0: prims.push_back(Prim::Box(c, 0.1 + 3 * unit(rng), 0.05 + 0.2 * unit(rng), ang(rng), z0, z1)); break;
       case 1: prims.push_back(Prim::Cylinder(c, 0.03 + 0.3 * unit(rng), z0, z1)); break;
       case 2: prims.push_back(Prim::Ellipse(c, 0.1 + 0.3 * unit(rng), 0.1 + 0.2 * unit(rng), ang(rng), z0, z1)); break;

@@ -148,7 +148,12 @@ Simulator::Simulator(World world, const SimulatorOptions& options)
       rng_camera_(Stream(options.seed, 3)),
       rng_skeleton_(Stream(options.seed, 4)),
       rng_odom_(Stream(options.seed, 5)),
-      rng_people_(Stream(options.seed, 6)) {}
+      rng_people_(Stream(options.seed, 6)) {
+  std::mt19937_64 table_rng = Stream(options.seed, 7);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  normal_table_.resize(std::size_t{1} << kNormalTableBits);
+  for (float& v : normal_table_) v = n(table_rng);
+}
 
 Result<std::unique_ptr<Simulator>> Simulator::Create(World world, const SimulatorOptions& options) {
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
@@ -570,15 +575,12 @@ std::vector<Prim> Simulator::PersonPrims(size_t i) const {
                       .With(SurfaceKind::kPersonHead, Albedo::kPersonSkin, vis, owner));
   prims.push_back(Prim::Sphere({c.x(), c.y(), h - kHeadRadius}, kHeadRadius)
                       .With(SurfaceKind::kPersonHead, Albedo::kPersonSkin, vis, owner));
-  // Arms: chains of spheres along shoulder-elbow-hand (camera only; the torso ellipse stands in
+  // Arms: capsules along shoulder-elbow-hand (camera only; the torso ellipse stands in
   // for the arms in the planar lasers).
   const auto j = Joints(i);
   auto chain = [&](Joint a, Joint b) {
-    const Eigen::Vector3d pa = j[static_cast<int>(a)], pb = j[static_cast<int>(b)];
-    const int n = std::max(2, static_cast<int>(std::ceil((pb - pa).norm() / (0.8 * kArmRadius))));
-    for (int k = 0; k <= n; ++k)
-      prims.push_back(Prim::Sphere(pa + (pb - pa) * (static_cast<double>(k) / n), kArmRadius)
-                          .With(SurfaceKind::kPersonArm, Albedo::kPersonTorso, kSeenByCamera, owner));
+    prims.push_back(Prim::Capsule(j[static_cast<int>(a)], j[static_cast<int>(b)], kArmRadius)
+                        .With(SurfaceKind::kPersonArm, Albedo::kPersonTorso, kSeenByCamera, owner));
   };
   chain(Joint::kLeftShoulder, Joint::kLeftElbow);
   chain(Joint::kLeftElbow, Joint::kLeftHand);
@@ -662,24 +664,71 @@ RgbdFrame Simulator::RenderRgbd(std::mt19937_64* rng) const {
   f.points.assign(n, Eigen::Vector3f(kNaN, kNaN, kNaN));
   f.gray.assign(n, 0);
   const bool depth_noise = c.depth_sigma0 > 0 || c.depth_sigma2 > 0;
-  std::normal_distribution<double> unit(0.0, 1.0);
+  // Per-pixel standard normal samples: a seeded table indexed by a xorshift stream seeded from
+  // the camera RNG each frame (a 300k-sample Gaussian draw per frame would cost ~10 ms).
+  std::uint64_t xs = (*rng)() | 1u;
+  auto unit = [&]() {
+    xs ^= xs << 13;
+    xs ^= xs >> 7;
+    xs ^= xs << 17;
+    return normal_table_[xs >> (64 - kNormalTableBits)];
+  };
+  // Image-space bounds of each dynamic group (its bounding box's corners projected), so a pixel
+  // only tests the people/doors that can cover it.
+  struct Rect {
+    int u0, u1, v0, v1;
+  };
+  const auto& groups = scene_.groups();
+  std::vector<Rect> rects(groups.size());
+  const Eigen::Isometry3d map_to_cam = cam.inverse();
+  for (size_t g = 0; g < groups.size(); ++g) {
+    double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
+    bool behind = false;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3d pm(groups[g].center.x() + ((corner & 1) ? 1 : -1) * groups[g].radius,
+                               groups[g].center.y() + ((corner & 2) ? 1 : -1) * groups[g].radius,
+                               (corner & 4) ? groups[g].z1 : groups[g].z0);
+      const Eigen::Vector3d pc = map_to_cam * pm;
+      if (pc.z() < 1e-3) {
+        behind = true;
+        break;
+      }
+      const double pu = k.fx * pc.x() / pc.z() + k.cx, pv = k.fy * pc.y() / pc.z() + k.cy;
+      u0 = std::min(u0, pu), u1 = std::max(u1, pu), v0 = std::min(v0, pv), v1 = std::max(v1, pv);
+    }
+    if (behind) {
+      rects[g] = {0, k.width - 1, 0, k.height - 1};
+    } else {
+      auto clampi = [](double x, int hi) { return static_cast<int>(std::clamp(x, -1.0, hi + 1.0)); };
+      rects[g] = {clampi(std::floor(u0) - 1, k.width), clampi(std::ceil(u1) + 1, k.width),
+                  clampi(std::floor(v0) - 1, k.height), clampi(std::ceil(v1) + 1, k.height)};
+    }
+  }
+  std::vector<int> row_groups, pixel_groups(groups.size());
   for (int v = 0; v < k.height; ++v) {
     const double y = (v - k.cy) / k.fy;
+    row_groups.clear();
+    for (size_t g = 0; g < rects.size(); ++g)
+      if (v >= rects[g].v0 && v <= rects[g].v1) row_groups.push_back(static_cast<int>(g));
     for (int u = 0; u < k.width; ++u) {
+      int n_groups = 0;
+      for (int g : row_groups)
+        if (u >= rects[g].u0 && u <= rects[g].u1) pixel_groups[n_groups++] = g;
       const Eigen::Vector3d ray_opt((u - k.cx) / k.fx, y, 1.0);
       // With d = R * ray_opt (ray_opt.z = 1) the ray parameter is the optical depth z.
       const Eigen::Vector3d d = r * ray_opt;
-      const Hit hit = scene_.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true);
+      const Hit hit = scene_.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true,
+                                  pixel_groups.data(), n_groups);
       if (!hit.hit()) continue;
       const size_t idx = static_cast<size_t>(v) * k.width + u;
       double g = hit.albedo;
-      if (c.gray_sigma > 0) g += c.gray_sigma * unit(*rng);
+      if (c.gray_sigma > 0) g += c.gray_sigma * unit();
       f.gray[idx] = static_cast<std::uint8_t>(std::clamp(std::lround(g), 0l, 255l));
       double z = hit.t;
       if (z < c.min_depth || z > c.max_depth) continue;
       if (depth_noise) {
         const double dz = z - 0.4;
-        z += (c.depth_sigma0 + c.depth_sigma2 * dz * dz) * unit(*rng);
+        z += (c.depth_sigma0 + c.depth_sigma2 * dz * dz) * unit();
       }
       f.points[idx] = (ray_opt * z).cast<float>();
     }

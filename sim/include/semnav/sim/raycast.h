@@ -1,5 +1,5 @@
 // Ray casting against the simulated world. Every solid is a vertical prism of a convex 2D shape
-// (oriented box, circle, ellipse) between z0 and z1, or a sphere; the floor is the plane z = 0.
+// (oriented box, circle, ellipse) between z0 and z1, or a sphere or capsule; the floor is the plane z = 0.
 // A ray hits a prism where its xy-interval inside the 2D shape overlaps its z-interval inside
 // [z0, z1]; planar lasers are the same test with dz = 0. Static prisms live in a uniform 2D grid
 // (Amanatides-Woo traversal); dynamic ones (people, door leaves) are grouped behind a bounding
@@ -12,7 +12,7 @@
 
 namespace semnav::sim {
 
-enum class Shape : std::uint8_t { kBox, kCylinder, kEllipse, kSphere };
+enum class Shape : std::uint8_t { kBox, kCylinder, kEllipse, kSphere, kCapsule };
 
 enum class SurfaceKind : std::uint8_t {
   kNone,
@@ -47,6 +47,7 @@ struct Prim {
   double a = 0.0;  // m: box half length / ellipse semi-axis along yaw / radius
   double b = 0.0;  // m: box half width / ellipse semi-axis across yaw
   double z0 = 0.0, z1 = 0.0;  // m: prism z range (sphere: z0 = centre height, z1 unused)
+  Eigen::Vector3d p0{0, 0, 0}, p1{0, 0, 0};  // m: capsule axis end points (capsule only)
 
   static Prim Box(const Eigen::Vector2d& c, double half_len, double half_wid, double yaw, double z0,
                   double z1);
@@ -57,6 +58,8 @@ struct Prim {
   static Prim Ellipse(const Eigen::Vector2d& c, double a, double b, double yaw, double z0,
                       double z1);
   static Prim Sphere(const Eigen::Vector3d& c, double r);
+  // Capsule (not a prism): all points within r of the segment p0-p1. Used for limbs.
+  static Prim Capsule(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, double r);
 
   Prim& With(SurfaceKind k, int albedo_value, std::uint8_t vis = kSeenByAll, int owner_id = -1);
 
@@ -92,8 +95,20 @@ class Scene {
 
   // First hit along o + t d for t in [t_min, t_max] among prims with (visibility & mask);
   // the floor plane z = 0 (albedo floor_albedo) is included when `floor` is true.
+  // `groups` (optional) restricts the dynamic groups tested to these indices (n_groups of them),
+  // e.g. those whose image-space bounds contain the pixel; nullptr tests all groups.
   Hit Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
-           std::uint8_t mask, bool floor = true) const;
+           std::uint8_t mask, bool floor = true, const int* groups = nullptr,
+           int n_groups = 0) const;
+
+  // Bounding cylinder of a dynamic group (xy centre, radius, z range).
+  struct GroupBound {
+    Eigen::Vector2d center;
+    double radius;
+    double z0, z1;
+    int begin, end;
+  };
+  const std::vector<GroupBound>& groups() const { return groups_; }
 
   const std::vector<Prim>& static_prims() const { return static_; }
   const std::vector<Prim>& dynamic_prims() const { return dynamic_; }
@@ -102,12 +117,6 @@ class Scene {
   int floor_albedo = 90;
 
  private:
-  struct GroupBound {
-    Eigen::Vector2d center;
-    double radius;
-    double z0, z1;
-    int begin, end;
-  };
   std::vector<Prim> static_;
   std::vector<Prim> dynamic_;
   std::vector<GroupBound> groups_;

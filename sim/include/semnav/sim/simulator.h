@@ -231,6 +231,8 @@ class Simulator {
   std::vector<double> door_angle_;
   std::vector<bool> door_held_;
   std::mt19937_64 rng_front_, rng_back_, rng_camera_, rng_skeleton_, rng_odom_, rng_people_;
+  static constexpr int kNormalTableBits = 16;
+  std::vector<float> normal_table_;  // standard normal samples for per-pixel camera noise
   std::optional<LaserScan> front_scan_, back_scan_;
   std::optional<RgbdFrame> rgbd_;
   std::optional<SkeletonFrame> skeletons_;
