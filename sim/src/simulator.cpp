@@ -312,15 +312,44 @@ bool Simulator::WalkToward(size_t i, const Eigen::Vector2d& target, double speed
   // Stop rather than walk into the robot.
   const Eigen::Vector2d robot(pose_.x, pose_.y);
   const double keep = world_.robot.radius + kPersonFootprint + options_.people.robot_clearance;
-  if ((next - robot).norm() < keep && (next - robot).norm() < (pos - robot).norm()) {
-    TurnToward(i, std::atan2(to.y(), to.x()));
-    return false;
+  Eigen::Vector2d next_ok = next;
+  auto blocked = [&](const Eigen::Vector2d& q) {
+    return (q - robot).norm() < keep && (q - robot).norm() < (pos - robot).norm();
+  };
+  if (blocked(next)) {
+    // Sidestep around the robot: the first rotated step that is clear of it and of the static
+    // world (deterministic order: left, right, wider).
+    bool found = false;
+    const Eigen::Vector2d dir = to / dist;
+    for (double rot : {0.6, -0.6, 1.2, -1.2, 1.58, -1.58}) {
+      const Eigen::Vector2d dr(std::cos(rot) * dir.x() - std::sin(rot) * dir.y(),
+                               std::sin(rot) * dir.x() + std::cos(rot) * dir.y());
+      const Eigen::Vector2d q = pos + dr * step;
+      if ((q - robot).norm() < keep && (q - robot).norm() < (pos - robot).norm() - 1e-9) continue;
+      bool hits_world = false;
+      for (const Prim& prim : scene_.static_prims())
+        if ((prim.visibility & kBlocksBase) && prim.ZMin() < 1.0 &&
+            prim.FootprintWithin(q, kPersonFootprint - 0.05)) {
+          hits_world = true;
+          break;
+        }
+      if (hits_world) continue;
+      next_ok = q;
+      found = true;
+      break;
+    }
+    if (!found) {
+      TurnToward(i, std::atan2(to.y(), to.x()));
+      return false;
+    }
   }
-  p.pose.x = next.x();
-  p.pose.y = next.y();
-  TurnToward(i, std::atan2(to.y(), to.x()));
+  const bool sidestep = next_ok != next;
+  const Eigen::Vector2d moved_dir = next_ok - pos;
+  p.pose.x = next_ok.x();
+  p.pose.y = next_ok.y();
+  TurnToward(i, std::atan2(moved_dir.y(), moved_dir.x()));
   p.walking = true;
-  return step >= dist - 1e-9;
+  return !sidestep && step >= dist - 1e-9;
 }
 
 void Simulator::StartPointing(size_t i, const Eigen::Vector3d& target) {

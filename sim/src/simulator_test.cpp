@@ -321,6 +321,23 @@ TEST(SimulatorTest, UserGoalWalksTheUser) {
   EXPECT_FALSE(p.walking);
 }
 
+TEST(SimulatorTest, WalkerSidestepsARobotInItsPath) {
+  auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [3, 0, 0]},
+      "people": [{"id": 1, "name": "u", "user": true, "start": [0, 0, 0],
+                  "script": [{"action": "walk", "to": [6, 0], "speed": 1.0}]}]})"), Exact());
+  double min_gap = 1e9;
+  for (int i = 0; i < 600; ++i) {
+    sim->Step();
+    const auto p = sim->people()[0];
+    min_gap = std::min(min_gap, std::hypot(p.pose.x - 3, p.pose.y));
+  }
+  const auto p = sim->people()[0];
+  EXPECT_EQ(p.action_index, 1);  // reached (6, 0) around the robot
+  EXPECT_NEAR(p.pose.x, 6, 1e-9);
+  EXPECT_GT(min_gap, 0.3 + 0.25);
+  EXPECT_EQ(sim->contact_count(), 0);
+}
+
 TEST(SimulatorTest, OdometryExactWithoutNoiseAndBoundedDriftWithNoise) {
   const World world = MustParse(R"({"name": "empty", "robot": {"start": [1, 2, 0.5]}})");
   auto exact = MustCreate(world, Exact());
