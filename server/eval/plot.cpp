@@ -15,37 +15,34 @@ Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>&
   const int margin_top = 40;
   const int w = static_cast<int>(grid.width * scale);
   const int h = static_cast<int>(grid.height * scale);
-  cv::Mat img(h + margin_top, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  // The grid at one pixel per cell (row 0 is the lowest y: flip so y points up), scaled up.
+  cv::Mat cells(grid.height, grid.width, CV_8UC3);
   for (int row = 0; row < grid.height; ++row) {
     for (int col = 0; col < grid.width; ++col) {
       const auto v = grid.At(col, row);
-      if (v == OccupancyGrid::kFree) continue;
-      const cv::Scalar c = v == OccupancyGrid::kUnknown ? cv::Scalar(190, 190, 190)
-                                                        : cv::Scalar(40, 40, 40);
-      // Row 0 is the lowest y: flip so y points up in the image.
-      const int y0 = margin_top + static_cast<int>((grid.height - 1 - row) * scale);
-      cv::rectangle(img, cv::Point(static_cast<int>(col * scale), y0),
-                    cv::Point(static_cast<int>((col + 1) * scale) - 1,
-                              y0 + static_cast<int>(scale) - 1),
-                    c, cv::FILLED);
+      const unsigned char c = v == OccupancyGrid::kFree ? 255 : v == OccupancyGrid::kUnknown ? 190 : 40;
+      cells.at<cv::Vec3b>(grid.height - 1 - row, col) = cv::Vec3b(c, c, c);
     }
   }
+  cv::Mat img(h + margin_top, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::resize(cells, img(cv::Rect(0, margin_top, w, h)), cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
   auto to_px = [&](double x, double y) {
     const double cx = (x - grid.origin.x()) / grid.resolution * scale;
     const double cy = (y - grid.origin.y()) / grid.resolution * scale;
     return cv::Point(static_cast<int>(cx), margin_top + static_cast<int>(h - cy));
   };
-  int legend_y = margin_top + 20;
+  int legend_x = w - 160 * static_cast<int>(series.size());
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);
     for (size_t i = 1; i < s.poses.size(); ++i)
       cv::line(img, to_px(s.poses[i - 1].x, s.poses[i - 1].y), to_px(s.poses[i].x, s.poses[i].y),
                colour, 2, cv::LINE_AA);
     if (!s.poses.empty()) cv::circle(img, to_px(s.poses.back().x, s.poses.back().y), 5, colour, 2);
-    cv::line(img, cv::Point(w - 220, legend_y - 5), cv::Point(w - 190, legend_y - 5), colour, 3);
-    cv::putText(img, s.label, cv::Point(w - 180, legend_y), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+    // Legend entries side by side in the title bar.
+    cv::line(img, cv::Point(legend_x, 22), cv::Point(legend_x + 30, 22), colour, 3);
+    cv::putText(img, s.label, cv::Point(legend_x + 38, 27), cv::FONT_HERSHEY_SIMPLEX, 0.55,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-    legend_y += 22;
+    legend_x += 160;
   }
   cv::putText(img, title, cv::Point(10, 27), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 0), 2,
               cv::LINE_AA);

@@ -44,7 +44,7 @@ Result<ScriptedDriver> ScriptedDriver::Create(std::vector<Eigen::Vector2d> loop,
   }
   ScriptedDriver d;
   d.loop_ = std::move(loop);
-  d.target_ = 1;
+  d.target_ = 0;
   d.cruise_speed_ = cruise_speed;
   return d;
 }
@@ -69,9 +69,16 @@ Twist2 ScriptedDriver::Command(const Pose2& pose, const Twist2& /*velocity*/, do
   return cmd;
 }
 
-std::vector<Eigen::Vector2d> SmokeLoop(const Pose2& start) {
-  // Filled in against sim/worlds/office.json.
-  return {{start.x, start.y}};
+std::vector<Eigen::Vector2d> SmokeLoop() {
+  // In sim/worlds/office.json: from the robot's start, down the corridor past the user (Alice),
+  // through door 212 into the meeting room, two laps around the room, and back to the start.
+  // Timed so the corridor walker (Dana) is at the far end while the robot uses the corridor.
+  const std::vector<Eigen::Vector2d> lap = {{9.8, 3.2}, {9.8, 6.2}, {6.2, 6.2}, {6.2, 3.2}};
+  std::vector<Eigen::Vector2d> loop = {{2.0, -0.2}, {8.45, -0.2}, {8.45, 2.8}};
+  for (int i = 0; i < 2; ++i) loop.insert(loop.end(), lap.begin(), lap.end());
+  loop.push_back({8.45, 2.8});
+  loop.push_back({8.45, -0.2});
+  return loop;
 }
 
 }  // namespace semnav::eval

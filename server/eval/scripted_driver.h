@@ -25,7 +25,7 @@ class ScriptedDriver {
   double cruise_speed_ = 0.6;  // m/s
 };
 
-// The smoke experiment's loop: a tour of the office's corridor starting at the robot's start.
-std::vector<Eigen::Vector2d> SmokeLoop(const Pose2& start);
+// The smoke experiment's closed loop of waypoints in the default office world (map frame, m).
+std::vector<Eigen::Vector2d> SmokeLoop();
 
 }  // namespace semnav::eval

@@ -24,7 +24,7 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   sim::Simulator& sim = **simulator;
   const OccupancyGrid grid = sim.StaticOccupancy();
 
-  auto driver = ScriptedDriver::Create(SmokeLoop(sim.true_pose()), grid, world->robot.radius);
+  auto driver = ScriptedDriver::Create(SmokeLoop(), grid, world->robot.radius);
   if (!driver) return std::unexpected(driver.error());
 
   const double duration = ctx.quick ? 15.0 : 60.0;
@@ -60,8 +60,8 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   const double rtf = duration / std::max(wall, 1e-9);
 
   ExperimentResult r;
-  const double expected_front = duration * options.front_laser.rate_hz;
-  const double expected_rgbd = duration * options.camera.rate_hz;
+  const double expected_front = duration * options.front_laser.rate;
+  const double expected_rgbd = duration * options.camera.rate;
   r.checks.push_back({"no_contacts", sim.contact_count() == 0,
                       std::to_string(sim.contact_count()) + " contacts with the world"});
   r.checks.push_back({"drove_the_path", distance >= 0.5 * duration * driver->cruise_speed(),
@@ -74,11 +74,16 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   r.checks.push_back({"odometry_noisy_but_bounded", pos_err > 1e-4 && pos_err < 0.05 * distance,
                       std::to_string(pos_err) + " m after " + std::to_string(distance) + " m"});
 
+  auto fmt = [](double v, int prec) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+    return std::string(buf);
+  };
   std::filesystem::create_directories(ctx.out_dir);
   const std::string plot = (std::filesystem::path(ctx.out_dir) / "smoke_paths.png").string();
   if (auto s = PlotPathsOnGrid(grid,
                                {{"truth", truth, 40, 160, 40}, {"odometry", odom, 40, 40, 220}},
-                               "smoke: truth vs odometry, " + std::to_string(duration) + " s",
+                               "smoke: ground truth vs wheel odometry, " + fmt(duration, 0) + " s of sim time",
                                plot);
       !s)
     return std::unexpected(s.error());
@@ -100,11 +105,6 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
       {"final_odometry_pose", {{"x", o.x}, {"y", o.y}, {"theta", o.theta}}},
       {"final_error", {{"position_m", pos_err}, {"heading_rad", yaw_err}}},
       {"drift_percent_of_distance", distance > 0 ? 100.0 * pos_err / distance : 0.0},
-  };
-  auto fmt = [](double v, int prec) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-    return std::string(buf);
   };
   r.table = {
       {"sim duration (s)", fmt(duration, 1)},
