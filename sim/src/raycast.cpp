@@ -69,8 +69,7 @@ Prim Prim::Cylinder(const Eigen::Vector2d& c, double r, double z0, double z1) {
   return p;
 }
 
-Prim Prim::Ellipse(const Eigen::Vector2d& c, double a, double b, double yaw, double z0,
-                   double z1) {
+Prim Prim::Ellipse(const Eigen::Vector2d& c, double a, double b, double yaw, double z0, double z1) {
   Prim p = Box(c, a, b, yaw, z0, z1);
   p.shape = Shape::kEllipse;
   return p;
@@ -125,7 +124,8 @@ double Prim::ZMin() const { return shape == Shape::kSphere ? z0 - a : z0; }
 
 namespace {
 // Distance from p to the 2D segment a-b.
-double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                       const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double l2 = ab.squaredNorm();
   const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
@@ -133,8 +133,9 @@ double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const
 }
 
 // Ray o + t d (d need not be unit) against a capsule; entry t or +inf.
-double CapsuleIntersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& pa,
-                        const Eigen::Vector3d& pb, double r, double t_min) {
+double CapsuleIntersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                        const Eigen::Vector3d& pa, const Eigen::Vector3d& pb, double r,
+                        double t_min) {
   const Eigen::Vector3d ba = pb - pa, oa = o - pa;
   const double baba = ba.dot(ba), bard = ba.dot(d), baoa = ba.dot(oa), rdoa = d.dot(oa),
                oaoa = oa.dot(oa), rdrd = d.dot(d);
@@ -328,8 +329,10 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   if (d.z() > 0) {
     double z_top = z_top_;
     for (const GroupBound& g : groups_) z_top = std::max(z_top, g.z1);
-    if (o.z() >= z_top) t_end = std::min(t_end, t_min);
-    else t_end = std::min(t_end, (z_top - o.z()) / d.z());
+    if (o.z() >= z_top)
+      t_end = std::min(t_end, t_min);
+    else
+      t_end = std::min(t_end, (z_top - o.z()) / d.z());
   }
 
   // Dynamic groups.

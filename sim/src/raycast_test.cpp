@@ -44,11 +44,25 @@ TEST(SceneTest, GridTraversalEqualsBruteForce) {
     const Eigen::Vector2d c(pos(rng), pos(rng));
     const double z0 = unit(rng), z1 = z0 + 0.1 + 2 * unit(rng);
     switch (i % 5) {
-      case 4: prims.push_back(Prim::Capsule({c.x(), c.y(), z0 + 0.2}, {c.x() + unit(rng) - 0.5, c.y() + unit(rng) - 0.5, z0 + 1.0}, 0.05 + 0.1 * unit(rng))); break;
-      case 0: prims.push_back(Prim::Box(c, 0.1 + 3 * unit(rng), 0.05 + 0.2 * unit(rng), ang(rng), z0, z1)); break;
-      case 1: prims.push_back(Prim::Cylinder(c, 0.03 + 0.3 * unit(rng), z0, z1)); break;
-      case 2: prims.push_back(Prim::Ellipse(c, 0.1 + 0.3 * unit(rng), 0.1 + 0.2 * unit(rng), ang(rng), z0, z1)); break;
-      default: prims.push_back(Prim::Sphere({c.x(), c.y(), z0 + 0.5}, 0.05 + 0.3 * unit(rng))); break;
+      case 4:
+        prims.push_back(Prim::Capsule({c.x(), c.y(), z0 + 0.2},
+                                      {c.x() + unit(rng) - 0.5, c.y() + unit(rng) - 0.5, z0 + 1.0},
+                                      0.05 + 0.1 * unit(rng)));
+        break;
+      case 0:
+        prims.push_back(
+            Prim::Box(c, 0.1 + 3 * unit(rng), 0.05 + 0.2 * unit(rng), ang(rng), z0, z1));
+        break;
+      case 1:
+        prims.push_back(Prim::Cylinder(c, 0.03 + 0.3 * unit(rng), z0, z1));
+        break;
+      case 2:
+        prims.push_back(
+            Prim::Ellipse(c, 0.1 + 0.3 * unit(rng), 0.1 + 0.2 * unit(rng), ang(rng), z0, z1));
+        break;
+      default:
+        prims.push_back(Prim::Sphere({c.x(), c.y(), z0 + 0.5}, 0.05 + 0.3 * unit(rng)));
+        break;
     }
     prims.back().With(SurfaceKind::kWall, i % 256, kSeenByAll, i);
   }
@@ -80,8 +94,10 @@ TEST(SceneTest, GridTraversalEqualsBruteForce) {
 
 TEST(SceneTest, FloorAndMaskAndDynamicGroups) {
   Scene scene;
-  scene.SetStatic({Prim::Box({5, 0}, 0.05, 5, 0, 0, 2).With(SurfaceKind::kWall, 200, kSeenByCamera)});
-  scene.AddDynamicGroup({Prim::Cylinder({2, 0}, 0.1, 0, 1).With(SurfaceKind::kPersonLeg, 40, kSeenByLaser, 3)});
+  scene.SetStatic(
+      {Prim::Box({5, 0}, 0.05, 5, 0, 0, 2).With(SurfaceKind::kWall, 200, kSeenByCamera)});
+  scene.AddDynamicGroup(
+      {Prim::Cylinder({2, 0}, 0.1, 0, 1).With(SurfaceKind::kPersonLeg, 40, kSeenByLaser, 3)});
   const Eigen::Vector3d o(0, 0, 0.5);
   Hit h = scene.Cast(o, kX, 0, 30, kSeenByLaser, false);
   ASSERT_TRUE(h.hit());

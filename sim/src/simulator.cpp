@@ -12,19 +12,19 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 // Person body model (fractions of the person's height H where noted).
-constexpr double kHipHalfWidth = 0.1;    // m, leg centre lateral offset
-constexpr double kLegRadius = 0.06;      // m
-constexpr double kHipFrac = 0.47;        // legs z in [0, 0.47 H]
-constexpr double kShoulderFrac = 0.81;   // torso z in [0.47 H, 0.82 H]
-constexpr double kTorsoFront = 0.13;     // m, torso ellipse semi-axis along the facing
-constexpr double kTorsoSide = 0.22;      // m, torso ellipse semi-axis across
-constexpr double kShoulderHalf = 0.2;    // m
-constexpr double kHangOffset = 0.245;    // m, lateral offset of a hanging arm
-constexpr double kUpperArm = 0.29;       // m
-constexpr double kForearm = 0.27;        // m
-constexpr double kArmRadius = 0.045;     // m
-constexpr double kHeadRadius = 0.1;      // m
-constexpr double kNeckRadius = 0.055;    // m
+constexpr double kHipHalfWidth = 0.1;      // m, leg centre lateral offset
+constexpr double kLegRadius = 0.06;        // m
+constexpr double kHipFrac = 0.47;          // legs z in [0, 0.47 H]
+constexpr double kShoulderFrac = 0.81;     // torso z in [0.47 H, 0.82 H]
+constexpr double kTorsoFront = 0.13;       // m, torso ellipse semi-axis along the facing
+constexpr double kTorsoSide = 0.22;        // m, torso ellipse semi-axis across
+constexpr double kShoulderHalf = 0.2;      // m
+constexpr double kHangOffset = 0.245;      // m, lateral offset of a hanging arm
+constexpr double kUpperArm = 0.29;         // m
+constexpr double kForearm = 0.27;          // m
+constexpr double kArmRadius = 0.045;       // m
+constexpr double kHeadRadius = 0.1;        // m
+constexpr double kNeckRadius = 0.055;      // m
 constexpr double kPersonFootprint = 0.25;  // m, collision radius of a person for the base
 constexpr double kContactRelease = 0.02;   // m, clearance that ends a contact event
 
@@ -59,7 +59,8 @@ Eigen::Isometry3d BaseInMap(const Pose2& p) {
 }  // namespace
 
 Status LaserOptions::Validate() const {
-  if (!(Finite(mount.x) && Finite(mount.y) && Finite(mount.theta))) return Bad("laser.mount must be finite");
+  if (!(Finite(mount.x) && Finite(mount.y) && Finite(mount.theta)))
+    return Bad("laser.mount must be finite");
   if (!(Finite(height) && height > 0)) return Bad("laser.height must be > 0");
   if (!(beams >= 1 && beams <= 100000)) return Bad("laser.beams must be in [1, 100000]");
   if (!(Finite(angle_min) && Finite(angle_increment) && angle_increment > 0))
@@ -74,12 +75,15 @@ Status LaserOptions::Validate() const {
 Status CameraOptions::Validate() const {
   if (!(Finite(height) && height > 0)) return Bad("camera.height must be > 0");
   if (!(Finite(tilt) && std::abs(tilt) < 1.5)) return Bad("camera.tilt must be in (-1.5, 1.5)");
-  if (!(pan_min <= pan_max && Finite(pan_min) && Finite(pan_max))) return Bad("camera.pan_min > pan_max");
+  if (!(pan_min <= pan_max && Finite(pan_min) && Finite(pan_max)))
+    return Bad("camera.pan_min > pan_max");
   if (!(pan_rate > 0)) return Bad("camera.pan_rate must be > 0");
   if (!(width >= 8 && height_px >= 8 && width <= 4096 && height_px <= 4096))
     return Bad("camera.width/height_px must be in [8, 4096]");
-  if (!(hfov > 0 && hfov < 3.0 && vfov > 0 && vfov < 3.0)) return Bad("camera.hfov/vfov must be in (0, 3)");
-  if (!(min_depth >= 0 && max_depth > min_depth && render_range >= max_depth && Finite(render_range)))
+  if (!(hfov > 0 && hfov < 3.0 && vfov > 0 && vfov < 3.0))
+    return Bad("camera.hfov/vfov must be in (0, 3)");
+  if (!(min_depth >= 0 && max_depth > min_depth && render_range >= max_depth &&
+        Finite(render_range)))
     return Bad("camera: need 0 <= min_depth < max_depth <= render_range");
   if (!(depth_sigma0 >= 0 && depth_sigma2 >= 0 && gray_sigma >= 0 && joint_sigma >= 0 &&
         pointing_error >= 0))
@@ -179,8 +183,8 @@ Result<std::unique_ptr<Simulator>> Simulator::Create(World world, const Simulato
 void Simulator::BuildStatic() {
   std::vector<Prim> prims;
   for (const Wall& w : world_.walls)
-    prims.push_back(Prim::Segment(w.from, w.to, w.thickness, 0.0, w.height)
-                        .With(SurfaceKind::kWall, w.albedo));
+    prims.push_back(
+        Prim::Segment(w.from, w.to, w.thickness, 0.0, w.height).With(SurfaceKind::kWall, w.albedo));
   for (size_t k = 0; k < world_.tables.size(); ++k) {
     const Table& t = world_.tables[k];
     const int owner = static_cast<int>(k);
@@ -204,8 +208,8 @@ void Simulator::BuildStatic() {
     const Eigen::Vector2d g(std::cos(d.closed_angle), std::sin(d.closed_angle));
     const double fw = d.frame_width;
     // Posts just outside the gap [hinge, hinge + width], lintel above the opening.
-    prims.push_back(Prim::Box(d.hinge - 0.5 * fw * g, 0.5 * fw, 0.5 * d.frame_depth,
-                              d.closed_angle, 0.0, d.frame_top)
+    prims.push_back(Prim::Box(d.hinge - 0.5 * fw * g, 0.5 * fw, 0.5 * d.frame_depth, d.closed_angle,
+                              0.0, d.frame_top)
                         .With(SurfaceKind::kDoorFrame, Albedo::kDoorFrame, kSeenByAll, owner));
     prims.push_back(Prim::Box(d.hinge + (d.width + 0.5 * fw) * g, 0.5 * fw, 0.5 * d.frame_depth,
                               d.closed_angle, 0.0, d.frame_top)
@@ -233,7 +237,8 @@ void Simulator::BuildStatic() {
 }
 
 std::uint64_t Simulator::Period(double rate) const {
-  return std::max<std::uint64_t>(1, static_cast<std::uint64_t>(std::llround(1.0 / (rate * options_.dt))));
+  return std::max<std::uint64_t>(
+      1, static_cast<std::uint64_t>(std::llround(1.0 / (rate * options_.dt))));
 }
 
 void Simulator::SetCommand(const Twist2& command) {
@@ -286,8 +291,12 @@ void Simulator::Step() {
   }
 }
 
-std::optional<LaserScan> Simulator::TakeFrontScan() { return std::exchange(front_scan_, std::nullopt); }
-std::optional<LaserScan> Simulator::TakeBackScan() { return std::exchange(back_scan_, std::nullopt); }
+std::optional<LaserScan> Simulator::TakeFrontScan() {
+  return std::exchange(front_scan_, std::nullopt);
+}
+std::optional<LaserScan> Simulator::TakeBackScan() {
+  return std::exchange(back_scan_, std::nullopt);
+}
 std::optional<RgbdFrame> Simulator::TakeRgbd() { return std::exchange(rgbd_, std::nullopt); }
 std::optional<SkeletonFrame> Simulator::TakeSkeletons() {
   return std::exchange(skeletons_, std::nullopt);
@@ -416,8 +425,8 @@ void Simulator::StepPersonScript(size_t i) {
       done = p.action_time >= a.duration - 1e-9;
       break;
     case ScriptAction::Type::kFace: {
-      const double yaw = a.yaw ? *a.yaw
-                               : std::atan2(a.toward->y() - p.pose.y, a.toward->x() - p.pose.x);
+      const double yaw =
+          a.yaw ? *a.yaw : std::atan2(a.toward->y() - p.pose.y, a.toward->x() - p.pose.x);
       TurnToward(i, yaw);
       done = std::abs(WrapAngle(yaw - p.pose.theta)) < 1e-6;
       break;
@@ -451,8 +460,8 @@ void Simulator::UpdatePeople() {
     const double moved = (after - before).norm();
     p.velocity = (after - before) / dt;
     p.speed_smooth += (moved / dt - p.speed_smooth) * std::min(1.0, dt / 0.3);
-    p.gait_phase = std::fmod(p.gait_phase + moved / options_.people.stride_cycle * 2.0 * M_PI,
-                             2.0 * M_PI);
+    p.gait_phase =
+        std::fmod(p.gait_phase + moved / options_.people.stride_cycle * 2.0 * M_PI, 2.0 * M_PI);
     if (moved == 0.0 && p.speed_smooth < 0.05) {
       // Standing: the legs settle side by side.
       p.speed_smooth = 0.0;
@@ -477,8 +486,10 @@ void Simulator::UpdateDoors() {
     for (const PersonState& p : people_) held |= p.holding_door == static_cast<int>(k);
     door_held_[k] = held;
     double target = door_angle_[k];
-    if (held) target = d.open_angle;
-    else if (d.spring) target = d.closed_angle;
+    if (held)
+      target = d.open_angle;
+    else if (d.spring)
+      target = d.closed_angle;
     const double before = door_angle_[k];
     // Swing along the arc between closed and open (never the other way round).
     const double span = WrapAngle(d.open_angle - d.closed_angle);
@@ -728,7 +739,9 @@ RgbdFrame Simulator::RenderRgbd(std::mt19937_64* rng) const {
     if (behind) {
       rects[g] = {0, k.width - 1, 0, k.height - 1};
     } else {
-      auto clampi = [](double x, int hi) { return static_cast<int>(std::clamp(x, -1.0, hi + 1.0)); };
+      auto clampi = [](double x, int hi) {
+        return static_cast<int>(std::clamp(x, -1.0, hi + 1.0));
+      };
       rects[g] = {clampi(std::floor(u0) - 1, k.width), clampi(std::ceil(u1) + 1, k.width),
                   clampi(std::floor(v0) - 1, k.height), clampi(std::ceil(v1) + 1, k.height)};
     }
@@ -783,9 +796,10 @@ SkeletonFrame Simulator::RenderSkeletons(std::mt19937_64* rng) const {
     // Occlusion: the line of sight to the torso centre must first meet this person.
     const Eigen::Vector3d o = cam.translation();
     const Hit hit = scene_.Cast(o, torso_map - o, 0.0, 1.0, kSeenByCamera, true);
-    const bool own = hit.owner == static_cast<int>(i) &&
-                     (hit.kind == SurfaceKind::kPersonTorso || hit.kind == SurfaceKind::kPersonArm ||
-                      hit.kind == SurfaceKind::kPersonHead || hit.kind == SurfaceKind::kPersonLeg);
+    const bool own =
+        hit.owner == static_cast<int>(i) &&
+        (hit.kind == SurfaceKind::kPersonTorso || hit.kind == SurfaceKind::kPersonArm ||
+         hit.kind == SurfaceKind::kPersonHead || hit.kind == SurfaceKind::kPersonLeg);
     if (hit.hit() && !own) continue;
     Skeleton s;
     s.user_id = world_.people[i].id;

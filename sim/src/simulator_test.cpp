@@ -45,12 +45,14 @@ TEST(SimulatorTest, LaserHitsWallsAtTheAnalyticDistance) {
   ASSERT_EQ(scan->ranges.size(), 1081u);
   EXPECT_NEAR(RangeAt(*scan, 0.0), 4.95, 1e-5);  // ranges are floats
   for (double a : {-0.3, -0.7, -1.1}) {
-    const double angle = scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
+    const double angle =
+        scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
     EXPECT_NEAR(RangeAt(*scan, angle), 4.95 / std::cos(angle), 1e-5) << angle;
   }
   const double perp = 6.0 / std::sqrt(2.0) - 0.05;
   for (double a : {M_PI / 4, 0.6, 1.1}) {
-    const double angle = scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
+    const double angle =
+        scan->BeamAngle(std::lround((a - scan->angle_min) / scan->angle_increment));
     EXPECT_NEAR(RangeAt(*scan, angle), perp / std::cos(angle - M_PI / 4), 1e-5) << angle;
   }
   // Behind the robot there is nothing (270 deg scan ends at +-135 deg).
@@ -84,7 +86,8 @@ std::vector<Cluster> Clusters(const LaserScan& s, const Pose2& sensor) {
 TEST(SimulatorTest, FrontLaserSeesTwoLegsAndBackLaserAnEllipticTorso) {
   SimulatorOptions o = Exact();
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
-      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"), o);
+      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"),
+                        o);
   sim->Step();
   auto front = sim->TakeFrontScan();
   ASSERT_TRUE(front.has_value());
@@ -100,7 +103,8 @@ TEST(SimulatorTest, FrontLaserSeesTwoLegsAndBackLaserAnEllipticTorso) {
 
   // Turn the robot around: the backward-facing torso laser now looks at the person.
   auto sim2 = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 3.14159265]},
-      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"), o);
+      "people": [{"id": 1, "name": "u", "user": true, "start": [3, 0, 3.14159265]}]})"),
+                         o);
   for (int i = 0; i < 4; ++i) sim2->Step();
   auto back = sim2->TakeBackScan();
   ASSERT_TRUE(back.has_value());
@@ -125,7 +129,8 @@ TEST(SimulatorTest, FrontLaserSeesTwoLegsAndBackLaserAnEllipticTorso) {
 TEST(SimulatorTest, CameraDepthOnWallAndFloorIsAnalytic) {
   SimulatorOptions o = SimulatorOptions::Noiseless();
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
-      "walls": [{"from": [4, -10], "to": [4, 10], "height": 3.0}]})"), o);
+      "walls": [{"from": [4, -10], "to": [4, 10], "height": 3.0}]})"),
+                        o);
   for (int i = 0; i < 4; ++i) sim->Step();
   auto f = sim->TakeRgbd();
   ASSERT_TRUE(f.has_value());
@@ -162,7 +167,8 @@ TEST(SimulatorTest, SkeletonOfAPointingUserFollowsTheArm) {
   o.enable_camera = false;
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
       "people": [{"id": 7, "name": "u", "user": true, "start": [2.5, 0.3, 3.14159265]},
-                 {"id": 8, "name": "far", "start": [9, 0, 0]}]})"), o);
+                 {"id": 8, "name": "far", "start": [9, 0, 0]}]})"),
+                        o);
   const Eigen::Vector3d target(1.5, 3.0, 0.75);
   sim->UserPoint(target, 5.0);
   for (int i = 0; i < 8; ++i) sim->Step();
@@ -197,16 +203,16 @@ TEST(SimulatorTest, OccupancyMarksWallsAndTablesButNotCorridorsOrDoorLeaves) {
     EXPECT_TRUE(g.InBounds(c.x(), c.y()));
     return g.At(c.x(), c.y());
   };
-  EXPECT_EQ(at(10.0, 1.2), OccupancyGrid::kOccupied);   // corridor wall
-  EXPECT_EQ(at(22.0, 5.0), OccupancyGrid::kOccupied);   // east wall
-  EXPECT_EQ(at(14.5, 4.8), OccupancyGrid::kOccupied);   // under the lab table top
-  EXPECT_EQ(at(17.2, 4.5), OccupancyGrid::kOccupied);   // second lab table
-  EXPECT_EQ(at(10.0, 0.0), OccupancyGrid::kFree);       // corridor
-  EXPECT_EQ(at(20.8, 10.0), OccupancyGrid::kFree);      // vertical corridor leg
-  EXPECT_EQ(at(15.9, 4.8), OccupancyGrid::kFree);       // between the tables
-  EXPECT_EQ(at(2.0, 0.5), OccupancyGrid::kFree);        // robot start
-  EXPECT_EQ(at(3.45, 1.2), OccupancyGrid::kFree);       // open door gap (leaves excluded)
-  EXPECT_EQ(at(22.0, 9.95), OccupancyGrid::kFree);      // closed door gap (leaves excluded)
+  EXPECT_EQ(at(10.0, 1.2), OccupancyGrid::kOccupied);  // corridor wall
+  EXPECT_EQ(at(22.0, 5.0), OccupancyGrid::kOccupied);  // east wall
+  EXPECT_EQ(at(14.5, 4.8), OccupancyGrid::kOccupied);  // under the lab table top
+  EXPECT_EQ(at(17.2, 4.5), OccupancyGrid::kOccupied);  // second lab table
+  EXPECT_EQ(at(10.0, 0.0), OccupancyGrid::kFree);      // corridor
+  EXPECT_EQ(at(20.8, 10.0), OccupancyGrid::kFree);     // vertical corridor leg
+  EXPECT_EQ(at(15.9, 4.8), OccupancyGrid::kFree);      // between the tables
+  EXPECT_EQ(at(2.0, 0.5), OccupancyGrid::kFree);       // robot start
+  EXPECT_EQ(at(3.45, 1.2), OccupancyGrid::kFree);      // open door gap (leaves excluded)
+  EXPECT_EQ(at(22.0, 9.95), OccupancyGrid::kFree);     // closed door gap (leaves excluded)
   EXPECT_LT(sim->scene().static_prims().size(), 300u);
 }
 
@@ -253,7 +259,8 @@ TEST(SimulatorTest, WalkerReachesItsWaypointAndSpringDoorCloses) {
   for (size_t i = 0; i < world->people.size(); ++i)
     if (world->people[i].name == "Dana") dana = i;
   const Eigen::Vector2d wp = world->people[dana].script[0].to;
-  const double expected = (wp - Eigen::Vector2d(world->people[dana].start.x, world->people[dana].start.y)).norm() / 1.1;
+  const double expected =
+      (wp - Eigen::Vector2d(world->people[dana].start.x, world->people[dana].start.y)).norm() / 1.1;
   bool reached = false;
   bool saw_door_open = false;
   for (int i = 0; i < 1000 && !reached; ++i) {
@@ -295,7 +302,8 @@ TEST(SimulatorTest, HeldSpringDoorStaysOpenThenCloses) {
       "doors": [{"name": "d", "hinge": [3, 2], "width": 0.9, "closed_angle": 0,
                  "open_angle": 1.5707963, "spring": true}],
       "people": [{"id": 1, "name": "u", "user": true, "start": [3, 1.5, 0],
-                  "script": [{"action": "hold_door", "door": "d", "duration": 3}]}]})"), Exact());
+                  "script": [{"action": "hold_door", "door": "d", "duration": 3}]}]})"),
+                        Exact());
   EXPECT_TRUE(sim->doors()[0].closed);
   for (int i = 0; i < 80; ++i) sim->Step();  // 2 s
   EXPECT_TRUE(sim->doors()[0].held);
@@ -307,7 +315,8 @@ TEST(SimulatorTest, HeldSpringDoorStaysOpenThenCloses) {
 
 TEST(SimulatorTest, UserGoalWalksTheUser) {
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
-      "people": [{"id": 1, "name": "u", "user": true, "start": [2, 0, 0]}]})"), Exact());
+      "people": [{"id": 1, "name": "u", "user": true, "start": [2, 0, 0]}]})"),
+                        Exact());
   sim->SetUserGoal({6, 1});
   for (int i = 0; i < 100; ++i) sim->Step();  // 2.5 s at 1 m/s
   auto p = sim->people()[0];
@@ -324,7 +333,8 @@ TEST(SimulatorTest, UserGoalWalksTheUser) {
 TEST(SimulatorTest, WalkerSidestepsARobotInItsPath) {
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [3, 0, 0]},
       "people": [{"id": 1, "name": "u", "user": true, "start": [0, 0, 0],
-                  "script": [{"action": "walk", "to": [6, 0], "speed": 1.0}]}]})"), Exact());
+                  "script": [{"action": "walk", "to": [6, 0], "speed": 1.0}]}]})"),
+                        Exact());
   double min_gap = 1e9;
   for (int i = 0; i < 600; ++i) {
     sim->Step();
@@ -365,7 +375,8 @@ TEST(SimulatorTest, OdometryExactWithoutNoiseAndBoundedDriftWithNoise) {
 
 TEST(SimulatorTest, BaseRespectsAccelerationLimitsAndStopsAtAWall) {
   auto sim = MustCreate(MustParse(R"({"name": "w", "robot": {"start": [0, 0, 0]},
-      "walls": [{"from": [3, -5], "to": [3, 5]}]})"), Exact());
+      "walls": [{"from": [3, -5], "to": [3, 5]}]})"),
+                        Exact());
   const UnicycleLimits lim = sim->options().base_limits;
   double prev = 0.0;
   sim->SetCommand({5.0, 0.0});  // above the limit

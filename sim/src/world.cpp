@@ -101,11 +101,11 @@ class Reader {
   std::string path_;
 };
 
-#define SEMNAV_TRY(expr)         \
-  do {                           \
-    if (auto _s = (expr); !_s) { \
+#define SEMNAV_TRY(expr)                  \
+  do {                                    \
+    if (auto _s = (expr); !_s) {          \
       return std::unexpected(_s.error()); \
-    }                            \
+    }                                     \
   } while (0)
 
 // Iterates an optional top-level array of objects.
@@ -113,10 +113,12 @@ template <typename F>
 Status ForEachObject(const json& root, const char* key, F&& f) {
   auto it = root.find(key);
   if (it == root.end()) return OkStatus();
-  if (!it->is_array()) return MakeError(ErrorCode::kInvalidArgument, std::string(key) + ": must be an array");
+  if (!it->is_array())
+    return MakeError(ErrorCode::kInvalidArgument, std::string(key) + ": must be an array");
   for (size_t i = 0; i < it->size(); ++i) {
     const std::string path = std::string(key) + "[" + std::to_string(i) + "]";
-    if (!(*it)[i].is_object()) return MakeError(ErrorCode::kInvalidArgument, path + ": must be an object");
+    if (!(*it)[i].is_object())
+      return MakeError(ErrorCode::kInvalidArgument, path + ": must be an object");
     if (auto s = f(Reader((*it)[i], path)); !s) return s;
   }
   return OkStatus();
@@ -277,11 +279,13 @@ Status ParsePerson(const Reader& r, World* w) {
     if (!s.is_array()) return r.Bad("script", "must be an array");
     for (size_t i = 0; i < s.size(); ++i) {
       const std::string path = r.Field("script") + "[" + std::to_string(i) + "]";
-      if (!s[i].is_object()) return MakeError(ErrorCode::kInvalidArgument, path + ": must be an object");
+      if (!s[i].is_object())
+        return MakeError(ErrorCode::kInvalidArgument, path + ": must be an object");
       ScriptAction a;
       SEMNAV_TRY(ParseAction(Reader(s[i], path), &a));
       if (a.type == ScriptAction::Type::kHoldDoor && !w->FindDoor(a.door))
-        return MakeError(ErrorCode::kInvalidArgument, path + ".door: no door named '" + a.door + "'");
+        return MakeError(ErrorCode::kInvalidArgument,
+                         path + ".door: no door named '" + a.door + "'");
       p.script.push_back(a);
     }
   }
@@ -295,12 +299,14 @@ Status ParsePerson(const Reader& r, World* w) {
 }
 
 Result<World> ParseRoot(const json& root) {
-  if (!root.is_object()) return MakeError(ErrorCode::kInvalidArgument, "world: must be a JSON object");
+  if (!root.is_object())
+    return MakeError(ErrorCode::kInvalidArgument, "world: must be a JSON object");
   World w;
   Reader top(root, "");
   SEMNAV_TRY(top.String("name", &w.name, true));
   if (!root.contains("robot")) return MakeError(ErrorCode::kInvalidArgument, "robot: missing");
-  if (!root["robot"].is_object()) return MakeError(ErrorCode::kInvalidArgument, "robot: must be an object");
+  if (!root["robot"].is_object())
+    return MakeError(ErrorCode::kInvalidArgument, "robot: must be an object");
   Reader robot(root["robot"], "robot");
   SEMNAV_TRY(robot.PoseField("start", &w.robot.start, true));
   SEMNAV_TRY(robot.Positive("radius", &w.robot.radius));
@@ -359,9 +365,9 @@ const Door* World::FindDoor(std::string_view door_name) const {
 
 Result<World> ParseWorld(std::string_view json_text) {
   try {
-    json root = json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/false);
-    if (root.is_discarded())
-      return MakeError(ErrorCode::kInvalidArgument, "world: not valid JSON");
+    json root =
+        json::parse(json_text.begin(), json_text.end(), nullptr, /*allow_exceptions=*/false);
+    if (root.is_discarded()) return MakeError(ErrorCode::kInvalidArgument, "world: not valid JSON");
     return ParseRoot(root);
   } catch (const std::exception& e) {
     return MakeError(ErrorCode::kInvalidArgument, std::string("world: ") + e.what());

@@ -45,8 +45,8 @@ TEST(WorldTest, DefaultWorldIsTheFileOnDiskAndHasTheProjectFeatures) {
   EXPECT_DOUBLE_EQ(w->tables[0].height, w->tables[1].height);
   ASSERT_EQ(w->objects.size(), 2u);
   EXPECT_EQ(w->objects[0].on_table, w->objects[1].on_table);
-  const double gap = (w->objects[0].center - w->objects[1].center).norm() -
-                     w->objects[0].radius - w->objects[1].radius;
+  const double gap = (w->objects[0].center - w->objects[1].center).norm() - w->objects[0].radius -
+                     w->objects[1].radius;
   EXPECT_GT(gap, 0.01);
   EXPECT_LT(gap, 0.08);
   EXPECT_DOUBLE_EQ(w->objects[0].base, w->tables[0].height);
@@ -73,24 +73,31 @@ TEST(WorldTest, ErrorsNameTheBadField) {
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "walls": [{"from": [0,0]}]})",
        "walls[0].to: missing"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "walls": [{"from": [0,0], "to": [1,0],
-         "height": "tall"}]})", "walls[0].height: must be a number"},
+         "height": "tall"}]})",
+       "walls[0].height: must be a number"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "walls": {}})", "walls: must be an array"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "tables": [{"name": "t", "center": [0,0],
-         "size": [1, -1]}]})", "tables[0].size"},
+         "size": [1, -1]}]})",
+       "tables[0].size"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "objects": [{"name": "c", "center": [0,0],
-         "on_table": "nope"}]})", "objects[0].on_table"},
+         "on_table": "nope"}]})",
+       "objects[0].on_table"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "people": [{"id": 1, "name": "a",
-         "start": [0,0,0]}]})", "exactly one"},
+         "start": [0,0,0]}]})",
+       "exactly one"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "people": [{"id": 1, "name": "a",
          "user": true, "start": [0,0,0], "script": [{"action": "dance"}]}]})",
        "people[0].script[0].action"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "people": [{"id": 1, "name": "a",
          "user": true, "start": [0,0,0], "script": [{"action": "hold_door", "door": "x",
-         "duration": 1}]}]})", "people[0].script[0].door"},
+         "duration": 1}]}]})",
+       "people[0].script[0].door"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "doors": [{"name": "d", "hinge": [0,0],
-         "width": 0.9, "closed_angle": 0}]})", "doors[0].open_angle: missing"},
+         "width": 0.9, "closed_angle": 0}]})",
+       "doors[0].open_angle: missing"},
       {R"({"name": "w", "robot": {"start": [0,0,0]}, "people": [{"id": 1, "name": "a",
-         "user": true, "start": [0,0,0]}], "groups": [{"members": [1, 7]}]})", "groups[0].members"},
+         "user": true, "start": [0,0,0]}], "groups": [{"members": [1, 7]}]})",
+       "groups[0].members"},
       {R"({"name": "w", "robot": {"start": [0,0,1e999]}})", ""},
   };
   for (const Case& c : cases) {

@@ -1,8 +1,8 @@
 // Ray casting against the simulated world. Every solid is a vertical prism of a convex 2D shape
-// (oriented box, circle, ellipse) between z0 and z1, or a sphere or capsule; the floor is the plane z = 0.
-// A ray hits a prism where its xy-interval inside the 2D shape overlaps its z-interval inside
-// [z0, z1]; planar lasers are the same test with dz = 0. Static prisms live in a uniform 2D grid
-// (Amanatides-Woo traversal); dynamic ones (people, door leaves) are grouped behind a bounding
+// (oriented box, circle, ellipse) between z0 and z1, or a sphere or capsule; the floor is the plane
+// z = 0. A ray hits a prism where its xy-interval inside the 2D shape overlaps its z-interval
+// inside [z0, z1]; planar lasers are the same test with dz = 0. Static prisms live in a uniform 2D
+// grid (Amanatides-Woo traversal); dynamic ones (people, door leaves) are grouped behind a bounding
 // circle and tested linearly.
 #pragma once
 
@@ -41,11 +41,11 @@ struct Prim {
   SurfaceKind kind = SurfaceKind::kNone;
   std::uint8_t albedo = 128;
   std::uint8_t visibility = kSeenByAll;
-  int owner = -1;             // e.g. person index / door index, -1 if none
+  int owner = -1;                // e.g. person index / door index, -1 if none
   Eigen::Vector2d center{0, 0};  // m (sphere: xy of the centre)
   double cos_yaw = 1.0, sin_yaw = 0.0;
-  double a = 0.0;  // m: box half length / ellipse semi-axis along yaw / radius
-  double b = 0.0;  // m: box half width / ellipse semi-axis across yaw
+  double a = 0.0;             // m: box half length / ellipse semi-axis along yaw / radius
+  double b = 0.0;             // m: box half width / ellipse semi-axis across yaw
   double z0 = 0.0, z1 = 0.0;  // m: prism z range (sphere: z0 = centre height, z1 unused)
   Eigen::Vector3d p0{0, 0, 0}, p1{0, 0, 0};  // m: capsule axis end points (capsule only)
 
@@ -78,7 +78,7 @@ struct Prim {
 };
 
 struct Hit {
-  double t = 0.0;                       // ray parameter (distance if d is a unit vector)
+  double t = 0.0;  // ray parameter (distance if d is a unit vector)
   SurfaceKind kind = SurfaceKind::kNone;
   std::uint8_t albedo = 0;
   int owner = -1;

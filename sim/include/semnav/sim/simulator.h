@@ -24,38 +24,38 @@
 namespace semnav::sim {
 
 struct LaserOptions {
-  Pose2 mount{0.0, 0.0, 0.0};  // sensor pose in the base frame (m, rad)
-  double height = 0.15;        // m, scan plane above the floor
+  Pose2 mount{0.0, 0.0, 0.0};      // sensor pose in the base frame (m, rad)
+  double height = 0.15;            // m, scan plane above the floor
   double angle_min = -2.35619449;  // rad (-135 deg)
   int beams = 1081;
   double angle_increment = 0.00436332313;  // rad (0.25 deg)
-  double range_min = 0.1;      // m
-  double range_max = 30.0;     // m; beyond: +inf
-  double rate = 40.0;          // Hz
-  double range_sigma = 0.01;   // m, Gaussian range noise (0 = exact)
+  double range_min = 0.1;                  // m
+  double range_max = 30.0;                 // m; beyond: +inf
+  double rate = 40.0;                      // Hz
+  double range_sigma = 0.01;               // m, Gaussian range noise (0 = exact)
 
   Status Validate() const;
 };
 
 struct CameraOptions {
-  double mast_x = 0.0;        // m, mast position in the base frame
-  double mast_y = 0.0;        // m
-  double height = 1.3;        // m, optical centre above the floor
-  double tilt = 0.15;         // rad, downward tilt
-  double pan_min = -2.6;      // rad
-  double pan_max = 2.6;       // rad
-  double pan_rate = 3.0;      // rad/s, slew rate of the pan motor
-  int width = 640;            // px
-  int height_px = 480;        // px
-  double hfov = 1.01229097;   // rad (58 deg)
-  double vfov = 0.78539816;   // rad (45 deg)
-  double min_depth = 0.5;     // m; closer: NaN
-  double max_depth = 6.0;     // m; farther: NaN (gray still rendered up to render_range)
-  double render_range = 10.0;  // m, rays stop here (gray = 0 beyond)
+  double mast_x = 0.0;           // m, mast position in the base frame
+  double mast_y = 0.0;           // m
+  double height = 1.3;           // m, optical centre above the floor
+  double tilt = 0.15;            // rad, downward tilt
+  double pan_min = -2.6;         // rad
+  double pan_max = 2.6;          // rad
+  double pan_rate = 3.0;         // rad/s, slew rate of the pan motor
+  int width = 640;               // px
+  int height_px = 480;           // px
+  double hfov = 1.01229097;      // rad (58 deg)
+  double vfov = 0.78539816;      // rad (45 deg)
+  double min_depth = 0.5;        // m; closer: NaN
+  double max_depth = 6.0;        // m; farther: NaN (gray still rendered up to render_range)
+  double render_range = 10.0;    // m, rays stop here (gray = 0 beyond)
   double depth_sigma0 = 0.0012;  // m: sigma_z = sigma0 + sigma2 * (z - 0.4)^2
   double depth_sigma2 = 0.0019;  // 1/m
-  double gray_sigma = 2.0;    // gray-level noise
-  double rate = 10.0;         // Hz
+  double gray_sigma = 2.0;       // gray-level noise
+  double rate = 10.0;            // Hz
   // Skeleton tracker.
   double skeleton_min_range = 0.5;  // m, torso depth
   double skeleton_max_range = 4.5;  // m
@@ -94,7 +94,7 @@ LaserOptions DefaultBackLaser();
 struct SimulatorOptions {
   double dt = 0.025;  // s, fixed step
   std::uint64_t seed = 1;
-  LaserOptions front_laser;  // ankle height, forward (UTM-30LX-like)
+  LaserOptions front_laser;                      // ankle height, forward (UTM-30LX-like)
   LaserOptions back_laser = DefaultBackLaser();  // torso height, facing backwards
   CameraOptions camera;
   OdometryNoise odometry;
@@ -112,15 +112,15 @@ struct PersonTruth {
   int id = 0;
   std::string name;
   bool is_user = false;
-  Pose2 pose;                        // theta = body facing
-  Eigen::Vector2d velocity{0, 0};    // m/s, map frame
+  Pose2 pose;                      // theta = body facing
+  Eigen::Vector2d velocity{0, 0};  // m/s, map frame
   bool pointing = false;
   Eigen::Vector3d pointing_target{0, 0, 0};  // map frame, valid while pointing
   bool walking = false;
-  int action_index = 0;              // current script action (== script size when done)
-  std::string holding_door;          // door being held, empty if none
+  int action_index = 0;      // current script action (== script size when done)
+  std::string holding_door;  // door being held, empty if none
   Eigen::Vector2d left_foot{0, 0}, right_foot{0, 0};  // leg centres (m)
-  std::array<Eigen::Vector3d, kJointCount> joints;  // map frame, noise-free
+  std::array<Eigen::Vector3d, kJointCount> joints;    // map frame, noise-free
 };
 
 struct DoorTruth {
@@ -194,8 +194,8 @@ class Simulator {
     bool pointing = false;
     Eigen::Vector3d point_target{0, 0, 0};
     int holding_door = -1;
-    std::optional<Eigen::Vector2d> goal;  // user override
-    double override_point_time = 0.0;     // user override pointing remaining
+    std::optional<Eigen::Vector2d> goal;                // user override
+    double override_point_time = 0.0;                   // user override pointing remaining
     double point_err_yaw = 0.0, point_err_pitch = 0.0;  // rad, natural aiming error
   };
 

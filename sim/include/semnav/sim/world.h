@@ -38,24 +38,24 @@ struct Wall {
 
 struct Table {
   std::string name;
-  Eigen::Vector2d center{0, 0};  // m
+  Eigen::Vector2d center{0, 0};    // m
   Eigen::Vector2d size{1.2, 0.8};  // m, length along yaw, width across
-  double yaw = 0.0;              // rad
-  double height = 0.75;          // m, top surface above the floor
-  double top_thickness = 0.04;   // m
-  double leg_radius = 0.025;     // m, four cylindrical legs
-  double leg_inset = 0.06;       // m, leg centre distance from the top's edges
+  double yaw = 0.0;                // rad
+  double height = 0.75;            // m, top surface above the floor
+  double top_thickness = 0.04;     // m
+  double leg_radius = 0.025;       // m, four cylindrical legs
+  double leg_inset = 0.06;         // m, leg centre distance from the top's edges
   int albedo = Albedo::kTableTop;
 };
 
 struct DoorSign {
-  std::string room;              // room-number text, e.g. "214"
-  std::string name;              // e.g. "Robotics Lab"
-  Eigen::Vector2d position{0, 0};  // m, plate centre on the wall face
-  double facing = 0.0;           // rad, outward normal of the plate
-  double height = 1.5;           // m, plate centre above the floor
+  std::string room;                  // room-number text, e.g. "214"
+  std::string name;                  // e.g. "Robotics Lab"
+  Eigen::Vector2d position{0, 0};    // m, plate centre on the wall face
+  double facing = 0.0;               // rad, outward normal of the plate
+  double height = 1.5;               // m, plate centre above the floor
   Eigen::Vector2d size{0.25, 0.15};  // m, plate width x plate height
-  double thickness = 0.01;       // m
+  double thickness = 0.01;           // m
 };
 
 // A swing door in a wall gap: the leaf rotates about the hinge; angles are map-frame yaws of
@@ -91,13 +91,13 @@ struct Object {
 struct ScriptAction {
   enum class Type { kWalk, kWait, kFace, kPoint, kHoldDoor };
   Type type = Type::kWait;
-  Eigen::Vector2d to{0, 0};         // walk: target (m)
-  double speed = 1.0;               // walk: m/s
-  double duration = 0.0;            // wait/point/hold_door: s
-  std::optional<double> yaw;        // face: absolute yaw (rad), or
+  Eigen::Vector2d to{0, 0};               // walk: target (m)
+  double speed = 1.0;                     // walk: m/s
+  double duration = 0.0;                  // wait/point/hold_door: s
+  std::optional<double> yaw;              // face: absolute yaw (rad), or
   std::optional<Eigen::Vector2d> toward;  // face: look at this point
-  Eigen::Vector3d target{0, 0, 0};  // point: 3D target (m)
-  std::string door;                 // hold_door: door name
+  Eigen::Vector3d target{0, 0, 0};        // point: 3D target (m)
+  std::string door;                       // hold_door: door name
 };
 
 struct Person {
