@@ -36,9 +36,9 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 
-constexpr std::size_t kHeaderLimit = 16 * 1024;        // bytes, request line + headers
-constexpr std::size_t kMaxClientMessage = 4 * 1024;    // bytes, WebSocket message from a client
-constexpr std::size_t kMaxQueuedEvents = 256;          // per WebSocket session, then close
+constexpr std::size_t kHeaderLimit = 16 * 1024;          // bytes, request line + headers
+constexpr std::size_t kMaxClientMessage = 4 * 1024;      // bytes, WebSocket message from a client
+constexpr std::size_t kMaxQueuedEvents = 256;            // per WebSocket session, then close
 constexpr std::size_t kMaxDrainBytes = 4 * 1024 * 1024;  // bytes read after a 413 before closing
 constexpr auto kWsHandshakeTimeout = std::chrono::seconds(5);
 constexpr auto kStopGrace = std::chrono::milliseconds(600);  // then io_context::stop()
@@ -100,13 +100,13 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "semnav"); }));
     ws_.read_message_max(kMaxClientMessage);
-    ws_.async_accept(req, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+    ws_.async_accept(req,
+                     beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
   }
 
   void Shutdown() override {
-    net::post(ws_.get_executor(), [self = shared_from_this()] {
-      self->Close(websocket::close_code::going_away);
-    });
+    net::post(ws_.get_executor(),
+              [self = shared_from_this()] { self->Close(websocket::close_code::going_away); });
   }
   void ForceClose() override {
     beast::error_code ec;
@@ -126,7 +126,8 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
   }
 
   void DoRead() {
-    ws_.async_read(read_buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+    ws_.async_read(read_buffer_,
+                   beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
   }
   void OnRead(beast::error_code ec, std::size_t) {
     if (ec) {  // client closed, timed out, or sent something too big
@@ -141,7 +142,8 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
   void Tick() {
     if (closing_) return;
     Backend& backend = shared_->router.backend();
-    if (auto frame = shared_->router.StateFrame(backend.Snapshot())) pending_state_ = std::move(frame);
+    if (auto frame = shared_->router.StateFrame(backend.Snapshot()))
+      pending_state_ = std::move(frame);
     for (const Event& e : backend.EventsSince(after_seq_)) {
       after_seq_ = std::max(after_seq_, e.seq);
       events_.push_back(std::make_shared<const std::string>(Dump(ToJson(e))));
@@ -247,15 +249,17 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   void OnRead(beast::error_code ec, std::size_t) {
     if (ec == http::error::end_of_stream) return DoClose();
     if (ec == http::error::body_limit) {
-      return Send(internal::ErrorResponse(413, "payload_too_large",
-                                          "request body exceeds " +
-                                              std::to_string(shared_->options.body_limit) + " bytes"),
-                  /*keep_alive=*/false, /*head=*/false, /*drain=*/true);
+      return Send(
+          internal::ErrorResponse(
+              413, "payload_too_large",
+              "request body exceeds " + std::to_string(shared_->options.body_limit) + " bytes"),
+          /*keep_alive=*/false, /*head=*/false, /*drain=*/true);
     }
     if (ec && ec.category() == http::make_error_code(http::error::bad_target).category() &&
         ec != http::error::partial_message) {
-      return Send(internal::ErrorResponse(400, "bad_request", "malformed HTTP request: " + ec.message()),
-                  false, false, true);
+      return Send(
+          internal::ErrorResponse(400, "bad_request", "malformed HTTP request: " + ec.message()),
+          false, false, true);
     }
     if (ec) return DoClose();  // timeout, reset, ...
 
@@ -297,14 +301,14 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     if (head) {
       auto sr = std::make_shared<http::response_serializer<http::string_body>>(*res);
       serializer_ = sr;
-      http::async_write_header(stream_, *sr,
-                               beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                                         keep_alive, drain));
+      http::async_write_header(
+          stream_, *sr,
+          beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(), keep_alive, drain));
       return;
     }
-    http::async_write(stream_, *res,
-                      beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(),
-                                                keep_alive, drain));
+    http::async_write(
+        stream_, *res,
+        beast::bind_front_handler(&HttpSession::OnWrite, shared_from_this(), keep_alive, drain));
   }
 
   void OnWrite(bool keep_alive, bool drain, beast::error_code ec, std::size_t) {
@@ -355,7 +359,9 @@ Result<net::ip::address> ParseHost(const std::string& host) {
   if (host == "localhost") return net::ip::make_address("127.0.0.1");
   beast::error_code ec;
   auto addr = net::ip::make_address(host, ec);
-  if (ec) return MakeError(ErrorCode::kInvalidArgument, "host must be a numeric IP address or localhost: " + host);
+  if (ec)
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "host must be a numeric IP address or localhost: " + host);
   return addr;
 }
 
@@ -372,7 +378,8 @@ Status ServerOptions::Validate() const {
   if (!std::isfinite(stream_rate_hz) || stream_rate_hz <= 0.0 || stream_rate_hz > 100.0) {
     return MakeError(ErrorCode::kInvalidArgument, "stream_rate_hz must be in (0, 100] Hz");
   }
-  if (threads < 1 || threads > 64) return MakeError(ErrorCode::kInvalidArgument, "threads must be in [1, 64]");
+  if (threads < 1 || threads > 64)
+    return MakeError(ErrorCode::kInvalidArgument, "threads must be in [1, 64]");
   if (!std::isfinite(command_timeout) || command_timeout <= 0.0 || command_timeout > 60.0) {
     return MakeError(ErrorCode::kInvalidArgument, "command_timeout must be in (0, 60] s");
   }
@@ -423,7 +430,8 @@ HttpServer::~HttpServer() { Stop(); }
 
 std::uint16_t HttpServer::port() const { return impl_->port; }
 
-Result<std::unique_ptr<HttpServer>> HttpServer::Start(Backend& backend, const ServerOptions& options) {
+Result<std::unique_ptr<HttpServer>> HttpServer::Start(Backend& backend,
+                                                      const ServerOptions& options) {
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
   if (!options.web_root.empty()) {
     std::error_code fec;
@@ -440,7 +448,8 @@ Result<std::unique_ptr<HttpServer>> HttpServer::Start(Backend& backend, const Se
   if (!ec) impl->acceptor.listen(net::socket_base::max_listen_connections, ec);
   if (ec) {
     return MakeError(ErrorCode::kUnavailable, "cannot listen on " + options.host + ":" +
-                                                  std::to_string(options.port) + ": " + ec.message());
+                                                  std::to_string(options.port) + ": " +
+                                                  ec.message());
   }
   impl->port = impl->acceptor.local_endpoint(ec).port();
   impl->DoAccept();

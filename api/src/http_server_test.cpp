@@ -274,9 +274,9 @@ TEST_F(HttpServerTest, CmdVelBadBodies) {
   HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.4,)");
   EXPECT_EQ(r.status, 400);
   EXPECT_EQ(ErrorCodeOf(r), "invalid_json");
-  for (const char* body : {R"({"linear": 1e999, "angular": 0})", R"({"linear": "fast", "angular": 0})",
-                           R"({"linear": 0.1})", R"({"linear": 0, "angular": 0, "lateral": 1})",
-                           R"([0.1, 0.2])"}) {
+  for (const char* body :
+       {R"({"linear": 1e999, "angular": 0})", R"({"linear": "fast", "angular": 0})",
+        R"({"linear": 0.1})", R"({"linear": 0, "angular": 0, "lateral": 1})", R"([0.1, 0.2])"}) {
     r = Post("/api/v1/cmd_vel", body);
     EXPECT_EQ(r.status, 400) << body;
     const std::string code = ErrorCodeOf(r);
@@ -416,8 +416,7 @@ TEST_F(HttpServerTest, StaticFiles) {
 TEST_F(HttpServerTest, PathTraversalRefused) {
   StartServer();
   for (const char* target : {"/../secret.txt", "/sub/../../secret.txt", "/%2e%2e/secret.txt",
-                             "/..%2fsecret.txt", "/sub/%2E%2E/%2E%2E/secret.txt", "/%00",
-                             "/%zz"}) {
+                             "/..%2fsecret.txt", "/sub/%2E%2E/%2E%2E/secret.txt", "/%00", "/%zz"}) {
     HttpResult r = Get(target);
     ASSERT_TRUE(r.ok) << target << ": " << r.error;
     EXPECT_TRUE(r.status == 400 || r.status == 404) << target << " -> " << r.status;
@@ -525,7 +524,7 @@ TEST_F(HttpServerTest, StopClosesConnectedClients) {
   }
   stopper.join();
   EXPECT_EQ(m.kind, WsMessage::kClosed) << m.text;
-  server_->Stop();  // idempotent
+  server_->Stop();                         // idempotent
   EXPECT_FALSE(Get("/api/v1/health").ok);  // nothing listens any more
 }
 

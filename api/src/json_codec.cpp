@@ -63,14 +63,15 @@ json ToJson(const StateSnapshot& s, bool include_scan) {
     }
     sim = {{"robot_pose", ToJson(s.sim->robot_pose)}, {"people", std::move(truth)}};
   }
-  json out = {{"sim_time", Num(s.sim_time)},
-              {"tick", s.tick},
-              {"robot", {{"pose", ToJson(s.robot_pose)}, {"velocity", TwistJson(s.robot_velocity)}}},
-              {"command", TwistJson(s.command)},
-              {"estop", {{"engaged", s.estop_engaged}}},
-              {"teleop_active", s.teleop_active},
-              {"people", std::move(people)},
-              {"sim", std::move(sim)}};
+  json out = {
+      {"sim_time", Num(s.sim_time)},
+      {"tick", s.tick},
+      {"robot", {{"pose", ToJson(s.robot_pose)}, {"velocity", TwistJson(s.robot_velocity)}}},
+      {"command", TwistJson(s.command)},
+      {"estop", {{"engaged", s.estop_engaged}}},
+      {"teleop_active", s.teleop_active},
+      {"people", std::move(people)},
+      {"sim", std::move(sim)}};
   if (include_scan) out["scan"] = s.front_scan ? ToJson(*s.front_scan) : json(nullptr);
   return out;
 }
@@ -114,7 +115,8 @@ std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_hand
 
 Result<json> ParseJsonBody(std::string_view body) {
   json j = json::parse(body.begin(), body.end(), nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return MakeError(ErrorCode::kInvalidArgument, "request body is not valid JSON");
+  if (j.is_discarded())
+    return MakeError(ErrorCode::kInvalidArgument, "request body is not valid JSON");
   return j;
 }
 
@@ -128,13 +130,16 @@ Result<CmdVel> CmdVelFromJson(const json& j) {
   CmdVel out;
   for (const char* key : {"linear", "angular"}) {
     auto it = j.find(key);
-    if (it == j.end()) return MakeError(ErrorCode::kInvalidArgument, std::string("missing field '") + key + "'");
+    if (it == j.end())
+      return MakeError(ErrorCode::kInvalidArgument, std::string("missing field '") + key + "'");
     if (!it->is_number()) {
-      return MakeError(ErrorCode::kInvalidArgument, std::string("field '") + key + "' must be a number");
+      return MakeError(ErrorCode::kInvalidArgument,
+                       std::string("field '") + key + "' must be a number");
     }
     const double v = it->get<double>();
     if (!std::isfinite(v)) {
-      return MakeError(ErrorCode::kInvalidArgument, std::string("field '") + key + "' must be finite");
+      return MakeError(ErrorCode::kInvalidArgument,
+                       std::string("field '") + key + "' must be finite");
     }
     (key[0] == 'l' ? out.twist.linear : out.twist.angular) = v;
   }

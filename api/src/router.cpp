@@ -81,12 +81,15 @@ HttpResponse Json(int status, const nlohmann::json& body) {
 }
 
 HttpResponse MethodNotAllowed(std::string_view allow) {
-  HttpResponse r = ErrorResponse(405, "method_not_allowed", "method not allowed; allowed: " + std::string(allow));
+  HttpResponse r = ErrorResponse(405, "method_not_allowed",
+                                 "method not allowed; allowed: " + std::string(allow));
   r.headers.emplace_back("Allow", std::string(allow));
   return r;
 }
 
-HttpResponse FromError(const Error& e) { return ErrorResponse(HttpStatusFor(e.code), ErrorCodeName(e.code), e.message); }
+HttpResponse FromError(const Error& e) {
+  return ErrorResponse(HttpStatusFor(e.code), ErrorCodeName(e.code), e.message);
+}
 
 }  // namespace
 
@@ -124,7 +127,8 @@ HttpResponse Router::Handle(const HttpRequest& req) {
     const size_t q = req.target.find('?');
     const std::string_view target(req.target);
     const std::string_view path = target.substr(0, q);
-    const std::string_view query = q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
+    const std::string_view query =
+        q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
     const bool get = req.method == "GET" || req.method == "HEAD";
 
     if (path == "/api/v1/health") return get ? Health() : MethodNotAllowed("GET, HEAD");
@@ -132,7 +136,8 @@ HttpResponse Router::Handle(const HttpRequest& req) {
     if (path == "/api/v1/map") return get ? Map() : MethodNotAllowed("GET, HEAD");
     if (path == "/api/v1/stream") {
       if (!get) return MethodNotAllowed("GET");
-      HttpResponse r = ErrorResponse(426, "upgrade_required", "this endpoint is a WebSocket; send an Upgrade request");
+      HttpResponse r = ErrorResponse(426, "upgrade_required",
+                                     "this endpoint is a WebSocket; send an Upgrade request");
       r.headers.emplace_back("Upgrade", "websocket");
       return r;
     }
@@ -187,7 +192,8 @@ HttpResponse Router::Map() {
   return r;
 }
 
-std::shared_ptr<const std::string> Router::StateFrame(const std::shared_ptr<const StateSnapshot>& s) {
+std::shared_ptr<const std::string> Router::StateFrame(
+    const std::shared_ptr<const StateSnapshot>& s) {
   if (!s) return nullptr;
   {
     std::lock_guard lock(cache_mutex_);
@@ -204,7 +210,8 @@ std::shared_ptr<const std::string> Router::StateFrame(const std::shared_ptr<cons
 
 HttpResponse Router::RunCommand(Command command, std::string ok_body) {
   std::future<Status> future = backend_.Submit(std::move(command));
-  if (!future.valid()) return ErrorResponse(503, "unavailable", "robot loop did not accept the command");
+  if (!future.valid())
+    return ErrorResponse(503, "unavailable", "robot loop did not accept the command");
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                             std::chrono::duration<double>(options_.command_timeout));
@@ -249,15 +256,17 @@ HttpResponse Router::Static(const HttpRequest& req, std::string_view raw_path) {
   const fs::path full = fs::weakly_canonical(web_root_ / rel, ec);
   if (ec) return ErrorResponse(404, "not_found", "not found");
   // Symlinks must not lead out of the web root either.
-  const auto [root_end, _] = std::mismatch(web_root_.begin(), web_root_.end(), full.begin(), full.end());
+  const auto [root_end, _] =
+      std::mismatch(web_root_.begin(), web_root_.end(), full.begin(), full.end());
   if (root_end != web_root_.end()) return ErrorResponse(404, "not_found", "not found");
   if (!fs::is_regular_file(full, ec)) return ErrorResponse(404, "not_found", "not found");
   if (req.method != "GET" && req.method != "HEAD") return MethodNotAllowed("GET, HEAD");
   const auto size = fs::file_size(full, ec);
-  if (ec || size > kMaxStaticFileBytes) return ErrorResponse(500, "internal", "file cannot be served");
+  if (ec || size > kMaxStaticFileBytes)
+    return ErrorResponse(500, "internal", "file cannot be served");
 
   std::ifstream in(full, std::ios::binary);
-  if (!in) return ErrorResponse(500, "io", "cannot read file");
+  if (!in) return ErrorResponse(500, "io_error", "cannot read file");
   std::ostringstream ss;
   ss << in.rdbuf();
   HttpResponse r;

@@ -53,7 +53,8 @@ HttpResult ReadResponse(net::io_context& ioc, beast::tcp_stream& stream, beast::
   auto res = parser.release();
   out.ok = true;
   out.status = static_cast<int>(res.result_int());
-  for (const auto& f : res) out.headers[Lower(std::string(f.name_string()))] = std::string(f.value());
+  for (const auto& f : res)
+    out.headers[Lower(std::string(f.name_string()))] = std::string(f.value());
   out.body = std::move(res.body());
   out.keep_alive = res.keep_alive();
   return out;
@@ -89,7 +90,11 @@ HttpResult HttpClient::Request(const std::string& method, const std::string& tar
       m.buf.clear();
       if (auto ec = Connect(m.ioc, *m.stream, m.host, m.port, timeout)) {
         m.stream.reset();
-        { HttpResult e; e.error = "connect: " + ec.message(); return e; }
+        {
+          HttpResult e;
+          e.error = "connect: " + ec.message();
+          return e;
+        }
       }
       ++m.connections;
     }
@@ -113,24 +118,40 @@ HttpResult HttpClient::Request(const std::string& method, const std::string& tar
                      ec == net::error::broken_pipe || ec == net::error::eof)) {
         continue;
       }
-      { HttpResult e; e.error = "request: " + ec.message(); return e; }
+      {
+        HttpResult e;
+        e.error = "request: " + ec.message();
+        return e;
+      }
     }
     if (!out.keep_alive) m.stream.reset();
     return out;
   }
-  { HttpResult e; e.error = "request: connection closed twice"; return e; }
+  {
+    HttpResult e;
+    e.error = "request: connection closed twice";
+    return e;
+  }
 }
 
 HttpResult HttpClient::Raw(const std::string& bytes, std::chrono::milliseconds timeout) {
   Impl& m = *impl_;
   beast::tcp_stream stream(m.ioc);
-  if (auto ec = Connect(m.ioc, stream, m.host, m.port, timeout)) { HttpResult e; e.error = "connect: " + ec.message(); return e; }
+  if (auto ec = Connect(m.ioc, stream, m.host, m.port, timeout)) {
+    HttpResult e;
+    e.error = "connect: " + ec.message();
+    return e;
+  }
   beast::error_code ec = net::error::would_block;
   stream.expires_after(timeout);
   net::async_write(stream, net::buffer(bytes), [&](beast::error_code e, std::size_t) { ec = e; });
   m.ioc.restart();
   m.ioc.run();
-  if (ec) { HttpResult e; e.error = "write: " + ec.message(); return e; }
+  if (ec) {
+    HttpResult e;
+    e.error = "write: " + ec.message();
+    return e;
+  }
   beast::flat_buffer buf;
   return ReadResponse(m.ioc, stream, buf, timeout, &ec);
 }
@@ -196,7 +217,8 @@ WsMessage WsClient::Read(std::chrono::milliseconds timeout) {
   m.pending = false;
   if (m.read_ec) {
     m.open = false;
-    if (m.read_ec == websocket::error::closed) return {WsMessage::kClosed, m.ws.reason().reason.c_str()};
+    if (m.read_ec == websocket::error::closed)
+      return {WsMessage::kClosed, m.ws.reason().reason.c_str()};
     return {WsMessage::kError, m.read_ec.message()};
   }
   WsMessage out{WsMessage::kText, beast::buffers_to_string(m.buf.data())};

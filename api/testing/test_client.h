@@ -12,8 +12,8 @@
 namespace semnav::api::testing {
 
 struct HttpResult {
-  bool ok = false;           // transport succeeded and a response was parsed
-  std::string error;         // transport error when !ok
+  bool ok = false;    // transport succeeded and a response was parsed
+  std::string error;  // transport error when !ok
   int status = 0;
   std::map<std::string, std::string> headers;  // lower-case names
   std::string body;

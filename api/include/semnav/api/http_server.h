@@ -30,8 +30,7 @@ class HttpServer {
  public:
   // Binds (kUnavailable if the port is taken), starts the io threads and returns immediately.
   // `backend` must outlive the server.
-  static Result<std::unique_ptr<HttpServer>> Start(Backend& backend,
-                                                   const ServerOptions& options);
+  static Result<std::unique_ptr<HttpServer>> Start(Backend& backend, const ServerOptions& options);
   ~HttpServer();
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;

@@ -1,0 +1,389 @@
+openapi: 3.0.3
+info:
+  title: semnav robot server API
+  version: 0.1.0
+  description: |
+    REST + WebSocket API of semnav-server (api/ in the source tree). One TCP port serves the
+    REST endpoints under /api/v1, the WebSocket stream at /api/v1/stream and, when the server
+    has a web root, the browser viewer's static files at / (index.html) and /<file>.
+
+    Conventions: SI units, radians, map frame (x forward, z up, angles counter-clockwise).
+    Every response body is JSON (`Content-Type: application/json`) except static files.
+    Non-finite numbers are encoded as null. HTTP/1.1 keep-alive is supported.
+
+    Errors always have the shape `{"error": {"code": "<snake_case>", "message": "..."}}`.
+    HTTP status by error code: invalid_argument / invalid_json / bad_request 400,
+    not_found 404, method_not_allowed 405 (with an `Allow` header), payload_too_large 413
+    (request body over the server's body limit, default 64 KiB), upgrade_required 426,
+    failed_precondition / conflict 409, unavailable 503 (also: the robot loop did not answer a
+    command within the command timeout, default 2 s), every other code (io_error, corrupt,
+    internal, ...) 500. The server keeps serving after any error; 400 for an unparseable
+    HTTP request and 413 close the connection.
+
+    Static files: GET/HEAD `/` serves index.html from the web root, `/<path>` the file at that
+    path (mime types for .html .js .css .json .png .svg .jpg .ico .txt .wasm). A path with a `..`
+    segment (also percent-encoded) is refused with 400; anything outside the web root or
+    missing is 404.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /api/v1/health:
+    get:
+      summary: Liveness and server information
+      responses:
+        "200":
+          description: The server is serving.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Health"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+  /api/v1/state:
+    get:
+      summary: The latest robot-loop snapshot
+      parameters:
+        - name: scan
+          in: query
+          required: false
+          description: "`1` or `true` includes the latest front laser scan as `scan`."
+          schema: {type: string, enum: ["0", "1", "true", "false"]}
+      responses:
+        "200":
+          description: The latest snapshot.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/State"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/map:
+    get:
+      summary: The metric occupancy grid used for planning
+      responses:
+        "200":
+          description: The occupancy grid.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/OccupancyGrid"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/cmd_vel:
+    post:
+      summary: Teleoperation velocity command
+      description: |
+        Submits a body-velocity command to the robot loop and waits until the loop has executed
+        it. The loop clamps it to the velocity limits; a teleop command lapses after the deadman
+        timeout (0.5 s), so clients resend it periodically (e.g. every 0.2 s).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/CmdVel"}
+      responses:
+        "200":
+          description: Executed by the robot loop.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Ok"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/estop:
+    post:
+      summary: Engage the (latched) emergency stop
+      description: The request body, if any, is ignored.
+      responses:
+        "200":
+          description: Engaged.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/EstopState"}
+              example: {engaged: true}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    delete:
+      summary: Release the emergency stop
+      responses:
+        "200":
+          description: Released.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/EstopState"}
+              example: {engaged: false}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/stream:
+    get:
+      summary: WebSocket stream of state and events
+      description: |
+        WebSocket upgrade (RFC 6455, no extensions: permessage-deflate is off). After the
+        handshake the server pushes text messages, each one JSON object:
+
+        * `StateMessage` (`"type":"state"`) at the server's stream rate (default 10 Hz, wall
+          clock): the GET /api/v1/state fields plus `scan`. A client that reads slower than the
+          rate only gets the newest state (older unsent ones are dropped).
+        * `EventMessage` (`"type":"event"`) for every event emitted after the client connected,
+          in `seq` order; events are never dropped, but a client that falls more than 256
+          events behind is disconnected (close code 1013, try again later).
+
+        Messages from the client are read and ignored (at most 4 KiB each; larger ones close the
+        connection). Pings are answered; the server pings an idle client and drops it after the
+        request timeout (default 30 s) without an answer. On shutdown the server sends a close
+        frame with code 1001 (going away). A plain GET without an upgrade gets 426; an upgrade
+        request on any other path gets 404.
+      responses:
+        "101":
+          description: Switching protocols; then StateMessage and EventMessage frames.
+          content:
+            application/json:
+              schema:
+                oneOf:
+                  - {$ref: "#/components/schemas/StateMessage"}
+                  - {$ref: "#/components/schemas/EventMessage"}
+                discriminator:
+                  propertyName: type
+                  mapping:
+                    state: "#/components/schemas/StateMessage"
+                    event: "#/components/schemas/EventMessage"
+        "426":
+          description: Not a WebSocket upgrade request.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Error"}
+  /:
+    get:
+      summary: The web viewer (index.html of the web root)
+      responses:
+        "200":
+          description: index.html
+          content:
+            text/html: {schema: {type: string}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /{file}:
+    get:
+      summary: A static file of the web viewer
+      parameters:
+        - name: file
+          in: path
+          required: true
+          description: Path below the web root (may contain `/`; `..` segments are refused).
+          schema: {type: string}
+      responses:
+        "200":
+          description: The file, with a Content-Type from its extension.
+          content:
+            "*/*": {schema: {type: string, format: binary}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+components:
+  responses:
+    BadRequest:
+      description: "Malformed input: invalid_json, invalid_argument or bad_request."
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotFound:
+      description: not_found
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    MethodNotAllowed:
+      description: method_not_allowed; the `Allow` header lists the allowed methods.
+      headers:
+        Allow:
+          schema: {type: string}
+          description: e.g. "GET, HEAD", "POST" or "POST, DELETE"
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Conflict:
+      description: failed_precondition (e.g. e-stop engaged) or conflict.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    PayloadTooLarge:
+      description: payload_too_large; the connection is closed afterwards.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Unavailable:
+      description: unavailable (no snapshot/map yet, or the robot loop did not answer in time).
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+  schemas:
+    Error:
+      type: object
+      required: [error]
+      properties:
+        error:
+          type: object
+          required: [code, message]
+          properties:
+            code:
+              type: string
+              description: Stable snake_case name.
+              enum: [bad_request, invalid_json, invalid_argument, not_found, method_not_allowed,
+                     payload_too_large, upgrade_required, failed_precondition, conflict,
+                     unavailable, io_error, corrupt, internal]
+            message: {type: string, description: Human-readable.}
+      example: {error: {code: failed_precondition, message: e-stop engaged}}
+    Ok:
+      type: object
+      required: [ok]
+      properties:
+        ok: {type: boolean, enum: [true]}
+    EstopState:
+      type: object
+      required: [engaged]
+      properties:
+        engaged: {type: boolean}
+    Health:
+      type: object
+      required: [status, version, uptime_s, sim_time, loop_rate_hz, realtime_factor, world, database]
+      properties:
+        status: {type: string, enum: [ok]}
+        version: {type: string}
+        uptime_s: {type: number, nullable: true, description: wall-clock s since the server started}
+        sim_time: {type: number, nullable: true, description: s, robot clock}
+        loop_rate_hz: {type: number, nullable: true, description: measured robot-loop ticks per wall second}
+        realtime_factor: {type: number, nullable: true, description: measured sim seconds per wall second}
+        world: {type: string, description: name of the loaded world}
+        database: {type: string, description: database path}
+    CmdVel:
+      type: object
+      additionalProperties: false
+      required: [linear, angular]
+      properties:
+        linear: {type: number, description: "m/s, +x forward; finite"}
+        angular: {type: number, description: "rad/s, counter-clockwise; finite"}
+      example: {linear: 0.3, angular: 0.0}
+    Pose:
+      type: object
+      required: [x, y, theta]
+      properties:
+        x: {type: number, nullable: true, description: m}
+        y: {type: number, nullable: true, description: m}
+        theta: {type: number, nullable: true, description: rad}
+    Twist:
+      type: object
+      required: [linear, angular]
+      properties:
+        linear: {type: number, nullable: true, description: m/s}
+        angular: {type: number, nullable: true, description: rad/s}
+    PersonView:
+      type: object
+      description: A person as the robot perceives it (tracker output).
+      required: [track_id, x, y, vx, vy]
+      properties:
+        track_id: {type: integer}
+        x: {type: number, nullable: true, description: m, map frame}
+        y: {type: number, nullable: true, description: m, map frame}
+        vx: {type: number, nullable: true, description: m/s}
+        vy: {type: number, nullable: true, description: m/s}
+    SimPerson:
+      type: object
+      required: [id, name, is_user, x, y, theta, vx, vy]
+      properties:
+        id: {type: integer, description: world-file person index}
+        name: {type: string}
+        is_user: {type: boolean, description: the person the app drives}
+        x: {type: number, nullable: true, description: m}
+        y: {type: number, nullable: true, description: m}
+        theta: {type: number, nullable: true, description: rad, body facing}
+        vx: {type: number, nullable: true, description: m/s}
+        vy: {type: number, nullable: true, description: m/s}
+    SimTruth:
+      type: object
+      description: Simulator ground truth (viewer/evaluation only; nothing in core reads it).
+      required: [robot_pose, people]
+      properties:
+        robot_pose: {$ref: "#/components/schemas/Pose"}
+        people:
+          type: array
+          items: {$ref: "#/components/schemas/SimPerson"}
+    Scan:
+      type: object
+      description: A planar laser scan; beam i points at angle_min + i * angle_increment (sensor frame).
+      required: [stamp, mount, height, angle_min, angle_increment, range_min, range_max, ranges]
+      properties:
+        stamp: {type: number, nullable: true, description: s, robot clock}
+        mount: {$ref: "#/components/schemas/Pose"}
+        height: {type: number, nullable: true, description: m, scan plane above the floor}
+        angle_min: {type: number, nullable: true, description: rad}
+        angle_increment: {type: number, nullable: true, description: rad}
+        range_min: {type: number, nullable: true, description: m}
+        range_max: {type: number, nullable: true, description: m}
+        ranges:
+          type: array
+          description: m, rounded to mm; null for a beam without a return.
+          items: {type: number, nullable: true}
+    State:
+      type: object
+      required: [sim_time, tick, robot, command, estop, teleop_active, people, sim]
+      properties:
+        sim_time: {type: number, nullable: true, description: s, robot clock}
+        tick: {type: integer, minimum: 0, description: robot-loop tick counter}
+        robot:
+          type: object
+          required: [pose, velocity]
+          properties:
+            pose: {$ref: "#/components/schemas/Pose"}
+            velocity: {$ref: "#/components/schemas/Twist"}
+        command: {$ref: "#/components/schemas/Twist"}
+        estop:
+          type: object
+          required: [engaged]
+          properties:
+            engaged: {type: boolean}
+        teleop_active: {type: boolean}
+        people:
+          type: array
+          items: {$ref: "#/components/schemas/PersonView"}
+        sim:
+          allOf: [{$ref: "#/components/schemas/SimTruth"}]
+          nullable: true
+          description: null unless the robot is simulated.
+        scan:
+          allOf: [{$ref: "#/components/schemas/Scan"}]
+          nullable: true
+          description: Only with ?scan=1; null if no scan was received yet.
+    StateMessage:
+      description: Stream message; the State fields plus type and scan (always present).
+      allOf:
+        - {$ref: "#/components/schemas/State"}
+        - type: object
+          required: [type, scan]
+          properties:
+            type: {type: string, enum: [state]}
+    EventMessage:
+      type: object
+      description: Stream message for one event.
+      required: [type, seq, sim_time, event, message]
+      properties:
+        type: {type: string, enum: [event]}
+        seq: {type: integer, minimum: 1, description: strictly increasing}
+        sim_time: {type: number, nullable: true, description: s}
+        event: {type: string, description: "stable snake_case name, e.g. estop_engaged, estop_released"}
+        message: {type: string, description: human-readable}
+    OccupancyGrid:
+      type: object
+      required: [resolution, origin, width, height, cells]
+      properties:
+        resolution: {type: number, description: m per cell}
+        origin:
+          type: object
+          description: map-frame position of cell (0, 0)'s lower-left corner, m
+          required: [x, y]
+          properties:
+            x: {type: number}
+            y: {type: number}
+        width: {type: integer, description: cells}
+        height: {type: integer, description: cells}
+        cells:
+          type: array
+          description: "width*height values, row-major, row 0 at the lowest y: 0 free, 100 occupied, -1 unknown"
+          items: {type: integer, enum: [-1, 0, 100]}

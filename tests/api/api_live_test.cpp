@@ -1,0 +1,304 @@
+// The REST/WebSocket API against the real semnav-server process (built-in office simulation):
+// start it on a free port, exercise every endpoint, and check it exits cleanly on SIGTERM.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <regex>
+#include <string>
+#include <thread>
+
+#include "test_client.h"
+
+namespace {
+
+using nlohmann::json;
+using semnav::api::testing::HttpClient;
+using semnav::api::testing::HttpResult;
+using semnav::api::testing::WsClient;
+using semnav::api::testing::WsMessage;
+using Clock = std::chrono::steady_clock;
+
+constexpr auto kStartupTimeout = std::chrono::seconds(60);  // a loaded 2-core build machine
+
+// One semnav-server child process with its stdout captured.
+class ServerProcess {
+ public:
+  ~ServerProcess() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (drain_.joinable()) drain_.join();
+    if (fd_ >= 0) close(fd_);
+    if (!dir_.empty()) std::filesystem::remove_all(dir_);
+  }
+
+  // Starts the server and waits for its "listening" line; returns an error text or "".
+  std::string Start() {
+    char tmpl[] = "/tmp/semnav_api_live_XXXXXX";
+    if (!mkdtemp(tmpl)) return "mkdtemp failed";
+    dir_ = tmpl;
+    const std::string db = (dir_ / "t.db").string();
+    int fds[2];
+    if (pipe(fds) != 0) return "pipe failed";
+    pid_ = fork();
+    if (pid_ < 0) return "fork failed";
+    if (pid_ == 0) {
+      dup2(fds[1], STDOUT_FILENO);
+      close(fds[0]);
+      close(fds[1]);
+      execl(SEMNAV_SERVER_PATH, SEMNAV_SERVER_PATH, "--port", "0", "--db", db.c_str(),
+            "--realtime-factor", "1", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(fds[1]);
+    fd_ = fds[0];
+    const std::regex listening(R"(semnav-server listening on http://127\.0\.0\.1:(\d+)/)");
+    const auto deadline = Clock::now() + kStartupTimeout;
+    std::string line;
+    while (Clock::now() < deadline) {
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, 200) <= 0) continue;
+      char c;
+      const ssize_t n = read(fd_, &c, 1);
+      if (n <= 0) return "server exited before listening; output: " + output_;
+      output_.push_back(c);
+      if (c != '\n') {
+        line.push_back(c);
+        continue;
+      }
+      std::smatch m;
+      if (std::regex_search(line, m, listening)) {
+        port_ = static_cast<std::uint16_t>(std::stoi(m[1]));
+        drain_ = std::thread([this] { Drain(); });
+        return "";
+      }
+      line.clear();
+    }
+    return "no listening line within the startup timeout; output: " + output_;
+  }
+
+  // SIGTERM, then waits up to `timeout` for the exit; the exit code or nullopt on timeout/signal.
+  std::optional<int> Terminate(std::chrono::milliseconds timeout) {
+    if (pid_ <= 0) return std::nullopt;
+    kill(pid_, SIGTERM);
+    const auto deadline = Clock::now() + timeout;
+    int status = 0;
+    while (Clock::now() < deadline) {
+      const pid_t r = waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        pid_ = -1;
+        if (WIFEXITED(status)) return WEXITSTATUS(status);
+        return std::nullopt;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return std::nullopt;
+  }
+
+  std::uint16_t port() const { return port_; }
+
+ private:
+  void Drain() {  // keeps the pipe empty so the server never blocks on stdout
+    char buf[4096];
+    while (read(fd_, buf, sizeof buf) > 0) {
+    }
+  }
+
+  std::filesystem::path dir_;
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  std::uint16_t port_ = 0;
+  std::string output_;
+  std::thread drain_;
+};
+
+class ApiLiveTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const std::string error = server_.Start();
+    ASSERT_EQ(error, "");
+    client_ = std::make_unique<HttpClient>("127.0.0.1", server_.port());
+  }
+  void TearDown() override {
+    if (terminated_) return;
+    const auto code = server_.Terminate(std::chrono::milliseconds(2000));
+    EXPECT_EQ(code, std::optional<int>(0)) << "semnav-server did not exit 0 within 2 s of SIGTERM";
+  }
+
+  json GetJson(const std::string& target, int expected_status = 200) {
+    HttpResult r = client_->Request("GET", target);
+    EXPECT_TRUE(r.ok) << r.error;
+    EXPECT_EQ(r.status, expected_status) << target << ": " << r.body;
+    json j = json::parse(r.body, nullptr, false);
+    EXPECT_FALSE(j.is_discarded()) << r.body;
+    return j;
+  }
+  HttpResult Post(const std::string& target, const std::string& body) {
+    return client_->Request("POST", target, body, {{"Content-Type", "application/json"}});
+  }
+  static std::string CodeOf(const HttpResult& r) {
+    json j = json::parse(r.body, nullptr, false);
+    if (j.is_discarded() || !j.contains("error")) return "<no error body: " + r.body + ">";
+    return j["error"]["code"].get<std::string>();
+  }
+
+  ServerProcess server_;
+  std::unique_ptr<HttpClient> client_;
+  bool terminated_ = false;
+};
+
+TEST_F(ApiLiveTest, HealthStateMap) {
+  json h = GetJson("/api/v1/health");
+  EXPECT_EQ(h["status"], "ok");
+  EXPECT_TRUE(h["version"].is_string());
+  EXPECT_TRUE(h["uptime_s"].is_number());
+
+  json s = GetJson("/api/v1/state");
+  EXPECT_TRUE(s["tick"].is_number_unsigned());
+  EXPECT_TRUE(s["sim_time"].is_number());
+  for (const char* k : {"x", "y", "theta"}) EXPECT_TRUE(s["robot"]["pose"][k].is_number()) << k;
+  EXPECT_TRUE(s["estop"]["engaged"].is_boolean());
+  EXPECT_TRUE(s["people"].is_array());
+  EXPECT_TRUE(s["sim"].is_object());  // the built-in office is simulated
+  EXPECT_FALSE(s.contains("scan"));
+  json with_scan = GetJson("/api/v1/state?scan=1");
+  ASSERT_TRUE(with_scan["scan"].is_object());
+  EXPECT_GT(with_scan["scan"]["ranges"].size(), 0u);
+
+  json m = GetJson("/api/v1/map");
+  const int w = m["width"], hgt = m["height"];
+  ASSERT_GT(w, 0);
+  ASSERT_GT(hgt, 0);
+  ASSERT_EQ(m["cells"].size(), static_cast<size_t>(w) * hgt);
+  int occupied = 0;
+  for (const auto& c : m["cells"]) occupied += c.get<int>() == 100;
+  EXPECT_GT(occupied, 0);
+  EXPECT_GT(m["resolution"].get<double>(), 0.0);
+}
+
+TEST_F(ApiLiveTest, ErrorsAndServerKeepsServing) {
+  HttpResult r = client_->Request("GET", "/api/v1/nope");
+  EXPECT_EQ(r.status, 404);
+  EXPECT_EQ(CodeOf(r), "not_found");
+  r = client_->Request("GET", "/api/v1/cmd_vel");
+  EXPECT_EQ(r.status, 405);
+  EXPECT_EQ(r.headers["allow"], "POST");
+  r = Post("/api/v1/cmd_vel", "{not json");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(CodeOf(r), "invalid_json");
+  r = Post("/api/v1/cmd_vel", R"({"linear": 1e999, "angular": 0})");
+  EXPECT_EQ(r.status, 400);
+  r = Post("/api/v1/cmd_vel", R"({"linear": "x", "angular": 0})");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(CodeOf(r), "invalid_argument");
+  r = Post("/api/v1/cmd_vel", std::string(200 * 1024, ' '));
+  EXPECT_EQ(r.status, 413);
+  r = client_->Request("GET", "/../../etc/passwd");
+  EXPECT_TRUE(r.status == 400 || r.status == 404) << r.status;
+  EXPECT_EQ(r.body.find("root:"), std::string::npos);
+  EXPECT_EQ(GetJson("/api/v1/health")["status"], "ok");
+}
+
+TEST_F(ApiLiveTest, CmdVelMovesTheRobot) {
+  const json before = GetJson("/api/v1/state")["robot"]["pose"];
+  const auto end = Clock::now() + std::chrono::milliseconds(1200);
+  while (Clock::now() < end) {
+    HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.3, "angular": 0.3})");
+    ASSERT_EQ(r.status, 200) << r.body;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  const json after = GetJson("/api/v1/state")["robot"]["pose"];
+  const double moved = std::hypot(after["x"].get<double>() - before["x"].get<double>(),
+                                  after["y"].get<double>() - before["y"].get<double>());
+  const double turned = std::abs(after["theta"].get<double>() - before["theta"].get<double>());
+  EXPECT_TRUE(moved > 0.05 || turned > 0.05) << "moved " << moved << " m, turned " << turned;
+}
+
+TEST_F(ApiLiveTest, EstopBlocksCmdVelUntilReleased) {
+  HttpResult r = Post("/api/v1/estop", "");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["engaged"], true);
+  r = Post("/api/v1/cmd_vel", R"({"linear": 0.3, "angular": 0})");
+  EXPECT_EQ(r.status, 409) << r.body;
+  EXPECT_EQ(CodeOf(r), "failed_precondition");
+  // The snapshot follows on the next tick.
+  bool engaged_seen = false;
+  for (int i = 0; i < 100 && !engaged_seen; ++i) {
+    engaged_seen = GetJson("/api/v1/state")["estop"]["engaged"] == true;
+    if (!engaged_seen) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(engaged_seen);
+  r = client_->Request("DELETE", "/api/v1/estop");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["engaged"], false);
+  r = Post("/api/v1/cmd_vel", R"({"linear": 0.0, "angular": 0})");
+  EXPECT_EQ(r.status, 200) << r.body;
+}
+
+TEST_F(ApiLiveTest, StreamPushesStateAndEvents) {
+  WsClient ws("127.0.0.1", server_.port());
+  std::string error;
+  ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
+  int states = 0;
+  const auto window_end = Clock::now() + std::chrono::milliseconds(1200);
+  while (Clock::now() < window_end) {
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(window_end - Clock::now());
+    WsMessage m = ws.Read(std::max(left, std::chrono::milliseconds(1)));
+    if (m.kind == WsMessage::kTimeout) break;
+    ASSERT_EQ(m.kind, WsMessage::kText) << m.text;
+    json j = json::parse(m.text);
+    if (j["type"] == "state") {
+      ++states;
+      EXPECT_TRUE(j["robot"]["pose"].is_object());
+      EXPECT_TRUE(j.contains("scan"));
+    }
+  }
+  EXPECT_GE(states, 5);
+
+  // Engaging the e-stop emits an event on the stream.
+  ASSERT_EQ(Post("/api/v1/estop", "").status, 200);
+  bool got_event = false;
+  for (int i = 0; i < 100 && !got_event; ++i) {
+    WsMessage m = ws.Read(std::chrono::milliseconds(3000));
+    ASSERT_EQ(m.kind, WsMessage::kText) << m.text;
+    json j = json::parse(m.text);
+    if (j["type"] == "event") {
+      EXPECT_TRUE(j["seq"].is_number_unsigned());
+      EXPECT_TRUE(j["event"].is_string());
+      got_event = true;
+    }
+  }
+  EXPECT_TRUE(got_event);
+  ASSERT_EQ(client_->Request("DELETE", "/api/v1/estop").status, 200);
+}
+
+TEST_F(ApiLiveTest, SigtermWithClientsConnectedExitsZero) {
+  WsClient ws("127.0.0.1", server_.port());
+  ASSERT_TRUE(ws.Connect("/api/v1/stream"));
+  ASSERT_EQ(ws.Read(std::chrono::milliseconds(3000)).kind, WsMessage::kText);
+  ASSERT_EQ(GetJson("/api/v1/health")["status"], "ok");  // idle keep-alive connection
+  std::thread reader([&ws] {                             // answers the close frame, like a browser
+    for (int i = 0; i < 100; ++i) {
+      if (ws.Read(std::chrono::milliseconds(3000)).kind != WsMessage::kText) break;
+    }
+  });
+  const auto code = server_.Terminate(std::chrono::milliseconds(2000));
+  reader.join();
+  terminated_ = true;
+  EXPECT_EQ(code, std::optional<int>(0));
+}
+
+}  // namespace
