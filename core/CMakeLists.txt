@@ -8,6 +8,7 @@ add_library(semnav_core
   src/types.cpp
   src/motion/unicycle.cpp
   src/control/command_gate.cpp
+  src/tasks/task.cpp
 )
 target_include_directories(semnav_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(semnav_core PUBLIC Eigen3::Eigen)
@@ -20,4 +21,5 @@ semnav_add_test(semnav_core_test
     src/types_test.cpp
     src/motion/unicycle_test.cpp
     src/control/command_gate_test.cpp
+    src/tasks/task_test.cpp
   LIBS semnav_core)

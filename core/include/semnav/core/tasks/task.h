@@ -1,0 +1,127 @@
+// Tasks: small state machines with an id, a state, feedback and a reason (ARCHITECTURE.md).
+// One motion task runs at a time; a new one preempts the old. The robot loop ticks the manager
+// with what the robot perceives; the task answers with a velocity command (which still passes the
+// command gate). Pure: no threads, no clock (stamps are passed in).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "semnav/core/people/track.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::tasks {
+
+enum class TaskState { kAccepted, kExecuting, kSucceeded, kCanceled, kAborted };
+const char* TaskStateName(TaskState s);  // "accepted", "executing", ...
+inline bool IsTerminal(TaskState s) {
+  return s == TaskState::kSucceeded || s == TaskState::kCanceled || s == TaskState::kAborted;
+}
+
+// What a task sees each control tick. Pointers are valid for the duration of the call only.
+struct TickContext {
+  double stamp = 0.0;                            // s, robot clock
+  Pose2 robot_pose;                              // map frame (the robot's estimate)
+  Twist2 robot_velocity;                         // measured body velocity
+  const LaserScan* front_scan = nullptr;         // latest front scan (may be null)
+  const OccupancyGrid* map = nullptr;            // static metric map (may be null)
+  const std::vector<people::Track>* people = nullptr;  // confirmed tracks (may be null)
+};
+
+// Feedback a task publishes: named numbers (units in the name, e.g. "distance_m"), a line of
+// text, and paths for the viewer (map frame).
+struct TaskFeedback {
+  std::map<std::string, double> values;
+  std::string text;
+  std::map<std::string, std::vector<Pose2>> paths;  // e.g. "planned_trajectory"
+  std::optional<int> target_person;                 // track id the task is about, if any
+};
+
+struct TaskStep {
+  Twist2 command;                        // desired velocity this tick
+  std::optional<TaskState> finished;     // set to end the task (succeeded or aborted)
+  std::string reason;                    // why it finished (for aborts: e.g. "target lost")
+};
+
+class Task {
+ public:
+  virtual ~Task() = default;
+  virtual std::string type() const = 0;  // "follow", "go_to", ...
+  // Called once when the task becomes the running task.
+  virtual Status Start(const TickContext& ctx) { return OkStatus(); }
+  // One control tick while executing.
+  virtual TaskStep Tick(const TickContext& ctx) = 0;
+  // The latest feedback (read after Tick).
+  virtual TaskFeedback Feedback() const = 0;
+  // Called when the task is canceled or preempted (stop actuators, release resources).
+  virtual void OnCancel() {}
+};
+
+// Public record of a task (for the API and the viewer).
+struct TaskRecord {
+  std::uint64_t id = 0;
+  std::string type;
+  TaskState state = TaskState::kAccepted;
+  std::string reason;
+  double created = 0.0, updated = 0.0;  // s, robot clock
+  TaskFeedback feedback;
+};
+
+// A change of a task's state, for the event stream.
+struct TaskEvent {
+  std::uint64_t id = 0;
+  std::string type;
+  TaskState state = TaskState::kAccepted;
+  std::string reason;
+  double stamp = 0.0;
+};
+
+struct TaskManagerOptions {
+  std::size_t history = 64;  // finished task records kept for GET /tasks/{id}
+
+  Status Validate() const;
+};
+
+class TaskManager {
+ public:
+  explicit TaskManager(const TaskManagerOptions& options = {});
+
+  // Accepts a task; it starts at the next Tick, preempting the running one (canceled, reason
+  // "preempted").
+  std::uint64_t Submit(std::unique_ptr<Task> task, double stamp);
+  // kNotFound for an unknown id; kFailedPrecondition if it has already finished.
+  Status Cancel(std::uint64_t id, const std::string& reason, double stamp);
+  // Cancels whatever runs (e.g. on e-stop). No-op when idle.
+  void CancelAll(const std::string& reason, double stamp);
+
+  // Advances the running task; returns its velocity command (zero when idle).
+  Twist2 Tick(const TickContext& ctx);
+
+  std::optional<TaskRecord> Get(std::uint64_t id) const;
+  std::vector<TaskRecord> List() const;  // running first, then newest finished
+  std::optional<TaskRecord> Active() const;
+  // Task state changes since the last call (drained).
+  std::vector<TaskEvent> TakeEvents();
+
+ private:
+  struct Entry {
+    TaskRecord record;
+    std::unique_ptr<Task> task;  // null once finished
+  };
+  Entry* Find(std::uint64_t id);
+  const Entry* Find(std::uint64_t id) const;
+  void Finish(Entry& e, TaskState state, const std::string& reason, double stamp);
+  void Trim();
+
+  TaskManagerOptions options_;
+  std::vector<Entry> entries_;  // oldest first
+  std::uint64_t next_id_ = 1;
+  std::vector<TaskEvent> events_;
+};
+
+}  // namespace semnav::tasks
