@@ -48,6 +48,8 @@ Prim Prim::Box(const Eigen::Vector2d& c, double half_len, double half_wid, doubl
   p.sin_yaw = std::sin(yaw);
   p.a = half_len;
   p.b = half_wid;
+  p.inv_a = 1.0 / half_len;
+  p.inv_b = 1.0 / half_wid;
   p.z0 = z0;
   p.z1 = z1;
   return p;
@@ -64,6 +66,7 @@ Prim Prim::Cylinder(const Eigen::Vector2d& c, double r, double z0, double z1) {
   p.shape = Shape::kCylinder;
   p.center = c;
   p.a = p.b = r;
+  p.inv_a = p.inv_b = 1.0 / r;
   p.z0 = z0;
   p.z1 = z1;
   return p;
@@ -181,7 +184,7 @@ double Prim::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
       return t >= t_min ? t : kInf;
     }
     case Shape::kCylinder:
-      if (!UnitCircle(px / a, py / a, d.x() / a, d.y() / a, &lo, &hi)) return kInf;
+      if (!UnitCircle(px * inv_a, py * inv_a, d.x() * inv_a, d.y() * inv_a, &lo, &hi)) return kInf;
       break;
     case Shape::kBox: {
       const double lx = cos_yaw * px + sin_yaw * py, ly = -sin_yaw * px + cos_yaw * py;
@@ -192,7 +195,7 @@ double Prim::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
     case Shape::kEllipse: {
       const double lx = cos_yaw * px + sin_yaw * py, ly = -sin_yaw * px + cos_yaw * py;
       const double qx = cos_yaw * d.x() + sin_yaw * d.y(), qy = -sin_yaw * d.x() + cos_yaw * d.y();
-      if (!UnitCircle(lx / a, ly / b, qx / a, qy / b, &lo, &hi)) return kInf;
+      if (!UnitCircle(lx * inv_a, ly * inv_b, qx * inv_a, qy * inv_b, &lo, &hi)) return kInf;
       break;
     }
   }
@@ -257,6 +260,8 @@ void Scene::SetStatic(std::vector<Prim> prims, double cell_size) {
     hi_ = hi_.cwiseMax(p.BoxMax());
     z_top_ = std::max(z_top_, p.ZMax());
   }
+  z_top_all_ = z_top_;
+  for (const GroupBound& g : groups_) z_top_all_ = std::max(z_top_all_, g.z1);
   lo_ -= Eigen::Vector2d(cell_, cell_);
   hi_ += Eigen::Vector2d(cell_, cell_);
   nx_ = std::max(1, static_cast<int>(std::ceil((hi_.x() - lo_.x()) / cell_)));
@@ -290,6 +295,7 @@ void Scene::SetStatic(std::vector<Prim> prims, double cell_size) {
 void Scene::ClearDynamic() {
   dynamic_.clear();
   groups_.clear();
+  z_top_all_ = z_top_;
 }
 
 void Scene::AddDynamicGroup(const std::vector<Prim>& prims) {
@@ -310,6 +316,7 @@ void Scene::AddDynamicGroup(const std::vector<Prim>& prims) {
   dynamic_.insert(dynamic_.end(), prims.begin(), prims.end());
   g.end = static_cast<int>(dynamic_.size());
   groups_.push_back(g);
+  z_top_all_ = std::max(z_top_all_, g.z1);
 }
 
 Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max,
@@ -327,8 +334,7 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   }
   double t_end = best.t;
   if (d.z() > 0) {
-    double z_top = z_top_;
-    for (const GroupBound& g : groups_) z_top = std::max(z_top, g.z1);
+    const double z_top = z_top_all_;
     if (o.z() >= z_top)
       t_end = std::min(t_end, t_min);
     else
@@ -346,8 +352,8 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
     const double qq = d.x() * d.x() + d.y() * d.y();
     const double cross = px * d.y() - py * d.x();
     if (qq > 1e-24 && cross * cross > g.radius * g.radius * qq) continue;
-    if (!UnitCircle(px / g.radius, py / g.radius, d.x() / g.radius, d.y() / g.radius, &lo, &hi))
-      continue;
+    const double ir = 1.0 / g.radius;
+    if (!UnitCircle(px * ir, py * ir, d.x() * ir, d.y() * ir, &lo, &hi)) continue;
     if (!Slab(o.z(), d.z(), g.z0, g.z1, &lo, &hi)) continue;
     if (lo > best.t) continue;
     for (int k = g.begin; k < g.end; ++k) {

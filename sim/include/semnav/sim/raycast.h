@@ -46,6 +46,7 @@ struct Prim {
   double cos_yaw = 1.0, sin_yaw = 0.0;
   double a = 0.0;             // m: box half length / ellipse semi-axis along yaw / radius
   double b = 0.0;             // m: box half width / ellipse semi-axis across yaw
+  double inv_a = 0.0, inv_b = 0.0;  // 1/a, 1/b (set by the factories)
   double z0 = 0.0, z1 = 0.0;  // m: prism z range (sphere: z0 = centre height, z1 unused)
   Eigen::Vector3d p0{0, 0, 0}, p1{0, 0, 0};  // m: capsule axis end points (capsule only)
 
@@ -124,7 +125,8 @@ class Scene {
   Eigen::Vector2d lo_{0, 0}, hi_{0, 0};
   double cell_ = 0.5;
   int nx_ = 0, ny_ = 0;
-  double z_top_ = 0.0;
+  double z_top_ = 0.0;      // static prims
+  double z_top_all_ = 0.0;  // static and dynamic
   std::vector<int> offsets_;
   std::vector<int> cells_;
 };
