@@ -20,8 +20,10 @@
 #include <filesystem>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <unordered_map>
+#include <variant>
 #include <vector>
 
 #include "router.h"
@@ -100,6 +102,10 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     ws_.set_option(websocket::stream_base::decorator(
         [](websocket::response_type& res) { res.set(http::field::server, "semnav"); }));
     ws_.read_message_max(kMaxClientMessage);
+    // Only events after this point are pushed; taken before the handshake answer so that a
+    // client that has seen the handshake complete cannot miss an event.
+    const auto history = shared_->router.backend().EventsSince(0);
+    after_seq_ = history.empty() ? 0 : history.back().seq;
     ws_.async_accept(req,
                      beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
   }
@@ -118,8 +124,6 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
     if (ec) return;
     accepted_ = true;
     if (closing_) return Close(websocket::close_code::going_away);
-    const auto history = shared_->router.backend().EventsSince(0);
-    after_seq_ = history.empty() ? 0 : history.back().seq;  // only new events are pushed
     DoRead();
     next_tick_ = std::chrono::steady_clock::now();
     Tick();
@@ -215,7 +219,9 @@ class WebSocketSession : public Session, public std::enable_shared_from_this<Web
 class HttpSession : public Session, public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(tcp::socket&& socket, std::shared_ptr<Shared> shared)
-      : stream_(std::move(socket)), shared_(std::move(shared)) {}
+      : stream_(std::move(socket)),
+        poll_timer_(stream_.get_executor()),
+        shared_(std::move(shared)) {}
   ~HttpSession() override { shared_->Remove(this); }
 
   void Run() {
@@ -278,8 +284,26 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
     r.method = std::string(req.method_string());
     r.target = std::string(target);
     r.body = std::move(req.body());
-    Send(shared_->router.Handle(r), req.keep_alive() && !shared_->stopping.load(),
-         req.method() == http::verb::head, false);
+    const bool keep_alive = req.keep_alive() && !shared_->stopping.load();
+    const bool head = req.method() == http::verb::head;
+    internal::Routed routed = shared_->router.Dispatch(r);
+    if (auto* res = std::get_if<internal::HttpResponse>(&routed)) {
+      return Send(std::move(*res), keep_alive, head, false);
+    }
+    pending_.emplace(std::move(std::get<internal::PendingCommand>(routed)));
+    PollPending(keep_alive, head);
+  }
+
+  // Polls the robot loop's answer on a short timer instead of blocking the io thread.
+  void PollPending(bool keep_alive, bool head) {
+    if (auto res = shared_->router.Poll(*pending_)) {
+      pending_.reset();
+      return Send(std::move(*res), keep_alive, head, false);
+    }
+    poll_timer_.expires_after(std::chrono::milliseconds(2));
+    poll_timer_.async_wait([self = shared_from_this(), keep_alive, head](beast::error_code) {
+      self->PollPending(keep_alive, head);
+    });
   }
 
   void Send(internal::HttpResponse r, bool keep_alive, bool head, bool drain) {
@@ -346,7 +370,9 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   }
 
   beast::tcp_stream stream_;
+  net::steady_timer poll_timer_;
   std::shared_ptr<Shared> shared_;
+  std::optional<internal::PendingCommand> pending_;
   beast::flat_buffer buffer_;
   boost::optional<http::request_parser<http::string_body>> parser_;
   std::shared_ptr<http::response<http::string_body>> res_;

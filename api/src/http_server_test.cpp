@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -328,6 +329,28 @@ TEST_F(HttpServerTest, StuckRobotLoopGives503) {
   EXPECT_EQ(ErrorCodeOf(r), "unavailable");
   backend_.SetAnswering(true);
   EXPECT_EQ(Post("/api/v1/cmd_vel", R"({"linear": 0, "angular": 0})").status, 200);
+}
+
+TEST_F(HttpServerTest, PendingCommandDoesNotBlockTheIoThread) {
+  ServerOptions o;
+  o.threads = 1;
+  o.command_timeout = 2.0;
+  StartServer(o);
+  backend_.SetAnswering(false);
+  std::atomic<bool> post_done{false};
+  int post_status = 0;
+  std::thread poster([&] {
+    HttpClient c("127.0.0.1", server_->port());
+    post_status =
+        c.Request("POST", "/api/v1/estop", "", {}, std::chrono::milliseconds(10000)).status;
+    post_done = true;
+  });
+  while (backend_.commands().empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  // The only io thread is free to serve others while the command waits for the loop.
+  EXPECT_EQ(Get("/api/v1/health").status, 200);
+  EXPECT_FALSE(post_done.load());
+  poster.join();
+  EXPECT_EQ(post_status, 503);
 }
 
 TEST_F(HttpServerTest, NotFoundAndMethodNotAllowed) {

@@ -122,7 +122,7 @@ Router::Router(Backend& backend, const ServerOptions& options, const std::atomic
   }
 }
 
-HttpResponse Router::Handle(const HttpRequest& req) {
+Routed Router::Dispatch(const HttpRequest& req) {
   try {
     const size_t q = req.target.find('?');
     const std::string_view target(req.target);
@@ -208,29 +208,47 @@ std::shared_ptr<const std::string> Router::StateFrame(
   return body;
 }
 
-HttpResponse Router::RunCommand(Command command, std::string ok_body) {
-  std::future<Status> future = backend_.Submit(std::move(command));
-  if (!future.valid())
+Routed Router::RunCommand(Command command, std::string ok_body) {
+  PendingCommand p;
+  p.future = backend_.Submit(std::move(command));
+  if (!p.future.valid()) {
     return ErrorResponse(503, "unavailable", "robot loop did not accept the command");
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(options_.command_timeout));
-  // Short slices so a server shutdown is not held up by a stuck robot loop.
-  while (future.wait_for(std::chrono::milliseconds(20)) != std::future_status::ready) {
-    if (stopping_.load() || std::chrono::steady_clock::now() >= deadline) {
+  }
+  p.ok_body = std::move(ok_body);
+  p.deadline = std::chrono::steady_clock::now() +
+               std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                   std::chrono::duration<double>(options_.command_timeout));
+  return p;
+}
+
+std::optional<HttpResponse> Router::Poll(PendingCommand& p) {
+  if (p.future.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
+    if (stopping_.load()) return ErrorResponse(503, "unavailable", "server is shutting down");
+    if (std::chrono::steady_clock::now() >= p.deadline) {
       return ErrorResponse(503, "unavailable", "robot loop did not answer in time");
     }
+    return std::nullopt;
   }
   Status status;
   try {
-    status = future.get();
+    status = p.future.get();
   } catch (const std::future_error&) {
     return ErrorResponse(503, "unavailable", "robot loop dropped the command");
   }
   if (!status) return FromError(status.error());
   HttpResponse r;
-  r.body = std::move(ok_body);
+  r.body = std::move(p.ok_body);
   return r;
+}
+
+HttpResponse Router::Handle(const HttpRequest& request) {
+  Routed routed = Dispatch(request);
+  if (auto* r = std::get_if<HttpResponse>(&routed)) return std::move(*r);
+  auto& pending = std::get<PendingCommand>(routed);
+  for (;;) {
+    if (auto r = Poll(pending)) return std::move(*r);
+    pending.future.wait_for(std::chrono::milliseconds(10));
+  }
 }
 
 HttpResponse Router::Static(const HttpRequest& req, std::string_view raw_path) {

@@ -3,12 +3,16 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
+#include <future>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include "semnav/api/backend.h"
@@ -29,6 +33,14 @@ struct HttpResponse {
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers, e.g. Allow
 };
 
+// A command submitted to the robot loop whose answer is still outstanding.
+struct PendingCommand {
+  std::future<Status> future;
+  std::string ok_body;  // the 200 body once the loop answers OK
+  std::chrono::steady_clock::time_point deadline;
+};
+using Routed = std::variant<HttpResponse, PendingCommand>;
+
 // HTTP status for an ErrorCode (invalid_argument 400, not_found 404, failed_precondition and
 // conflict 409, unavailable 503, others 500).
 int HttpStatusFor(ErrorCode code);
@@ -39,6 +51,12 @@ class Router {
   // `stopping` aborts waits on the robot loop early when the server shuts down.
   Router(Backend& backend, const ServerOptions& options, const std::atomic<bool>& stopping);
 
+  // Routes a request; commands come back pending so the io thread need not block on them.
+  Routed Dispatch(const HttpRequest& request);
+  // Non-blocking: the response once the command was answered, timed out or the server is
+  // stopping; nullopt while still waiting.
+  std::optional<HttpResponse> Poll(PendingCommand& pending);
+  // Dispatch + a blocking wait for a pending command.
   HttpResponse Handle(const HttpRequest& request);
 
   // The encoded stream state frame ({"type":"state", ..., "scan"}) for a snapshot; shared by
@@ -51,7 +69,7 @@ class Router {
   HttpResponse Health();
   HttpResponse State(std::string_view query);
   HttpResponse Map();
-  HttpResponse RunCommand(Command command, std::string ok_body);
+  Routed RunCommand(Command command, std::string ok_body);
   HttpResponse Static(const HttpRequest& request, std::string_view path);
 
   Backend& backend_;

@@ -26,7 +26,7 @@ struct PersonView {
 // Simulator ground truth, published only when the robot is simulated. For the viewer and for
 // evaluation; nothing in core reads it.
 struct SimPersonTruth {
-  int id = 0;                 // world-file person index
+  int id = 0;                 // the person's id in the world file
   std::string name;
   bool is_user = false;       // the person the app drives
   double x = 0.0, y = 0.0;    // m, map frame
