@@ -121,10 +121,10 @@ paths:
         WebSocket upgrade (RFC 6455, no extensions: permessage-deflate is off). After the
         handshake the server pushes text messages, each one JSON object:
 
-        * `StateMessage` (`"type":"state"`) at the server's stream rate (default 10 Hz, wall
-          clock): the GET /api/v1/state fields plus `scan`. A client that reads slower than the
+        * `StateMessage` (`"type":"state"`) right after the handshake and then at the server's
+          stream rate (default 10 Hz, wall clock): the GET /api/v1/state fields plus `scan`. A client that reads slower than the
           rate only gets the newest state (older unsent ones are dropped).
-        * `EventMessage` (`"type":"event"`) for every event emitted after the client connected,
+        * `EventMessage` (`"type":"event"`) for every event emitted after the upgrade request,
           in `seq` order; events are never dropped, but a client that falls more than 256
           events behind is disconnected (close code 1013, try again later).
 
