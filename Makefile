@@ -4,16 +4,19 @@ JOBS ?= 2
 CMAKE_FLAGS ?= -DCMAKE_BUILD_TYPE=Release
 ARGS ?=
 
-.PHONY: run test build deps test-deps clean
+.PHONY: run test configure build deps test-deps clean
 
-run: deps build
+run: deps configure
+	cmake --build $(BUILD) --target semnav-server -j$(JOBS)
 	./$(BUILD)/server/semnav-server $(ARGS)
 
 test: test-deps build
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
-build:
+configure:
 	cmake -S . -B $(BUILD) $(CMAKE_FLAGS)
+
+build: configure
 	cmake --build $(BUILD) -j$(JOBS)
 
 deps:
