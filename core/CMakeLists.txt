@@ -9,17 +9,6 @@ add_library(semnav_core
   src/motion/unicycle.cpp
   src/control/command_gate.cpp
   src/tasks/task.cpp
-  src/slam/models.cpp
-  src/slam/factors.cpp
-  src/slam/jcbb.cpp
-  src/slam/semantic_slam.cpp
-  src/people/tracker.cpp
-  src/follow/follower.cpp
-  src/follow/follow_task.cpp
-  src/mapping/hull.cpp
-  src/mapping/plane_fit.cpp
-  src/mapping/plane_extraction.cpp
-  src/mapping/line_extraction.cpp
   src/people/laser_features.cpp
   src/people/laser_detectors.cpp
 )
@@ -42,25 +31,3 @@ semnav_add_test(semnav_people_detect_test
     src/people/laser_features_test.cpp
     src/people/laser_detectors_test.cpp
   LIBS semnav_core)
-
-semnav_add_test(semnav_mapping_frontend_test
-  SOURCES
-    src/mapping/hull_test.cpp
-    src/mapping/plane_extraction_test.cpp
-    src/mapping/line_extraction_test.cpp
-  LIBS semnav_core)
-
-semnav_add_test(semnav_follow_test
-  SOURCES
-    src/people/tracker_test.cpp
-    src/follow/follower_test.cpp
-    src/follow/follow_task_test.cpp
-  LIBS semnav_core)
-
-# Semantic SLAM back end (factor graph, JCBB); Ceres for the numeric Jacobian checks.
-semnav_add_test(semnav_slam_test
-  SOURCES
-    src/slam/models_test.cpp
-    src/slam/jcbb_test.cpp
-    src/slam/semantic_slam_test.cpp
-  LIBS semnav_core Ceres::ceres)
