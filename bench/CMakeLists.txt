@@ -9,3 +9,7 @@ endfunction()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim_bench.cpp)
   semnav_add_bench(semnav_sim_bench SOURCES sim_bench.cpp LIBS semnav_sim semnav_core)
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/follow_bench.cpp)
+  semnav_add_bench(semnav_follow_bench SOURCES follow_bench.cpp LIBS semnav_core)
+endif()

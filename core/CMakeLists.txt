@@ -9,6 +9,9 @@ add_library(semnav_core
   src/motion/unicycle.cpp
   src/control/command_gate.cpp
   src/tasks/task.cpp
+  src/people/tracker.cpp
+  src/follow/follower.cpp
+  src/follow/follow_task.cpp
   src/people/laser_features.cpp
   src/people/laser_detectors.cpp
 )
@@ -30,4 +33,11 @@ semnav_add_test(semnav_people_detect_test
   SOURCES
     src/people/laser_features_test.cpp
     src/people/laser_detectors_test.cpp
+  LIBS semnav_core)
+
+semnav_add_test(semnav_follow_test
+  SOURCES
+    src/people/tracker_test.cpp
+    src/follow/follower_test.cpp
+    src/follow/follow_task_test.cpp
   LIBS semnav_core)

@@ -24,8 +24,11 @@ struct Track {
   Eigen::Matrix4d covariance = Eigen::Matrix4d::Identity();
   double last_update = 0.0;                    // s, last detection associated
   double stamp = 0.0;                          // s, time the state refers to
+  double first_seen = 0.0;                     // s, first detection (track creation)
   int hits = 0;                                // detections associated so far
   bool confirmed = false;                      // born (enough repeated detections)
+  double heading = 0.0;                        // rad, map frame: direction of motion, held
+                                               // while the person stands (tracker-maintained)
 
   Eigen::Vector2d position() const { return state.head<2>(); }
   Eigen::Vector2d velocity() const { return state.tail<2>(); }

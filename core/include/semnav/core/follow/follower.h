@@ -1,0 +1,113 @@
+// Person following by a time-extended tree search (paper §4.1). A DWA-style planner with time as
+// an extra dimension: from the robot configuration q = (x, y, theta, v, omega) it samples velocity
+// commands reachable within the acceleration limits, holds each for a time slice, and grows a tree
+// of depth D over future slices (unicycle model). The person is projected along the tracker's
+// constant-velocity model to every slice. Nodes are scored by a goal function 0 <= g(q, p) <= 1
+// with two maxima -- 1 m behind the person, and 1 m behind and 0.8 m to their right -- and pruned
+// by collision checks against the laser scan and the occupancy grid (robot radius). Depth-limited
+// breadth-first search finds the path of maximum (discounted) utility; its first action is sent.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "semnav/core/motion/unicycle.h"
+#include "semnav/core/people/track.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::follow {
+
+struct FollowerOptions {
+  UnicycleLimits limits;             // velocity / acceleration bounds of sampled actions
+  double slice = 0.6;                // s, duration an action is held (one tree level)
+  int depth = 3;                     // tree depth (time slices searched): horizon 1.8 s
+  int root_linear_samples = 5;       // linear velocities sampled at the root
+  int root_angular_samples = 9;      // angular velocities sampled at the root
+  int linear_samples = 3;            // ... at deeper levels
+  int angular_samples = 5;           // ... at deeper levels
+  double discount = 0.9;             // utility = sum_k discount^k * g(q_k, p_k)
+  // Goal function (paper: "1 m behind the human" and "1 m behind and 0.8 m to the right").
+  double behind_distance = 1.0;      // m
+  double right_offset = 0.8;         // m, second maximum to the person's right
+  double goal_sigma = 0.45;          // m, spatial width of each maximum (Gaussian)
+  double side_goal_weight = 0.95;    // peak value of the side maximum (1 = equal maxima)
+  double facing_weight = 0.3;        // share of g that rewards facing the person (0..1)
+  double standing_speed = 0.2;       // m/s, below this the person's last heading is kept
+  // Collision checking.
+  double robot_radius = 0.3;         // m
+  double safety_margin = 0.08;       // m, extra clearance to scan points and occupied cells
+  double person_clearance = 0.65;    // m, min centre distance to a (predicted) person
+  double person_scan_radius = 0.45;  // m, scan points this close to a tracked person are that
+                                     // person (checked by prediction, not as static obstacles)
+  double window = 8.0;               // m, side of the local obstacle window around the robot
+  double cell = 0.05;                // m, resolution of the local obstacle window
+  double check_step = 0.15;          // m, max spacing of collision checks along a slice
+
+  Status Validate() const;
+};
+
+// What the planner needs for one cycle. All poses in the map frame.
+struct FollowInput {
+  double stamp = 0.0;                        // s, planning time
+  Pose2 robot_pose;
+  Twist2 robot_velocity;                     // current (measured) body velocity
+  people::Track target;                      // the person to follow (predicted from its stamp)
+  double target_heading = 0.0;               // rad, person heading to use when standing
+  std::vector<people::Track> others;         // other people (dynamic obstacles)
+  const LaserScan* scan = nullptr;           // obstacles (may be null)
+  const OccupancyGrid* map = nullptr;        // static obstacles (may be null)
+};
+
+struct FollowPlan {
+  Twist2 command;                  // first action of the best trajectory
+  std::vector<Pose2> trajectory;   // robot poses at slice ends, starting with the current pose
+  std::vector<Eigen::Vector2d> person_prediction;  // person at each slice end
+  double utility = 0.0;
+  double person_heading = 0.0;     // rad, heading used for the goal
+  bool blocked = false;            // every first action collides: the command is a brake
+  bool map_ignored = false;        // the grid disagreed with the current pose and was skipped
+  std::int64_t nodes = 0;          // tree nodes generated
+};
+
+// The goal function g(q, p) in [0, 1]: robot pose `q`, person position `p` with heading
+// `person_heading` (rad).
+double GoalValue(const FollowerOptions& o, const Pose2& q, const Eigen::Vector2d& p,
+                 double person_heading);
+
+// The person's heading: from velocity when moving faster than `standing_speed`, else `last`.
+double PersonHeading(const people::Track& t, double last, double standing_speed);
+
+class PersonFollower {
+ public:
+  // `options` must be valid (see Create).
+  explicit PersonFollower(const FollowerOptions& options = {});
+  static Result<PersonFollower> Create(const FollowerOptions& options);
+
+  // One planning cycle. kInvalidArgument for a non-finite pose, velocity or target state.
+  Result<FollowPlan> Plan(const FollowInput& input);
+
+  const FollowerOptions& options() const { return options_; }
+
+ private:
+  struct Node {
+    Pose2 pose;
+    Twist2 vel;
+    double utility;
+    int parent;
+    int root_action;
+  };
+  void BuildObstacles(const FollowInput& in, const std::vector<Eigen::Vector2d>& people_now);
+  std::uint8_t CellAt(double x, double y) const;  // 0 free, 1 within margin, 2 contact
+
+  FollowerOptions options_;
+  // Local obstacle window (robot-centred), 1 = within robot radius + margin of an obstacle.
+  Eigen::Vector2d win_origin_{0, 0};
+  int win_n_ = 0;
+  std::vector<std::uint8_t> blocked_;
+  bool last_map_ignored_ = false;
+  std::vector<Node> nodes_;
+};
+
+}  // namespace semnav::follow

@@ -1,0 +1,297 @@
+#include "semnav/core/follow/follower.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace semnav::follow {
+
+namespace {
+
+constexpr std::uint8_t kFree = 0, kNear = 1, kHard = 2;
+constexpr double kHardExtra = 0.02;  // m beyond the radius that already counts as contact
+constexpr double kNearPenalty = 0.6; // g factor for a node within the safety margin
+
+bool FinitePose(const Pose2& p) {
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
+}
+
+// Evenly spaced samples of [lo, hi]; the midpoint when n == 1.
+void Samples(double lo, double hi, int n, std::vector<double>* out) {
+  out->clear();
+  if (n <= 1 || hi - lo < 1e-9) {
+    out->push_back(0.5 * (lo + hi));
+    return;
+  }
+  for (int i = 0; i < n; ++i) out->push_back(lo + (hi - lo) * i / (n - 1));
+}
+
+}  // namespace
+
+Status FollowerOptions::Validate() const {
+  auto bad = [](const std::string& m) { return MakeError(ErrorCode::kInvalidArgument, m); };
+  auto pos = [](double v) { return std::isfinite(v) && v > 0; };
+  auto nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
+  if (auto s = limits.Validate(); !s) return s;
+  if (!pos(slice)) return bad("slice must be > 0");
+  if (depth < 1 || depth > 8) return bad("depth must be in 1..8");
+  if (root_linear_samples < 1 || root_angular_samples < 1 || linear_samples < 1 ||
+      angular_samples < 1)
+    return bad("sample counts must be >= 1");
+  if (!(std::isfinite(discount) && discount > 0 && discount <= 1))
+    return bad("discount must be in (0, 1]");
+  if (!nonneg(behind_distance)) return bad("behind_distance must be >= 0");
+  if (!std::isfinite(right_offset)) return bad("right_offset must be finite");
+  if (!pos(goal_sigma)) return bad("goal_sigma must be > 0");
+  if (!(nonneg(side_goal_weight) && side_goal_weight <= 1))
+    return bad("side_goal_weight must be in [0, 1]");
+  if (!(nonneg(facing_weight) && facing_weight <= 1)) return bad("facing_weight must be in [0, 1]");
+  if (!nonneg(standing_speed)) return bad("standing_speed must be >= 0");
+  if (!pos(robot_radius)) return bad("robot_radius must be > 0");
+  if (!nonneg(safety_margin)) return bad("safety_margin must be >= 0");
+  if (!nonneg(person_clearance)) return bad("person_clearance must be >= 0");
+  if (!nonneg(person_scan_radius)) return bad("person_scan_radius must be >= 0");
+  if (!pos(cell)) return bad("cell must be > 0");
+  if (!(pos(window) && window / cell <= 2000)) return bad("window must be > 0 and <= 2000 cells");
+  if (!pos(check_step)) return bad("check_step must be > 0");
+  return OkStatus();
+}
+
+double GoalValue(const FollowerOptions& o, const Pose2& q, const Eigen::Vector2d& p,
+                 double person_heading) {
+  const Eigen::Vector2d fwd(std::cos(person_heading), std::sin(person_heading));
+  const Eigen::Vector2d left(-fwd.y(), fwd.x());
+  const Eigen::Vector2d behind = p - o.behind_distance * fwd;
+  const Eigen::Vector2d side = behind - o.right_offset * left;
+  const Eigen::Vector2d r(q.x, q.y);
+  const double k = -0.5 / (o.goal_sigma * o.goal_sigma);
+  // max(exp(k d1^2), w exp(k d2^2)) with a single exp.
+  const double e1 = k * (r - behind).squaredNorm();
+  const double e2 = o.side_goal_weight > 0
+                        ? k * (r - side).squaredNorm() + std::log(o.side_goal_weight)
+                        : -std::numeric_limits<double>::infinity();
+  const double g_pos = std::exp(std::max(e1, e2));
+  const Eigen::Vector2d to_p = p - r;
+  double facing = 1.0;
+  const double n = to_p.norm();
+  if (n > 1e-6) facing = 0.5 * (1.0 + (to_p.x() * std::cos(q.theta) + to_p.y() * std::sin(q.theta)) / n);
+  const double g = g_pos * ((1.0 - o.facing_weight) + o.facing_weight * facing);
+  return std::clamp(g, 0.0, 1.0);
+}
+
+double PersonHeading(const people::Track& t, double last, double standing_speed) {
+  const Eigen::Vector2d v = t.velocity();
+  if (v.allFinite() && v.norm() > standing_speed) return std::atan2(v.y(), v.x());
+  return last;
+}
+
+PersonFollower::PersonFollower(const FollowerOptions& options) : options_(options) {}
+
+Result<PersonFollower> PersonFollower::Create(const FollowerOptions& options) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  return PersonFollower(options);
+}
+
+void PersonFollower::BuildObstacles(const FollowInput& in,
+                                    const std::vector<Eigen::Vector2d>& people_now) {
+  const double res = options_.cell;
+  win_n_ = static_cast<int>(std::ceil(options_.window / res));
+  win_origin_ = Eigen::Vector2d(in.robot_pose.x, in.robot_pose.y) -
+                Eigen::Vector2d::Constant(0.5 * win_n_ * res);
+  blocked_.assign(static_cast<size_t>(win_n_) * win_n_, kFree);
+
+  const double hard_r = options_.robot_radius + kHardExtra;
+  const double near_r = std::max(hard_r, options_.robot_radius + options_.safety_margin);
+  const int rc = static_cast<int>(std::ceil(near_r / res));
+  struct Off {
+    int dx, dy;
+    std::uint8_t v;
+  };
+  std::vector<Off> disk;
+  for (int dy = -rc; dy <= rc; ++dy)
+    for (int dx = -rc; dx <= rc; ++dx) {
+      const double d = std::hypot(dx * res, dy * res);
+      if (d <= hard_r) disk.push_back({dx, dy, kHard});
+      else if (d <= near_r) disk.push_back({dx, dy, kNear});
+    }
+  auto stamp = [&](const Eigen::Vector2d& p) {
+    const int cx = static_cast<int>(std::floor((p.x() - win_origin_.x()) / res));
+    const int cy = static_cast<int>(std::floor((p.y() - win_origin_.y()) / res));
+    if (cx < -rc || cy < -rc || cx >= win_n_ + rc || cy >= win_n_ + rc) return;
+    for (const auto& o : disk) {
+      const int x = cx + o.dx, y = cy + o.dy;
+      if (x < 0 || y < 0 || x >= win_n_ || y >= win_n_) continue;
+      std::uint8_t& c = blocked_[static_cast<size_t>(y) * win_n_ + x];
+      c = std::max(c, o.v);
+    }
+  };
+
+  if (in.scan) {
+    const LaserScan& s = *in.scan;
+    const Pose2 sensor = Compose(in.robot_pose, s.mount);
+    const double pr2 = options_.person_scan_radius * options_.person_scan_radius;
+    for (size_t i = 0; i < s.ranges.size(); ++i) {
+      const double r = s.ranges[i];
+      if (!std::isfinite(r) || r < s.range_min || r > s.range_max) continue;
+      const double a = s.BeamAngle(i);
+      const Eigen::Vector2d p =
+          TransformPoint(sensor, Eigen::Vector2d(r * std::cos(a), r * std::sin(a)));
+      bool person = false;
+      for (const auto& q : people_now) person = person || (p - q).squaredNorm() < pr2;
+      if (!person) stamp(p);
+    }
+  }
+
+  last_map_ignored_ = false;
+  if (in.map && in.map->width > 0 && in.map->height > 0 &&
+      in.map->cells.size() == static_cast<size_t>(in.map->width) * in.map->height &&
+      std::isfinite(in.map->resolution) && in.map->resolution > 0) {
+    const OccupancyGrid& g = *in.map;
+    const Eigen::Vector2i lo = g.CellOf(win_origin_);
+    const Eigen::Vector2i hi = g.CellOf(win_origin_ + Eigen::Vector2d::Constant(win_n_ * res));
+    // If the grid says the robot stands inside an obstacle, the pose estimate and the map
+    // disagree (drift): the laser alone is trusted this cycle.
+    const Eigen::Vector2d robot(in.robot_pose.x, in.robot_pose.y);
+    std::vector<Eigen::Vector2d> occupied;
+    bool contradicts = false;
+    for (int row = std::max(lo.y(), 0); row <= std::min(hi.y(), g.height - 1); ++row)
+      for (int col = std::max(lo.x(), 0); col <= std::min(hi.x(), g.width - 1); ++col) {
+        if (g.At(col, row) != OccupancyGrid::kOccupied) continue;
+        const Eigen::Vector2d c = g.CellCenter(col, row);
+        contradicts = contradicts || (c - robot).norm() < options_.robot_radius;
+        occupied.push_back(c);
+      }
+    if (contradicts) {
+      last_map_ignored_ = true;
+    } else {
+      for (const auto& c : occupied) stamp(c);
+    }
+  }
+}
+
+std::uint8_t PersonFollower::CellAt(double x, double y) const {
+  const int cx = static_cast<int>(std::floor((x - win_origin_.x()) / options_.cell));
+  const int cy = static_cast<int>(std::floor((y - win_origin_.y()) / options_.cell));
+  if (cx < 0 || cy < 0 || cx >= win_n_ || cy >= win_n_) return kFree;
+  return blocked_[static_cast<size_t>(cy) * win_n_ + cx];
+}
+
+Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
+  if (!FinitePose(in.robot_pose) || !std::isfinite(in.robot_velocity.linear) ||
+      !std::isfinite(in.robot_velocity.angular) || !std::isfinite(in.stamp))
+    return MakeError(ErrorCode::kInvalidArgument, "robot pose, velocity and stamp must be finite");
+  if (!in.target.state.allFinite() || !std::isfinite(in.target.stamp))
+    return MakeError(ErrorCode::kInvalidArgument, "target track state must be finite");
+  const FollowerOptions& o = options_;
+  const double heading =
+      PersonHeading(in.target, std::isfinite(in.target_heading) ? in.target_heading : 0.0,
+                    o.standing_speed);
+
+  // People at every slice end (index 0 = now).
+  const int D = o.depth;
+  std::vector<std::vector<Eigen::Vector2d>> people_at(D + 1);
+  std::vector<Eigen::Vector2d> target_at(D + 1);
+  for (int k = 0; k <= D; ++k) {
+    const double t = in.stamp + k * o.slice;
+    target_at[k] = in.target.PredictPosition(t - in.target.stamp);
+    people_at[k].push_back(target_at[k]);
+    for (const auto& p : in.others)
+      if (p.state.allFinite() && std::isfinite(p.stamp))
+        people_at[k].push_back(p.PredictPosition(t - p.stamp));
+  }
+  BuildObstacles(in, people_at[0]);
+
+  FollowPlan plan;
+  plan.person_heading = heading;
+  plan.map_ignored = last_map_ignored_;
+  plan.person_prediction = target_at;
+
+  nodes_.clear();
+  nodes_.push_back({in.robot_pose, ClampVelocity(in.robot_velocity, o.limits), 0.0, -1, -1});
+  size_t level_begin = 0, level_end = 1;
+  std::vector<double> lin, ang;
+  const double clear2 = o.person_clearance * o.person_clearance;
+  double weight = 1.0;
+  int reached = 0;
+  size_t last_begin = 0, last_end = 1;
+  for (int k = 1; k <= D; ++k) {
+    const bool root = k == 1;
+    for (size_t ni = level_begin; ni < level_end; ++ni) {
+      const Node parent = nodes_[ni];
+      const double dv = o.limits.max_linear_accel * o.slice;
+      const double dw = o.limits.max_angular_accel * o.slice;
+      Samples(std::max(o.limits.min_linear, parent.vel.linear - dv),
+              std::min(o.limits.max_linear, parent.vel.linear + dv),
+              root ? o.root_linear_samples : o.linear_samples, &lin);
+      Samples(std::max(-o.limits.max_angular, parent.vel.angular - dw),
+              std::min(o.limits.max_angular, parent.vel.angular + dw),
+              root ? o.root_angular_samples : o.angular_samples, &ang);
+      // Standing still must stay possible when the window contains it.
+      if (lin.front() < 0 && lin.back() > 0) lin.push_back(0.0);
+      for (double v : lin)
+        for (double w : ang) {
+          const Twist2 cmd{v, w};
+          // Collision checks along the slice.
+          const double len = std::abs(v) * o.slice;
+          const int n = std::max(1, static_cast<int>(std::ceil(len / o.check_step)));
+          bool hard = false, near = false;
+          Pose2 end = parent.pose;
+          for (int j = 1; j <= n && !hard; ++j) {
+            end = IntegrateUnicycle(parent.pose, cmd, o.slice * j / n);
+            const std::uint8_t c = CellAt(end.x, end.y);
+            hard = c == kHard;
+            near = near || c == kNear;
+          }
+          ++plan.nodes;
+          if (hard) continue;
+          // People: prune when inside the clearance and getting closer.
+          bool person_hit = false;
+          for (size_t pi = 0; pi < people_at[k].size() && !person_hit; ++pi) {
+            const Eigen::Vector2d& pk = people_at[k][pi];
+            const double d2 = (Eigen::Vector2d(end.x, end.y) - pk).squaredNorm();
+            if (d2 < clear2) {
+              const Eigen::Vector2d& pp = people_at[k - 1][pi];
+              const double d2p =
+                  (Eigen::Vector2d(parent.pose.x, parent.pose.y) - pp).squaredNorm();
+              person_hit = d2 < d2p;
+            }
+          }
+          if (person_hit) continue;
+          double g = GoalValue(o, end, target_at[k], heading);
+          if (near) g *= kNearPenalty;
+          const int root_action = root ? static_cast<int>(nodes_.size()) : parent.root_action;
+          nodes_.push_back({end, cmd, parent.utility + weight * g, static_cast<int>(ni),
+                            root_action});
+        }
+    }
+    level_begin = level_end;
+    level_end = nodes_.size();
+    if (level_begin == level_end) break;
+    last_begin = level_begin;
+    last_end = level_end;
+    reached = k;
+    weight *= o.discount;
+  }
+
+  if (reached == 0) {
+    // Every first action collides: brake as hard as the limits allow.
+    plan.blocked = true;
+    plan.command = StepVelocity(in.robot_velocity, Twist2{0.0, 0.0}, o.slice, o.limits);
+    plan.trajectory = {in.robot_pose};
+    return plan;
+  }
+  // Best path among those reaching the deepest level searched.
+  size_t best = last_begin;
+  for (size_t i = last_begin; i < last_end; ++i)
+    if (nodes_[i].utility > nodes_[best].utility) best = i;
+  const double best_u = nodes_[best].utility;
+  std::vector<Pose2> rev;
+  for (int i = static_cast<int>(best); i >= 0; i = nodes_[i].parent) rev.push_back(nodes_[i].pose);
+  plan.trajectory.assign(rev.rbegin(), rev.rend());
+  plan.command = nodes_[nodes_[best].root_action].vel;
+  plan.utility = best_u;
+  return plan;
+}
+
+}  // namespace semnav::follow

@@ -1,0 +1,229 @@
+#include "semnav/core/follow/follower.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace semnav::follow {
+namespace {
+
+people::Track Person(double x, double y, double vx, double vy, double stamp = 0.0) {
+  people::Track t;
+  t.id = 1;
+  t.state << x, y, vx, vy;
+  t.stamp = t.last_update = stamp;
+  t.confirmed = true;
+  t.heading = std::atan2(vy, vx);
+  return t;
+}
+
+// A scan from `robot` (mount at the base origin) that sees the given map-frame segment.
+LaserScan WallScan(const Pose2& robot, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  LaserScan s;
+  s.angle_min = -2.35619449;
+  s.angle_increment = 0.00436332313;
+  s.range_min = 0.1;
+  s.range_max = 30.0;
+  s.ranges.assign(1081, std::numeric_limits<float>::infinity());
+  const Eigen::Vector2d o(robot.x, robot.y);
+  for (size_t i = 0; i < s.ranges.size(); ++i) {
+    const double ang = robot.theta + s.BeamAngle(i);
+    const Eigen::Vector2d d(std::cos(ang), std::sin(ang));
+    // Ray o + t d against segment a + u (b - a).
+    Eigen::Matrix2d M;
+    M.col(0) = d;
+    M.col(1) = a - b;
+    if (std::abs(M.determinant()) < 1e-12) continue;
+    const Eigen::Vector2d tu = M.inverse() * (a - o);
+    if (tu.x() > 0 && tu.y() >= 0 && tu.y() <= 1) s.ranges[i] = static_cast<float>(tu.x());
+  }
+  return s;
+}
+
+TEST(FollowerOptions, Validate) {
+  EXPECT_TRUE(FollowerOptions{}.Validate());
+  FollowerOptions o;
+  o.depth = 0;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.slice = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.discount = 1.5;
+  EXPECT_FALSE(PersonFollower::Create(o));
+}
+
+TEST(GoalValue, TwoMaximaBehindAndBehindRight) {
+  FollowerOptions o;
+  const Eigen::Vector2d p(5, 2);
+  const double heading = M_PI / 2;  // walking +y: behind = -y, right = +x
+  // Facing the person from 1 m behind: the global maximum.
+  EXPECT_NEAR(GoalValue(o, {5, 1, M_PI / 2}, p, heading), 1.0, 1e-9);
+  // 1 m behind, 0.8 m right, facing the person: the second maximum (facing term ~1).
+  const Pose2 side{5.8, 1.0, std::atan2(1.0, -0.8)};
+  EXPECT_NEAR(GoalValue(o, side, p, heading), o.side_goal_weight, 1e-6);
+  // Between the two maxima the value dips; in front of the person it is ~0.
+  EXPECT_LT(GoalValue(o, {5.4, 1.0, std::atan2(1.0, -0.4)}, p, heading),
+            o.side_goal_weight);
+  EXPECT_LT(GoalValue(o, {5, 3, -M_PI / 2}, p, heading), 1e-3);
+  // Facing away costs the facing share.
+  EXPECT_NEAR(GoalValue(o, {5, 1, -M_PI / 2}, p, heading), 1.0 - o.facing_weight, 1e-9);
+  // The mirror image of the side maximum (to the person's left) is not a maximum.
+  EXPECT_LT(GoalValue(o, {4.2, 1.0, std::atan2(1.0, 0.8)}, p, heading), 0.5);
+}
+
+TEST(PersonHeading, FromVelocityOrLast) {
+  EXPECT_NEAR(PersonHeading(Person(0, 0, 0, 1), 0.3, 0.2), M_PI / 2, 1e-12);
+  EXPECT_NEAR(PersonHeading(Person(0, 0, 0.05, 0.0), 0.3, 0.2), 0.3, 1e-12);
+}
+
+TEST(PersonFollower, DrivesTowardAWalkingPersonAhead) {
+  PersonFollower f;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.target = Person(2.5, 0, 0.8, 0);
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  EXPECT_GT(plan->command.linear, 0.2);
+  EXPECT_LT(std::abs(plan->command.angular), 0.5);
+  EXPECT_EQ(plan->trajectory.size(), static_cast<size_t>(f.options().depth + 1));
+  EXPECT_FALSE(plan->blocked);
+  EXPECT_GT(plan->nodes, 1000);
+}
+
+TEST(PersonFollower, StaysPutAtTheGoalBehindAStandingPerson) {
+  PersonFollower f;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.target = Person(1.0, 0, 0, 0);
+  in.target_heading = 0.0;
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  EXPECT_LT(std::abs(plan->command.linear), 0.15);
+  EXPECT_LT(std::abs(plan->command.angular), 0.3);
+}
+
+TEST(PersonFollower, TurnsTowardAPersonToTheLeft) {
+  PersonFollower f;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.target = Person(0.5, 2.5, 0, 0.8);
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  EXPECT_GT(plan->command.angular, 0.3);
+}
+
+TEST(PersonFollower, NeverPlansThroughAWallSeenByTheLaser) {
+  PersonFollower f;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.robot_velocity = {0.5, 0};
+  // The person is beyond a wall 0.9 m ahead spanning y in [-3, 3].
+  in.target = Person(3.0, 0, 0.5, 0);
+  const LaserScan scan = WallScan(in.robot_pose, {0.9, -3}, {0.9, 3});
+  in.scan = &scan;
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  for (const auto& p : plan->trajectory) EXPECT_LT(p.x, 0.9 - f.options().robot_radius);
+  // Without the scan it would drive through.
+  in.scan = nullptr;
+  auto free_plan = f.Plan(in);
+  ASSERT_TRUE(free_plan);
+  EXPECT_GT(free_plan->trajectory.back().x, 0.9);
+}
+
+TEST(PersonFollower, RespectsTheOccupancyGrid) {
+  PersonFollower f;
+  OccupancyGrid g;
+  g.resolution = 0.05;
+  g.origin = {-5, -5};
+  g.width = g.height = 200;
+  g.cells.assign(200 * 200, OccupancyGrid::kFree);
+  for (int row = 0; row < 200; ++row)
+    for (int col = 0; col < 200; ++col)
+      if (std::abs(g.CellCenter(col, row).x() - 1.0) < 0.05) g.cells[row * 200 + col] = 100;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.robot_velocity = {0.5, 0};
+  in.target = Person(3.0, 0, 0.5, 0);
+  in.map = &g;
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  EXPECT_FALSE(plan->map_ignored);
+  for (const auto& p : plan->trajectory) EXPECT_LT(p.x, 1.0 - f.options().robot_radius);
+  // A grid that puts the robot inside a wall is ignored (pose and map disagree).
+  in.robot_pose = {1.0, 0, 0};
+  auto ignored = f.Plan(in);
+  ASSERT_TRUE(ignored);
+  EXPECT_TRUE(ignored->map_ignored);
+}
+
+TEST(PersonFollower, KeepsClearOfAPersonWalkingTowardTheRobot) {
+  PersonFollower f;
+  FollowInput in;
+  in.robot_pose = {0, 0, 0};
+  in.target = Person(1.5, 0, -0.8, 0);
+  auto plan = f.Plan(in);
+  ASSERT_TRUE(plan);
+  for (size_t k = 1; k < plan->trajectory.size(); ++k) {
+    const Eigen::Vector2d r(plan->trajectory[k].x, plan->trajectory[k].y);
+    EXPECT_GE((r - plan->person_prediction[k]).norm(), f.options().person_clearance - 1e-9)
+        << "slice " << k;
+  }
+}
+
+TEST(PersonFollower, ClosedLoopKeepsAboutOneMetreBehind) {
+  // Person walks 0.8 m/s along +x, then turns left and walks along +y; the robot, with its
+  // acceleration limits, follows by replanning every 25 ms.
+  PersonFollower f;
+  Pose2 robot{0, 0, 0};
+  Twist2 vel{0, 0};
+  Eigen::Vector2d person(1.2, 0);
+  double sum = 0, min_d = 1e9;
+  int n = 0;
+  double heading = 0;
+  for (int k = 0; k < 1200; ++k) {  // 30 s
+    const double t = k * 0.025;
+    const Eigen::Vector2d v = person.x() < 12 ? Eigen::Vector2d(0.8, 0) : Eigen::Vector2d(0, 0.8);
+    FollowInput in;
+    in.stamp = t;
+    in.robot_pose = robot;
+    in.robot_velocity = vel;
+    in.target = Person(person.x(), person.y(), v.x(), v.y(), t);
+    in.target_heading = heading;
+    auto plan = f.Plan(in);
+    ASSERT_TRUE(plan);
+    heading = plan->person_heading;
+    vel = StepVelocity(vel, plan->command, 0.025, f.options().limits);
+    robot = IntegrateUnicycle(robot, vel, 0.025);
+    person += v * 0.025;
+    const double d = (person - Eigen::Vector2d(robot.x, robot.y)).norm();
+    min_d = std::min(min_d, d);
+    if (t > 5) {
+      sum += d;
+      ++n;
+    }
+  }
+  EXPECT_GT(sum / n, 0.95);
+  EXPECT_LT(sum / n, 1.35);
+  EXPECT_GT(min_d, 0.6);
+  EXPECT_GT(robot.y, 8.0);  // it turned the corner with the person
+}
+
+TEST(PersonFollower, NonFiniteInputsAreErrors) {
+  PersonFollower f;
+  FollowInput in;
+  in.target = Person(2, 0, 0, 0);
+  in.robot_pose.x = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(f.Plan(in));
+  in.robot_pose = {};
+  in.target.state(2) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(f.Plan(in));
+  in.target = Person(2, 0, 0, 0);
+  in.target_heading = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(f.Plan(in));
+}
+
+}  // namespace
+}  // namespace semnav::follow
