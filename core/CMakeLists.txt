@@ -9,6 +9,9 @@ add_library(semnav_core
   src/motion/unicycle.cpp
   src/control/command_gate.cpp
   src/tasks/task.cpp
+  src/slam/models.cpp
+  src/slam/factors.cpp
+  src/slam/jcbb.cpp
   src/people/tracker.cpp
   src/follow/follower.cpp
   src/follow/follow_task.cpp
@@ -41,3 +44,10 @@ semnav_add_test(semnav_follow_test
     src/follow/follower_test.cpp
     src/follow/follow_task_test.cpp
   LIBS semnav_core)
+
+# Semantic SLAM back end (factor graph, JCBB); Ceres for the numeric Jacobian checks.
+semnav_add_test(semnav_slam_test
+  SOURCES
+    src/slam/models_test.cpp
+    src/slam/jcbb_test.cpp
+  LIBS semnav_core Ceres::ceres)
