@@ -22,8 +22,11 @@ add_executable(semnav-eval
   eval/experiments.cpp
   eval/plot.cpp
   eval/scripted_driver.cpp
-  eval/smoke.cpp)
+  eval/smoke.cpp
+  eval/follow.cpp)
 target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# follow: world file and detector parameters from the source tree.
+target_compile_definitions(semnav-eval PRIVATE SEMNAV_FOLLOW_ROOT="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(semnav-eval PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(semnav-eval PRIVATE semnav_sim semnav_core nlohmann_json::nlohmann_json
   ${OpenCV_LIBS})
@@ -34,6 +37,9 @@ if(SEMNAV_BUILD_TESTS)
   add_test(NAME semnav_eval_smoke
     COMMAND semnav-eval smoke --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval)
   add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
+  # Person following end to end (2 subjects, 1 lap), with its own checks.
+  add_test(NAME semnav_eval_follow_quick
+    COMMAND semnav-eval follow --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval-follow)
   set_tests_properties(semnav_eval_list PROPERTIES PASS_REGULAR_EXPRESSION "smoke")
   add_test(NAME semnav_server_help COMMAND semnav-server --help)
   set_tests_properties(semnav_server_help PROPERTIES

@@ -43,5 +43,6 @@ const std::vector<Experiment>& Experiments();
 
 // Individual experiments.
 Result<ExperimentResult> RunSmoke(const EvalContext& ctx);
+Result<ExperimentResult> RunFollow(const EvalContext& ctx);  // follow [--quick]
 
 }  // namespace semnav::eval

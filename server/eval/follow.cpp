@@ -1,0 +1,375 @@
+// semnav-eval follow (paper §5.1, Table 1, Fig. 7): seven simulated subjects, differing in speed
+// and gait, each walk three laps (start -> far end of an L-shaped corridor -> back) while the robot
+// follows them with ONLY its own perception: simulator scans -> leg (front laser) and torso (back
+// laser) detectors -> PeopleTracker (robot pose = wheel odometry) -> FollowTask in a TaskManager ->
+// CommandGate -> simulated base. Ground truth is read only to score. When the task aborts with
+// "target lost" the following is re-initialized (as in the paper) and counted as a track loss.
+// --quick: two subjects, one lap.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "eval/experiment.h"
+#include "semnav/core/control/command_gate.h"
+#include "semnav/core/follow/follow_task.h"
+#include "semnav/core/people/laser_detectors.h"
+#include "semnav/core/people/tracker.h"
+#include "semnav/core/tasks/task.h"
+#include "semnav/sim/simulator.h"
+#include "semnav/sim/world.h"
+
+#ifndef SEMNAV_FOLLOW_ROOT
+#define SEMNAV_FOLLOW_ROOT "."
+#endif
+
+namespace semnav::eval {
+namespace {
+
+// The robot's laser people detectors. Trained parameters come from config/people_detectors.txt
+// (`semnav-eval train-detectors --out config`); without that file an interim hand-set model of
+// the same features is used (reported in the JSON as detector_params).
+struct ScanPeopleDetectors {
+  people::LegDetector legs;
+  people::TorsoDetector torso;
+  std::string source;
+};
+
+people::FeatureModel InterimLegModel() {
+  people::FeatureModel m;
+  m.features = {"width", "circularity", "ia_mean", "ia_std"};
+  m.mean = {0.10, 0.006, 2.0, 0.25};
+  const double sd[] = {0.05, 0.01, 0.5, 0.3};
+  for (double s : sd) m.weight.push_back(1.0 / (s * s));
+  m.threshold = 13.0;
+  return m;
+}
+
+people::FeatureModel InterimTorsoModel() {
+  people::FeatureModel m;
+  m.features = {"width", "circularity", "ia_mean", "ia_std", "major_axis", "minor_axis"};
+  m.mean = {0.34, 0.01, 2.1, 0.3, 0.22, 0.14};
+  const double sd[] = {0.12, 0.02, 0.6, 0.35, 0.1, 0.08};
+  for (double s : sd) m.weight.push_back(1.0 / (s * s));
+  m.threshold = 16.8;
+  return m;
+}
+
+Result<ScanPeopleDetectors> MakeDetectors() {
+  const std::string path = std::string(SEMNAV_FOLLOW_ROOT) + "/config/people_detectors.txt";
+  people::FeatureModel leg_model = InterimLegModel(), torso_model = InterimTorsoModel();
+  std::string source = "interim hand-set model (no " + path + ")";
+  if (std::filesystem::exists(path)) {
+    auto params = people::LoadDetectorParams(path);
+    if (!params) return std::unexpected(params.error());
+    auto l = params->Get("legs");
+    auto t = params->Get("torso");
+    if (!l || !t) return MakeError(ErrorCode::kNotFound, path + ": needs models legs and torso");
+    leg_model = *l;
+    torso_model = *t;
+    source = path;
+  }
+  auto legs = people::LegDetector::Create({}, leg_model);
+  if (!legs) return std::unexpected(legs.error());
+  auto torso = people::TorsoDetector::Create({}, torso_model);
+  if (!torso) return std::unexpected(torso.error());
+  return ScanPeopleDetectors{*legs, *torso, source};
+}
+
+struct Subject {
+  int id;
+  double speed;       // m/s, cruising
+  double burst;       // m/s, speed on burst stretches (= speed: none)
+  double stride;      // m per gait cycle
+  double height;      // m
+};
+
+const Subject kSubjects[] = {
+    {1, 0.85, 0.85, 1.30, 1.75}, {2, 0.80, 1.10, 1.20, 1.62}, {3, 0.90, 1.20, 1.40, 1.80},
+    {4, 0.95, 0.95, 1.50, 1.85}, {5, 0.75, 1.05, 1.10, 1.58}, {6, 0.90, 1.30, 1.45, 1.78},
+    {7, 1.00, 1.00, 1.60, 1.90}};
+
+// Course: start (2.5, 0) -> corner (20.5, 0) -> far end (20.5, 13.5) and back, `laps` times.
+std::vector<sim::ScriptAction> LapScript(const Subject& s, int laps) {
+  auto walk = [](double x, double y, double v) {
+    sim::ScriptAction a;
+    a.type = sim::ScriptAction::Type::kWalk;
+    a.to = {x, y};
+    a.speed = v;
+    return a;
+  };
+  auto wait = [](double d) {
+    sim::ScriptAction a;
+    a.type = sim::ScriptAction::Type::kWait;
+    a.duration = d;
+    return a;
+  };
+  std::vector<sim::ScriptAction> out = {wait(3.0)};
+  for (int l = 0; l < laps; ++l) {
+    out.push_back(walk(8.0, 0.0, s.speed));
+    out.push_back(walk(12.0, 0.0, s.burst));  // burst stretch
+    out.push_back(walk(20.5, 0.0, s.speed));
+    out.push_back(walk(20.5, 6.0, s.speed));
+    out.push_back(walk(20.5, 9.0, s.burst));
+    out.push_back(walk(20.5, 13.5, s.speed));
+    out.push_back(wait(1.0));
+    out.push_back(walk(20.5, 0.0, s.speed));
+    out.push_back(walk(14.0, 0.0, s.speed));
+    out.push_back(walk(10.0, 0.0, s.burst));
+    out.push_back(walk(2.5, 0.0, s.speed));
+    out.push_back(wait(1.0));
+  }
+  return out;
+}
+
+struct RunResult {
+  int id = 0;
+  double distance_traversed = 0, avg_distance = 0, min_distance = 1e9;
+  int collisions = 0, track_losses = 0;
+  double sim_time = 0;
+  std::vector<double> t, d;        // following distance over time
+  std::vector<double> loss_times;  // s
+  bool finished = false;
+};
+
+Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int laps,
+                             std::uint64_t seed, const ScanPeopleDetectors& det) {
+  sim::World world = base_world;
+  for (auto& p : world.people)
+    if (p.is_user) {
+      p.script = LapScript(s, laps);
+      p.height = s.height;
+    }
+  sim::SimulatorOptions so;
+  so.seed = seed * 100 + s.id;
+  so.enable_camera = false;
+  so.enable_skeletons = false;
+  so.people.stride_cycle = s.stride;
+  auto simr = sim::Simulator::Create(world, so);
+  if (!simr) return std::unexpected(simr.error());
+  sim::Simulator& sim = **simr;
+  const OccupancyGrid grid = sim.StaticOccupancy();
+  const size_t script_len = world.user()->script.size();
+
+  people::PeopleTracker tracker;
+  tasks::TaskManager manager;
+  CommandGate gate;
+  follow::FollowTaskOptions fo;
+  std::optional<std::uint64_t> task_id;
+  std::optional<LaserScan> front;
+  RunResult r;
+  r.id = s.id;
+  Pose2 last = sim.true_pose();
+  double sum = 0;
+  long n = 0;
+  int reacq_done = 0;  // reacquisitions counted from finished tasks
+  double done_at = -1;
+  const double max_time = 60.0 + laps * 200.0 / s.speed;
+  while (sim.time() < max_time) {
+    sim.Step();
+    const double now = sim.time();
+    const Odometry odom = sim.odometry();
+    if (auto f = sim.TakeFrontScan()) {
+      tracker.Update(f->stamp, odom.pose, det.legs.Detect(*f));
+      front = std::move(f);
+    }
+    if (auto b = sim.TakeBackScan()) tracker.Update(b->stamp, odom.pose, det.torso.Detect(*b));
+    tracker.Predict(now);
+    const std::vector<people::Track> tracks = tracker.Tracks();
+
+    tasks::TickContext ctx;
+    ctx.stamp = now;
+    ctx.robot_pose = odom.pose;
+    ctx.robot_velocity = odom.twist;
+    ctx.front_scan = front ? &*front : nullptr;
+    ctx.map = &grid;
+    ctx.people = &tracks;
+    // (Re-)initialize following whenever no follow task runs.
+    if (!manager.Active()) {
+      if (task_id) {
+        const auto rec = manager.Get(*task_id);
+        if (rec && rec->state == tasks::TaskState::kAborted) {
+          ++r.track_losses;
+          r.loss_times.push_back(now);
+        }
+        if (rec && rec->feedback.values.count("reacquisitions"))
+          reacq_done += static_cast<int>(rec->feedback.values.at("reacquisitions"));
+      }
+      if (!tracks.empty()) task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
+    }
+    const Twist2 want = manager.Tick(ctx);
+    if (auto st = gate.SetTeleop(want, now); !st) return std::unexpected(st.error());
+    sim.SetCommand(gate.Output(now));
+
+    // Scoring from ground truth.
+    const Pose2 p = sim.true_pose();
+    r.distance_traversed += std::hypot(p.x - last.x, p.y - last.y);
+    last = p;
+    for (const auto& pt : sim.people())
+      if (pt.is_user) {
+        const double d = std::hypot(pt.pose.x - p.x, pt.pose.y - p.y);
+        if (pt.action_index >= 1 || pt.walking) {  // from the start of the walk
+          sum += d;
+          ++n;
+          r.min_distance = std::min(r.min_distance, d);
+          if (sim.step_count() % 4 == 0) {
+            r.t.push_back(now);
+            r.d.push_back(d);
+          }
+        }
+        if (pt.action_index >= static_cast<int>(script_len) && done_at < 0) done_at = now;
+      }
+    if (done_at >= 0 && now > done_at + 2.0) {
+      r.finished = true;
+      break;
+    }
+  }
+  if (auto a = manager.Active()) {
+    if (a->feedback.values.count("reacquisitions"))
+      reacq_done += static_cast<int>(a->feedback.values.at("reacquisitions"));
+  }
+  r.track_losses += reacq_done;
+  r.avg_distance = n ? sum / n : 0;
+  r.collisions = sim.contact_count();
+  r.sim_time = sim.time();
+  return r;
+}
+
+Status PlotDistance(const RunResult& r, const std::string& path) {
+  const int W = 1000, H = 420, L = 70, R = 20, T = 40, B = 50;
+  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
+  const double tmax = r.t.empty() ? 1.0 : r.t.back();
+  const double dmax = 2.5;
+  auto X = [&](double t) { return L + static_cast<int>((W - L - R) * t / tmax); };
+  auto Y = [&](double d) { return H - B - static_cast<int>((H - T - B) * d / dmax); };
+  for (double d = 0; d <= dmax + 1e-9; d += 0.5) {
+    cv::line(img, {L, Y(d)}, {W - R, Y(d)}, cv::Scalar(225, 225, 225), 1);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%.1f", d);
+    cv::putText(img, buf, {L - 40, Y(d) + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
+  }
+  const double step = tmax > 150 ? 30 : 10;
+  for (double t = 0; t <= tmax; t += step) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%.0f", t);
+    cv::putText(img, buf, {X(t) - 10, H - B + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0));
+  }
+  cv::line(img, {L, Y(1.0)}, {W - R, Y(1.0)}, cv::Scalar(120, 200, 120), 1);
+  for (double lt : r.loss_times)
+    cv::line(img, {X(lt), T}, {X(lt), H - B}, cv::Scalar(60, 60, 230), 1);
+  std::vector<cv::Point> pts;
+  for (size_t i = 0; i < r.t.size(); ++i) pts.push_back({X(r.t[i]), Y(std::min(r.d[i], dmax))});
+  if (pts.size() > 1) cv::polylines(img, pts, false, cv::Scalar(180, 60, 20), 1, cv::LINE_AA);
+  cv::rectangle(img, {L, T}, {W - R, H - B}, cv::Scalar(0, 0, 0), 1);
+  char title[160];
+  std::snprintf(title, sizeof title,
+                "follow: distance to subject %d vs time (avg %.2f m, min %.2f m; red = track lost)",
+                r.id, r.avg_distance, r.min_distance);
+  cv::putText(img, title, {L, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar(0, 0, 0));
+  cv::putText(img, "time (s)", {W / 2 - 30, H - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(0, 0, 0));
+  cv::putText(img, "m", {15, T + 15}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0));
+  if (!cv::imwrite(path, img)) return MakeError(ErrorCode::kIo, "cannot write " + path);
+  return OkStatus();
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
+  const std::string world_path = std::string(SEMNAV_FOLLOW_ROOT) + "/sim/worlds/corridor_l.json";
+  auto world = sim::LoadWorldFile(world_path);
+  if (!world) return std::unexpected(world.error());
+  auto det = MakeDetectors();
+  if (!det) return std::unexpected(det.error());
+  const int subjects = ctx.quick ? 2 : 7;
+  const int laps = ctx.quick ? 1 : 3;
+
+  ExperimentResult res;
+  nlohmann::json js = nlohmann::json::array();
+  std::vector<RunResult> runs;
+  const auto wall0 = std::chrono::steady_clock::now();
+  double total = 0, sum_avg = 0, sim_time = 0;
+  for (int i = 0; i < subjects; ++i) {
+    auto r = RunSubject(*world, kSubjects[i], laps, ctx.seed, *det);
+    if (!r) return std::unexpected(r.error());
+    std::printf("  subject %d: %.1f m, avg %.2f m, min %.2f m, %d collisions, %d track losses%s\n",
+                r->id, r->distance_traversed, r->avg_distance, r->min_distance, r->collisions,
+                r->track_losses, r->finished ? "" : " (timed out)");
+    std::fflush(stdout);
+    js.push_back({{"id", r->id},
+                  {"distance_traversed_m", r->distance_traversed},
+                  {"avg_distance_m", r->avg_distance},
+                  {"min_distance_m", r->min_distance},
+                  {"collisions", r->collisions},
+                  {"track_losses", r->track_losses},
+                  {"sim_time_s", r->sim_time},
+                  {"finished", r->finished},
+                  {"speed_mps", kSubjects[i].speed},
+                  {"burst_speed_mps", kSubjects[i].burst},
+                  {"stride_m", kSubjects[i].stride}});
+    total += r->distance_traversed;
+    sum_avg += r->avg_distance;
+    sim_time += r->sim_time;
+    runs.push_back(std::move(*r));
+  }
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double mean_avg = sum_avg / subjects;
+
+  auto fmt = [](double v, int prec) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+    return std::string(buf);
+  };
+  const double min_total = ctx.quick ? 0.9 * subjects * laps * 60.0 : 1100.0;
+  bool avg_ok = true, coll_ok = true, min_ok = true, fin_ok = true;
+  std::string avg_detail, min_detail;
+  for (const auto& r : runs) {
+    avg_ok = avg_ok && r.avg_distance >= 1.0 && r.avg_distance <= 1.3;
+    coll_ok = coll_ok && r.collisions == 0;
+    min_ok = min_ok && r.min_distance >= 0.5;
+    fin_ok = fin_ok && r.finished;
+    avg_detail += fmt(r.avg_distance, 2) + " ";
+    min_detail += fmt(r.min_distance, 2) + " ";
+  }
+  res.checks.push_back({"avg_distance_1.0_to_1.3_m", avg_ok, "per subject: " + avg_detail});
+  res.checks.push_back({"total_distance", total >= min_total,
+                        fmt(total, 1) + " m, need >= " + fmt(min_total, 0) + " m"});
+  res.checks.push_back({"zero_collisions", coll_ok, "sim contact events per subject"});
+  res.checks.push_back({"min_distance_0.5_m", min_ok, "per subject: " + min_detail});
+  res.checks.push_back({"every_course_finished", fin_ok, "subjects completed their laps"});
+
+  std::filesystem::create_directories(ctx.out_dir);
+  const std::string plot = (std::filesystem::path(ctx.out_dir) / "follow_distance.png").string();
+  if (auto s = PlotDistance(runs.front(), plot); !s) return std::unexpected(s.error());
+  res.plots.push_back(plot);
+
+  res.json = {{"experiment", "follow"},
+              {"seed", ctx.seed},
+              {"quick", ctx.quick},
+              {"world", world->name},
+              {"laps", laps},
+              {"detector_params", det->source},
+              {"subjects", js},
+              {"mean_avg_distance_m", mean_avg},
+              {"total_distance_m", total},
+              {"sim_time_s", sim_time},
+              {"wall_time_s", wall},
+              {"sim_speed_x_realtime", sim_time / std::max(wall, 1e-9)}};
+  res.table.push_back({"subject: dist traversed (m) / avg dist (m) / min (m) / losses", ""});
+  for (const auto& r : runs)
+    res.table.push_back({"  subject " + std::to_string(r.id),
+                         fmt(r.distance_traversed, 1) + " / " + fmt(r.avg_distance, 2) + " / " +
+                             fmt(r.min_distance, 2) + " / " + std::to_string(r.track_losses)});
+  res.table.push_back({"total distance (m)", fmt(total, 1)});
+  res.table.push_back({"mean avg distance (m)", fmt(mean_avg, 2)});
+  res.table.push_back({"sim speed (x real time)", fmt(sim_time / std::max(wall, 1e-9), 1)});
+  res.table.push_back({"detectors", det->source});
+  return res;
+}
+
+}  // namespace semnav::eval
