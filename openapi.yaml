@@ -91,7 +91,10 @@ paths:
   /api/v1/estop:
     post:
       summary: Engage the (latched) emergency stop
-      description: The request body, if any, is ignored.
+      description: |
+        Stops the robot and cancels the running task (reason `emergency stop`); velocity
+        commands and new tasks are refused (409) until the stop is released. The request body,
+        if any, is ignored.
       responses:
         "200":
           description: Engaged.
@@ -111,6 +114,77 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EstopState"}
               example: {engaged: false}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/tasks:
+    get:
+      summary: List tasks (the running one first, then recent finished ones)
+      responses:
+        "200":
+          description: Task records.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [tasks]
+                properties:
+                  tasks:
+                    type: array
+                    items: {$ref: "#/components/schemas/Task"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+    post:
+      summary: Start a motion task
+      description: |
+        One motion task runs at a time: a new task preempts the running one, which ends
+        `canceled` with reason `preempted`. The task starts at the robot loop's next tick; its
+        state changes are `task_update` stream events. Known types: `follow` (follow a tracked
+        person; `person_id` optional, default the tracked person nearest in front of the robot).
+        Refused with 409 while the emergency stop is engaged.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/TaskRequest"}
+      responses:
+        "202":
+          description: Accepted; the task record (state `accepted`).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Task"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/tasks/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    get:
+      summary: One task (state, feedback, reason)
+      responses:
+        "200":
+          description: The task record.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Task"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/tasks/{id}/cancel:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 1}}
+    post:
+      summary: Cancel a task
+      description: The request body, if any, is ignored. 409 if the task has already ended.
+      responses:
+        "200":
+          description: Canceled; the task record (state `canceled`).
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Task"}
+        "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -323,7 +397,7 @@ components:
           items: {type: number, nullable: true}
     State:
       type: object
-      required: [sim_time, tick, robot, command, estop, teleop_active, people, sim]
+      required: [sim_time, tick, robot, command, estop, teleop_active, people, sim, tasks]
       properties:
         sim_time: {type: number, nullable: true, description: s, robot clock}
         tick: {type: integer, minimum: 0, description: robot-loop tick counter}
@@ -347,6 +421,10 @@ components:
           allOf: [{$ref: "#/components/schemas/SimTruth"}]
           nullable: true
           description: null unless the robot is simulated.
+        tasks:
+          type: array
+          description: the running task first, then the most recent finished ones (at most 16)
+          items: {$ref: "#/components/schemas/Task"}
         scan:
           allOf: [{$ref: "#/components/schemas/Scan"}]
           nullable: true
@@ -367,8 +445,52 @@ components:
         type: {type: string, enum: [event]}
         seq: {type: integer, minimum: 1, description: strictly increasing}
         sim_time: {type: number, nullable: true, description: s}
-        event: {type: string, description: "stable snake_case name, e.g. estop_engaged, estop_released"}
+        event: {type: string, description: "stable snake_case name: server_started, estop_engaged, estop_released, teleop_timeout, task_update"}
         message: {type: string, description: human-readable}
+        task:
+          allOf: [{$ref: "#/components/schemas/TaskEvent"}]
+          description: present for task_update events
+    TaskRequest:
+      type: object
+      required: [type]
+      additionalProperties: false
+      properties:
+        type: {type: string, description: "task type, e.g. follow", example: follow}
+        person_id: {type: integer, minimum: 0, nullable: true, description: "follow: track id to follow"}
+    Task:
+      type: object
+      required: [id, type, state, reason, created, updated, feedback]
+      properties:
+        id: {type: integer, minimum: 1}
+        type: {type: string}
+        state: {type: string, enum: [accepted, executing, succeeded, canceled, aborted]}
+        reason: {type: string, description: "why it ended, e.g. preempted, target lost; empty otherwise"}
+        created: {type: number, nullable: true, description: s, robot clock}
+        updated: {type: number, nullable: true, description: s, robot clock}
+        feedback:
+          type: object
+          required: [values, text, target_person, paths]
+          properties:
+            values:
+              type: object
+              description: "named numbers with units in the name, e.g. distance_m"
+              additionalProperties: {type: number, nullable: true}
+            text: {type: string}
+            target_person: {type: integer, nullable: true, description: track id the task is about}
+            paths:
+              type: object
+              description: "named map-frame paths, e.g. planned_trajectory"
+              additionalProperties:
+                type: array
+                items: {$ref: "#/components/schemas/Pose"}
+    TaskEvent:
+      type: object
+      required: [id, type, state, reason]
+      properties:
+        id: {type: integer, minimum: 1}
+        type: {type: string}
+        state: {type: string, enum: [accepted, executing, succeeded, canceled, aborted]}
+        reason: {type: string}
     OccupancyGrid:
       type: object
       required: [resolution, origin, width, height, cells]

@@ -19,6 +19,7 @@ Status RobotLoopOptions::Validate() const {
   if (!std::isfinite(realtime_factor))
     return MakeError(ErrorCode::kInvalidArgument, "realtime_factor must be finite");
   if (event_history == 0) return MakeError(ErrorCode::kInvalidArgument, "event_history must be > 0");
+  if (auto s = tasks.Validate(); !s) return s;
   return gate.Validate();
 }
 
@@ -26,7 +27,8 @@ RobotLoop::RobotLoop(std::unique_ptr<sim::Simulator> sim, const RobotLoopOptions
     : options_(options),
       sim_(std::move(sim)),
       map_(std::make_shared<const OccupancyGrid>(sim_->StaticOccupancy())),
-      gate_(options.gate) {
+      gate_(options.gate),
+      tasks_(options.tasks) {
   Publish();
 }
 
@@ -55,7 +57,7 @@ std::shared_ptr<const api::StateSnapshot> RobotLoop::Snapshot() const { return s
 
 std::shared_ptr<const OccupancyGrid> RobotLoop::Map() const { return map_; }
 
-std::future<Status> RobotLoop::Submit(api::Command command) {
+std::future<Result<api::CommandReply>> RobotLoop::Submit(api::Command command) {
   Pending p{std::move(command), {}};
   auto fut = p.done.get_future();
   if (!running_.load()) {
@@ -88,33 +90,64 @@ api::HealthInfo RobotLoop::Health() const {
   return h;
 }
 
-void RobotLoop::Emit(std::string type, std::string message) {
+void RobotLoop::Emit(std::string type, std::string message,
+                     std::optional<tasks::TaskEvent> task) {
   std::lock_guard lock(events_mutex_);
-  events_.push_back({next_event_seq_++, sim_->time(), std::move(type), std::move(message)});
+  events_.push_back(
+      {next_event_seq_++, sim_->time(), std::move(type), std::move(message), std::move(task)});
   while (events_.size() > options_.event_history) events_.pop_front();
 }
 
-Status RobotLoop::Execute(const api::Command& command) {
+Result<api::CommandReply> RobotLoop::Execute(const api::Command& command) {
   const double now = sim_->time();
+  using Reply = Result<api::CommandReply>;
+  auto status_only = [](Status s) -> Reply {
+    if (!s) return std::unexpected(s.error());
+    return api::CommandReply{};
+  };
   return std::visit(
       Overloaded{
-          [&](const api::CmdVel& c) -> Status { return gate_.SetTeleop(c.twist, now); },
-          [&](const api::EngageEstop&) -> Status {
+          [&](const api::CmdVel& c) -> Reply { return status_only(gate_.SetTeleop(c.twist, now)); },
+          [&](const api::EngageEstop&) -> Reply {
             if (!gate_.estop_engaged()) {
               gate_.EngageEstop();
+              tasks_.CancelAll("emergency stop", now);
               Emit("estop_engaged", "emergency stop engaged: the robot is stopped");
             }
-            return OkStatus();
+            return api::CommandReply{};
           },
-          [&](const api::ReleaseEstop&) -> Status {
+          [&](const api::ReleaseEstop&) -> Reply {
             if (gate_.estop_engaged()) {
               gate_.ReleaseEstop();
               Emit("estop_released", "emergency stop released");
             }
-            return OkStatus();
+            return api::CommandReply{};
+          },
+          [&](const api::StartTask& c) -> Reply {
+            if (gate_.estop_engaged())
+              return MakeError(ErrorCode::kFailedPrecondition,
+                               "emergency stop is engaged; release it before starting a task");
+            auto task = MakeTask(c.request);
+            if (!task) return std::unexpected(task.error());
+            const auto id = tasks_.Submit(std::move(*task), now);
+            return api::CommandReply{tasks_.Get(id)};
+          },
+          [&](const api::CancelTask& c) -> Reply {
+            if (auto s = tasks_.Cancel(c.id, "canceled by the user", now); !s)
+              return std::unexpected(s.error());
+            return api::CommandReply{tasks_.Get(c.id)};
           },
       },
       command);
+}
+
+void RobotLoop::EmitTaskEvents() {
+  for (auto& e : tasks_.TakeEvents()) {
+    std::string message = "task " + std::to_string(e.id) + " (" + e.type + ") " +
+                          tasks::TaskStateName(e.state);
+    if (!e.reason.empty()) message += ": " + e.reason;
+    Emit("task_update", std::move(message), e);
+  }
 }
 
 void RobotLoop::Tick() {
@@ -132,7 +165,18 @@ void RobotLoop::Tick() {
   if (was_teleop_active_ && !teleop && !gate_.estop_engaged())
     Emit("teleop_timeout", "no velocity command for the deadman period: the robot stopped");
   was_teleop_active_ = teleop;
-  sim_->SetCommand(gate_.Output(now));
+  tasks::TickContext ctx;
+  ctx.stamp = now;
+  const Odometry odom = sim_->odometry();
+  ctx.robot_pose = odom.pose;
+  ctx.robot_velocity = odom.twist;
+  ctx.front_scan = last_front_scan_.get();
+  ctx.map = map_.get();
+  ctx.people = &tracks_;
+  const Twist2 autonomous = tasks_.Tick(ctx);
+  EmitTaskEvents();
+  command_ = gate_.Filter(autonomous, now);
+  sim_->SetCommand(command_);
 
   // 3. The robot (simulated) moves and senses.
   sim_->Step();
@@ -149,7 +193,7 @@ void RobotLoop::Publish() {
   const Odometry odom = sim_->odometry();
   s->robot_pose = odom.pose;  // dead reckoning until SLAM provides the map-frame estimate
   s->robot_velocity = odom.twist;
-  s->command = gate_.Output(s->sim_time);
+  s->command = command_;
   s->estop_engaged = gate_.estop_engaged();
   s->teleop_active = gate_.TeleopActive(s->sim_time);
   s->front_scan = last_front_scan_;
@@ -160,6 +204,12 @@ void RobotLoop::Publish() {
                              p.velocity.x(), p.velocity.y()});
   }
   s->sim = std::move(truth);
+  for (const auto& track : tracks_)
+    s->people.push_back({track.id, track.state.x(), track.state.y(), track.state.z(),
+                         track.state.w()});
+  auto records = tasks_.List();
+  if (records.size() > options_.tasks_in_snapshot) records.resize(options_.tasks_in_snapshot);
+  s->tasks = std::move(records);
   sim_time_.store(s->sim_time);
   snapshot_.store(std::move(s));
 }
@@ -196,6 +246,15 @@ void RobotLoop::Run() {
       }
     }
   }
+}
+
+}  // namespace semnav::server
+
+namespace semnav::server {
+
+Result<std::unique_ptr<tasks::Task>> RobotLoop::MakeTask(const api::TaskRequest& request) const {
+  return MakeError(ErrorCode::kInvalidArgument,
+                   "unknown task type '" + request.type + "' (this build knows no task types yet)");
 }
 
 }  // namespace semnav::server

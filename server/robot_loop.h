@@ -15,6 +15,7 @@
 
 #include "semnav/api/backend.h"
 #include "semnav/core/control/command_gate.h"
+#include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
 
 namespace semnav::server {
@@ -23,6 +24,8 @@ struct RobotLoopOptions {
   double realtime_factor = 1.0;   // sim seconds per wall second; <= 0 runs as fast as possible
   std::size_t event_history = 256;  // events kept for stream subscribers
   CommandGateOptions gate;        // deadman timeout and velocity limits
+  tasks::TaskManagerOptions tasks;
+  std::size_t tasks_in_snapshot = 16;  // task records published per snapshot
   std::string world_name;         // for health reports
   std::string database_path;      // for health reports
 
@@ -40,30 +43,37 @@ class RobotLoop final : public api::Backend {
   // api::Backend
   std::shared_ptr<const api::StateSnapshot> Snapshot() const override;
   std::shared_ptr<const OccupancyGrid> Map() const override;
-  std::future<Status> Submit(api::Command command) override;
+  std::future<Result<api::CommandReply>> Submit(api::Command command) override;
   std::vector<api::Event> EventsSince(std::uint64_t after_seq) const override;
   api::HealthInfo Health() const override;
 
  private:
   struct Pending {
     api::Command command;
-    std::promise<Status> done;
+    std::promise<Result<api::CommandReply>> done;
   };
 
+  // Builds a task from an API request (kInvalidArgument for an unknown type).
+  Result<std::unique_ptr<tasks::Task>> MakeTask(const api::TaskRequest& request) const;
   void Run();
   void Tick();
-  Status Execute(const api::Command& command);
-  void Emit(std::string type, std::string message);
+  Result<api::CommandReply> Execute(const api::Command& command);
+  void Emit(std::string type, std::string message,
+            std::optional<tasks::TaskEvent> task = std::nullopt);
+  void EmitTaskEvents();
   void Publish();
 
   RobotLoopOptions options_;
   std::unique_ptr<sim::Simulator> sim_;
   std::shared_ptr<const OccupancyGrid> map_;
   CommandGate gate_;
+  tasks::TaskManager tasks_;
 
   // Loop-thread state.
   bool was_teleop_active_ = false;
   std::shared_ptr<const LaserScan> last_front_scan_;
+  std::vector<people::Track> tracks_;  // confirmed people tracks (perception output)
+  Twist2 command_;                     // the command sent to the base this tick
   std::uint64_t tick_ = 0;
 
   std::thread thread_;

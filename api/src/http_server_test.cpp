@@ -58,17 +58,46 @@ class FakeBackend : public Backend {
     return snapshot_;
   }
   std::shared_ptr<const OccupancyGrid> Map() const override { return map_; }
-  std::future<Status> Submit(Command command) override {
+  std::future<Result<CommandReply>> Submit(Command command) override {
     std::lock_guard lock(mu_);
     commands_.push_back(command);
-    std::promise<Status> p;
+    std::promise<Result<CommandReply>> p;
     auto f = p.get_future();
     if (!answer_commands_) {
       held_.push_back(std::move(p));
       return f;
     }
-    Status answer = OkStatus();
-    if (std::holds_alternative<EngageEstop>(command)) {
+    Result<CommandReply> answer = CommandReply{};
+    if (auto* start = std::get_if<StartTask>(&command)) {
+      if (start->request.type != "follow") {
+        answer = MakeError(ErrorCode::kInvalidArgument, "unknown task type");
+      } else {
+        tasks::TaskRecord t;
+        t.id = ++task_seq_;
+        t.type = start->request.type;
+        t.state = tasks::TaskState::kAccepted;
+        t.feedback.values["distance_m"] = 1.25;
+        t.feedback.paths["planned_trajectory"] = {Pose2{1, 2, 0}, Pose2{1.5, 2, 0.1}};
+        auto s = std::make_shared<StateSnapshot>(*snapshot_);
+        s->tasks.insert(s->tasks.begin(), t);
+        snapshot_ = s;
+        answer = CommandReply{t};
+      }
+    } else if (auto* cancel = std::get_if<CancelTask>(&command)) {
+      answer = MakeError(ErrorCode::kNotFound, "no task with id " + std::to_string(cancel->id));
+      auto s = std::make_shared<StateSnapshot>(*snapshot_);
+      for (auto& t : s->tasks) {
+        if (t.id != cancel->id) continue;
+        if (tasks::IsTerminal(t.state)) {
+          answer = MakeError(ErrorCode::kFailedPrecondition, "task has already ended");
+        } else {
+          t.state = tasks::TaskState::kCanceled;
+          t.reason = "canceled by the user";
+          answer = CommandReply{t};
+        }
+      }
+      snapshot_ = s;
+    } else if (std::holds_alternative<EngageEstop>(command)) {
       estop_ = true;
     } else if (std::holds_alternative<ReleaseEstop>(command)) {
       estop_ = false;
@@ -97,7 +126,7 @@ class FakeBackend : public Backend {
 
   void Emit(std::string type, std::string message) {
     std::lock_guard lock(mu_);
-    events_.push_back(Event{++seq_, 1.0, std::move(type), std::move(message)});
+    events_.push_back(Event{++seq_, 1.0, std::move(type), std::move(message), std::nullopt});
   }
   void ForceAnswer(std::optional<Error> e) {
     std::lock_guard lock(mu_);
@@ -117,7 +146,8 @@ class FakeBackend : public Backend {
   std::shared_ptr<const StateSnapshot> snapshot_;
   std::shared_ptr<const OccupancyGrid> map_;
   std::vector<Command> commands_;
-  std::vector<std::promise<Status>> held_;
+  std::vector<std::promise<Result<CommandReply>>> held_;
+  std::uint64_t task_seq_ = 0;
   std::vector<Event> events_;
   std::uint64_t seq_ = 0;
   bool estop_ = false;
@@ -285,6 +315,61 @@ TEST_F(HttpServerTest, CmdVelBadBodies) {
   }
   EXPECT_TRUE(backend_.commands().empty());  // nothing reached the robot loop
   EXPECT_EQ(Get("/api/v1/health").status, 200);
+}
+
+TEST_F(HttpServerTest, TasksCreateGetListCancel) {
+  StartServer();
+  HttpResult r = Post("/api/v1/tasks", R"({"type": "follow"})");
+  ASSERT_EQ(r.status, 202) << r.body;
+  const json created = json::parse(r.body);
+  EXPECT_EQ(created["type"], "follow");
+  EXPECT_EQ(created["state"], "accepted");
+  const auto id = created["id"].get<std::uint64_t>();
+  EXPECT_DOUBLE_EQ(created["feedback"]["values"]["distance_m"].get<double>(), 1.25);
+  EXPECT_EQ(created["feedback"]["paths"]["planned_trajectory"].size(), 2u);
+  auto cmds = backend_.commands();
+  ASSERT_EQ(cmds.size(), 1u);
+  ASSERT_TRUE(std::holds_alternative<StartTask>(cmds[0]));
+  EXPECT_FALSE(std::get<StartTask>(cmds[0]).request.person_id.has_value());
+
+  r = Get("/api/v1/tasks/" + std::to_string(id));
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["id"], id);
+  r = Get("/api/v1/tasks");
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(json::parse(r.body)["tasks"].size(), 1u);
+
+  r = Post("/api/v1/tasks/" + std::to_string(id) + "/cancel", "");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["state"], "canceled");
+  r = Post("/api/v1/tasks/" + std::to_string(id) + "/cancel", "");
+  EXPECT_EQ(r.status, 409);
+  EXPECT_EQ(Post("/api/v1/tasks/999/cancel", "").status, 404);
+  EXPECT_EQ(Get("/api/v1/tasks/999").status, 404);
+  EXPECT_EQ(Get("/api/v1/tasks/abc").status, 404);
+  EXPECT_EQ(Get("/api/v1/tasks/1/explode").status, 404);
+  EXPECT_EQ(client_->Request("DELETE", "/api/v1/tasks").status, 405);
+  EXPECT_EQ(Get("/api/v1/tasks/1/cancel").status, 405);
+}
+
+TEST_F(HttpServerTest, TaskBadBodies) {
+  StartServer();
+  EXPECT_EQ(Post("/api/v1/tasks", R"({"type": )").status, 400);
+  for (const char* body : {R"({})", R"({"type": 3})", R"({"type": "follow", "person_id": "x"})",
+                           R"({"type": "follow", "person_id": -1})",
+                           R"({"type": "follow", "speed": 2})", R"(["follow"])"}) {
+    HttpResult r = Post("/api/v1/tasks", body);
+    EXPECT_EQ(r.status, 400) << body;
+    EXPECT_EQ(ErrorCodeOf(r), "invalid_argument") << body;
+  }
+  EXPECT_TRUE(backend_.commands().empty());
+  // The loop rejects an unknown type.
+  HttpResult r = Post("/api/v1/tasks", R"({"type": "dance"})");
+  EXPECT_EQ(r.status, 400);
+  r = Post("/api/v1/tasks", R"({"type": "follow", "person_id": 7})");
+  ASSERT_EQ(r.status, 202);
+  auto cmds = backend_.commands();
+  EXPECT_EQ(std::get<StartTask>(cmds.back()).request.person_id.value(), 7);
 }
 
 TEST_F(HttpServerTest, EstopBlocksCmdVelUntilReleased) {

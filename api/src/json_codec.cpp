@@ -1,6 +1,8 @@
 #include "semnav/api/json_codec.h"
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 namespace semnav::api {
 namespace {
@@ -72,6 +74,9 @@ json ToJson(const StateSnapshot& s, bool include_scan) {
       {"teleop_active", s.teleop_active},
       {"people", std::move(people)},
       {"sim", std::move(sim)}};
+  json tasks = json::array();
+  for (const auto& t : s.tasks) tasks.push_back(ToJson(t));
+  out["tasks"] = std::move(tasks);
   if (include_scan) out["scan"] = s.front_scan ? ToJson(*s.front_scan) : json(nullptr);
   return out;
 }
@@ -89,11 +94,41 @@ json ToJson(const OccupancyGrid& grid) {
 }
 
 json ToJson(const Event& e) {
-  return {{"type", "event"},
-          {"seq", e.seq},
-          {"sim_time", Num(e.sim_time)},
-          {"event", e.type},
-          {"message", e.message}};
+  json out = {{"type", "event"},
+              {"seq", e.seq},
+              {"sim_time", Num(e.sim_time)},
+              {"event", e.type},
+              {"message", e.message}};
+  if (e.task) {
+    out["task"] = {{"id", e.task->id},
+                   {"type", e.task->type},
+                   {"state", tasks::TaskStateName(e.task->state)},
+                   {"reason", e.task->reason}};
+  }
+  return out;
+}
+
+json ToJson(const tasks::TaskRecord& t) {
+  json values = json::object();
+  for (const auto& [k, v] : t.feedback.values) values[k] = Num(v);
+  json paths = json::object();
+  for (const auto& [name, poses] : t.feedback.paths) {
+    json arr = json::array();
+    for (const Pose2& p : poses) arr.push_back(ToJson(p));
+    paths[name] = std::move(arr);
+  }
+  return {{"id", t.id},
+          {"type", t.type},
+          {"state", tasks::TaskStateName(t.state)},
+          {"reason", t.reason},
+          {"created", Num(t.created)},
+          {"updated", Num(t.updated)},
+          {"feedback",
+           {{"values", std::move(values)},
+            {"text", t.feedback.text},
+            {"target_person", t.feedback.target_person ? json(*t.feedback.target_person)
+                                                       : json(nullptr)},
+            {"paths", std::move(paths)}}}};
 }
 
 json ToJson(const HealthInfo& h) {
@@ -144,6 +179,29 @@ Result<CmdVel> CmdVelFromJson(const json& j) {
     (key[0] == 'l' ? out.twist.linear : out.twist.angular) = v;
   }
   return out;
+}
+
+Result<TaskRequest> TaskRequestFromJson(const json& j) {
+  if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
+  for (const auto& [key, value] : j.items()) {
+    if (key != "type" && key != "person_id")
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+  }
+  TaskRequest r;
+  auto type = j.find("type");
+  if (type == j.end()) return MakeError(ErrorCode::kInvalidArgument, "missing field 'type'");
+  if (!type->is_string())
+    return MakeError(ErrorCode::kInvalidArgument, "field 'type' must be a string");
+  r.type = type->get<std::string>();
+  if (auto id = j.find("person_id"); id != j.end() && !id->is_null()) {
+    if (!id->is_number_integer())
+      return MakeError(ErrorCode::kInvalidArgument, "field 'person_id' must be an integer");
+    const auto v = id->get<std::int64_t>();
+    if (v < 0 || v > std::numeric_limits<int>::max())
+      return MakeError(ErrorCode::kInvalidArgument, "field 'person_id' is out of range");
+    r.person_id = static_cast<int>(v);
+  }
+  return r;
 }
 
 Result<CmdVel> ParseCmdVel(std::string_view body) {

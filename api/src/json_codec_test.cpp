@@ -90,7 +90,7 @@ TEST(JsonCodec, GridEventHealthError) {
   EXPECT_EQ(j["cells"], nlohmann::json::parse("[0,100]"));
   EXPECT_DOUBLE_EQ(j["origin"]["y"].get<double>(), -2.0);
 
-  j = ToJson(Event{5, 1.0, "estop_engaged", "stop"});
+  j = ToJson(Event{5, 1.0, "estop_engaged", "stop", std::nullopt});
   EXPECT_EQ(j["type"], "event");
   EXPECT_EQ(j["seq"], 5);
   EXPECT_EQ(j["event"], "estop_engaged");

@@ -1,6 +1,7 @@
 #include "router.h"
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <exception>
 #include <fstream>
@@ -154,6 +155,8 @@ Routed Router::Dispatch(const HttpRequest& req) {
       if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
       return MethodNotAllowed("POST, DELETE");
     }
+    if (path == "/api/v1/tasks") return Tasks(req);
+    if (path.starts_with("/api/v1/tasks/")) return TaskById(req, path.substr(14));
     if (path == "/api" || path.starts_with("/api/")) {
       return ErrorResponse(404, "not_found", "no such endpoint: " + std::string(path));
     }
@@ -208,8 +211,49 @@ std::shared_ptr<const std::string> Router::StateFrame(
   return body;
 }
 
-Routed Router::RunCommand(Command command, std::string ok_body) {
+Routed Router::Tasks(const HttpRequest& req) {
+  if (req.method == "GET" || req.method == "HEAD") {
+    const auto snapshot = backend_.Snapshot();
+    if (!snapshot) return ErrorResponse(503, "unavailable", "no state published yet");
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& t : snapshot->tasks) list.push_back(ToJson(t));
+    return Json(200, {{"tasks", std::move(list)}});
+  }
+  if (req.method != "POST") return MethodNotAllowed("GET, HEAD, POST");
+  auto json = ParseJsonBody(req.body);
+  if (!json) return ErrorResponse(400, "invalid_json", json.error().message);
+  auto request = TaskRequestFromJson(*json);
+  if (!request) return FromError(request.error());
+  return RunCommand(StartTask{std::move(*request)}, "{}", 202);
+}
+
+Routed Router::TaskById(const HttpRequest& req, std::string_view rest) {
+  const size_t slash = rest.find('/');
+  const std::string_view id_text = rest.substr(0, slash);
+  const std::string_view action =
+      slash == std::string_view::npos ? std::string_view() : rest.substr(slash + 1);
+  std::uint64_t id = 0;
+  const auto parsed = std::from_chars(id_text.data(), id_text.data() + id_text.size(), id);
+  if (id_text.empty() || parsed.ec != std::errc() ||
+      parsed.ptr != id_text.data() + id_text.size() ||
+      (slash != std::string_view::npos && action != "cancel")) {
+    return ErrorResponse(404, "not_found", "no such endpoint: /api/v1/tasks/" + std::string(rest));
+  }
+  if (action == "cancel") {
+    if (req.method != "POST") return MethodNotAllowed("POST");
+    return RunCommand(CancelTask{id}, "{}");
+  }
+  if (req.method != "GET" && req.method != "HEAD") return MethodNotAllowed("GET, HEAD");
+  const auto snapshot = backend_.Snapshot();
+  if (!snapshot) return ErrorResponse(503, "unavailable", "no state published yet");
+  for (const auto& t : snapshot->tasks)
+    if (t.id == id) return Json(200, ToJson(t));
+  return ErrorResponse(404, "not_found", "no task with id " + std::to_string(id));
+}
+
+Routed Router::RunCommand(Command command, std::string ok_body, int ok_status) {
   PendingCommand p;
+  p.ok_status = ok_status;
   p.future = backend_.Submit(std::move(command));
   if (!p.future.valid()) {
     return ErrorResponse(503, "unavailable", "robot loop did not accept the command");
@@ -229,15 +273,16 @@ std::optional<HttpResponse> Router::Poll(PendingCommand& p) {
     }
     return std::nullopt;
   }
-  Status status;
+  Result<CommandReply> reply;
   try {
-    status = p.future.get();
+    reply = p.future.get();
   } catch (const std::future_error&) {
     return ErrorResponse(503, "unavailable", "robot loop dropped the command");
   }
-  if (!status) return FromError(status.error());
+  if (!reply) return FromError(reply.error());
   HttpResponse r;
-  r.body = std::move(p.ok_body);
+  r.status = p.ok_status;
+  r.body = reply->task ? Dump(ToJson(*reply->task)) : std::move(p.ok_body);
   return r;
 }
 

@@ -35,8 +35,9 @@ struct HttpResponse {
 
 // A command submitted to the robot loop whose answer is still outstanding.
 struct PendingCommand {
-  std::future<Status> future;
-  std::string ok_body;  // the 200 body once the loop answers OK
+  std::future<Result<CommandReply>> future;
+  int ok_status = 200;  // status once the loop answers OK
+  std::string ok_body;  // body once the loop answers OK (a task reply sends the task record)
   std::chrono::steady_clock::time_point deadline;
 };
 using Routed = std::variant<HttpResponse, PendingCommand>;
@@ -69,7 +70,9 @@ class Router {
   HttpResponse Health();
   HttpResponse State(std::string_view query);
   HttpResponse Map();
-  Routed RunCommand(Command command, std::string ok_body);
+  Routed RunCommand(Command command, std::string ok_body, int ok_status = 200);
+  Routed Tasks(const HttpRequest& request);
+  Routed TaskById(const HttpRequest& request, std::string_view rest);
   HttpResponse Static(const HttpRequest& request, std::string_view path);
 
   Backend& backend_;

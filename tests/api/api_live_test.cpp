@@ -173,7 +173,12 @@ TEST_F(ApiLiveTest, HealthStateMap) {
   EXPECT_TRUE(s["people"].is_array());
   EXPECT_TRUE(s["sim"].is_object());  // the built-in office is simulated
   EXPECT_FALSE(s.contains("scan"));
+  // The first scan arrives with the robot loop's first laser tick: poll briefly (bounded).
   json with_scan = GetJson("/api/v1/state?scan=1");
+  for (int i = 0; i < 100 && !with_scan["scan"].is_object(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    with_scan = GetJson("/api/v1/state?scan=1");
+  }
   ASSERT_TRUE(with_scan["scan"].is_object());
   EXPECT_GT(with_scan["scan"]["ranges"].size(), 0u);
 

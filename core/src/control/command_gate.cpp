@@ -42,4 +42,10 @@ Twist2 CommandGate::Output(double now) const {
   return *teleop_;
 }
 
+Twist2 CommandGate::Filter(const Twist2& autonomous, double now) const {
+  if (estop_) return {};
+  if (TeleopActive(now)) return *teleop_;
+  return ClampVelocity(autonomous, options_.limits);
+}
+
 }  // namespace semnav

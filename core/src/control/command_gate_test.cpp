@@ -41,6 +41,19 @@ TEST(CommandGate, EstopLatchesUntilReleased) {
   EXPECT_DOUBLE_EQ(gate.Output(0.5).linear, 0.5);
 }
 
+TEST(CommandGate, FilterPrioritizesEstopThenTeleopThenAutonomous) {
+  CommandGateOptions opt;
+  opt.limits.max_linear = 0.8;
+  CommandGate gate(opt);
+  EXPECT_DOUBLE_EQ(gate.Filter({2.0, 0.1}, 0.0).linear, 0.8);  // clamped autonomous
+  EXPECT_DOUBLE_EQ(gate.Filter({NAN, 0.1}, 0.0).linear, 0.0);
+  ASSERT_TRUE(gate.SetTeleop({-0.1, 0.0}, 1.0).has_value());
+  EXPECT_DOUBLE_EQ(gate.Filter({0.5, 0.0}, 1.2).linear, -0.1);  // teleop overrides
+  EXPECT_DOUBLE_EQ(gate.Filter({0.5, 0.0}, 2.0).linear, 0.5);   // deadman lapsed
+  gate.EngageEstop();
+  EXPECT_DOUBLE_EQ(gate.Filter({0.5, 0.0}, 2.0).linear, 0.0);
+}
+
 TEST(CommandGate, RejectsNonFiniteCommands) {
   CommandGate gate;
   auto s = gate.SetTeleop({NAN, 0.0}, 0.0);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "semnav/core/status.h"
+#include "semnav/core/tasks/task.h"
 #include "semnav/core/types.h"
 
 namespace semnav::api {
@@ -50,6 +51,7 @@ struct StateSnapshot {
   std::vector<PersonView> people;
   std::shared_ptr<const LaserScan> front_scan;  // latest front scan; may be null
   std::shared_ptr<const SimTruth> sim;          // null unless simulated
+  std::vector<tasks::TaskRecord> tasks;         // the running task first, then recent ones
 };
 
 // Something that happened, pushed on the stream. `type` is a stable snake_case name.
@@ -58,6 +60,7 @@ struct Event {
   double sim_time = 0.0;   // s
   std::string type;        // e.g. "estop_engaged", "estop_released"
   std::string message;     // human-readable
+  std::optional<tasks::TaskEvent> task;  // set for task state changes ("task_update")
 };
 
 struct HealthInfo {
@@ -76,7 +79,23 @@ struct CmdVel {
 };
 struct EngageEstop {};
 struct ReleaseEstop {};
-using Command = std::variant<CmdVel, EngageEstop, ReleaseEstop>;
+// A request for a motion task; the robot loop validates it (unknown type: kInvalidArgument).
+struct TaskRequest {
+  std::string type;                 // "follow"
+  std::optional<int> person_id;     // follow: the track to follow (default: nearest in front)
+};
+struct StartTask {
+  TaskRequest request;
+};
+struct CancelTask {
+  std::uint64_t id = 0;
+};
+using Command = std::variant<CmdVel, EngageEstop, ReleaseEstop, StartTask, CancelTask>;
+
+// What the robot loop answers to a command: for task commands, the task's record.
+struct CommandReply {
+  std::optional<tasks::TaskRecord> task;
+};
 
 class Backend {
  public:
@@ -87,7 +106,7 @@ class Backend {
   // The metric map handed to planning (the world's static occupancy grid).
   virtual std::shared_ptr<const OccupancyGrid> Map() const = 0;
   // Queues a command for the robot loop; the future resolves when the loop has executed it.
-  virtual std::future<Status> Submit(Command command) = 0;
+  virtual std::future<Result<CommandReply>> Submit(Command command) = 0;
   // Events with seq > after_seq, oldest first (a bounded history; old ones are dropped).
   virtual std::vector<Event> EventsSince(std::uint64_t after_seq) const = 0;
   virtual HealthInfo Health() const = 0;

@@ -25,6 +25,8 @@ nlohmann::json ToJson(const StateSnapshot& snapshot, bool include_scan);
 nlohmann::json ToJson(const OccupancyGrid& grid);
 // The stream message {"type":"event", seq, sim_time, event, message}.
 nlohmann::json ToJson(const Event& event);
+// {id, type, state, reason, created, updated, feedback {values, text, target_person, paths}}.
+nlohmann::json ToJson(const tasks::TaskRecord& task);
 // HealthInfo fields plus "status":"ok".
 nlohmann::json ToJson(const HealthInfo& health);
 // {"error": {"code": code, "message": message}}
@@ -37,6 +39,8 @@ std::string Dump(const nlohmann::json& json);
 Result<nlohmann::json> ParseJsonBody(std::string_view body);
 // {"linear": m/s, "angular": rad/s}: both required, finite numbers; no other fields.
 Result<CmdVel> CmdVelFromJson(const nlohmann::json& json);
+// {"type": "follow", "person_id"?: int}: type required; no other fields.
+Result<TaskRequest> TaskRequestFromJson(const nlohmann::json& json);
 // ParseJsonBody + CmdVelFromJson.
 Result<CmdVel> ParseCmdVel(std::string_view body);
 

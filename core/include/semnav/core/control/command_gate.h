@@ -33,6 +33,10 @@ class CommandGate {
   // The command to send at time `now`: zero when e-stopped or the deadman has lapsed, otherwise
   // the latest teleop command clamped to the velocity limits.
   Twist2 Output(double now) const;
+  // The command to send when an autonomous source (a task) wants `autonomous`: zero when
+  // e-stopped; a fresh teleop command overrides it; otherwise `autonomous` clamped to the limits
+  // (non-finite values become zero).
+  Twist2 Filter(const Twist2& autonomous, double now) const;
 
   const CommandGateOptions& options() const { return options_; }
 
