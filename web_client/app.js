@@ -74,7 +74,50 @@ function renderStatus(s) {
   const v = s.robot && s.robot.velocity;
   $('speed').textContent = v ? `${fmt(v.linear)} m/s · ${fmt(v.angular)} rad/s` : '–';
   setEstopUi(!!(s.estop && s.estop.engaged));
+  renderTask(s.tasks || []);
 }
+
+// ---- tasks ------------------------------------------------------------------------------------
+// The newest task (the running one comes first), described in plain words.
+function describeTask(t) {
+  if (!t) return 'idle';
+  const v = (t.feedback && t.feedback.values) || {};
+  const parts = [`${t.type} #${t.id}: ${t.state}`];
+  if (t.feedback && t.feedback.target_person != null) parts.push(`person T${t.feedback.target_person}`);
+  if (Number.isFinite(v.distance_m)) parts.push(`${fmt(v.distance_m)} m away`);
+  if (t.reason) parts.push(`(${t.reason})`);
+  if (t.feedback && t.feedback.text) parts.push(`— ${t.feedback.text}`);
+  return parts.join(' · ');
+}
+
+function activeTask(tasks) {
+  return tasks.find((t) => t.state === 'accepted' || t.state === 'executing') || null;
+}
+
+function renderTask(tasks) {
+  const latest = tasks[0] || null;
+  const el = $('task-status');
+  el.textContent = describeTask(latest);
+  el.dataset.state = latest ? latest.state : 'idle';
+  $('btn-stop-task').disabled = !activeTask(tasks);
+}
+
+$('btn-follow').addEventListener('click', async () => {
+  try {
+    await api.startTask({ type: 'follow' });
+  } catch (e) {
+    showError(e);
+  }
+});
+$('btn-stop-task').addEventListener('click', async () => {
+  const t = app.lastState && activeTask(app.lastState.tasks || []);
+  if (!t) return;
+  try {
+    await api.cancelTask(t.id);
+  } catch (e) {
+    showError(e);
+  }
+});
 
 function setEstopUi(engaged) {
   const el = $('estop-state');

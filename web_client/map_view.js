@@ -12,6 +12,8 @@ export const COLORS = {
   truth: 'rgba(123, 77, 196, 0.55)',
   user: '#13a36b',
   grid: 'rgba(38, 48, 61, 0.06)',
+  plan: '#0a9bb5',
+  target: '#d4145a',
 };
 
 const ROBOT_RADIUS = 0.3;   // m, footprint
@@ -231,8 +233,27 @@ export class MapView {
     if (!s) return;
     if (s.sim) this._drawTruth(s.sim);
     if (s.scan && s.robot) this._drawScan(s.scan, s.robot.pose);
-    for (const p of s.people || []) this._drawTrack(p);
+    const task = (s.tasks || []).find((t) => t.state === 'accepted' || t.state === 'executing');
+    const target = task && task.feedback ? task.feedback.target_person : null;
+    if (task && task.feedback && task.feedback.paths) {
+      for (const path of Object.values(task.feedback.paths)) this._drawPath(path, COLORS.plan);
+    }
+    for (const p of s.people || []) this._drawTrack(p, p.track_id === target);
     if (s.robot) this._drawRobot(s.robot.pose, s.estop && s.estop.engaged);
+  }
+
+  _drawPath(path, color) {
+    if (!Array.isArray(path) || path.length < 2) return;
+    const ctx = this.ctx;
+    ctx.strokeStyle = color;
+    ctx.lineWidth = 3;
+    ctx.lineJoin = 'round';
+    ctx.beginPath();
+    path.forEach((q, i) => {
+      const c = this.toScreen(q.x, q.y);
+      if (i === 0) ctx.moveTo(c.x, c.y); else ctx.lineTo(c.x, c.y);
+    });
+    ctx.stroke();
   }
 
   _drawGrid() {
@@ -323,10 +344,15 @@ export class MapView {
     }
   }
 
-  _drawTrack(p) {
+  _drawTrack(p, isTarget) {
     const ctx = this.ctx;
     const c = this.toScreen(p.x, p.y);
     const r = Math.max(4, PERSON_RADIUS * 0.8 * this.scale);
+    if (isTarget) {  // the person the running task follows: a ring around the track
+      ctx.strokeStyle = COLORS.target;
+      ctx.lineWidth = 3;
+      ctx.beginPath(); ctx.arc(c.x, c.y, r + 5, 0, 2 * Math.PI); ctx.stroke();
+    }
     ctx.fillStyle = COLORS.track;
     ctx.strokeStyle = '#8a4f00';
     ctx.lineWidth = 1.5;
