@@ -15,6 +15,10 @@ add_library(semnav_core
   src/people/tracker.cpp
   src/follow/follower.cpp
   src/follow/follow_task.cpp
+  src/mapping/hull.cpp
+  src/mapping/plane_fit.cpp
+  src/mapping/plane_extraction.cpp
+  src/mapping/line_extraction.cpp
   src/people/laser_features.cpp
   src/people/laser_detectors.cpp
 )
@@ -36,6 +40,13 @@ semnav_add_test(semnav_people_detect_test
   SOURCES
     src/people/laser_features_test.cpp
     src/people/laser_detectors_test.cpp
+  LIBS semnav_core)
+
+semnav_add_test(semnav_mapping_frontend_test
+  SOURCES
+    src/mapping/hull_test.cpp
+    src/mapping/plane_extraction_test.cpp
+    src/mapping/line_extraction_test.cpp
   LIBS semnav_core)
 
 semnav_add_test(semnav_follow_test

@@ -23,7 +23,8 @@ add_executable(semnav-eval
   eval/plot.cpp
   eval/scripted_driver.cpp
   eval/smoke.cpp
-  eval/follow.cpp)
+  eval/follow.cpp
+  eval/planes.cpp)
 target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # follow: world file and detector parameters from the source tree.
 target_compile_definitions(semnav-eval PRIVATE SEMNAV_FOLLOW_ROOT="${PROJECT_SOURCE_DIR}")
@@ -31,6 +32,10 @@ target_compile_definitions(semnav-eval PRIVATE SEMNAV_VERSION="${PROJECT_VERSION
 target_link_libraries(semnav-eval PRIVATE semnav_sim semnav_core nlohmann_json::nlohmann_json
   ${OpenCV_LIBS})
 target_include_directories(semnav-eval SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+# PCD loading for `semnav-eval planes` (PCL io only here; the core takes plain point vectors).
+find_package(PCL REQUIRED COMPONENTS common io)
+target_link_libraries(semnav-eval PRIVATE ${PCL_LIBRARIES})
+target_include_directories(semnav-eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 
 if(SEMNAV_BUILD_TESTS)
   # The smoke experiment end to end: a scenario test of the simulator with its own checks.
@@ -46,4 +51,18 @@ if(SEMNAV_BUILD_TESTS)
     PASS_REGULAR_EXPRESSION "--world FILE.*--host.*--port.*--db FILE.*--realtime-factor.*--seed")
   add_test(NAME semnav_server_bad_flag COMMAND semnav-server --port 99999)
   set_tests_properties(semnav_server_bad_flag PROPERTIES WILL_FAIL TRUE)
+  # Plane front end on the shared PCL clouds (../shared/data/pcd, read-only): exit 77 = skipped
+  # when the data directory is absent.
+  set(SEMNAV_PCD_DIR ${PROJECT_SOURCE_DIR}/../shared/data/pcd)
+  add_test(NAME semnav_eval_planes_sac
+    COMMAND sh -c "test -d '${SEMNAV_PCD_DIR}' || exit 77; exec \"$0\" planes '${SEMNAV_PCD_DIR}/sac_plane_test.pcd' --quick --out '${PROJECT_BINARY_DIR}/test-artifacts/eval-planes-sac'"
+            $<TARGET_FILE:semnav-eval>)
+  add_test(NAME semnav_eval_planes_organized
+    COMMAND sh -c "test -d '${SEMNAV_PCD_DIR}' || exit 77; cd '${SEMNAV_PCD_DIR}' && exec \"$0\" planes table_scene_mug_stereo_textured.pcd milk_cartoon_all_small_clorox.pcd frame_20121214T142255.814212.pcd frame_20121214T142256.068683.pcd frame_20121214T142256.332395.pcd --quick --out '${PROJECT_BINARY_DIR}/test-artifacts/eval-planes'"
+            $<TARGET_FILE:semnav-eval>)
+  set_tests_properties(semnav_eval_planes_sac semnav_eval_planes_organized PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# Plane front end on simulated office frames against the world geometry.
+semnav_add_test(semnav_mapping_scenario_test SOURCES eval/plane_scenario_test.cpp
+  LIBS semnav_sim semnav_core)

@@ -50,6 +50,8 @@ int main(int argc, char** argv) {
       ctx.quick = true;
     } else if (!a.empty() && a[0] != '-' && name.empty()) {
       name = a;
+    } else if (!a.empty() && a[0] != '-') {
+      ctx.args.emplace_back(a);  // experiment arguments, e.g. `planes FILE.pcd...`
     } else {
       std::cerr << "semnav-eval: unexpected argument '" << a << "'\n" << kUsage;
       return 2;

@@ -16,6 +16,7 @@ struct EvalContext {
   std::string out_dir = "results";  // where EXPERIMENT.json and plots go
   std::uint64_t seed = 1;           // simulator seed
   bool quick = false;               // a shorter run, for tests
+  std::vector<std::string> args;    // positional arguments after EXPERIMENT (e.g. input files)
 };
 
 // One pass/fail expectation of an experiment, reported in the JSON and the table.
@@ -44,5 +45,6 @@ const std::vector<Experiment>& Experiments();
 // Individual experiments.
 Result<ExperimentResult> RunSmoke(const EvalContext& ctx);
 Result<ExperimentResult> RunFollow(const EvalContext& ctx);  // follow [--quick]
+Result<ExperimentResult> RunPlanes(const EvalContext& ctx);  // planes FILE.pcd...
 
 }  // namespace semnav::eval

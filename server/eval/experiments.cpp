@@ -13,6 +13,10 @@ const std::vector<Experiment>& Experiments() {
        "L-shaped corridor, robot perception only (scans -> leg/torso detectors -> tracker -> "
        "FollowTask); distance traversed, avg/min following distance, collisions, track losses",
        RunFollow},
+      {"planes",
+       "planes FILE.pcd...: plane extraction on real PCD clouds (organized: normals + OMPS + hulls; "
+       "unorganized: RANSAC), planes.json with coefficients, inliers, hull area, ms per frame",
+       RunPlanes},
   };
   return kAll;
 }

@@ -1,0 +1,134 @@
+// semnav-eval planes FILE.pcd...: the plane front end on real PCD clouds (PCL test data, see
+// ../shared/data/README.md). Organized clouds go through ExtractPlanesOrganized (integral-image
+// normals + OrganizedMultiPlaneSegmentation + least-squares refit + hulls) in the sensor frame;
+// unorganized clouds through FitPlaneRansac (0.03 m). Writes planes.json (per file: planes with
+// [a,b,c,d], inliers, hull vertex count and area, ms per frame) and prints a table.
+// Checks: sac_plane_test.pcd gives PCL's asserted plane (a/d = -0.8964, b/d = -0.5868,
+// c/d = -1.208, > 2000 inliers); every organized cloud gives >= 2 planes, one of them large
+// (>= 0.1 m^2 hull, >= 10000 inliers) and roughly horizontal: normal within 45 deg of the
+// camera's up axis (-y of the optical frame; the clouds are from upright Kinect/stereo heads
+// looking down at a table).
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "eval/experiment.h"
+#include "semnav/core/mapping/hull.h"
+#include "semnav/core/mapping/plane_extraction.h"
+
+namespace semnav::eval {
+
+namespace {
+
+std::string Fmt(const char* fmt, double a, double b = 0, double c = 0, double d = 0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, a, b, c, d);
+  return buf;
+}
+
+nlohmann::json PlaneJson(const mapping::PlaneMeasurement& p) {
+  const auto& c = p.coefficients;
+  return {{"coefficients", {c[0], c[1], c[2], c[3]}},
+          {"inliers", p.inliers},
+          {"centroid", {p.centroid.x(), p.centroid.y(), p.centroid.z()}},
+          {"hull_vertices", p.hull.size()},
+          {"hull_area_m2", mapping::HullArea(p.hull)},
+          {"sigma_d_m", std::sqrt(p.covariance(3, 3))}};
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunPlanes(const EvalContext& ctx) {
+  if (ctx.args.empty())
+    return MakeError(ErrorCode::kInvalidArgument, "usage: semnav-eval planes FILE.pcd...");
+  ExperimentResult res;
+  res.json["files"] = nlohmann::json::array();
+  const mapping::PlaneExtractionOptions opt;
+  const int repeats = ctx.quick ? 1 : 5;
+  for (const auto& path : ctx.args) {
+    const std::string name = std::filesystem::path(path).filename().string();
+    pcl::PointCloud<pcl::PointXYZ> cloud;
+    if (pcl::io::loadPCDFile(path, cloud) != 0)
+      return MakeError(ErrorCode::kIo, "cannot load PCD file " + path);
+    std::vector<Eigen::Vector3f> pts;
+    pts.reserve(cloud.size());
+    for (const auto& p : cloud.points) pts.emplace_back(p.x, p.y, p.z);
+    nlohmann::json fj = {{"file", name}, {"width", cloud.width}, {"height", cloud.height}};
+
+    if (cloud.height <= 1) {  // unorganized: RANSAC
+      mapping::RansacPlaneOptions ro;
+      ro.distance_threshold = 0.03;
+      const auto t0 = std::chrono::steady_clock::now();
+      auto fit = mapping::FitPlaneRansac(pts, ro, ctx.seed);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      fj["method"] = "ransac";
+      fj["ms_per_frame"] = ms;
+      if (!fit) {
+        res.checks.push_back({name + ": RANSAC plane", false, fit.error().message});
+        res.json["files"].push_back(fj);
+        continue;
+      }
+      const auto& c = fit->coefficients;
+      const double ad = c[0] / c[3], bd = c[1] / c[3], cd = c[2] / c[3];
+      fj["planes"] = {PlaneJson(*fit)};
+      fj["ratios"] = {ad, bd, cd};
+      res.table.emplace_back(name, Fmt("RANSAC a/d %.4f b/d %.4f c/d %.4f", ad, bd, cd) +
+                                       Fmt(", %.0f inliers, %.2f ms", fit->inliers, ms));
+      if (name == "sac_plane_test.pcd") {
+        // PCL's test_sample_consensus asserts these ratios to 1e-2 (we allow 2e-2).
+        const bool ok = std::abs(ad + 0.8964) < 2e-2 && std::abs(bd + 0.5868) < 2e-2 &&
+                        std::abs(cd + 1.208) < 2e-2 && fit->inliers > 2000;
+        res.checks.push_back({name + ": PCL's plane (a/d -0.8964, b/d -0.5868, c/d -1.208, >2000 inliers)",
+                              ok, Fmt("a/d %.4f b/d %.4f c/d %.4f, ", ad, bd, cd) +
+                                      std::to_string(fit->inliers) + " inliers"});
+      }
+      res.json["files"].push_back(fj);
+      continue;
+    }
+
+    std::vector<mapping::PlaneMeasurement> planes;
+    double total_ms = 0.0;
+    for (int r = 0; r < repeats; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      auto out = mapping::ExtractPlanesOrganized(static_cast<int>(cloud.width), static_cast<int>(cloud.height), pts, opt);
+      total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      if (!out) return std::unexpected(out.error());
+      planes = std::move(*out);
+    }
+    const double ms = total_ms / repeats;
+    fj["method"] = "organized";
+    fj["ms_per_frame"] = ms;
+    fj["planes"] = nlohmann::json::array();
+    int horizontal = -1;
+    for (size_t i = 0; i < planes.size(); ++i) {
+      const auto& p = planes[i];
+      fj["planes"].push_back(PlaneJson(p));
+      const double up = -p.coefficients[1];  // normal . (0, -1, 0), normals face the sensor
+      if (horizontal < 0 && up > std::cos(M_PI / 4) && mapping::HullArea(p.hull) >= 0.1 && p.inliers >= 10000)
+        horizontal = static_cast<int>(i);
+    }
+    res.json["files"].push_back(fj);
+    std::string summary = Fmt("%.0f planes, %.1f ms/frame", planes.size(), ms);
+    for (size_t i = 0; i < planes.size() && i < 4; ++i) {
+      const auto& c = planes[i].coefficients;
+      summary += Fmt("; [%.3f %.3f %.3f %.3f]", c[0], c[1], c[2], c[3]) +
+                 Fmt(" %.0f pts %.2f m2", planes[i].inliers, mapping::HullArea(planes[i].hull));
+    }
+    res.table.emplace_back(name, summary);
+    res.checks.push_back({name + ": >= 2 planes", planes.size() >= 2, std::to_string(planes.size()) + " planes"});
+    res.checks.push_back(
+        {name + ": a large roughly horizontal plane (table/floor)", horizontal >= 0,
+         horizontal >= 0 ? Fmt("plane %.0f: %.0f inliers, %.2f m2, %.1f deg from camera up", horizontal,
+                               planes[static_cast<size_t>(horizontal)].inliers,
+                               mapping::HullArea(planes[static_cast<size_t>(horizontal)].hull),
+                               std::acos(std::clamp(-planes[static_cast<size_t>(horizontal)].coefficients[1], -1.0, 1.0)) * 180 / M_PI)
+                         : "none"});
+  }
+  return res;
+}
+
+}  // namespace semnav::eval
