@@ -12,6 +12,7 @@ add_library(semnav_core
   src/slam/models.cpp
   src/slam/factors.cpp
   src/slam/jcbb.cpp
+  src/slam/semantic_slam.cpp
   src/people/tracker.cpp
   src/follow/follower.cpp
   src/follow/follow_task.cpp
@@ -61,4 +62,5 @@ semnav_add_test(semnav_slam_test
   SOURCES
     src/slam/models_test.cpp
     src/slam/jcbb_test.cpp
+    src/slam/semantic_slam_test.cpp
   LIBS semnav_core Ceres::ceres)

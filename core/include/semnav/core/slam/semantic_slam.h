@@ -1,0 +1,158 @@
+// Semantic graph SLAM back end (Cosgun & Christensen 2018, §3, §3.1): a factor graph of planar
+// robot poses at keyframes and plane / wall-line / point landmarks, solved with Ceres.
+//
+// Factors: a prior on the first keyframe pose, odometry between consecutive keyframes
+// (covariance grown with the motion), the paper's plane measurement h (§3.1; residual in the
+// measured plane's 3-DoF tangent space), wall lines (alpha, r) and base-frame points (door signs).
+// Plane landmarks live on S^2 x R (Ceres ProductManifold of SphereManifold<3> and R).
+//
+// Incremental use: a keyframe is taken when the odometry moved > keyframe_distance or turned
+// > keyframe_angle (KeyframeDue). Each AddKeyframeMeasurements call (1) predicts the new pose
+// from odometry, (2) associates every plane and line measurement jointly by JCBB (jcbb.h) with
+// chi-square gates on the joint innovation and a hull-proximity / segment-overlap test (two
+// coplanar tables stay separate), (3) adds factors and new landmarks, (4) re-solves a sliding
+// window of the last `window_keyframes` poses (older poses held constant, every factor of the
+// window's landmarks kept) — or the whole graph every `full_solve_every` keyframes and on loop
+// closure — and (5) computes marginal covariances of the newest pose and the window landmarks
+// (ceres::Covariance on the window problem, i.e. conditioned on the fixed older poses) for the
+// next association; landmarks outside the window keep their last covariance, and their pairing
+// gets an extra pose covariance for the odometry drift accumulated since they were last updated.
+// Hulls grow on re-observation (mapping::GrowHull on the newly optimized plane).
+//
+// Pure algorithm: no clocks, threads or I/O; deterministic.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "semnav/core/mapping/measurements.h"
+#include "semnav/core/slam/jcbb.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::slam {
+
+enum class LandmarkKind { kPlane, kLine, kPoint };
+const char* LandmarkKindName(LandmarkKind kind);  // "plane", "line", "point"
+
+// A landmark of the semantic map, map frame (what storage persists and the viewer draws).
+struct Landmark {
+  int id = -1;
+  LandmarkKind kind = LandmarkKind::kPlane;
+  Eigen::Vector4d plane{0, 0, 1, 0};       // planes: [a, b, c, d], unit normal
+  std::vector<Eigen::Vector3d> hull;       // planes: m, ordered convex hull on the plane
+  Eigen::Vector2d line_from{0, 0}, line_to{0, 0};  // lines: m, observed extent end points
+  double line_alpha = 0.0, line_range = 0.0;       // lines: x cos(alpha) + y sin(alpha) = r
+  Eigen::Vector3d point{0, 0, 0};          // points: m
+  // Marginal variances of the parameters: plane [a, b, c, d] (ambient), line [alpha, r],
+  // point [x, y, z] (m^2, rad^2); empty until the first covariance computation.
+  Eigen::VectorXd covariance_diag;
+  double first_seen = 0.0, last_seen = 0.0;  // s, measurement stamps
+  int observations = 0;
+  std::string label;  // set by the labeling issue; empty here
+};
+
+struct MapChange {
+  enum class Type { kAdded, kUpdated };
+  Type type = Type::kAdded;
+  int landmark_id = -1;
+  double stamp = 0.0;  // s, keyframe stamp
+};
+
+struct SlamOptions {
+  // Keyframes.
+  double keyframe_distance = 0.3;   // m travelled since the last keyframe
+  double keyframe_angle = 0.25;     // rad turned since the last keyframe
+  // Odometry covariance per keyframe step (ds travelled, dth turned):
+  // sigma_xy = max(odom_trans_per_m * ds + odom_trans_per_rad * |dth|, odom_min_trans),
+  // sigma_th = max(odom_rot_per_rad * |dth| + odom_rot_per_m * ds, odom_min_rot).
+  double odom_trans_per_m = 0.03;    // m/m
+  double odom_trans_per_rad = 0.01;  // m/rad
+  double odom_rot_per_rad = 0.03;    // rad/rad
+  double odom_rot_per_m = 0.015;     // rad/m
+  double odom_min_trans = 0.003;     // m
+  double odom_min_rot = 0.002;       // rad
+  double prior_sigma_xy = 1e-3;      // m, first pose
+  double prior_sigma_theta = 1e-3;   // rad
+  // Measurement covariance floors (added to the front end's covariance; they model unmodelled
+  // systematic errors such as calibration and time offsets).
+  double plane_normal_sigma = 0.01;  // rad, per tangent axis
+  double plane_offset_sigma = 0.01;  // m
+  double line_alpha_sigma = 0.005;   // rad
+  double line_range_sigma = 0.01;    // m
+  double huber_delta = 3.0;          // whitened units; <= 0: no robust loss
+  // Data association.
+  JcbbOptions jcbb;
+  double max_normal_angle = 0.5;       // rad, pre-gate before the chi-square test
+  double max_offset_difference = 1.0;  // m, pre-gate on |d| / |r|
+  double hull_margin = 0.3;            // m, in-plane hull distance allowed for a plane match
+  double line_gap = 0.5;               // m, gap allowed between a line segment and a landmark
+  int min_plane_hull_vertices = 3;     // measurements with smaller hulls are dropped
+  // Solving.
+  int window_keyframes = 10;           // poses free in the incremental solve
+  int window_max_iterations = 10;
+  int full_solve_every = 25;           // keyframes; <= 0: never
+  int full_max_iterations = 30;
+  bool full_solve_on_loop_closure = true;  // a match to a landmark last seen outside the window
+  int min_keyframes_between_full = 5;
+  bool compute_covariance = true;      // false: fixed covariances (faster, weaker gating)
+
+  Status Validate() const;
+};
+
+// What one keyframe update did (for evaluation and logging).
+struct UpdateReport {
+  int keyframe = -1;
+  std::vector<int> plane_landmarks;  // per input plane measurement: landmark id, -1 if dropped
+  std::vector<int> line_landmarks;   // per input line measurement
+  int new_landmarks = 0;
+  int matched = 0;
+  int dropped = 0;                   // invalid (NaN, degenerate) measurements
+  bool full_solve = false;
+  bool loop_closure = false;
+  int jcbb_nodes = 0;
+  bool jcbb_truncated = false;
+  bool covariance_ok = false;
+  double final_cost = 0.0;
+};
+
+class SemanticSlam {
+ public:
+  static Result<SemanticSlam> Create(const SlamOptions& options);
+  SemanticSlam(SemanticSlam&&) noexcept;
+  SemanticSlam& operator=(SemanticSlam&&) noexcept;
+  ~SemanticSlam();
+
+  // Wheel odometry, in stamp order (older than the last one: ignored).
+  void AddOdometry(const Odometry& odom);
+  // True before the first keyframe and when odometry moved / turned past the thresholds.
+  bool KeyframeDue() const;
+  // Adds a keyframe at `stamp` (odometry interpolated) with its measurements (base frame).
+  // kFailedPrecondition without odometry; invalid measurements are dropped, not fatal.
+  Status AddKeyframeMeasurements(double stamp, const std::vector<mapping::PlaneMeasurement>& planes,
+                                 const std::vector<mapping::LineMeasurement>& lines);
+  // A point landmark measurement (e.g. a door sign) at the latest keyframe: associates to
+  // `landmark_id` if >= 0 and known, else creates a new point landmark. Returns its id.
+  Result<int> AddPointMeasurement(const Eigen::Vector3d& point_base, const Eigen::Matrix3d& cov,
+                                  int landmark_id = -1);
+  // Full batch solve of the whole graph now.
+  Status SolveFull();
+
+  Pose2 CurrentPose() const;              // latest keyframe pose + odometry since
+  std::vector<Pose2> Trajectory() const;  // keyframe poses, map frame
+  std::vector<double> KeyframeStamps() const;
+  std::vector<Landmark> Landmarks() const;
+  std::vector<MapChange> TakeChanges();
+  const UpdateReport& LastUpdate() const;
+  Eigen::Matrix3d CurrentPoseCovariance() const;  // of the latest keyframe pose
+  const SlamOptions& options() const;
+
+ private:
+  struct Impl;
+  explicit SemanticSlam(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace semnav::slam

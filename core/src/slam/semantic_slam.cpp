@@ -1,0 +1,687 @@
+#include "semnav/core/slam/semantic_slam.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <deque>
+#include <optional>
+#include <set>
+#include <map>
+
+#include "factors.h"
+#include "semnav/core/mapping/hull.h"
+#include "semnav/core/slam/models.h"
+
+namespace semnav::slam {
+namespace {
+
+bool Finite(double v) { return std::isfinite(v); }
+
+Eigen::Matrix3d RotZ(double th) {
+  return Eigen::AngleAxisd(th, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+std::vector<Eigen::Vector3d> HullToMap(const Eigen::Vector3d& x,
+                                       const std::vector<Eigen::Vector3d>& hull) {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(hull.size());
+  for (const auto& p : hull) out.push_back(PointToMap(x, p));
+  return out;
+}
+
+}  // namespace
+
+const char* LandmarkKindName(LandmarkKind kind) {
+  switch (kind) {
+    case LandmarkKind::kPlane: return "plane";
+    case LandmarkKind::kLine: return "line";
+    case LandmarkKind::kPoint: return "point";
+  }
+  return "unknown";
+}
+
+Status SlamOptions::Validate() const {
+  auto bad = [](const char* what) { return MakeError(ErrorCode::kInvalidArgument, what); };
+  if (!(keyframe_distance > 0) || !(keyframe_angle > 0)) return bad("keyframe thresholds must be > 0");
+  for (double v : {odom_trans_per_m, odom_trans_per_rad, odom_rot_per_rad, odom_rot_per_m})
+    if (!(v >= 0)) return bad("odometry noise coefficients must be >= 0");
+  for (double v : {odom_min_trans, odom_min_rot, prior_sigma_xy, prior_sigma_theta})
+    if (!(v > 0)) return bad("odometry / prior sigmas must be > 0");
+  for (double v : {plane_normal_sigma, plane_offset_sigma, line_alpha_sigma, line_range_sigma})
+    if (!(v >= 0) || !Finite(v)) return bad("measurement sigma floors must be >= 0");
+  if (!Finite(huber_delta)) return bad("huber_delta must be finite");
+  if (auto s = jcbb.Validate(); !s) return s;
+  if (!(max_normal_angle > 0) || !(max_offset_difference > 0)) return bad("pre-gates must be > 0");
+  if (!(hull_margin >= 0) || !(line_gap >= 0)) return bad("hull_margin / line_gap must be >= 0");
+  if (min_plane_hull_vertices < 0) return bad("min_plane_hull_vertices must be >= 0");
+  if (window_keyframes < 1) return bad("window_keyframes must be >= 1");
+  if (window_max_iterations < 1 || full_max_iterations < 1) return bad("max iterations must be >= 1");
+  if (min_keyframes_between_full < 0) return bad("min_keyframes_between_full must be >= 0");
+  return OkStatus();
+}
+
+struct SemanticSlam::Impl {
+  struct Keyframe {
+    double stamp = 0.0;
+    Pose2 odom;
+    std::array<double, 3> x{};
+    double q_xy = 0.0, q_th = 0.0;  // odometry variances of the step into this keyframe
+    double dist = 0.0;              // cumulative odometry distance, m
+    Eigen::Vector3d odo_z = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d odo_cov = Eigen::Matrix3d::Identity();
+  };
+  struct Obs {
+    int kf = -1;
+    int lm = -1;
+    Eigen::Vector4d z = Eigen::Vector4d::Zero();  // plane [a b c d]; line [alpha r]; point xyz
+    Eigen::Matrix4d cov = Eigen::Matrix4d::Identity();
+    std::vector<Eigen::Vector3d> hull;            // plane, base frame
+    Eigen::Vector2d from{0, 0}, to{0, 0};         // line, base frame
+  };
+  struct Lm {
+    Landmark pub;
+    std::array<double, 4> p{};
+    int dim = 4;
+    Eigen::MatrixXd cov;       // ambient
+    Eigen::MatrixXd cov_pose;  // pose x landmark cross covariance at keyframe cov_pose_kf
+    int cov_pose_kf = -1;
+    int cov_kf = -1;           // keyframe at which cov was computed
+    int last_kf = -1;
+    double s_min = 0.0, s_max = 0.0;  // line extent along (-sin a, cos a)
+    std::vector<int> obs;
+  };
+
+  SlamOptions opt;
+  std::deque<Odometry> odom;
+  std::deque<Keyframe> kfs;
+  std::deque<Lm> lms;
+  std::deque<Obs> obs;
+  Eigen::Matrix3d pose_cov = Eigen::Matrix3d::Identity() * 1e-6;
+  // Landmark-landmark cross covariances of the last covariance computation (keys a < b); they
+  // must accompany the pose-landmark ones or the joint covariance is not positive semidefinite.
+  std::map<std::pair<int, int>, Eigen::MatrixXd> ll_cov;
+  int last_full = 0;
+  UpdateReport report;
+  std::vector<MapChange> changes;
+
+  std::optional<Pose2> OdomAt(double stamp) const {
+    if (odom.empty()) return std::nullopt;
+    if (!(stamp > odom.front().stamp)) return odom.front().pose;
+    if (stamp >= odom.back().stamp) return odom.back().pose;
+    auto it = std::lower_bound(odom.begin(), odom.end(), stamp,
+                               [](const Odometry& o, double s) { return o.stamp < s; });
+    const Odometry& b = *it;
+    const Odometry& a = *(it - 1);
+    const double span = b.stamp - a.stamp;
+    const double f = span > 0 ? (stamp - a.stamp) / span : 1.0;
+    return Pose2{a.pose.x + f * (b.pose.x - a.pose.x), a.pose.y + f * (b.pose.y - a.pose.y),
+                 WrapAngle(a.pose.theta + f * WrapAngle(b.pose.theta - a.pose.theta))};
+  }
+
+  Eigen::Vector3d X(int k) const { return Eigen::Vector3d(kfs[k].x[0], kfs[k].x[1], kfs[k].x[2]); }
+
+  // Odometry drift covariance accumulated from keyframe a to the newest one.
+  Eigen::Matrix3d DriftSince(int a) const {
+    const int k_last = static_cast<int>(kfs.size()) - 1;
+    double vxy = 0, vth = 0;
+    for (int k = std::max(a + 1, 1); k <= k_last; ++k) {
+      const double lever = kfs[k_last].dist - kfs[k].dist;
+      vxy += kfs[k].q_xy + kfs[k].q_th * lever * lever;
+      vth += kfs[k].q_th;
+    }
+    return Eigen::Vector3d(vxy, vxy, vth).asDiagonal();
+  }
+
+  Eigen::MatrixXd LandmarkCov(const Lm& l) const {
+    if (l.cov.rows() == l.dim) return l.cov;
+    return Eigen::MatrixXd::Identity(l.dim, l.dim) * 0.01;
+  }
+
+  void AddChange(MapChange::Type type, int id, double stamp) {
+    for (const auto& c : changes)
+      if (c.landmark_id == id && c.stamp == stamp && c.type == type) return;
+    if (type == MapChange::Type::kUpdated)
+      for (const auto& c : changes)
+        if (c.landmark_id == id && c.stamp == stamp) return;  // already added this keyframe
+    changes.push_back({type, id, stamp});
+  }
+
+  int NewLandmark(LandmarkKind kind, double stamp, int kf) {
+    Lm l;
+    l.pub.id = static_cast<int>(lms.size());
+    l.pub.kind = kind;
+    l.pub.first_seen = l.pub.last_seen = stamp;
+    l.dim = kind == LandmarkKind::kPlane ? 4 : kind == LandmarkKind::kLine ? 2 : 3;
+    l.last_kf = kf;
+    lms.push_back(std::move(l));
+    return static_cast<int>(lms.size()) - 1;
+  }
+
+  int AddObs(Obs o) {
+    obs.push_back(std::move(o));
+    const int idx = static_cast<int>(obs.size()) - 1;
+    lms[obs.back().lm].obs.push_back(idx);
+    return idx;
+  }
+
+  // Builds the problem with keyframes [first_free, end) free; solves it; optionally computes the
+  // covariances of the newest pose and the problem's landmarks.
+  Status Solve(int first_free, int max_iterations, bool covariance) {
+    const int n = static_cast<int>(kfs.size());
+    ceres::LossFunction* loss = nullptr;  // shared by the landmark factors; owned here
+    std::unique_ptr<ceres::LossFunction> loss_owner;
+    if (opt.huber_delta > 0) {
+      loss_owner = std::make_unique<ceres::HuberLoss>(opt.huber_delta);
+      loss = loss_owner.get();
+    }
+    ceres::Problem::Options po;
+    po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(po);
+    std::set<int> constant;
+    auto pose_block = [&](int k) {
+      double* p = kfs[k].x.data();
+      if (!problem.HasParameterBlock(p)) problem.AddParameterBlock(p, 3);
+      if (k < first_free && !constant.count(k)) {
+        problem.SetParameterBlockConstant(p);
+        constant.insert(k);
+      }
+      return p;
+    };
+    for (int k = first_free; k < n; ++k) pose_block(k);
+    if (first_free == 0 && n > 0) {
+      const Eigen::Vector3d z = ToVector(kfs[0].odom);
+      const Eigen::Matrix3d c = Eigen::Vector3d(opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                                opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                                opt.prior_sigma_theta * opt.prior_sigma_theta)
+                                    .asDiagonal();
+      problem.AddResidualBlock(new internal::PosePriorFactor(z, c), nullptr, pose_block(0));
+    }
+    for (int k = std::max(first_free, 1); k < n; ++k)
+      problem.AddResidualBlock(new internal::OdometryFactor(kfs[k].odo_z, kfs[k].odo_cov), nullptr,
+                               pose_block(k - 1), pose_block(k));
+    std::set<int> active;
+    for (const auto& o : obs)
+      if (o.kf >= first_free) active.insert(o.lm);
+    for (int id : active) {
+      Lm& l = lms[id];
+      problem.AddParameterBlock(l.p.data(), l.dim);
+      if (l.pub.kind == LandmarkKind::kPlane)
+        problem.SetManifold(l.p.data(), internal::NewPlaneManifold());
+      for (int oi : l.obs) {
+        const Obs& o = obs[oi];
+        double* xp = pose_block(o.kf);
+        ceres::CostFunction* f = nullptr;
+        if (l.pub.kind == LandmarkKind::kPlane) f = new internal::PlaneFactor(o.z, o.cov);
+        else if (l.pub.kind == LandmarkKind::kLine)
+          f = new internal::LineFactor(o.z.head<2>(), o.cov.topLeftCorner<2, 2>());
+        else f = new internal::PointFactor(o.z.head<3>(), o.cov.topLeftCorner<3, 3>());
+        problem.AddResidualBlock(f, loss, xp, l.p.data());
+      }
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    std::string why;
+    if (!so.IsValid(&why)) so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = max_iterations;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    report.final_cost = summary.final_cost;
+    if (!summary.IsSolutionUsable())
+      return MakeError(ErrorCode::kInternal, "slam solve failed: " + summary.message);
+    // Renormalize plane normals (the manifold keeps them unit; guard against drift).
+    for (int id : active) {
+      Lm& l = lms[id];
+      if (l.pub.kind == LandmarkKind::kPlane) {
+        const double nn = Eigen::Vector3d(l.p[0], l.p[1], l.p[2]).norm();
+        if (nn > 1e-9)
+          for (double& v : l.p) v /= nn;
+      }
+      AddChange(MapChange::Type::kUpdated, l.pub.id, kfs.back().stamp);
+    }
+    report.covariance_ok = false;
+    if (covariance && opt.compute_covariance && n > 0) {
+      const int cur = n - 1;
+      double* xp = kfs[cur].x.data();
+      // Landmarks of the window only (bounded work even after a full solve).
+      const int wfirst = std::max(0, n - opt.window_keyframes);
+      std::vector<int> cov_lms;
+      for (int id : active)
+        if (lms[id].last_kf >= wfirst) cov_lms.push_back(id);
+      std::vector<std::pair<const double*, const double*>> blocks;
+      blocks.push_back({xp, xp});
+      for (size_t a = 0; a < cov_lms.size(); ++a) {
+        blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[a]].p.data()});
+        blocks.push_back({xp, lms[cov_lms[a]].p.data()});
+        for (size_t b = a + 1; b < cov_lms.size(); ++b)
+          blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[b]].p.data()});
+      }
+      for (auto& l : lms) l.cov_pose_kf = -1;  // cross terms of an older computation are dropped
+      ll_cov.clear();
+      bool ok = false;
+      for (auto algo : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
+        ceres::Covariance::Options co;
+        co.algorithm_type = algo;
+        co.num_threads = 1;
+        ceres::Covariance cv(co);
+        if (!cv.Compute(blocks, &problem)) continue;
+        Eigen::Matrix<double, 3, 3, Eigen::RowMajor> pc;
+        if (!cv.GetCovarianceBlock(xp, xp, pc.data()) || !pc.allFinite()) continue;
+        pose_cov = pc;
+        for (int id : cov_lms) {
+          Lm& l = lms[id];
+          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(l.dim, l.dim),
+              x(3, l.dim);
+          if (cv.GetCovarianceBlock(l.p.data(), l.p.data(), c.data()) && c.allFinite()) {
+            l.cov = c;
+            l.cov_kf = cur;
+            l.pub.covariance_diag = c.diagonal();
+          }
+          if (cv.GetCovarianceBlock(xp, l.p.data(), x.data()) && x.allFinite()) {
+            l.cov_pose = x;
+            l.cov_pose_kf = cur;
+          }
+        }
+        for (size_t a = 0; a < cov_lms.size(); ++a)
+          for (size_t b = a + 1; b < cov_lms.size(); ++b) {
+            const Lm& la = lms[cov_lms[a]];
+            const Lm& lb = lms[cov_lms[b]];
+            Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(la.dim, lb.dim);
+            if (cv.GetCovarianceBlock(la.p.data(), lb.p.data(), c.data()) && c.allFinite())
+              ll_cov[{std::min(cov_lms[a], cov_lms[b]), std::max(cov_lms[a], cov_lms[b])}] =
+                  cov_lms[a] < cov_lms[b] ? Eigen::MatrixXd(c) : Eigen::MatrixXd(c.transpose());
+          }
+        ok = true;
+        break;
+      }
+      report.covariance_ok = ok;
+    }
+    return OkStatus();
+  }
+};
+
+SemanticSlam::SemanticSlam(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SemanticSlam::SemanticSlam(SemanticSlam&&) noexcept = default;
+SemanticSlam& SemanticSlam::operator=(SemanticSlam&&) noexcept = default;
+SemanticSlam::~SemanticSlam() = default;
+
+Result<SemanticSlam> SemanticSlam::Create(const SlamOptions& options) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  auto impl = std::make_unique<Impl>();
+  impl->opt = options;
+  return SemanticSlam(std::move(impl));
+}
+
+const SlamOptions& SemanticSlam::options() const { return impl_->opt; }
+const UpdateReport& SemanticSlam::LastUpdate() const { return impl_->report; }
+Eigen::Matrix3d SemanticSlam::CurrentPoseCovariance() const { return impl_->pose_cov; }
+
+void SemanticSlam::AddOdometry(const Odometry& o) {
+  auto& q = impl_->odom;
+  if (!Finite(o.stamp) || !Finite(o.pose.x) || !Finite(o.pose.y) || !Finite(o.pose.theta)) return;
+  if (!q.empty() && o.stamp < q.back().stamp) return;
+  q.push_back(o);
+  // Keep what interpolation at the next keyframe can need (a few seconds).
+  while (q.size() > 2 && q[1].stamp < q.back().stamp - 5.0) q.pop_front();
+}
+
+bool SemanticSlam::KeyframeDue() const {
+  const Impl& m = *impl_;
+  if (m.odom.empty()) return false;
+  if (m.kfs.empty()) return true;
+  const Pose2 d = Compose(Inverse(m.kfs.back().odom), m.odom.back().pose);
+  return std::hypot(d.x, d.y) > m.opt.keyframe_distance ||
+         std::abs(WrapAngle(d.theta)) > m.opt.keyframe_angle;
+}
+
+Status SemanticSlam::AddKeyframeMeasurements(double stamp,
+                                             const std::vector<mapping::PlaneMeasurement>& planes,
+                                             const std::vector<mapping::LineMeasurement>& lines) {
+  Impl& m = *impl_;
+  const SlamOptions& opt = m.opt;
+  if (!Finite(stamp)) return MakeError(ErrorCode::kInvalidArgument, "keyframe stamp is not finite");
+  const auto o = m.OdomAt(stamp);
+  if (!o) return MakeError(ErrorCode::kFailedPrecondition, "no odometry before the first keyframe");
+  m.report = UpdateReport{};
+  UpdateReport& rep = m.report;
+
+  // 1. The new keyframe, predicted from odometry.
+  Impl::Keyframe kf;
+  kf.stamp = stamp;
+  kf.odom = *o;
+  if (m.kfs.empty()) {
+    kf.x = {o->x, o->y, o->theta};
+    m.pose_cov = Eigen::Vector3d(opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                 opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                 opt.prior_sigma_theta * opt.prior_sigma_theta)
+                     .asDiagonal();
+  } else {
+    const Impl::Keyframe& prev = m.kfs.back();
+    const Pose2 u = Compose(Inverse(prev.odom), *o);
+    const double ds = std::hypot(u.x, u.y), dth = std::abs(WrapAngle(u.theta));
+    const double st = std::max(opt.odom_trans_per_m * ds + opt.odom_trans_per_rad * dth, opt.odom_min_trans);
+    const double sr = std::max(opt.odom_rot_per_rad * dth + opt.odom_rot_per_m * ds, opt.odom_min_rot);
+    kf.q_xy = st * st;
+    kf.q_th = sr * sr;
+    kf.dist = prev.dist + ds;
+    kf.odo_z = ToVector(u);
+    kf.odo_cov = Eigen::Vector3d(kf.q_xy, kf.q_xy, kf.q_th).asDiagonal();
+    const Eigen::Vector3d xp = m.X(static_cast<int>(m.kfs.size()) - 1);
+    const Pose2 xn = Compose(ToPose(xp), u);
+    kf.x = {xn.x, xn.y, xn.theta};
+    // Covariance propagation: x' = x (+) u.
+    const double c = std::cos(xp.z()), s = std::sin(xp.z());
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    F(0, 2) = -s * u.x - c * u.y;
+    F(1, 2) = c * u.x - s * u.y;
+    Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
+    G.topLeftCorner<2, 2>() << c, -s, s, c;
+    m.pose_cov = F * m.pose_cov * F.transpose() + G * kf.odo_cov * G.transpose();
+    const int prev_k = static_cast<int>(m.kfs.size()) - 1;
+    for (auto& l : m.lms)
+      if (l.cov_pose_kf == prev_k) {
+        l.cov_pose = F * l.cov_pose;
+        l.cov_pose_kf = prev_k + 1;
+      }
+  }
+  m.kfs.push_back(kf);
+  const int K = static_cast<int>(m.kfs.size()) - 1;
+  rep.keyframe = K;
+  const Eigen::Vector3d x = m.X(K);
+
+  // 2. Valid measurements in the minimal space.
+  struct Meas {
+    bool plane = true;
+    int input = -1;
+    Impl::Obs obs;
+    Eigen::MatrixXd R;               // minimal covariance
+    Eigen::Matrix<double, 3, 4> P;   // plane tangent projection
+    std::vector<Eigen::Vector3d> hull_map;
+  };
+  std::vector<Meas> meas;
+  rep.plane_landmarks.assign(planes.size(), -1);
+  rep.line_landmarks.assign(lines.size(), -1);
+  for (size_t i = 0; i < planes.size(); ++i) {
+    const auto& pm = planes[i];
+    Eigen::Vector4d z = pm.coefficients;
+    const double nn = z.head<3>().norm();
+    bool ok = z.allFinite() && pm.covariance.allFinite() && nn > 1e-6 &&
+              static_cast<int>(pm.hull.size()) >= opt.min_plane_hull_vertices;
+    for (const auto& v : pm.hull) ok = ok && v.allFinite();
+    if (!ok) {
+      ++rep.dropped;
+      continue;
+    }
+    z /= nn;
+    Meas mm;
+    mm.plane = true;
+    mm.input = static_cast<int>(i);
+    mm.obs.kf = K;
+    mm.obs.z = z;
+    const double sn = opt.plane_normal_sigma, sd = opt.plane_offset_sigma;
+    mm.obs.cov = pm.covariance + Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
+    mm.obs.hull = pm.hull;
+    mm.P = PlaneTangentProjection(z.head<3>());
+    mm.R = mm.P * mm.obs.cov * mm.P.transpose();
+    mm.hull_map = HullToMap(x, pm.hull);
+    meas.push_back(std::move(mm));
+  }
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto& lm = lines[i];
+    const bool ok = Finite(lm.alpha) && Finite(lm.range) && lm.covariance.allFinite() &&
+                    lm.from.allFinite() && lm.to.allFinite();
+    if (!ok) {
+      ++rep.dropped;
+      continue;
+    }
+    Meas mm;
+    mm.plane = false;
+    mm.input = static_cast<int>(i);
+    mm.obs.kf = K;
+    mm.obs.z = Eigen::Vector4d(WrapAngle(lm.alpha), lm.range, 0, 0);
+    mm.obs.cov.setIdentity();
+    mm.obs.cov.topLeftCorner<2, 2>() =
+        lm.covariance + Eigen::Vector2d(opt.line_alpha_sigma * opt.line_alpha_sigma,
+                                        opt.line_range_sigma * opt.line_range_sigma)
+                            .asDiagonal().toDenseMatrix();
+    mm.obs.from = lm.from;
+    mm.obs.to = lm.to;
+    mm.R = mm.obs.cov.topLeftCorner<2, 2>();
+    meas.push_back(std::move(mm));
+  }
+
+  // 3. Joint compatibility over all plane and line measurements.
+  std::vector<JcbbMeasurement> jm(meas.size());
+  std::vector<std::vector<int>> cand_lm(meas.size());
+  for (size_t i = 0; i < meas.size(); ++i) {
+    const Meas& mm = meas[i];
+    jm[i].R = mm.R;
+    jm[i].dof = mm.plane ? 3 : 2;
+    for (const auto& l : m.lms) {
+      JcbbCandidate c;
+      c.landmark = l.pub.id;
+      if (mm.plane && l.pub.kind == LandmarkKind::kPlane) {
+        const PlanePrediction pr = PredictPlane(x, Eigen::Vector4d(l.p[0], l.p[1], l.p[2], l.p[3]));
+        const double cosang = pr.h.head<3>().dot(mm.obs.z.head<3>());
+        if (cosang < std::cos(opt.max_normal_angle)) continue;
+        if (std::abs(pr.h(3) - mm.obs.z(3)) > opt.max_offset_difference) continue;
+        const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
+        if (!l.pub.hull.empty() &&
+            !mapping::HullsOverlap(l.pub.hull, mm.hull_map, plane, opt.hull_margin))
+          continue;
+        c.innovation = mm.P * (pr.h - mm.obs.z);
+        c.H_pose = mm.P * pr.J_pose;
+        c.H_landmark = mm.P * pr.J_landmark;
+      } else if (!mm.plane && l.pub.kind == LandmarkKind::kLine) {
+        const LinePrediction pr = PredictLine(x, Eigen::Vector2d(l.p[0], l.p[1]), mm.obs.z(0));
+        const Eigen::Vector2d e = pr.h - mm.obs.z.head<2>();
+        if (std::abs(e(0)) > opt.max_normal_angle || std::abs(e(1)) > opt.max_offset_difference)
+          continue;
+        // Segment overlap along the landmark line.
+        const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
+        const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
+        const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
+        const double gap = std::max(std::min(s0, s1) - l.s_max, l.s_min - std::max(s0, s1));
+        if (gap > opt.line_gap) continue;
+        c.innovation = e;
+        c.H_pose = pr.J_pose;
+        c.H_landmark = pr.J_landmark;
+      } else {
+        continue;
+      }
+      if (l.cov_pose_kf != K) c.extra_cov = c.H_pose * m.DriftSince(std::max(l.cov_kf, l.last_kf)) *
+                                            c.H_pose.transpose();
+      jm[i].candidates.push_back(std::move(c));
+    }
+  }
+  JcbbCovariance jc;
+  jc.pose = m.pose_cov;
+  jc.landmark = [&m](int id) { return m.LandmarkCov(m.lms[id]); };
+  jc.pose_landmark = [&m, K](int id) -> Eigen::MatrixXd {
+    const auto& l = m.lms[id];
+    if (l.cov_pose_kf == K && l.cov_pose.rows() == 3) return l.cov_pose;
+    return {};
+  };
+  jc.landmark_landmark = [&m, K](int a, int b) -> Eigen::MatrixXd {
+    if (m.lms[a].cov_pose_kf != K || m.lms[b].cov_pose_kf != K) return {};
+    auto it = m.ll_cov.find({std::min(a, b), std::max(a, b)});
+    if (it == m.ll_cov.end()) return {};
+    return a < b ? it->second : Eigen::MatrixXd(it->second.transpose());
+  };
+  std::vector<int> assign(meas.size(), -1);
+  if (!meas.empty()) {
+    auto res = RunJcbb(jm, jc, opt.jcbb);
+    if (!res) return std::unexpected(res.error());
+    rep.jcbb_nodes = res->nodes;
+    rep.jcbb_truncated = res->truncated;
+    for (size_t i = 0; i < meas.size(); ++i)
+      if (res->assignment[i] >= 0) assign[i] = jm[i].candidates[res->assignment[i]].landmark;
+  }
+
+  // 4. Factors and new landmarks.
+  const int wfirst = std::max(0, K - opt.window_keyframes + 1);
+  std::vector<int> obs_idx(meas.size());
+  for (size_t i = 0; i < meas.size(); ++i) {
+    Meas& mm = meas[i];
+    int id = assign[i];
+    if (id >= 0) {
+      ++rep.matched;
+      if (m.lms[id].last_kf < wfirst) rep.loop_closure = true;
+    } else {
+      ++rep.new_landmarks;
+      id = m.NewLandmark(mm.plane ? LandmarkKind::kPlane : LandmarkKind::kLine, stamp, K);
+      Impl::Lm& l = m.lms[id];
+      if (mm.plane) {
+        const Eigen::Vector4d pl = PlaneToMap(x, mm.obs.z);
+        for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
+      } else {
+        const Eigen::Vector2d ln = LineToMap(x, mm.obs.z.head<2>());
+        l.p[0] = ln(0);
+        l.p[1] = ln(1);
+        const Eigen::Vector2d dir(-std::sin(ln(0)), std::cos(ln(0)));
+        const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
+        const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
+        l.s_min = std::min(s0, s1);
+        l.s_max = std::max(s0, s1);
+      }
+      m.AddChange(MapChange::Type::kAdded, id, stamp);
+    }
+    mm.obs.lm = id;
+    (mm.plane ? rep.plane_landmarks : rep.line_landmarks)[mm.input] = id;
+    Impl::Lm& l = m.lms[id];
+    l.last_kf = K;
+    l.pub.last_seen = std::max(l.pub.last_seen, stamp);
+    l.pub.first_seen = std::min(l.pub.first_seen, stamp);
+    ++l.pub.observations;
+    obs_idx[i] = m.AddObs(mm.obs);
+  }
+
+  // 5. Solve: sliding window, or the full graph periodically / on loop closure.
+  const int since_full = K - m.last_full;
+  const bool full = (opt.full_solve_every > 0 && since_full >= opt.full_solve_every) ||
+                    (opt.full_solve_on_loop_closure && rep.loop_closure &&
+                     since_full >= opt.min_keyframes_between_full);
+  rep.full_solve = full;
+  if (full) m.last_full = K;
+  if (auto s = m.Solve(full ? 0 : wfirst, full ? opt.full_max_iterations : opt.window_max_iterations,
+                       true);
+      !s)
+    return s;
+
+  // 6. Landmark extents with the optimized pose and landmark.
+  const Eigen::Vector3d xs = m.X(K);
+  for (size_t i = 0; i < meas.size(); ++i) {
+    const Impl::Obs& ob = m.obs[obs_idx[i]];
+    Impl::Lm& l = m.lms[ob.lm];
+    if (l.pub.kind == LandmarkKind::kPlane) {
+      const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
+      const auto old = mapping::ProjectOntoPlane(l.pub.hull, plane);
+      l.pub.hull = mapping::GrowHull(plane, old, HullToMap(xs, ob.hull));
+    } else if (l.pub.kind == LandmarkKind::kLine) {
+      const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
+      for (const auto& e : {ob.from, ob.to}) {
+        const double s = dir.dot(TransformPoint(ToPose(xs), e));
+        l.s_min = std::min(l.s_min, s);
+        l.s_max = std::max(l.s_max, s);
+      }
+    }
+  }
+  return OkStatus();
+}
+
+Result<int> SemanticSlam::AddPointMeasurement(const Eigen::Vector3d& point_base,
+                                              const Eigen::Matrix3d& cov, int landmark_id) {
+  Impl& m = *impl_;
+  if (m.kfs.empty()) return MakeError(ErrorCode::kFailedPrecondition, "no keyframe yet");
+  if (!point_base.allFinite() || !cov.allFinite())
+    return MakeError(ErrorCode::kInvalidArgument, "point measurement is not finite");
+  const int K = static_cast<int>(m.kfs.size()) - 1;
+  int id = landmark_id;
+  if (id >= 0) {
+    if (id >= static_cast<int>(m.lms.size()) || m.lms[id].pub.kind != LandmarkKind::kPoint)
+      return MakeError(ErrorCode::kNotFound, "no point landmark " + std::to_string(id));
+  } else {
+    id = m.NewLandmark(LandmarkKind::kPoint, m.kfs[K].stamp, K);
+    const Eigen::Vector3d p = PointToMap(m.X(K), point_base);
+    for (int k = 0; k < 3; ++k) m.lms[id].p[k] = p(k);
+    m.AddChange(MapChange::Type::kAdded, id, m.kfs[K].stamp);
+  }
+  Impl::Obs o;
+  o.kf = K;
+  o.lm = id;
+  o.z.head<3>() = point_base;
+  o.cov.setIdentity();
+  o.cov.topLeftCorner<3, 3>() = cov;
+  m.AddObs(o);
+  Impl::Lm& l = m.lms[id];
+  l.last_kf = K;
+  l.pub.last_seen = m.kfs[K].stamp;
+  ++l.pub.observations;
+  return id;
+}
+
+Status SemanticSlam::SolveFull() {
+  Impl& m = *impl_;
+  if (m.kfs.empty()) return OkStatus();
+  m.last_full = static_cast<int>(m.kfs.size()) - 1;
+  return m.Solve(0, m.opt.full_max_iterations, true);
+}
+
+Pose2 SemanticSlam::CurrentPose() const {
+  const Impl& m = *impl_;
+  if (m.kfs.empty()) return m.odom.empty() ? Pose2{} : m.odom.back().pose;
+  const auto& kf = m.kfs.back();
+  const Pose2 x = ToPose(m.X(static_cast<int>(m.kfs.size()) - 1));
+  if (m.odom.empty()) return x;
+  return Compose(x, Compose(Inverse(kf.odom), m.odom.back().pose));
+}
+
+std::vector<Pose2> SemanticSlam::Trajectory() const {
+  std::vector<Pose2> out;
+  for (int k = 0; k < static_cast<int>(impl_->kfs.size()); ++k) out.push_back(ToPose(impl_->X(k)));
+  return out;
+}
+
+std::vector<double> SemanticSlam::KeyframeStamps() const {
+  std::vector<double> out;
+  for (const auto& k : impl_->kfs) out.push_back(k.stamp);
+  return out;
+}
+
+std::vector<Landmark> SemanticSlam::Landmarks() const {
+  std::vector<Landmark> out;
+  for (const auto& l : impl_->lms) {
+    Landmark p = l.pub;
+    if (p.kind == LandmarkKind::kPlane) {
+      p.plane = Eigen::Vector4d(l.p[0], l.p[1], l.p[2], l.p[3]);
+      p.hull = mapping::ProjectOntoPlane(p.hull, p.plane);
+    } else if (p.kind == LandmarkKind::kLine) {
+      double a = l.p[0], r = l.p[1];
+      const Eigen::Vector2d n(std::cos(a), std::sin(a)), dir(-std::sin(a), std::cos(a));
+      p.line_from = r * n + l.s_min * dir;
+      p.line_to = r * n + l.s_max * dir;
+      if (r < 0) {
+        a += M_PI;
+        r = -r;
+      }
+      p.line_alpha = WrapAngle(a);
+      p.line_range = r;
+    } else {
+      p.point = Eigen::Vector3d(l.p[0], l.p[1], l.p[2]);
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+std::vector<MapChange> SemanticSlam::TakeChanges() {
+  std::vector<MapChange> out;
+  out.swap(impl_->changes);
+  return out;
+}
+
+}  // namespace semnav::slam

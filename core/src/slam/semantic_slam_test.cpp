@@ -1,0 +1,301 @@
+#include "semnav/core/slam/semantic_slam.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+#include <random>
+#include <set>
+
+#include "semnav/core/mapping/hull.h"
+#include "semnav/core/slam/models.h"
+
+namespace semnav::slam {
+namespace {
+
+using mapping::LineMeasurement;
+using mapping::PlaneMeasurement;
+
+// A 6 m x 5 m room (inner wall faces, normals inwards) with two coplanar tables 0.5 m apart.
+struct Surface {
+  bool table = false;
+  Eigen::Vector2d a, b;  // wall: end points; table: centre, half-size
+  Eigen::Vector4d plane;
+};
+
+std::vector<Surface> Room() {
+  std::vector<Surface> s;
+  auto wall = [&](Eigen::Vector2d a, Eigen::Vector2d b) {
+    const Eigen::Vector2d d = (b - a).normalized();
+    const Eigen::Vector3d n(-d.y(), d.x(), 0);  // left of a->b (counter-clockwise room: inwards)
+    s.push_back({false, a, b, Eigen::Vector4d(n.x(), n.y(), 0, -n.head<2>().dot(a))});
+  };
+  wall({0, 0}, {6, 0});
+  wall({6, 0}, {6, 5});
+  wall({6, 5}, {0, 5});
+  wall({0, 5}, {0, 0});
+  s.push_back({true, {2.5, 2.5}, {0.5, 0.3}, {0, 0, 1, -0.75}});
+  s.push_back({true, {4.0, 2.5}, {0.5, 0.3}, {0, 0, 1, -0.75}});
+  return s;
+}
+
+struct Scenario {
+  std::vector<Surface> room = Room();
+  std::mt19937 rng{11};
+  double table_visible_fraction = 1.0;  // < 1: only the part of the top nearer the robot
+
+  // Measurements of the room from the true pose, with their true surface index.
+  void Measure(const Eigen::Vector3d& x, std::vector<PlaneMeasurement>* planes,
+               std::vector<int>* plane_truth, std::vector<LineMeasurement>* lines,
+               std::vector<int>* line_truth) {
+    std::normal_distribution<double> g;
+    const Pose2 inv = Inverse(ToPose(x));
+    for (size_t i = 0; i < room.size(); ++i) {
+      const Surface& s = room[i];
+      std::vector<Eigen::Vector3d> hull_map;
+      Eigen::Vector2d p0, p1;
+      if (!s.table) {
+        // The part of the wall within 3.5 m of the robot.
+        const Eigen::Vector2d d = (s.b - s.a).normalized();
+        const double len = (s.b - s.a).norm(), t = d.dot(x.head<2>() - s.a);
+        const double dist = std::abs(s.plane.head<2>().dot(x.head<2>()) + s.plane(3));
+        if (dist > 3.5) continue;
+        const double half = std::sqrt(3.5 * 3.5 - dist * dist);
+        const double t0 = std::max(0.0, t - half), t1 = std::min(len, t + half);
+        if (t1 - t0 < 0.3) continue;
+        p0 = s.a + t0 * d;
+        p1 = s.a + t1 * d;
+        hull_map = {{p0.x(), p0.y(), 0}, {p1.x(), p1.y(), 0}, {p1.x(), p1.y(), 2.5}, {p0.x(), p0.y(), 2.5}};
+      } else {
+        if ((s.a - x.head<2>()).norm() > 4.0) continue;
+        double lo = -s.b.x(), hi = s.b.x();
+        if (table_visible_fraction < 1.0) {
+          // Only the end nearer the robot (in x).
+          if (x.x() < s.a.x()) hi = lo + 2 * s.b.x() * table_visible_fraction;
+          else lo = hi - 2 * s.b.x() * table_visible_fraction;
+        }
+        for (auto [u, v] : {std::pair{lo, -s.b.y()}, {hi, -s.b.y()}, {hi, s.b.y()}, {lo, s.b.y()}})
+          hull_map.push_back({s.a.x() + u, s.a.y() + v, 0.75});
+      }
+      PlaneMeasurement pm;
+      Eigen::Vector4d z = PredictPlane(x, s.plane).h;
+      z.head<3>() += 0.004 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+      z.head<3>().normalize();
+      z(3) += 0.008 * g(rng);
+      pm.coefficients = z;
+      pm.covariance = Eigen::Vector4d(1.6e-5, 1.6e-5, 1.6e-5, 6.4e-5).asDiagonal();
+      for (const auto& p : hull_map) {
+        const Eigen::Vector2d b = TransformPoint(inv, p.head<2>());
+        pm.hull.push_back({b.x(), b.y(), p.z()});
+      }
+      planes->push_back(pm);
+      plane_truth->push_back(static_cast<int>(i));
+      if (!s.table) {
+        LineMeasurement lm;
+        const Eigen::Vector2d b0 = TransformPoint(inv, p0), b1 = TransformPoint(inv, p1);
+        const Eigen::Vector3d pl = PredictPlane(x, s.plane).h.head<3>();
+        double alpha = std::atan2(pl.y(), pl.x()), r = -PredictPlane(x, s.plane).h(3);
+        if (r < 0) {
+          alpha += M_PI;
+          r = -r;
+        }
+        lm.alpha = WrapAngle(alpha + 0.003 * g(rng));
+        lm.range = r + 0.01 * g(rng);
+        lm.covariance = Eigen::Vector2d(9e-6, 1e-4).asDiagonal();
+        lm.from = b0;
+        lm.to = b1;
+        lines->push_back(lm);
+        line_truth->push_back(static_cast<int>(i));
+      }
+    }
+  }
+};
+
+struct RunResult {
+  double ate_odom = 0, ate_slam = 0;
+  std::vector<Landmark> landmarks;
+  std::map<int, std::set<int>> truth_to_lm;  // surface -> landmark ids (planes)
+  std::map<int, std::set<int>> lm_to_truth;
+  std::map<int, std::set<int>> line_truth_to_lm;
+  int keyframes = 0;
+  int full_solves = 0;
+};
+
+RunResult Drive(Scenario& sc, SlamOptions opt = {}, int laps = 2) {
+  auto slam_or = SemanticSlam::Create(opt);
+  EXPECT_TRUE(slam_or.has_value());
+  SemanticSlam slam = std::move(*slam_or);
+  const std::vector<Eigen::Vector2d> loop = {{1, 0.9}, {5.1, 0.9}, {5.1, 4.1}, {1, 4.1}};
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  Eigen::Vector3d truth(1, 0.9, 0);
+  Pose2 odo = ToPose(truth);
+  double t = 0;
+  RunResult rr;
+  double se_o = 0, se_s = 0;
+  std::vector<double> stamps;
+  std::vector<Eigen::Vector3d> truths;
+  std::vector<Pose2> odos;
+  auto step = [&](double ds, double dth) {
+    const Pose2 inc{ds, 0, dth};
+    truth = ToVector(Compose(ToPose(truth), inc));
+    const Pose2 noisy{ds + 0.03 * std::abs(ds) * g(rng), 0,
+                      dth + 0.03 * std::abs(dth) * g(rng) + 0.03 * std::abs(ds) * g(rng)};
+    odo = Compose(odo, noisy);
+    t += 0.05;
+    slam.AddOdometry({t, odo, {}});
+    if (slam.KeyframeDue()) {
+      std::vector<PlaneMeasurement> planes;
+      std::vector<LineMeasurement> lines;
+      std::vector<int> pt, lt;
+      sc.Measure(truth, &planes, &pt, &lines, &lt);
+      ASSERT_TRUE(slam.AddKeyframeMeasurements(t, planes, lines).has_value());
+      const UpdateReport& rep = slam.LastUpdate();
+      rr.full_solves += rep.full_solve;
+      for (size_t i = 0; i < planes.size(); ++i) {
+        rr.truth_to_lm[pt[i]].insert(rep.plane_landmarks[i]);
+        rr.lm_to_truth[rep.plane_landmarks[i]].insert(pt[i]);
+      }
+      for (size_t i = 0; i < lines.size(); ++i) rr.line_truth_to_lm[lt[i]].insert(rep.line_landmarks[i]);
+      truths.push_back(truth);
+      odos.push_back(odo);
+    }
+  };
+  for (int lap = 0; lap < laps; ++lap)
+    for (size_t i = 0; i < loop.size(); ++i) {
+      const Eigen::Vector2d target = loop[(i + 1) % loop.size()];
+      const double heading = std::atan2(target.y() - truth.y(), target.x() - truth.x());
+      double turn = WrapAngle(heading - truth.z());
+      while (std::abs(turn) > 1e-9) {
+        const double d = std::clamp(turn, -0.05, 0.05);
+        step(0, d);
+        turn -= d;
+      }
+      double dist = (target - truth.head<2>()).norm();
+      while (dist > 1e-9) {
+        const double d = std::min(0.05, dist);
+        step(d, 0);
+        dist -= d;
+      }
+    }
+  EXPECT_TRUE(slam.SolveFull().has_value());
+  const auto traj = slam.Trajectory();
+  EXPECT_EQ(traj.size(), truths.size());
+  for (size_t k = 0; k < traj.size(); ++k) {
+    se_o += (ToVector(odos[k]).head<2>() - truths[k].head<2>()).squaredNorm();
+    se_s += (ToVector(traj[k]).head<2>() - truths[k].head<2>()).squaredNorm();
+  }
+  rr.ate_odom = std::sqrt(se_o / traj.size());
+  rr.ate_slam = std::sqrt(se_s / traj.size());
+  rr.landmarks = slam.Landmarks();
+  rr.keyframes = static_cast<int>(traj.size());
+  return rr;
+}
+
+TEST(SemanticSlam, OptionsValidate) {
+  EXPECT_TRUE(SlamOptions{}.Validate().has_value());
+  SlamOptions o;
+  o.keyframe_distance = 0;
+  EXPECT_FALSE(o.Validate().has_value());
+  o = {};
+  o.window_keyframes = 0;
+  EXPECT_FALSE(SemanticSlam::Create(o).has_value());
+  o = {};
+  o.jcbb.confidence = 0.2;
+  EXPECT_FALSE(o.Validate().has_value());
+}
+
+TEST(SemanticSlam, NeedsOdometryAndDropsInvalidMeasurements) {
+  auto slam = SemanticSlam::Create({});
+  ASSERT_TRUE(slam.has_value());
+  EXPECT_FALSE(slam->KeyframeDue());
+  EXPECT_EQ(slam->AddKeyframeMeasurements(0.0, {}, {}).error().code, ErrorCode::kFailedPrecondition);
+  slam->AddOdometry({0.0, {0, 0, 0}, {}});
+  slam->AddOdometry({0.1, {NAN, 0, 0}, {}});  // ignored
+  EXPECT_TRUE(slam->KeyframeDue());
+  PlaneMeasurement bad;
+  bad.coefficients = Eigen::Vector4d(NAN, 0, 1, 0);
+  bad.hull = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}};
+  LineMeasurement badl;
+  badl.range = NAN;
+  ASSERT_TRUE(slam->AddKeyframeMeasurements(0.0, {bad}, {badl}).has_value());
+  EXPECT_EQ(slam->LastUpdate().dropped, 2);
+  EXPECT_EQ(slam->LastUpdate().plane_landmarks[0], -1);
+  EXPECT_TRUE(slam->Landmarks().empty());
+  EXPECT_FALSE(slam->AddKeyframeMeasurements(NAN, {}, {}).has_value());
+}
+
+TEST(SemanticSlam, RoomLoopAssociatesCorrectlyAndBeatsOdometry) {
+  Scenario sc;
+  const RunResult r = Drive(sc);
+  int planes = 0, lines = 0;
+  for (const auto& l : r.landmarks) (l.kind == LandmarkKind::kPlane ? planes : lines)++;
+  EXPECT_EQ(planes, 6);  // 4 walls + 2 coplanar tables, no duplicates
+  EXPECT_EQ(lines, 4);
+  std::printf("room loop: %d keyframes, ATE odometry %.4f m, SLAM %.4f m\n", r.keyframes, r.ate_odom, r.ate_slam);
+  for (const auto& [surface, ids] : r.truth_to_lm) EXPECT_EQ(ids.size(), 1u) << "surface " << surface;
+  for (const auto& [lm, surfaces] : r.lm_to_truth) EXPECT_EQ(surfaces.size(), 1u) << "landmark " << lm;
+  for (const auto& [surface, ids] : r.line_truth_to_lm) EXPECT_EQ(ids.size(), 1u);
+  EXPECT_NE(*r.truth_to_lm.at(4).begin(), *r.truth_to_lm.at(5).begin());
+  EXPECT_GT(r.ate_odom, 0.05);
+  EXPECT_LT(r.ate_slam, r.ate_odom / 3.0) << r.ate_slam << " vs odometry " << r.ate_odom;
+  EXPECT_GT(r.full_solves, 0);
+  for (const auto& l : r.landmarks) {
+    EXPECT_GE(l.observations, 1);
+    EXPECT_LE(l.first_seen, l.last_seen);
+    if (l.kind != LandmarkKind::kPlane) continue;
+    EXPECT_NEAR(l.plane.head<3>().norm(), 1.0, 1e-9);
+    EXPECT_EQ(l.covariance_diag.size(), 4);
+    if (std::abs(l.plane(2)) > 0.9) {  // a table top
+      EXPECT_NEAR(-l.plane(3) / l.plane(2), 0.75, 0.02);
+      EXPECT_NEAR(mapping::HullArea(l.hull), 0.6, 0.06);
+    }
+  }
+}
+
+TEST(SemanticSlam, HullGrowsWhenTheRestOfATableIsSeen) {
+  Scenario sc;
+  sc.table_visible_fraction = 0.6;  // each view sees 60% of the top, from alternating ends
+  const RunResult r = Drive(sc, {}, 1);
+  int tables = 0;
+  for (const auto& l : r.landmarks)
+    if (l.kind == LandmarkKind::kPlane && std::abs(l.plane(2)) > 0.9) {
+      ++tables;
+      EXPECT_GT(mapping::HullArea(l.hull), 0.55);  // more than any single view (0.36 m^2)
+    }
+  EXPECT_EQ(tables, 2);
+}
+
+TEST(SemanticSlam, PointLandmarksConvergeAndChangesAreReported) {
+  auto slam_or = SemanticSlam::Create({});
+  ASSERT_TRUE(slam_or.has_value());
+  SemanticSlam& slam = *slam_or;
+  const Eigen::Vector3d sign(3.0, 1.0, 1.5);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> g;
+  int id = -1;
+  // Straight drive along x with exact odometry; a sign measured at each keyframe.
+  for (int k = 0; k <= 10; ++k) {
+    const Pose2 p{0.35 * k, 0, 0};
+    slam.AddOdometry({double(k), p, {}});
+    ASSERT_TRUE(slam.AddKeyframeMeasurements(double(k), {}, {}).has_value());
+    const Eigen::Vector3d z = PredictPoint(ToVector(p), sign).h + 0.01 * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    auto r = slam.AddPointMeasurement(z, Eigen::Matrix3d::Identity() * 1e-4, id);
+    ASSERT_TRUE(r.has_value());
+    if (id >= 0) EXPECT_EQ(*r, id);
+    id = *r;
+  }
+  EXPECT_FALSE(slam.AddPointMeasurement({0, 0, 0}, Eigen::Matrix3d::Identity(), 99).has_value());
+  ASSERT_TRUE(slam.SolveFull().has_value());
+  const auto lms = slam.Landmarks();
+  ASSERT_EQ(lms.size(), 1u);
+  EXPECT_EQ(lms[0].kind, LandmarkKind::kPoint);
+  EXPECT_EQ(lms[0].observations, 11);
+  EXPECT_LT((lms[0].point - sign).norm(), 0.02);
+  const auto changes = slam.TakeChanges();
+  ASSERT_FALSE(changes.empty());
+  EXPECT_EQ(changes[0].type, MapChange::Type::kAdded);
+  EXPECT_TRUE(slam.TakeChanges().empty());
+}
+
+}  // namespace
+}  // namespace semnav::slam
