@@ -23,6 +23,7 @@ add_executable(semnav-eval
   eval/plot.cpp
   eval/scripted_driver.cpp
   eval/smoke.cpp
+  eval/slam.cpp
   eval/follow.cpp
   eval/planes.cpp)
 target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

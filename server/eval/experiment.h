@@ -44,6 +44,7 @@ const std::vector<Experiment>& Experiments();
 
 // Individual experiments.
 Result<ExperimentResult> RunSmoke(const EvalContext& ctx);
+Result<ExperimentResult> RunSlam(const EvalContext& ctx);
 Result<ExperimentResult> RunFollow(const EvalContext& ctx);  // follow [--quick]
 Result<ExperimentResult> RunPlanes(const EvalContext& ctx);  // planes FILE.pcd...
 

@@ -8,6 +8,11 @@ const std::vector<Experiment>& Experiments() {
        "drive the simulated robot along a scripted path for 60 s of sim time; report sim speed "
        "(x real time) and the final odometry pose error against truth",
        RunSmoke},
+      {"slam",
+       "drive an office loop through the lab with noisy odometry; planes (RGB-D) and wall lines "
+       "(laser) through the front end into the factor-graph SLAM; ATE vs odometry, landmark "
+       "counts, JCBB association accuracy, table hulls, per-keyframe update times",
+       RunSlam},
       {"follow",
        "person following (paper 5.1, Table 1, Fig. 7): 7 simulated subjects x 3 laps of an "
        "L-shaped corridor, robot perception only (scans -> leg/torso detectors -> tracker -> "

@@ -7,7 +7,8 @@
 namespace semnav::eval {
 
 Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>& series,
-                       const std::string& title, const std::string& path) {
+                       const std::string& title, const std::string& path,
+                       const std::vector<PlotPolygon>& polygons) {
   if (grid.width <= 0 || grid.height <= 0)
     return MakeError(ErrorCode::kInvalidArgument, "empty occupancy grid");
   // Scale so the longer side is ~1000 px.
@@ -31,6 +32,12 @@ Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>&
     const double cy = (y - grid.origin.y()) / grid.resolution * scale;
     return cv::Point(static_cast<int>(cx), margin_top + static_cast<int>(h - cy));
   };
+  for (const auto& poly : polygons) {
+    std::vector<cv::Point> pts;
+    for (const auto& p : poly.points) pts.push_back(to_px(p.x(), p.y()));
+    if (!pts.empty())
+      cv::polylines(img, pts, poly.closed, cv::Scalar(poly.b, poly.g, poly.r), 2, cv::LINE_AA);
+  }
   int legend_x = w - 160 * static_cast<int>(series.size());
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);

@@ -15,9 +15,17 @@ struct PlotSeries {
   unsigned char b = 0, g = 0, r = 0;  // line colour
 };
 
+// A closed polygon (or a segment / polyline when closed = false) drawn under the paths.
+struct PlotPolygon {
+  std::vector<Eigen::Vector2d> points;  // map frame
+  unsigned char b = 0, g = 0, r = 0;
+  bool closed = true;
+};
+
 // Draws the grid (free white, occupied black, unknown grey) with the series on top, a legend and
 // a title, and writes it as PNG.
 Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>& series,
-                       const std::string& title, const std::string& path);
+                       const std::string& title, const std::string& path,
+                       const std::vector<PlotPolygon>& polygons = {});
 
 }  // namespace semnav::eval

@@ -1,0 +1,349 @@
+// semnav-eval slam: the simulated robot drives a loop of the office (corridor -> lab 214 around
+// its two coplanar tables -> back) with noisy odometry; the RGB-D camera and the front laser go
+// through the mapping front end (ExtractPlanes, ExtractLines) into SemanticSlam. Scores, against
+// the world geometry: trajectory error (odometry alone vs SLAM), landmark counts vs surfaces
+// seen, data-association accuracy, table hull areas and per-keyframe update times.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <set>
+
+#include "eval/experiment.h"
+#include "eval/plot.h"
+#include "eval/scripted_driver.h"
+#include "semnav/core/mapping/hull.h"
+#include "semnav/core/mapping/line_extraction.h"
+#include "semnav/core/mapping/plane_extraction.h"
+#include "semnav/core/slam/models.h"
+#include "semnav/core/slam/semantic_slam.h"
+#include "semnav/sim/simulator.h"
+#include "semnav/sim/world.h"
+
+namespace semnav::eval {
+namespace {
+
+// A ground-truth planar surface of the world.
+struct TruthSurface {
+  std::string name;
+  Eigen::Vector4d plane;                 // map frame
+  bool table = false, floor = false;
+  Eigen::Vector2d a{0, 0}, b{0, 0};      // wall face: end points; table: min / max corner
+  double z_top = 0.0;
+  double area = 0.0;
+};
+
+std::vector<TruthSurface> Surfaces(const sim::World& w) {
+  std::vector<TruthSurface> out;
+  out.push_back({"floor", {0, 0, 1, 0}, false, true});
+  for (size_t i = 0; i < w.walls.size(); ++i) {
+    const auto& wl = w.walls[i];
+    const Eigen::Vector2d d = (wl.to - wl.from).normalized(), n(-d.y(), d.x());
+    for (int side : {1, -1}) {
+      TruthSurface s;
+      s.name = "wall" + std::to_string(i) + (side > 0 ? "L" : "R");
+      const Eigen::Vector2d nn = side * n;
+      const Eigen::Vector2d off = nn * (wl.thickness / 2);
+      s.a = wl.from + off;
+      s.b = wl.to + off;
+      s.plane = {nn.x(), nn.y(), 0, -nn.dot(s.a)};
+      s.z_top = wl.height;
+      out.push_back(s);
+    }
+  }
+  for (const auto& t : w.tables) {
+    TruthSurface s;
+    s.name = t.name;
+    s.table = true;
+    s.plane = {0, 0, 1, -t.height};
+    s.a = t.center - t.size / 2;  // tables are axis-aligned in the office (yaw 0)
+    s.b = t.center + t.size / 2;
+    s.z_top = t.height;
+    s.area = t.size.x() * t.size.y();
+    out.push_back(s);
+  }
+  return out;
+}
+
+// Index of the surface a map-frame plane with centroid c belongs to, or -1.
+int LabelPlane(const std::vector<TruthSurface>& S, const Eigen::Vector4d& pl, const Eigen::Vector3d& c) {
+  int best = -1;
+  double best_d = 0.12;
+  for (size_t i = 0; i < S.size(); ++i) {
+    const auto& s = S[i];
+    if (pl.head<3>().dot(s.plane.head<3>()) < std::cos(0.35)) continue;
+    const double dist = std::abs(s.plane.head<3>().dot(c) + s.plane(3));
+    if (dist >= best_d) continue;
+    if (s.table) {
+      if (c.x() < s.a.x() - 0.2 || c.x() > s.b.x() + 0.2 || c.y() < s.a.y() - 0.2 || c.y() > s.b.y() + 0.2)
+        continue;
+    } else if (!s.floor) {
+      const Eigen::Vector2d d = (s.b - s.a).normalized();
+      const double t = d.dot(c.head<2>() - s.a), len = (s.b - s.a).norm();
+      if (t < -0.3 || t > len + 0.3 || c.z() > s.z_top + 0.2) continue;
+    }
+    best = static_cast<int>(i);
+    best_d = dist;
+  }
+  return best;
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
+  return v[i];
+}
+
+std::string Fmt(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return buf;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector2d> SlamLoop() {
+  // Office: from the start west of Alice, down the corridor (south lane), through door 214 into
+  // the lab, around both lab tables, back out and along the corridor's north lane.
+  std::vector<Eigen::Vector2d> loop = {{2.0, -0.2}, {13.45, -0.2}, {13.45, 2.6}, {18.8, 2.6},
+                                       {18.8, 6.5}, {12.3, 6.5},   {12.3, 2.6},  {13.45, 2.6}};
+  loop.push_back({13.45, 0.55});
+  loop.push_back({4.4, 0.55});
+  loop.push_back({4.4, -0.2});
+  return loop;
+}
+
+Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
+  auto world = sim::ParseWorld(sim::DefaultWorldJson());
+  if (!world) return std::unexpected(world.error());
+  sim::SimulatorOptions options;
+  options.seed = ctx.seed;
+  options.enable_camera = true;
+  options.enable_skeletons = false;
+  auto simulator = sim::Simulator::Create(*world, options);
+  if (!simulator) return std::unexpected(simulator.error());
+  sim::Simulator& sim = **simulator;
+  const OccupancyGrid grid = sim.StaticOccupancy();
+  auto driver = ScriptedDriver::Create(SlamLoop(), grid, world->robot.radius);
+  if (!driver) return std::unexpected(driver.error());
+  const double duration = ctx.quick ? 65.0 : 2.0 * (driver->loop_length() / driver->cruise_speed()) + 30.0;
+
+  slam::SlamOptions sopt;
+  auto slam_or = slam::SemanticSlam::Create(sopt);
+  if (!slam_or) return std::unexpected(slam_or.error());
+  slam::SemanticSlam& slam = *slam_or;
+  mapping::PlaneExtractionOptions popt;
+  mapping::LineExtractionOptions lopt;
+  lopt.max_range = 8.0;
+
+  const std::vector<TruthSurface> surfaces = Surfaces(*world);
+  std::vector<Pose2> truth_kf, odom_kf;
+  std::vector<double> update_ms, frontend_ms;
+  // Per measurement: (landmark id, truth label).
+  std::vector<std::pair<int, int>> plane_assoc, line_assoc;
+  std::optional<LaserScan> last_scan;
+  std::uint64_t line_seed = 1;
+  int frames = 0;
+
+  const auto wall_start = std::chrono::steady_clock::now();
+  while (sim.time() < duration - 1e-9) {
+    sim.SetCommand(driver->Command(sim.true_pose(), sim.true_velocity(), options.dt));
+    sim.Step();
+    slam.AddOdometry(sim.odometry());
+    if (auto s = sim.TakeFrontScan()) last_scan = *s;
+    auto frame = sim.TakeRgbd();
+    if (!frame || !last_scan || !slam.KeyframeDue()) continue;
+    ++frames;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto planes = mapping::ExtractPlanes(*frame, popt);
+    if (!planes) return std::unexpected(planes.error());
+    auto lines = mapping::ExtractLines(*last_scan, lopt, line_seed++);
+    const auto t1 = std::chrono::steady_clock::now();
+    if (auto s = slam.AddKeyframeMeasurements(frame->stamp, *planes, lines); !s)
+      return std::unexpected(s.error());
+    const auto t2 = std::chrono::steady_clock::now();
+    frontend_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    update_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    truth_kf.push_back(sim.true_pose());
+    odom_kf.push_back(sim.odometry().pose);
+    // Label the measurements by the world geometry at the true pose.
+    const Eigen::Vector3d xt = slam::ToVector(sim.true_pose());
+    const auto& rep = slam.LastUpdate();
+    for (size_t i = 0; i < planes->size(); ++i) {
+      const auto& pm = (*planes)[i];
+      const Eigen::Vector4d pl = slam::PlaneToMap(xt, pm.coefficients);
+      const int label = LabelPlane(surfaces, pl, slam::PointToMap(xt, pm.centroid));
+      plane_assoc.push_back({rep.plane_landmarks[i], label});
+    }
+    for (size_t i = 0; i < lines.size(); ++i) {
+      const auto& lm = lines[i];
+      const Eigen::Vector2d ln = slam::LineToMap(xt, {lm.alpha, lm.range});
+      const Eigen::Vector4d pl(std::cos(ln(0)), std::sin(ln(0)), 0, -ln(1));
+      const Eigen::Vector2d mid = 0.5 * (lm.from + lm.to);
+      const Eigen::Vector3d c = slam::PointToMap(xt, {mid.x(), mid.y(), last_scan->height});
+      // The laser sees the wall face whose normal points at the robot.
+      Eigen::Vector4d plf = pl;
+      if (pl.head<3>().dot(Eigen::Vector3d(xt.x(), xt.y(), 0)) + pl(3) < 0) plf = -pl;
+      line_assoc.push_back({rep.line_landmarks[i], LabelPlane(surfaces, plf, c)});
+    }
+  }
+  if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+  // Trajectory errors at the keyframes.
+  const std::vector<Pose2> traj = slam.Trajectory();
+  double se_o = 0, se_s = 0;
+  for (size_t k = 0; k < traj.size(); ++k) {
+    se_o += std::pow(odom_kf[k].x - truth_kf[k].x, 2) + std::pow(odom_kf[k].y - truth_kf[k].y, 2);
+    se_s += std::pow(traj[k].x - truth_kf[k].x, 2) + std::pow(traj[k].y - truth_kf[k].y, 2);
+  }
+  const double n_kf = std::max<double>(1.0, traj.size());
+  const double ate_odom = std::sqrt(se_o / n_kf), ate_slam = std::sqrt(se_s / n_kf);
+
+  // Association accuracy: each landmark's surface is the majority label of its measurements.
+  auto accuracy = [](const std::vector<std::pair<int, int>>& assoc, std::map<int, int>* majority,
+                     int* labeled) {
+    std::map<int, std::map<int, int>> votes;
+    for (auto [lm, label] : assoc)
+      if (lm >= 0 && label >= 0) votes[lm][label]++;
+    int correct = 0;
+    *labeled = 0;
+    for (auto& [lm, v] : votes) {
+      int best = -1, cnt = 0, tot = 0;
+      for (auto [label, c] : v) {
+        tot += c;
+        if (c > cnt) {
+          cnt = c;
+          best = label;
+        }
+      }
+      (*majority)[lm] = best;
+      correct += cnt;
+      *labeled += tot;
+    }
+    return *labeled > 0 ? static_cast<double>(correct) / *labeled : 1.0;
+  };
+  std::map<int, int> plane_major, line_major;
+  int plane_labeled = 0, line_labeled = 0;
+  const double acc_planes = accuracy(plane_assoc, &plane_major, &plane_labeled);
+  const double acc_lines = accuracy(line_assoc, &line_major, &line_labeled);
+  const double acc_all = (acc_planes * plane_labeled + acc_lines * line_labeled) /
+                         std::max(1, plane_labeled + line_labeled);
+  std::set<int> surfaces_seen;
+  int unlabeled = 0;
+  for (auto [lm, label] : plane_assoc) label >= 0 ? (void)surfaces_seen.insert(label) : (void)++unlabeled;
+
+  const auto landmarks = slam.Landmarks();
+  int n_planes = 0, n_lines = 0;
+  for (const auto& l : landmarks) (l.kind == slam::LandmarkKind::kPlane ? n_planes : n_lines)++;
+
+  ExperimentResult r;
+  nlohmann::json tables = nlohmann::json::array();
+  bool no_dup = true, tables_mapped = true;
+  for (size_t si = 0; si < surfaces.size(); ++si) {
+    if (!surfaces[si].table || !surfaces_seen.count(static_cast<int>(si))) continue;
+    std::vector<int> ids;
+    for (auto [lm, label] : plane_major)
+      if (label == static_cast<int>(si)) ids.push_back(lm);
+    double area = 0;
+    for (int id : ids) area = std::max(area, mapping::HullArea(landmarks[id].hull));
+    no_dup = no_dup && ids.size() <= 1;
+    tables_mapped = tables_mapped && !ids.empty();
+    tables.push_back({{"table", surfaces[si].name}, {"landmarks", ids}, {"hull_area_m2", area},
+                      {"true_area_m2", surfaces[si].area},
+                      {"area_ratio", area / surfaces[si].area}});
+    r.table.push_back({"hull area " + surfaces[si].name + " (m^2)",
+                       Fmt(area, 3) + " / true " + Fmt(surfaces[si].area, 3) + " (" +
+                           std::to_string(ids.size()) + " landmark)"});
+  }
+
+  r.checks.push_back({"slam_ate_third_of_odometry", ate_slam <= ate_odom / 3.0,
+                      "SLAM " + Fmt(ate_slam, 4) + " m vs odometry " + Fmt(ate_odom, 4) + " m"});
+  r.checks.push_back({"association_accuracy", acc_all >= 0.95,
+                      Fmt(100 * acc_all, 2) + "% of " + std::to_string(plane_labeled + line_labeled) +
+                          " labelled measurements"});
+  r.checks.push_back({"no_duplicate_table", no_dup && tables_mapped && !tables.empty(),
+                      std::to_string(tables.size()) + " tables seen, each one landmark: " +
+                          (no_dup && tables_mapped ? "yes" : "no")});
+
+  // Plot: truth, odometry, SLAM and the landmarks projected to the floor.
+  std::vector<PlotPolygon> polys;
+  for (const auto& l : landmarks) {
+    PlotPolygon p;
+    if (l.kind == slam::LandmarkKind::kPlane) {
+      if (std::abs(l.plane(2)) > 0.9 && std::abs(l.plane(3)) < 0.2) continue;  // the floor
+      for (const auto& v : l.hull) p.points.push_back(v.head<2>());
+      const bool horizontal = std::abs(l.plane(2)) > 0.9;
+      p.b = horizontal ? 0 : 200;
+      p.g = horizontal ? 120 : 120;
+      p.r = horizontal ? 255 : 0;
+    } else {
+      p.points = {l.line_from, l.line_to};
+      p.closed = false;
+      p.b = 160;
+      p.g = 0;
+      p.r = 160;
+    }
+    polys.push_back(p);
+  }
+  std::filesystem::create_directories(ctx.out_dir);
+  const std::string plot = (std::filesystem::path(ctx.out_dir) / "slam_paths.png").string();
+  if (auto s = PlotPathsOnGrid(grid,
+                               {{"truth", truth_kf, 40, 160, 40}, {"odometry", odom_kf, 40, 40, 220},
+                                {"SLAM", traj, 200, 60, 0}},
+                               "slam: trajectories and landmarks (tables orange, walls blue, lines purple)",
+                               plot, polys);
+      !s)
+    return std::unexpected(s.error());
+  r.plots.push_back(plot);
+
+  double mean_ms = 0;
+  for (double v : update_ms) mean_ms += v;
+  mean_ms /= std::max<size_t>(1, update_ms.size());
+  double fe_mean = 0;
+  for (double v : frontend_ms) fe_mean += v;
+  fe_mean /= std::max<size_t>(1, frontend_ms.size());
+  const double max_ms = update_ms.empty() ? 0 : *std::max_element(update_ms.begin(), update_ms.end());
+  r.json = {
+      {"experiment", "slam"},
+      {"seed", ctx.seed},
+      {"quick", ctx.quick},
+      {"sim_duration_s", duration},
+      {"wall_time_s", wall},
+      {"keyframes", traj.size()},
+      {"contacts", sim.contact_count()},
+      {"ate_rmse_m", {{"odometry", ate_odom}, {"slam", ate_slam}}},
+      {"landmarks", {{"planes", n_planes}, {"lines", n_lines}}},
+      {"planar_surfaces_seen", surfaces_seen.size()},
+      {"plane_measurements", plane_assoc.size()},
+      {"plane_measurements_unlabelled", unlabeled},
+      {"association_accuracy",
+       {{"all", acc_all}, {"planes", acc_planes}, {"lines", acc_lines},
+        {"labelled_planes", plane_labeled}, {"labelled_lines", line_labeled}}},
+      {"tables", tables},
+      {"update_ms", {{"mean", mean_ms}, {"p95", Percentile(update_ms, 0.95)}, {"max", max_ms}}},
+      {"frontend_ms", {{"mean", fe_mean}, {"p95", Percentile(frontend_ms, 0.95)}}},
+      {"slam_options",
+       {{"keyframe_distance_m", sopt.keyframe_distance}, {"keyframe_angle_rad", sopt.keyframe_angle},
+        {"window_keyframes", sopt.window_keyframes}, {"full_solve_every", sopt.full_solve_every}}},
+  };
+  r.table.insert(r.table.begin(),
+                 {{"sim duration (s) / wall (s)", Fmt(duration, 1) + " / " + Fmt(wall, 1)},
+                  {"keyframes", std::to_string(traj.size())},
+                  {"ATE odometry (m)", Fmt(ate_odom, 4)},
+                  {"ATE SLAM (m)", Fmt(ate_slam, 4)},
+                  {"plane landmarks / surfaces seen", std::to_string(n_planes) + " / " +
+                                                          std::to_string(surfaces_seen.size())},
+                  {"line landmarks", std::to_string(n_lines)},
+                  {"association accuracy planes / lines (%)",
+                   Fmt(100 * acc_planes, 2) + " / " + Fmt(100 * acc_lines, 2)},
+                  {"update ms mean / p95 / max",
+                   Fmt(mean_ms, 2) + " / " + Fmt(Percentile(update_ms, 0.95), 2) + " / " + Fmt(max_ms, 2)},
+                  {"front end ms mean", Fmt(fe_mean, 2)}});
+  return r;
+}
+
+}  // namespace semnav::eval
