@@ -2,9 +2,10 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
-add_library(semnav_server_loop STATIC robot_loop.cpp)
+add_library(semnav_server_loop STATIC robot_loop.cpp people_pipeline.cpp)
 target_include_directories(semnav_server_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}"
+  PUBLIC SEMNAV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 target_link_libraries(semnav_server_loop PUBLIC semnav_sim semnav_core Threads::Threads)
 target_include_directories(semnav_server_loop PUBLIC ${PROJECT_SOURCE_DIR}/api/include)
 semnav_add_test(semnav_server_test SOURCES robot_loop_test.cpp LIBS semnav_server_loop)

@@ -35,6 +35,8 @@ Options:
   --seed N                simulator random seed (default 1)
   --web-root DIR          directory with the web client (default: the source tree's web_client/)
   --no-camera             do not render the RGB-D camera (saves CPU when nothing uses it)
+  --detector-params FILE  trained laser people-detector parameters
+                          (default: the source tree's config/people_detectors.txt)
   -h, --help              show this help and exit
 
 The server prints "semnav-server listening on http://HOST:PORT/" once it serves, and stops
@@ -50,6 +52,7 @@ struct Flags {
   std::uint64_t seed = 1;
   std::string web_root = SEMNAV_WEB_ROOT;
   bool camera = true;
+  std::string detector_params = SEMNAV_CONFIG_DIR "/people_detectors.txt";
 };
 
 int Fail(const std::string& message) {
@@ -119,6 +122,10 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
       auto v = value(a);
       if (!v) return 2;
       f->web_root = std::string(*v);
+    } else if (a == "--detector-params") {
+      auto v = value(a);
+      if (!v) return 2;
+      f->detector_params = std::string(*v);
     } else if (a == "--no-camera") {
       f->camera = false;
     } else {
@@ -163,7 +170,9 @@ int main(int argc, char** argv) {
   loop_options.world_name = world_name;
   loop_options.database_path = flags.db;
   if (auto s = loop_options.Validate(); !s) return Fail(s.error().message);
-  server::RobotLoop loop(std::move(*simulator), loop_options);
+  auto people = server::PeoplePipeline::Load(flags.detector_params);
+  if (!people) return Fail("cannot load people detectors: " + people.error().message);
+  server::RobotLoop loop(std::move(*simulator), std::move(*people), loop_options);
 
   // The world's occupancy map is the metric map handed to planning; keep it with the semantic map.
   if (auto s = (*db)->SaveOccupancyMap(world_name, *loop.Map()); !s)

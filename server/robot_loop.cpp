@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "semnav/core/follow/follow_task.h"
 #include "semnav/core/motion/unicycle.h"
 
 namespace semnav::server {
@@ -23,11 +24,13 @@ Status RobotLoopOptions::Validate() const {
   return gate.Validate();
 }
 
-RobotLoop::RobotLoop(std::unique_ptr<sim::Simulator> sim, const RobotLoopOptions& options)
+RobotLoop::RobotLoop(std::unique_ptr<sim::Simulator> sim, PeoplePipeline people,
+                     const RobotLoopOptions& options)
     : options_(options),
       sim_(std::move(sim)),
       map_(std::make_shared<const OccupancyGrid>(sim_->StaticOccupancy())),
       gate_(options.gate),
+      people_(std::move(people)),
       tasks_(options.tasks) {
   Publish();
 }
@@ -157,17 +160,30 @@ void RobotLoop::Tick() {
     std::lock_guard lock(queue_mutex_);
     batch.swap(queue_);
   }
-  for (auto& p : batch) p.done.set_value(Execute(p.command));
+  // Answers go out after this tick's snapshot is published, so a client that reads right after
+  // its command was answered sees the command's effect (e.g. GET /tasks/{id} after POST /tasks).
+  std::vector<Result<api::CommandReply>> answers;
+  answers.reserve(batch.size());
+  for (auto& p : batch) answers.push_back(Execute(p.command));
 
-  // 2. Control: every command source passes the gate (limits, deadman, e-stop).
+  // 2. Perception: people from both lasers (robot pose = wheel odometry until SLAM lands).
   const double now = sim_->time();
+  const Odometry odom = sim_->odometry();
+  if (auto scan = sim_->TakeFrontScan()) {
+    people_.OnFrontScan(*scan, odom.pose);
+    last_front_scan_ = std::make_shared<const LaserScan>(std::move(*scan));
+  }
+  if (auto scan = sim_->TakeBackScan()) people_.OnBackScan(*scan, odom.pose);
+  people_.Predict(now);
+  tracks_ = people_.Tracks();
+
+  // 3. Tasks and control: every command source passes the gate (limits, deadman, e-stop).
   const bool teleop = gate_.TeleopActive(now);
   if (was_teleop_active_ && !teleop && !gate_.estop_engaged())
     Emit("teleop_timeout", "no velocity command for the deadman period: the robot stopped");
   was_teleop_active_ = teleop;
   tasks::TickContext ctx;
   ctx.stamp = now;
-  const Odometry odom = sim_->odometry();
   ctx.robot_pose = odom.pose;
   ctx.robot_velocity = odom.twist;
   ctx.front_scan = last_front_scan_.get();
@@ -178,12 +194,11 @@ void RobotLoop::Tick() {
   command_ = gate_.Filter(autonomous, now);
   sim_->SetCommand(command_);
 
-  // 3. The robot (simulated) moves and senses.
+  // 4. The robot (simulated) moves and senses.
   sim_->Step();
-  if (auto scan = sim_->TakeFrontScan())
-    last_front_scan_ = std::make_shared<const LaserScan>(std::move(*scan));
   ++tick_;
   Publish();
+  for (std::size_t i = 0; i < batch.size(); ++i) batch[i].done.set_value(std::move(answers[i]));
 }
 
 void RobotLoop::Publish() {
@@ -253,8 +268,15 @@ void RobotLoop::Run() {
 namespace semnav::server {
 
 Result<std::unique_ptr<tasks::Task>> RobotLoop::MakeTask(const api::TaskRequest& request) const {
+  if (request.type == "follow") {
+    follow::FollowTaskOptions options;
+    options.target_id = request.person_id;
+    auto task = follow::FollowTask::Create(options);
+    if (!task) return std::unexpected(task.error());
+    return std::unique_ptr<tasks::Task>(std::move(*task));
+  }
   return MakeError(ErrorCode::kInvalidArgument,
-                   "unknown task type '" + request.type + "' (this build knows no task types yet)");
+                   "unknown task type '" + request.type + "' (known: follow)");
 }
 
 }  // namespace semnav::server

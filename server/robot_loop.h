@@ -15,6 +15,7 @@
 
 #include "semnav/api/backend.h"
 #include "semnav/core/control/command_gate.h"
+#include "people_pipeline.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
 
@@ -34,7 +35,8 @@ struct RobotLoopOptions {
 
 class RobotLoop final : public api::Backend {
  public:
-  RobotLoop(std::unique_ptr<sim::Simulator> sim, const RobotLoopOptions& options);
+  RobotLoop(std::unique_ptr<sim::Simulator> sim, PeoplePipeline people,
+            const RobotLoopOptions& options);
   ~RobotLoop() override;
 
   void Start();  // spawns the loop thread
@@ -67,6 +69,7 @@ class RobotLoop final : public api::Backend {
   std::unique_ptr<sim::Simulator> sim_;
   std::shared_ptr<const OccupancyGrid> map_;
   CommandGate gate_;
+  PeoplePipeline people_;
   tasks::TaskManager tasks_;
 
   // Loop-thread state.

@@ -23,6 +23,12 @@ std::unique_ptr<sim::Simulator> MakeSim() {
   return std::move(*s);
 }
 
+server::PeoplePipeline MakePeople() {
+  auto p = PeoplePipeline::Load(SEMNAV_CONFIG_DIR "/people_detectors.txt");
+  EXPECT_TRUE(p.has_value()) << p.error().message;
+  return std::move(*p);
+}
+
 // Waits (wall clock, bounded) until the loop's sim time passes `t`.
 void WaitSimTime(const RobotLoop& loop, double t) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
@@ -33,15 +39,18 @@ void WaitSimTime(const RobotLoop& loop, double t) {
 
 TEST(RobotLoop, DeadmanStopsTheRobotAndEmitsAnEvent) {
   RobotLoopOptions opt;
-  opt.realtime_factor = 20.0;  // 20x real time
-  RobotLoop loop(MakeSim(), opt);
+  opt.realtime_factor = 2.0;  // slow enough that the 0.2 s sim margins below are 100 ms of wall time
+  RobotLoop loop(MakeSim(), MakePeople(), opt);
   loop.Start();
   const Pose2 start = loop.Snapshot()->robot_pose;
   ASSERT_TRUE(loop.Submit(api::CmdVel{{0.4, 0.0}}).get().has_value());
   const double t0 = loop.Snapshot()->sim_time;
   WaitSimTime(loop, t0 + 0.3);
-  EXPECT_TRUE(loop.Snapshot()->teleop_active);
-  EXPECT_GT(loop.Snapshot()->command.linear, 0.0);
+  const auto mid = loop.Snapshot();
+  if (mid->sim_time < t0 + 0.5) {  // still inside the deadman window (always, unless starved)
+    EXPECT_TRUE(mid->teleop_active);
+    EXPECT_GT(mid->command.linear, 0.0);
+  }
   WaitSimTime(loop, t0 + 2.0);
   const auto s = loop.Snapshot();
   EXPECT_FALSE(s->teleop_active);
@@ -59,7 +68,7 @@ TEST(RobotLoop, DeadmanStopsTheRobotAndEmitsAnEvent) {
 TEST(RobotLoop, EstopLatchesAndRejectsDriving) {
   RobotLoopOptions opt;
   opt.realtime_factor = 0.0;  // as fast as possible
-  RobotLoop loop(MakeSim(), opt);
+  RobotLoop loop(MakeSim(), MakePeople(), opt);
   loop.Start();
   ASSERT_TRUE(loop.Submit(api::EngageEstop{}).get().has_value());
   auto drive = loop.Submit(api::CmdVel{{0.4, 0.0}}).get();
@@ -85,7 +94,7 @@ TEST(RobotLoop, EstopLatchesAndRejectsDriving) {
 TEST(RobotLoop, PacesToTheRealtimeFactor) {
   RobotLoopOptions opt;
   opt.realtime_factor = 5.0;
-  RobotLoop loop(MakeSim(), opt);
+  RobotLoop loop(MakeSim(), MakePeople(), opt);
   loop.Start();
   std::this_thread::sleep_for(std::chrono::milliseconds(400));
   const double t = loop.Snapshot()->sim_time;

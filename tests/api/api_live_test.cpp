@@ -290,6 +290,59 @@ TEST_F(ApiLiveTest, StreamPushesStateAndEvents) {
   ASSERT_EQ(client_->Request("DELETE", "/api/v1/estop").status, 200);
 }
 
+// The follow task end to end on the live server: the robot tracks the user standing in front of it
+// with its own laser perception, follows, reports feedback and events, and can be canceled.
+TEST_F(ApiLiveTest, FollowTaskTracksTheUserAndCancels) {
+  WsClient ws("127.0.0.1", server_.port());
+  std::string error;
+  ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
+  // Wait (bounded) until the tracker has confirmed someone.
+  json s = GetJson("/api/v1/state");
+  for (int i = 0; i < 150 && s["people"].empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    s = GetJson("/api/v1/state");
+  }
+  ASSERT_FALSE(s["people"].empty()) << "no tracked person after 3 s";
+
+  HttpResult r = Post("/api/v1/tasks", R"({"type": "follow"})");
+  ASSERT_EQ(r.status, 202) << r.body;
+  const json created = json::parse(r.body);
+  EXPECT_EQ(created["state"], "accepted");
+  const std::string path = "/api/v1/tasks/" + std::to_string(created["id"].get<std::uint64_t>());
+
+  json t = GetJson(path);
+  for (int i = 0; i < 150 && t["state"] != "executing"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    t = GetJson(path);
+  }
+  ASSERT_EQ(t["state"], "executing") << t.dump();
+  EXPECT_TRUE(t["feedback"]["target_person"].is_number_integer());
+  // The user (Alice) stands 1.2 m in front of the robot start.
+  const double d = t["feedback"]["values"]["distance_m"].get<double>();
+  EXPECT_GT(d, 0.6);
+  EXPECT_LT(d, 1.8);
+
+  r = Post(path + "/cancel", "");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(json::parse(r.body)["state"], "canceled");
+  EXPECT_EQ(Post(path + "/cancel", "").status, 409);
+
+  // The stream carried the task's state changes.
+  std::vector<std::string> states;
+  for (int i = 0; i < 200 && (states.empty() || states.back() != "canceled"); ++i) {
+    WsMessage m = ws.Read(std::chrono::milliseconds(3000));
+    ASSERT_EQ(m.kind, WsMessage::kText) << m.text;
+    json j = json::parse(m.text);
+    if (j["type"] == "event" && j["event"] == "task_update")
+      states.push_back(j["task"]["state"].get<std::string>());
+  }
+  ASSERT_GE(states.size(), 3u);
+  EXPECT_EQ(states[0], "accepted");
+  EXPECT_EQ(states[1], "executing");
+  EXPECT_EQ(states.back(), "canceled");
+  EXPECT_EQ(Post("/api/v1/tasks", R"({"type": "teleport"})").status, 400);
+}
+
 TEST_F(ApiLiveTest, SigtermWithClientsConnectedExitsZero) {
   WsClient ws("127.0.0.1", server_.port());
   ASSERT_TRUE(ws.Connect("/api/v1/stream"));
