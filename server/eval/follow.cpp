@@ -132,6 +132,7 @@ struct RunResult {
   double sim_time = 0;
   std::vector<double> t, d;        // following distance over time
   std::vector<double> loss_times;  // s
+  nlohmann::json contacts = nlohmann::json::array();  // where each contact event began
   bool finished = false;
 };
 
@@ -206,6 +207,12 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
 
     // Scoring from ground truth.
     const Pose2 p = sim.true_pose();
+    if (sim.contact_count() > static_cast<int>(r.contacts.size())) {
+      double pd = 1e9;
+      for (const auto& pt : sim.people()) pd = std::min(pd, std::hypot(pt.pose.x - p.x, pt.pose.y - p.y));
+      r.contacts.push_back({{"t", now}, {"x", p.x}, {"y", p.y}, {"theta", p.theta},
+                            {"person_distance_m", pd}});
+    }
     r.distance_traversed += std::hypot(p.x - last.x, p.y - last.y);
     last = p;
     for (const auto& pt : sim.people())
@@ -308,6 +315,7 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
                   {"track_losses", r->track_losses},
                   {"sim_time_s", r->sim_time},
                   {"finished", r->finished},
+                  {"contacts", r->contacts},
                   {"speed_mps", kSubjects[i].speed},
                   {"burst_speed_mps", kSubjects[i].burst},
                   {"stride_m", kSubjects[i].stride}});
