@@ -299,6 +299,33 @@ try {
     check(pageProblems.length === 0, pageProblems.join('; '));
   });
 
+  await test('desktop: Follow me follows the user with a planned path; Stop cancels', async () => {
+    await page.click('#btn-follow');
+    await page.waitForFunction(() => {
+      const t = (window.semnav.lastState.tasks || [])[0];
+      return t && t.type === 'follow' && t.state === 'executing' && t.feedback.target_person !== null &&
+        (t.feedback.paths.planned_trajectory || []).length > 1;
+    }, null, { timeout: WAIT_MS });
+    await page.waitForFunction(() => /follow #\d+: executing/.test(document.getElementById('task-status').textContent),
+      null, { timeout: WAIT_MS });
+    const t = await page.evaluate(() => window.semnav.lastState.tasks[0]);
+    const people = await page.evaluate(() => window.semnav.lastState.people);
+    check(people.some((p) => p.track_id === t.feedback.target_person),
+      `followed track ${t.feedback.target_person} is not among the tracked people`);
+    const d = t.feedback.values.distance_m;
+    check(d > 0.5 && d < 2.0, `following distance ${d} m is implausible for the user 1.2 m ahead`);
+    const status = await page.textContent('#task-status');
+    console.log(`     task status: "${status}"; ${t.feedback.paths.planned_trajectory.length} planned poses`);
+    await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-follow.png') });
+    await page.click('#btn-stop-task');
+    await page.waitForFunction(() => /canceled/.test(document.getElementById('task-status').textContent),
+      null, { timeout: WAIT_MS });
+    const api = await getJson(base, `/api/v1/tasks/${t.id}`);
+    check(api.state === 'canceled', `API says the task is ${api.state} after Stop`);
+    await page.waitForSelector('#events li[data-event="task_update"]', { timeout: WAIT_MS });
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
   await desktop.close();
   desktop = null;
 
