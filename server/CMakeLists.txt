@@ -26,11 +26,29 @@ add_executable(semnav-eval
   eval/smoke.cpp
   eval/slam.cpp
   eval/follow.cpp
+  eval/train_detectors.cpp
+  eval/legs.cpp
   eval/planes.cpp)
 target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # follow: world file and detector parameters from the source tree.
 target_compile_definitions(semnav-eval PRIVATE SEMNAV_FOLLOW_ROOT="${PROJECT_SOURCE_DIR}")
-target_compile_definitions(semnav-eval PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(semnav-eval PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}"
+  SEMNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Real laser bags for `semnav-eval legs`: Debian's ROS1 rosbag_storage (its CMake config runs
+# Debian's ament_package python module, so use the system python).
+set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "python for the ROS1 package configs")
+find_package(rosbag_storage REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+# The ROS1 message headers need C++17 (std::allocator<void>::rebind is gone in C++20).
+add_library(semnav_eval_bag STATIC eval/legs_bag.cpp)
+set_target_properties(semnav_eval_bag PROPERTIES CXX_STANDARD 17)
+target_include_directories(semnav_eval_bag PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(semnav_eval_bag SYSTEM PRIVATE ${rosbag_storage_INCLUDE_DIRS}
+  ${sensor_msgs_INCLUDE_DIRS} ${geometry_msgs_INCLUDE_DIRS})
+target_link_libraries(semnav_eval_bag PRIVATE ${rosbag_storage_LIBRARIES} ${sensor_msgs_LIBRARIES}
+  ${geometry_msgs_LIBRARIES} rostime roscpp_serialization cpp_common)
+target_link_libraries(semnav-eval PRIVATE semnav_eval_bag)
 target_link_libraries(semnav-eval PRIVATE semnav_sim semnav_core nlohmann_json::nlohmann_json
   ${OpenCV_LIBS})
 target_include_directories(semnav-eval SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
@@ -43,6 +61,22 @@ if(SEMNAV_BUILD_TESTS)
   # The smoke experiment end to end: a scenario test of the simulator with its own checks.
   add_test(NAME semnav_eval_smoke
     COMMAND semnav-eval smoke --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval)
+  # Laser people detectors: held-out sim check of a quick retraining, and the real-bag check.
+  add_test(NAME semnav_eval_train_detectors
+    COMMAND semnav-eval train-detectors --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval)
+  set(SEMNAV_LASER_BAGS ${PROJECT_SOURCE_DIR}/../shared/data/laser)
+  if(EXISTS ${SEMNAV_LASER_BAGS}/negative_2_neg.bag)
+    add_test(NAME semnav_eval_legs
+      COMMAND semnav-eval legs --out ${PROJECT_BINARY_DIR}/test-artifacts/eval
+        --bag ${SEMNAV_LASER_BAGS}/positive_1_extracted_pos.bag
+        --bag ${SEMNAV_LASER_BAGS}/positive_2_extracted_pos.bag
+        --bag ${SEMNAV_LASER_BAGS}/positive_3_extracted_pos.bag
+        --bag ${SEMNAV_LASER_BAGS}/positive_4_extracted_pos.bag
+        --bag ${SEMNAV_LASER_BAGS}/negative_2_neg.bag)
+  else()
+    add_test(NAME semnav_eval_legs COMMAND ${CMAKE_COMMAND} -E echo
+      "semnav_eval_legs skipped: ${SEMNAV_LASER_BAGS} is absent")
+  endif()
   add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
   # Person following end to end (2 subjects, 1 lap), with its own checks.
   add_test(NAME semnav_eval_follow_quick

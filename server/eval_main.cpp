@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
         std::cerr << "semnav-eval: --seed must be a non-negative integer\n";
         return 2;
       }
+    } else if (a == "--bag" && i + 1 < argc) {
+      ctx.args.emplace_back(argv[++i]);  // `legs --bag FILE`: same as a positional argument
     } else if (a == "--quick") {
       ctx.quick = true;
     } else if (!a.empty() && a[0] != '-' && name.empty()) {

@@ -46,6 +46,8 @@ const std::vector<Experiment>& Experiments();
 Result<ExperimentResult> RunSmoke(const EvalContext& ctx);
 Result<ExperimentResult> RunSlam(const EvalContext& ctx);
 Result<ExperimentResult> RunFollow(const EvalContext& ctx);  // follow [--quick]
+Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx);  // train-detectors
+Result<ExperimentResult> RunLegs(const EvalContext& ctx);  // legs [--bag FILE]...
 Result<ExperimentResult> RunPlanes(const EvalContext& ctx);  // planes FILE.pcd...
 
 }  // namespace semnav::eval

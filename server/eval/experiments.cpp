@@ -18,6 +18,14 @@ const std::vector<Experiment>& Experiments() {
        "L-shaped corridor, robot perception only (scans -> leg/torso detectors -> tracker -> "
        "FollowTask); distance traversed, avg/min following distance, collisions, track losses",
        RunFollow},
+      {"train-detectors",
+       "train the laser leg/torso detectors on simulated scans labelled by ground truth; write "
+       "people_detectors.txt; precision/recall on held-out scans (office world, other seed)",
+       RunTrainDetectors},
+      {"legs",
+       "legs [--bag FILE]...: leg detector on real ROS1 laser bags: leg-level recall vs "
+       "/leg_cluster_positions, false positives per scan on negative bags",
+       RunLegs},
       {"planes",
        "planes FILE.pcd...: plane extraction on real PCD clouds (organized: normals + OMPS + hulls; "
        "unorganized: RANSAC), planes.json with coefficients, inliers, hull area, ms per frame",

@@ -64,7 +64,7 @@ struct LegDetectorOptions {
   double max_leg_separation = 0.55;       // m, two legs closer than this form one person
   double pair_sigma = 0.08;               // m, std dev of a paired (two-leg) detection
   double single_sigma = 0.2;              // m, std dev of a single-leg detection
-  double single_leg_score_fraction = 0.5; // unpaired leg kept if score <= this * threshold
+  double single_leg_score_fraction = 0.35; // unpaired leg kept if score <= this * threshold
   bool allow_single_leg = true;
 
   Status Validate() const;

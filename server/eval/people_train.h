@@ -1,0 +1,32 @@
+// Shared by `semnav-eval train-detectors` and `semnav-eval legs`: fitting a weighted-distance
+// feature model (people::FeatureModel) to labelled segment features, and the real-bag leg model.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "semnav/core/people/laser_detectors.h"
+#include "semnav/core/status.h"
+
+namespace semnav::eval {
+
+struct FeatureSample {
+  std::vector<double> f;
+  bool positive = false;
+};
+
+// Means/variances of the positives (weight = 1/variance), threshold maximizing F1 over all
+// samples; *report gets counts, means, std devs, threshold, precision/recall/F1.
+people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
+                                     const std::vector<std::string>& names, nlohmann::json* report);
+
+// The bags the real-scanner leg model "legs_real" is trained on (held out from `legs` checks).
+inline const std::vector<std::string> kRealTrainingBags = {"positive_1_extracted_pos",
+                                                           "positive_2_extracted_pos"};
+// Labels candidates of the real bags: within 0.1 m of a labelled leg = positive, farther than
+// 0.3 m from every label = negative. Trains on `bag_paths`.
+Result<people::FeatureModel> TrainRealLegModel(const std::vector<std::string>& bag_paths,
+                                               nlohmann::json* report);
+
+}  // namespace semnav::eval

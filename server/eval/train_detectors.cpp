@@ -1,0 +1,350 @@
+// semnav-eval train-detectors: trains the laser leg and torso detectors (paper §4.1) on simulated
+// scans labelled by simulator ground truth, writes the parameter file (DIR/people_detectors.txt;
+// `--out config` refreshes the shipped config/people_detectors.txt) and train-detectors.json,
+// and reports precision/recall on HELD-OUT scans of a different world and seed.
+//   training: sim/worlds/people_hall.json (8 people walking/standing/turning, tables, poles),
+//             seed = --seed, robot turning in place at the hall centre
+//   held-out: the office world (sim/worlds/office.json, built in), seed = --seed + 1000, robot
+//             driving the smoke loop
+// Segment labels: a front-scan segment is a leg if its centroid is within 0.1 m of a true leg
+// centre, background if farther than 0.3 m from every leg (in between: ignored); a back-scan
+// segment is a torso if its centroid is within 0.2 m of a true torso centre, background if
+// farther than 0.5 m. Model: mean and variance of the positives' features, weight = 1/variance,
+// threshold = the score maximizing segment-level F1 on the training set.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "eval/experiment.h"
+#include "eval/people_train.h"
+#include "eval/scripted_driver.h"
+#include "semnav/core/people/laser_detectors.h"
+#include "semnav/sim/simulator.h"
+#include "semnav/sim/world.h"
+
+#ifndef SEMNAV_SOURCE_DIR
+#define SEMNAV_SOURCE_DIR "."
+#endif
+
+namespace semnav::eval {
+namespace {
+
+using people::FeatureModel;
+
+using Sample = FeatureSample;
+
+// Per-person visibility in a scan: number of returns near the person's legs / torso.
+int ReturnsNear(const LaserScan& scan, const Pose2& robot, const Eigen::Vector2d& c, double radius) {
+  int n = 0;
+  const Pose2 sensor = Compose(robot, scan.mount);
+  for (size_t i = 0; i < scan.ranges.size(); ++i) {
+    const double r = scan.ranges[i];
+    if (!std::isfinite(r)) continue;
+    const double a = scan.BeamAngle(i);
+    const Eigen::Vector2d p = TransformPoint(sensor, {r * std::cos(a), r * std::sin(a)});
+    n += (p - c).norm() <= radius;
+  }
+  return n;
+}
+
+struct PrCounts {
+  long tp = 0, fp = 0, fn = 0, truth = 0;
+  double precision() const { return tp + fp ? double(tp) / (tp + fp) : 1.0; }
+  double recall() const { return truth ? double(tp) / truth : 1.0; }
+  nlohmann::json Json() const {
+    return {{"true_positives", tp}, {"false_positives", fp}, {"false_negatives", fn},
+            {"visible_people", truth}, {"precision", precision()}, {"recall", recall()}};
+  }
+};
+
+// Greedy nearest matching of detections (map frame) to visible people; detections near an
+// invisible (occluded) person are neither true nor false positives.
+void ScorePeople(const std::vector<Eigen::Vector2d>& dets, const std::vector<Eigen::Vector2d>& people,
+                 const std::vector<bool>& visible, double gate, PrCounts* c) {
+  std::vector<bool> used(people.size(), false);
+  for (const auto& d : dets) {
+    int best = -1;
+    double bd = gate;
+    for (size_t j = 0; j < people.size(); ++j) {
+      if (used[j]) continue;
+      const double dist = (people[j] - d).norm();
+      if (dist <= bd) bd = dist, best = static_cast<int>(j);
+    }
+    if (best < 0) {
+      ++c->fp;
+    } else {
+      used[best] = true;
+      if (visible[best]) ++c->tp;
+    }
+  }
+  for (size_t j = 0; j < people.size(); ++j)
+    if (visible[j]) {
+      ++c->truth;
+      if (!used[j]) ++c->fn;
+    }
+}
+
+struct RunSpec {
+  sim::World world;
+  std::uint64_t seed;
+  double duration;
+  bool drive_loop;  // smoke loop (office) vs turning in place
+};
+
+// Steps a simulation and calls `on_front(scan, sim)` / `on_back(scan, sim)` for every scan.
+template <typename Front, typename Back>
+Status RunSim(const RunSpec& spec, Front on_front, Back on_back) {
+  sim::SimulatorOptions options;
+  options.seed = spec.seed;
+  options.enable_camera = false;
+  options.enable_skeletons = false;
+  auto simulator = sim::Simulator::Create(spec.world, options);
+  if (!simulator) return std::unexpected(simulator.error());
+  sim::Simulator& sim = **simulator;
+  std::optional<ScriptedDriver> driver;
+  if (spec.drive_loop) {
+    auto d = ScriptedDriver::Create(SmokeLoop(), sim.StaticOccupancy(), spec.world.robot.radius);
+    if (!d) return std::unexpected(d.error());
+    driver = *d;
+  }
+  while (sim.time() < spec.duration - 1e-9) {
+    sim.SetCommand(driver ? driver->Command(sim.true_pose(), sim.true_velocity(), options.dt)
+                          : Twist2{0.0, 0.35});
+    sim.Step();
+    if (auto s = sim.TakeFrontScan()) on_front(*s, sim);
+    if (auto s = sim.TakeBackScan()) on_back(*s, sim);
+  }
+  return OkStatus();
+}
+
+}  // namespace
+
+people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
+                                     const std::vector<std::string>& names, nlohmann::json* report) {
+  const size_t k = names.size();
+  people::FeatureModel m;
+  m.features = names;
+  m.mean.assign(k, 0.0);
+  m.weight.assign(k, 0.0);
+  std::vector<double> var(k, 0.0);
+  long npos = 0, nneg = 0;
+  for (const auto& s : samples) {
+    if (!s.positive) {
+      ++nneg;
+      continue;
+    }
+    ++npos;
+    for (size_t i = 0; i < k; ++i) m.mean[i] += s.f[i];
+  }
+  for (auto& v : m.mean) v /= std::max(1L, npos);
+  for (const auto& s : samples)
+    if (s.positive)
+      for (size_t i = 0; i < k; ++i) var[i] += (s.f[i] - m.mean[i]) * (s.f[i] - m.mean[i]);
+  for (size_t i = 0; i < k; ++i) {
+    var[i] = std::max(var[i] / std::max(1L, npos - 1), 1e-8);
+    m.weight[i] = 1.0 / var[i];
+  }
+  // Threshold: maximize F1 over the sorted scores.
+  std::vector<std::pair<double, bool>> scored;
+  for (const auto& s : samples) scored.push_back({m.Score(s.f), s.positive});
+  std::sort(scored.begin(), scored.end());
+  long tp = 0, fp = 0;
+  double best_f1 = -1, best_t = 1.0, best_p = 0, best_r = 0;
+  for (size_t i = 0; i < scored.size(); ++i) {
+    (scored[i].second ? tp : fp)++;
+    if (i + 1 < scored.size() && scored[i + 1].first == scored[i].first) continue;
+    if (!std::isfinite(scored[i].first)) break;
+    const double p = double(tp) / (tp + fp), r = double(tp) / std::max(1L, npos);
+    const double f1 = p + r > 0 ? 2 * p * r / (p + r) : 0;
+    if (f1 > best_f1) {
+      best_f1 = f1, best_p = p, best_r = r;
+      const double next = i + 1 < scored.size() && std::isfinite(scored[i + 1].first)
+                              ? scored[i + 1].first
+                              : scored[i].first * 1.01 + 1e-9;
+      best_t = 0.5 * (scored[i].first + next);
+    }
+  }
+  m.threshold = std::max(best_t, 1e-6);
+  nlohmann::json stddev = nlohmann::json::array();
+  for (double v : var) stddev.push_back(std::sqrt(v));
+  *report = {{"positives", npos}, {"negatives", nneg}, {"features", names},
+             {"mean", m.mean}, {"stddev", stddev}, {"threshold", m.threshold},
+             {"segment_precision", best_p}, {"segment_recall", best_r}, {"segment_f1", best_f1}};
+  return m;
+}
+
+Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
+  ExperimentResult res;
+  auto hall = sim::LoadWorldFile(std::string(SEMNAV_SOURCE_DIR) + "/sim/worlds/people_hall.json");
+  if (!hall) return std::unexpected(hall.error());
+  auto office = sim::ParseWorld(sim::DefaultWorldJson());
+  if (!office) return std::unexpected(office.error());
+
+  const people::LegDetectorOptions leg_opt;
+  const people::TorsoDetectorOptions torso_opt;
+  // Candidates are scored with a placeholder model while collecting features.
+  FeatureModel dummy_legs{{}, std::vector<double>(people::kLegFeatureCount, 0.0),
+                          std::vector<double>(people::kLegFeatureCount, 1.0), 1.0};
+  FeatureModel dummy_torso{{}, std::vector<double>(people::kTorsoFeatureCount, 0.0),
+                           std::vector<double>(people::kTorsoFeatureCount, 1.0), 1.0};
+  auto leg_collect = people::LegDetector::Create(leg_opt, dummy_legs);
+  auto torso_collect = people::TorsoDetector::Create(torso_opt, dummy_torso);
+  if (!leg_collect) return std::unexpected(leg_collect.error());
+  if (!torso_collect) return std::unexpected(torso_collect.error());
+
+  std::vector<Sample> leg_samples, torso_samples;
+  long front_scans = 0, back_scans = 0;
+  const RunSpec train{*hall, ctx.seed, ctx.quick ? 30.0 : 90.0, false};
+  auto st = RunSim(
+      train,
+      [&](const LaserScan& scan, const sim::Simulator& sim) {
+        if (ctx.quick && front_scans % 2) {  // quick: every other scan
+          ++front_scans;
+          return;
+        }
+        ++front_scans;
+        const Pose2 robot = sim.true_pose();
+        const auto truth = sim.people();
+        for (const auto& c : leg_collect->Candidates(scan)) {
+          const Eigen::Vector2d p = TransformPoint(robot, c.centroid);
+          double dmin = 1e9;
+          for (const auto& t : truth)
+            dmin = std::min({dmin, (t.left_foot - p).norm(), (t.right_foot - p).norm()});
+          if (dmin > 0.1 && dmin < 0.3) continue;
+          leg_samples.push_back({people::LegFeatureVector(c.features), dmin <= 0.1});
+        }
+      },
+      [&](const LaserScan& scan, const sim::Simulator& sim) {
+        ++back_scans;
+        const Pose2 robot = sim.true_pose();
+        const auto truth = sim.people();
+        for (const auto& c : torso_collect->Candidates(scan)) {
+          // Label by the segment centroid (the candidate position is the ellipse centre).
+          const Eigen::Vector2d p = TransformPoint(robot, c.position);
+          double dmin = 1e9;
+          for (const auto& t : truth) dmin = std::min(dmin, (Eigen::Vector2d(t.pose.x, t.pose.y) - p).norm());
+          if (dmin > 0.2 && dmin < 0.5) continue;
+          // Failed ellipse fits are background by construction (never accepted).
+          std::vector<double> f = c.ellipse_ok ? c.features
+                                               : std::vector<double>(people::kTorsoFeatureCount, NAN);
+          torso_samples.push_back({f, dmin <= 0.2 && c.ellipse_ok});
+        }
+      });
+  if (!st) return std::unexpected(st.error());
+
+  nlohmann::json leg_report, torso_report;
+  people::DetectorParams params;
+  // NaN feature rows (failed fits) are excluded from the fit but scored as +inf.
+  std::vector<Sample> torso_fit;
+  for (const auto& s : torso_samples)
+    if (std::isfinite(s.f[0])) torso_fit.push_back(s);
+  const std::vector<std::string> leg_names(std::begin(people::kLegFeatureNames), std::end(people::kLegFeatureNames));
+  const std::vector<std::string> torso_names(std::begin(people::kTorsoFeatureNames),
+                                             std::end(people::kTorsoFeatureNames));
+  params.models["legs"] = FitFeatureModel(leg_samples, leg_names, &leg_report);
+  params.models["torso"] = FitFeatureModel(torso_fit, torso_names, &torso_report);
+  torso_report["failed_ellipse_fits"] = static_cast<long>(torso_samples.size() - torso_fit.size());
+  // The real scanner (0.352 deg, 11 m, people in trousers) gets its own leg model, trained on
+  // real bags kRealTrainingBags only; `semnav-eval legs` evaluates it on the other bags.
+  nlohmann::json real_report;
+  {
+    const auto dir = std::filesystem::path(SEMNAV_SOURCE_DIR) / ".." / "shared" / "data" / "laser";
+    std::vector<std::string> paths;
+    for (const auto& b : kRealTrainingBags)
+      if (std::filesystem::exists(dir / (b + ".bag"))) paths.push_back((dir / (b + ".bag")).string());
+    if (paths.size() == kRealTrainingBags.size()) {
+      auto real = TrainRealLegModel(paths, &real_report);
+      if (!real) return std::unexpected(real.error());
+      params.models["legs_real"] = *real;
+      real_report["bags"] = kRealTrainingBags;
+    } else {
+      real_report = {{"skipped", "real training bags not found under " + dir.string()}};
+    }
+  }
+
+  std::filesystem::create_directories(ctx.out_dir);
+  const std::string params_path = (std::filesystem::path(ctx.out_dir) / "people_detectors.txt").string();
+  if (auto s = people::SaveDetectorParams(params, params_path); !s) return std::unexpected(s.error());
+  // Reload what was written: the held-out evaluation uses exactly the file's contents.
+  auto loaded = people::LoadDetectorParams(params_path);
+  if (!loaded) return std::unexpected(loaded.error());
+  auto legs = people::LegDetector::Create(leg_opt, *loaded->Get("legs"));
+  auto torso = people::TorsoDetector::Create(torso_opt, *loaded->Get("torso"));
+  if (!legs) return std::unexpected(legs.error());
+  if (!torso) return std::unexpected(torso.error());
+
+  // Held-out: the office, another seed, the robot driving the smoke loop.
+  PrCounts leg_pr, torso_pr;
+  long ho_front = 0, ho_back = 0;
+  const RunSpec held{*office, ctx.seed + 1000, ctx.quick ? 40.0 : 120.0, true};
+  st = RunSim(
+      held,
+      [&](const LaserScan& scan, const sim::Simulator& sim) {
+        ++ho_front;
+        const Pose2 robot = sim.true_pose();
+        std::vector<Eigen::Vector2d> dets, truth;
+        std::vector<bool> visible;
+        for (const auto& d : legs->Detect(scan)) dets.push_back(TransformPoint(robot, d.position));
+        for (const auto& t : sim.people()) {
+          truth.push_back(0.5 * (t.left_foot + t.right_foot));
+          const int n = ReturnsNear(scan, robot, t.left_foot, 0.09) +
+                        ReturnsNear(scan, robot, t.right_foot, 0.09);
+          visible.push_back(n >= 3 && (truth.back() - Eigen::Vector2d(robot.x, robot.y)).norm() < 8.0);
+        }
+        ScorePeople(dets, truth, visible, 0.4, &leg_pr);
+      },
+      [&](const LaserScan& scan, const sim::Simulator& sim) {
+        ++ho_back;
+        const Pose2 robot = sim.true_pose();
+        std::vector<Eigen::Vector2d> dets, truth;
+        std::vector<bool> visible;
+        for (const auto& d : torso->Detect(scan)) dets.push_back(TransformPoint(robot, d.position));
+        for (const auto& t : sim.people()) {
+          truth.push_back({t.pose.x, t.pose.y});
+          visible.push_back(ReturnsNear(scan, robot, truth.back(), 0.26) >= 5 &&
+                            (truth.back() - Eigen::Vector2d(robot.x, robot.y)).norm() < 8.0);
+        }
+        ScorePeople(dets, truth, visible, 0.4, &torso_pr);
+      });
+  if (!st) return std::unexpected(st.error());
+
+  res.json = {{"training", {{"world", "sim/worlds/people_hall.json"}, {"seed", ctx.seed},
+                            {"duration_s", train.duration}, {"front_scans", front_scans},
+                            {"back_scans", back_scans}, {"legs", leg_report}, {"torso", torso_report},
+                            {"legs_real", real_report}}},
+              {"held_out", {{"world", "office (sim/worlds/office.json)"}, {"seed", held.seed},
+                            {"duration_s", held.duration}, {"front_scans", ho_front},
+                            {"back_scans", ho_back}, {"legs_person_level", leg_pr.Json()},
+                            {"torso_person_level", torso_pr.Json()},
+                            {"match_gate_m", 0.4}, {"visibility_range_m", 8.0}}},
+              {"params_file", params_path}};
+  auto fmt = [](double v) {
+    std::ostringstream o;
+    o.precision(4);
+    o << v;
+    return o.str();
+  };
+  res.table = {
+      {"train legs +/- segments", std::to_string(leg_report["positives"].get<long>()) + " / " +
+                                      std::to_string(leg_report["negatives"].get<long>())},
+      {"train legs threshold", fmt(params.models["legs"].threshold)},
+      {"train legs segment P/R", fmt(leg_report["segment_precision"]) + " / " + fmt(leg_report["segment_recall"])},
+      {"train torso +/- segments", std::to_string(torso_report["positives"].get<long>()) + " / " +
+                                       std::to_string(torso_report["negatives"].get<long>())},
+      {"train torso threshold", fmt(params.models["torso"].threshold)},
+      {"train torso segment P/R", fmt(torso_report["segment_precision"]) + " / " + fmt(torso_report["segment_recall"])},
+      {"held-out legs person P/R", fmt(leg_pr.precision()) + " / " + fmt(leg_pr.recall()) + " (" +
+                                       std::to_string(leg_pr.truth) + " visible)"},
+      {"held-out torso person P/R", fmt(torso_pr.precision()) + " / " + fmt(torso_pr.recall()) + " (" +
+                                        std::to_string(torso_pr.truth) + " visible)"},
+  };
+  res.checks.push_back({"held-out legs precision >= 0.9", leg_pr.precision() >= 0.9, fmt(leg_pr.precision())});
+  res.checks.push_back({"held-out legs recall >= 0.9", leg_pr.recall() >= 0.9, fmt(leg_pr.recall())});
+  res.checks.push_back({"held-out torso precision >= 0.9", torso_pr.precision() >= 0.9, fmt(torso_pr.precision())});
+  res.checks.push_back({"held-out torso recall >= 0.9", torso_pr.recall() >= 0.9, fmt(torso_pr.recall())});
+  return res;
+}
+
+}  // namespace semnav::eval
