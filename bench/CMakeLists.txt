@@ -13,3 +13,8 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/follow_bench.cpp)
   semnav_add_bench(semnav_follow_bench SOURCES follow_bench.cpp LIBS semnav_core)
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/people_bench.cpp)
+  semnav_add_bench(semnav_people_bench SOURCES people_bench.cpp LIBS semnav_sim semnav_core)
+  target_compile_definitions(semnav_people_bench PRIVATE SEMNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
