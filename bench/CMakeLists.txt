@@ -10,10 +10,20 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim_bench.cpp)
   semnav_add_bench(semnav_sim_bench SOURCES sim_bench.cpp LIBS semnav_sim semnav_core)
 endif()
 
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mapping_bench.cpp)
+  # Plane front end vs PCL's plain pipeline on the shared PCD clouds, and line extraction on a
+  # simulated scan. PCL stays private to this program (as for semnav_core and semnav-eval).
+  find_package(PCL REQUIRED COMPONENTS common features segmentation io)
+  semnav_add_bench(semnav_mapping_bench SOURCES mapping_bench.cpp
+                   LIBS semnav_core semnav_sim ${PCL_LIBRARIES})
+  target_include_directories(semnav_mapping_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(semnav_mapping_bench PRIVATE
+                             SEMNAV_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/follow_bench.cpp)
   semnav_add_bench(semnav_follow_bench SOURCES follow_bench.cpp LIBS semnav_core)
 endif()
-
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/people_bench.cpp)
   semnav_add_bench(semnav_people_bench SOURCES people_bench.cpp LIBS semnav_sim semnav_core)
   target_compile_definitions(semnav_people_bench PRIVATE SEMNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
