@@ -2,9 +2,14 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <limits>
+#include <string_view>
 #include <system_error>
 
 #include "sqlite_util.h"
@@ -66,6 +71,175 @@ Status ValidateGrid(const std::string& world_name, const OccupancyGrid& g) {
                          std::to_string(expected));
   }
   return OkStatus();
+}
+
+// ---- Landmarks (schema v2) ----
+
+constexpr std::size_t kMaxHullVertices = 100000;
+constexpr std::size_t kMaxLabelBytes = 128;
+
+int ParamCount(slam::LandmarkKind kind) {
+  switch (kind) {
+    case slam::LandmarkKind::kPlane: return 4;
+    case slam::LandmarkKind::kLine: return 2;
+    case slam::LandmarkKind::kPoint: return 3;
+  }
+  return -1;
+}
+
+std::optional<slam::LandmarkKind> KindFromName(std::string_view name) {
+  for (auto k : {slam::LandmarkKind::kPlane, slam::LandmarkKind::kLine, slam::LandmarkKind::kPoint}) {
+    if (name == slam::LandmarkKindName(k)) return k;
+  }
+  return std::nullopt;
+}
+
+// Little-endian float64 encoding, independent of the host's byte order.
+void AppendDouble(std::string& out, double v) {
+  const auto bits = std::bit_cast<std::uint64_t>(v);
+  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((bits >> (8 * i)) & 0xff));
+}
+double ReadDouble(const unsigned char* p) {
+  std::uint64_t bits = 0;
+  for (int i = 0; i < 8; ++i) bits |= static_cast<std::uint64_t>(p[i]) << (8 * i);
+  return std::bit_cast<double>(bits);
+}
+
+bool IsValidUtf8(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int n;
+    std::uint32_t cp;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xe0) == 0xc0) {
+      n = 1, cp = c & 0x1f;
+    } else if ((c & 0xf0) == 0xe0) {
+      n = 2, cp = c & 0x0f;
+    } else if ((c & 0xf8) == 0xf0) {
+      n = 3, cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (i + n >= s.size()) return false;  // truncated sequence
+    for (int k = 1; k <= n; ++k) {
+      const auto cc = static_cast<unsigned char>(s[i + k]);
+      if ((cc & 0xc0) != 0x80) return false;
+      cp = (cp << 6) | (cc & 0x3f);
+    }
+    static constexpr std::uint32_t kMin[] = {0, 0x80, 0x800, 0x10000};
+    if (cp < kMin[n] || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return false;
+    i += n + 1;
+  }
+  return true;
+}
+
+bool IsAsciiSpace(char c) {
+  return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
+}
+
+// Trims ASCII whitespace and validates: 1..128 bytes, valid UTF-8, no control characters.
+Result<std::string> NormalizeLabel(const std::string& label) {
+  std::size_t b = 0, e = label.size();
+  while (b < e && IsAsciiSpace(label[b])) ++b;
+  while (e > b && IsAsciiSpace(label[e - 1])) --e;
+  std::string out = label.substr(b, e - b);
+  if (out.empty()) return MakeError(ErrorCode::kInvalidArgument, "label is empty");
+  if (out.size() > kMaxLabelBytes) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "label has " + std::to_string(out.size()) + " bytes, at most " +
+                         std::to_string(kMaxLabelBytes) + " allowed");
+  }
+  if (!IsValidUtf8(out)) return MakeError(ErrorCode::kInvalidArgument, "label is not valid UTF-8");
+  for (char c : out) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      return MakeError(ErrorCode::kInvalidArgument, "label contains a control character");
+    }
+  }
+  return out;
+}
+
+bool AllFinite(const Eigen::Ref<const Eigen::VectorXd>& v) { return v.allFinite(); }
+
+Status ValidateLandmark(const slam::Landmark& l) {
+  const auto bad = [&](const std::string& why) {
+    return MakeError(ErrorCode::kInvalidArgument, "landmark " + std::to_string(l.id) + ": " + why);
+  };
+  if (l.id < 0) return bad("id must be >= 0");
+  const int dim = ParamCount(l.kind);
+  if (dim < 0) return bad("unknown kind");
+  switch (l.kind) {
+    case slam::LandmarkKind::kPlane:
+      if (!l.plane.allFinite()) return bad("plane is not finite");
+      if (l.hull.size() > kMaxHullVertices) return bad("hull has too many vertices");
+      for (const auto& v : l.hull) {
+        if (!v.allFinite()) return bad("hull vertex is not finite");
+      }
+      break;
+    case slam::LandmarkKind::kLine:
+      if (!l.line_from.allFinite() || !l.line_to.allFinite() || !std::isfinite(l.line_alpha) ||
+          !std::isfinite(l.line_range)) {
+        return bad("line is not finite");
+      }
+      break;
+    case slam::LandmarkKind::kPoint:
+      if (!l.point.allFinite()) return bad("point is not finite");
+      break;
+  }
+  if (l.kind != slam::LandmarkKind::kPlane && !l.hull.empty()) return bad("only planes have a hull");
+  if (l.covariance_diag.size() != 0 && l.covariance_diag.size() != dim) {
+    return bad("covariance_diag has " + std::to_string(l.covariance_diag.size()) +
+               " entries, expected 0 or " + std::to_string(dim));
+  }
+  if (!AllFinite(l.covariance_diag)) return bad("covariance_diag is not finite");
+  if (!std::isfinite(l.first_seen) || !std::isfinite(l.last_seen)) return bad("stamps are not finite");
+  if (l.observations < 0) return bad("observations must be >= 0");
+  if (!l.label.empty()) {
+    auto norm = NormalizeLabel(l.label);
+    if (!norm) return bad(norm.error().message);
+    if (*norm != l.label) return bad("label has leading or trailing whitespace");
+  }
+  return OkStatus();
+}
+
+void BindText(sqlite3_stmt* s, int i, const std::string& t) {
+  sqlite3_bind_text(s, i, t.data(), static_cast<int>(t.size()), SQLITE_TRANSIENT);
+}
+
+void BindBlob(sqlite3_stmt* s, int i, const std::string& bytes) {
+  // zeroblob for an empty blob: a NULL blob pointer would bind SQL NULL.
+  if (bytes.empty()) {
+    sqlite3_bind_zeroblob(s, i, 0);
+  } else {
+    sqlite3_bind_blob64(s, i, bytes.data(), bytes.size(), SQLITE_TRANSIENT);
+  }
+}
+
+// Column helpers for LoadLandmarks: nullopt when the value is missing or has the wrong type.
+std::optional<double> ColumnReal(sqlite3_stmt* s, int i) {
+  const int t = sqlite3_column_type(s, i);
+  if (t != SQLITE_FLOAT && t != SQLITE_INTEGER) return std::nullopt;
+  const double v = sqlite3_column_double(s, i);
+  if (!std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+// Decodes a float64 blob; nullopt if it is not a blob, its length is not a multiple of
+// 8 * group, or a value is not finite.
+std::optional<std::vector<double>> ColumnDoubles(sqlite3_stmt* s, int i, std::size_t group) {
+  if (sqlite3_column_type(s, i) != SQLITE_BLOB) return std::nullopt;
+  const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(s, i));
+  const auto bytes = static_cast<std::size_t>(sqlite3_column_bytes(s, i));
+  if (bytes % (8 * group) != 0) return std::nullopt;
+  std::vector<double> out(bytes / 8);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    out[k] = ReadDouble(p + 8 * k);
+    if (!std::isfinite(out[k])) return std::nullopt;
+  }
+  return out;
 }
 
 std::unexpected<Error> Closed() { return MakeError(ErrorCode::kFailedPrecondition, "database is closed"); }
@@ -275,6 +449,250 @@ Result<std::optional<std::string>> Database::MapUpdatedAt(const std::string& wor
   if (rc != SQLITE_ROW) return SqlError(db_, rc, "read map time");
   const unsigned char* t = sqlite3_column_text(s.get(), 0);
   return std::optional<std::string>(t == nullptr ? "" : reinterpret_cast<const char*>(t));
+}
+
+Status Database::SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+                               const std::vector<int>& removed) {
+  // Validate the whole batch before touching the database.
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  {
+    std::vector<int> ids;
+    ids.reserve(landmarks.size() + removed.size());
+    for (const auto& l : landmarks) {
+      if (auto s = ValidateLandmark(l); !s) return s;
+      ids.push_back(l.id);
+    }
+    for (int id : removed) {
+      if (id < 0) return MakeError(ErrorCode::kInvalidArgument, "removed id " + std::to_string(id) + " is < 0");
+      ids.push_back(id);
+    }
+    std::sort(ids.begin(), ids.end());
+    if (auto it = std::adjacent_find(ids.begin(), ids.end()); it != ids.end()) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "landmark id " + std::to_string(*it) + " appears more than once in the batch");
+    }
+  }
+
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  if (auto s = Exec(db_, "BEGIN IMMEDIATE", "begin"); !s) return s;
+  auto fail = [&](Error e) -> Status {
+    Exec(db_, "ROLLBACK", "rollback");
+    return std::unexpected(std::move(e));
+  };
+
+  if (!landmarks.empty()) {
+    Stmt s;
+    if (auto r = Stmt::Prepare(
+            db_,
+            "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "
+            "line_from_x, line_from_y, line_to_x, line_to_y, line_alpha, line_range, "
+            "point_x, point_y, point_z, covariance_diag, label, first_seen, last_seen, observations, "
+            "updated_at) "
+            "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
+            "?19, ?20, ?21, ?22, strftime('%Y-%m-%dT%H:%M:%fZ', 'now')) "
+            "ON CONFLICT(world, id) DO UPDATE SET kind = excluded.kind, "
+            "plane_a = excluded.plane_a, plane_b = excluded.plane_b, plane_c = excluded.plane_c, "
+            "plane_d = excluded.plane_d, hull = excluded.hull, "
+            "line_from_x = excluded.line_from_x, line_from_y = excluded.line_from_y, "
+            "line_to_x = excluded.line_to_x, line_to_y = excluded.line_to_y, "
+            "line_alpha = excluded.line_alpha, line_range = excluded.line_range, "
+            "point_x = excluded.point_x, point_y = excluded.point_y, point_z = excluded.point_z, "
+            "covariance_diag = excluded.covariance_diag, "
+            "label = CASE WHEN excluded.label <> '' THEN excluded.label ELSE landmarks.label END, "
+            "first_seen = excluded.first_seen, last_seen = excluded.last_seen, "
+            "observations = excluded.observations, updated_at = excluded.updated_at",
+            s);
+        !r) {
+      return fail(r.error());
+    }
+    sqlite3_stmt* st = s.get();
+    std::string hull, cov;
+    for (const auto& l : landmarks) {
+      sqlite3_reset(st);
+      sqlite3_clear_bindings(st);  // every kind-foreign column is NULL
+      BindText(st, 1, world);
+      sqlite3_bind_int64(st, 2, l.id);
+      sqlite3_bind_text(st, 3, slam::LandmarkKindName(l.kind), -1, SQLITE_STATIC);
+      switch (l.kind) {
+        case slam::LandmarkKind::kPlane:
+          for (int k = 0; k < 4; ++k) sqlite3_bind_double(st, 4 + k, l.plane[k]);
+          hull.clear();
+          for (const auto& v : l.hull) {
+            for (int k = 0; k < 3; ++k) AppendDouble(hull, v[k]);
+          }
+          BindBlob(st, 8, hull);
+          break;
+        case slam::LandmarkKind::kLine:
+          sqlite3_bind_double(st, 9, l.line_from.x());
+          sqlite3_bind_double(st, 10, l.line_from.y());
+          sqlite3_bind_double(st, 11, l.line_to.x());
+          sqlite3_bind_double(st, 12, l.line_to.y());
+          sqlite3_bind_double(st, 13, l.line_alpha);
+          sqlite3_bind_double(st, 14, l.line_range);
+          break;
+        case slam::LandmarkKind::kPoint:
+          for (int k = 0; k < 3; ++k) sqlite3_bind_double(st, 15 + k, l.point[k]);
+          break;
+      }
+      cov.clear();
+      for (Eigen::Index k = 0; k < l.covariance_diag.size(); ++k) AppendDouble(cov, l.covariance_diag[k]);
+      BindBlob(st, 18, cov);
+      BindText(st, 19, l.label);
+      sqlite3_bind_double(st, 20, l.first_seen);
+      sqlite3_bind_double(st, 21, l.last_seen);
+      sqlite3_bind_int64(st, 22, l.observations);
+      const int rc = sqlite3_step(st);
+      if (rc != SQLITE_DONE) {
+        return fail(SqlError(db_, rc, "save landmark " + std::to_string(l.id) + " of '" + world + "'").error());
+      }
+    }
+  }
+  if (!removed.empty()) {
+    Stmt s;
+    if (auto r = Stmt::Prepare(db_, "DELETE FROM landmarks WHERE world = ?1 AND id = ?2", s); !r) {
+      return fail(r.error());
+    }
+    for (int id : removed) {
+      sqlite3_reset(s.get());
+      BindText(s.get(), 1, world);
+      sqlite3_bind_int64(s.get(), 2, id);
+      const int rc = sqlite3_step(s.get());
+      if (rc != SQLITE_DONE) {
+        return fail(SqlError(db_, rc, "remove landmark " + std::to_string(id) + " of '" + world + "'").error());
+      }
+    }
+  }
+  if (auto s = Exec(db_, "COMMIT", "commit"); !s) return fail(s.error());
+  return OkStatus();
+}
+
+Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& world) const {
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  Stmt s;
+  if (auto r = Stmt::Prepare(
+          db_,
+          "SELECT id, kind, plane_a, plane_b, plane_c, plane_d, hull, line_from_x, line_from_y, "
+          "line_to_x, line_to_y, line_alpha, line_range, point_x, point_y, point_z, covariance_diag, "
+          "label, first_seen, last_seen, observations FROM landmarks WHERE world = ?1 ORDER BY id",
+          s);
+      !r) {
+    return std::unexpected(r.error());
+  }
+  sqlite3_stmt* st = s.get();
+  BindText(st, 1, world);
+  std::vector<slam::Landmark> out;
+  int rc;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+    const sqlite3_int64 id = sqlite3_column_int64(st, 0);
+    const auto corrupt = [&](const std::string& why) {
+      return MakeError(ErrorCode::kCorrupt,
+                       "stored landmark " + std::to_string(id) + " of '" + world + "' is corrupt: " + why);
+    };
+    if (sqlite3_column_type(st, 0) != SQLITE_INTEGER || id < 0 || id > std::numeric_limits<int>::max()) {
+      return corrupt("bad id");
+    }
+    slam::Landmark l;
+    l.id = static_cast<int>(id);
+    const unsigned char* kind_text = sqlite3_column_text(st, 1);
+    const std::string kind_name = kind_text == nullptr ? "" : reinterpret_cast<const char*>(kind_text);
+    const auto kind = KindFromName(kind_name);
+    if (!kind) {
+      if (kind_name == "door_sign" || kind_name == "object") {
+        return MakeError(ErrorCode::kFailedPrecondition,
+                         "landmark " + std::to_string(id) + " of '" + world + "' has kind '" + kind_name +
+                             "', which this build cannot load");
+      }
+      return corrupt("unknown kind '" + kind_name + "'");
+    }
+    l.kind = *kind;
+    // Reads `n` consecutive REAL columns starting at `first`; false if one is missing.
+    const auto reals = [&](int first, int n, double* dst) {
+      for (int k = 0; k < n; ++k) {
+        auto v = ColumnReal(st, first + k);
+        if (!v) return false;
+        dst[k] = *v;
+      }
+      return true;
+    };
+    switch (l.kind) {
+      case slam::LandmarkKind::kPlane: {
+        if (!reals(2, 4, l.plane.data())) return corrupt("missing or non-finite plane");
+        auto hull = ColumnDoubles(st, 6, 3);
+        if (!hull) return corrupt("hull blob is not a whole number of finite xyz float64 triples");
+        l.hull.resize(hull->size() / 3);
+        for (std::size_t k = 0; k < l.hull.size(); ++k) {
+          l.hull[k] = Eigen::Vector3d((*hull)[3 * k], (*hull)[3 * k + 1], (*hull)[3 * k + 2]);
+        }
+        break;
+      }
+      case slam::LandmarkKind::kLine: {
+        double v[6];
+        if (!reals(7, 6, v)) return corrupt("missing or non-finite line");
+        l.line_from = Eigen::Vector2d(v[0], v[1]);
+        l.line_to = Eigen::Vector2d(v[2], v[3]);
+        l.line_alpha = v[4];
+        l.line_range = v[5];
+        break;
+      }
+      case slam::LandmarkKind::kPoint:
+        if (!reals(13, 3, l.point.data())) return corrupt("missing or non-finite point");
+        break;
+    }
+    auto cov = ColumnDoubles(st, 16, 1);
+    if (!cov) return corrupt("covariance_diag blob is not a whole number of finite float64 values");
+    const int dim = ParamCount(l.kind);
+    if (!cov->empty() && static_cast<int>(cov->size()) != dim) {
+      return corrupt("covariance_diag has " + std::to_string(cov->size()) + " values, expected 0 or " +
+                     std::to_string(dim));
+    }
+    l.covariance_diag = Eigen::Map<const Eigen::VectorXd>(cov->data(), static_cast<Eigen::Index>(cov->size()));
+    const unsigned char* label = sqlite3_column_text(st, 17);
+    l.label = label == nullptr ? "" : std::string(reinterpret_cast<const char*>(label),
+                                                  static_cast<std::size_t>(sqlite3_column_bytes(st, 17)));
+    auto first = ColumnReal(st, 18);
+    auto last = ColumnReal(st, 19);
+    if (!first || !last) return corrupt("missing or non-finite first_seen/last_seen");
+    l.first_seen = *first;
+    l.last_seen = *last;
+    const sqlite3_int64 obs = sqlite3_column_int64(st, 20);
+    if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || obs < 0 || obs > std::numeric_limits<int>::max()) {
+      return corrupt("bad observations");
+    }
+    l.observations = static_cast<int>(obs);
+    out.push_back(std::move(l));
+  }
+  if (rc != SQLITE_DONE) return SqlError(db_, rc, "load landmarks of '" + world + "'");
+  return out;
+}
+
+Status Database::SetLandmarkLabel(const std::string& world, int id, const std::string& label) {
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  auto norm = NormalizeLabel(label);
+  if (!norm) return std::unexpected(norm.error());
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  Stmt s;
+  if (auto r = Stmt::Prepare(db_,
+                             "UPDATE landmarks SET label = ?3, updated_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
+                             "WHERE world = ?1 AND id = ?2",
+                             s);
+      !r) {
+    return std::unexpected(r.error());
+  }
+  BindText(s.get(), 1, world);
+  sqlite3_bind_int64(s.get(), 2, id);
+  BindText(s.get(), 3, *norm);
+  // A single statement in autocommit mode is its own (synced) transaction.
+  const int rc = sqlite3_step(s.get());
+  if (rc != SQLITE_DONE) return SqlError(db_, rc, "label landmark " + std::to_string(id));
+  if (sqlite3_changes(db_) == 0) {
+    return MakeError(ErrorCode::kNotFound,
+                     "landmark " + std::to_string(id) + " of '" + world + "' does not exist");
+  }
+  return OkStatus();
 }
 
 Result<std::optional<std::string>> Database::GetMeta(const std::string& key) const {

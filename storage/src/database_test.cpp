@@ -4,8 +4,12 @@
 #include <sqlite3.h>
 #include <unistd.h>
 
+#include <bit>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "semnav/storage/migrations.h"
@@ -365,6 +369,441 @@ TEST_F(DatabaseTest, TwoConnectionsSeeEachOthersCommits) {
   auto loaded = (*b)->LoadOccupancyMap("office");
   ASSERT_TRUE(loaded && loaded->has_value());
   ExpectSameGrid(**loaded, g);
+}
+
+// ---- Landmarks (schema v2) ----
+
+std::vector<double> ToVec(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
+
+slam::Landmark MakePlane(int id) {
+  slam::Landmark l;
+  l.id = id;
+  l.kind = slam::LandmarkKind::kPlane;
+  l.plane = Eigen::Vector4d(0.0, -0.6, 0.8, -0.0).normalized();
+  l.plane[3] = 1.0 / 3.0 + id;
+  l.hull = {{1.0 / 3.0, -2.5, 0.7}, {1e-300, 4.9406564584124654e-324, -0.0}, {12345.678901234567, 7.0, -1e17}};
+  l.covariance_diag = Eigen::Vector4d(1e-6, 2.5e-5, std::nextafter(1.0, 2.0), 0.01);
+  l.first_seen = 12.125 + id;
+  l.last_seen = 99.0 / 7.0 + id;
+  l.observations = 17 + id;
+  return l;
+}
+
+slam::Landmark MakeLine(int id) {
+  slam::Landmark l;
+  l.id = id;
+  l.kind = slam::LandmarkKind::kLine;
+  l.line_from = Eigen::Vector2d(-1.0 / 7.0, 2.0);
+  l.line_to = Eigen::Vector2d(3.0, 0.1 + id);
+  l.line_alpha = -3.0;
+  l.line_range = 2.718281828459045;
+  l.covariance_diag = Eigen::Vector2d(3e-4, 1e-3);
+  l.first_seen = 1.0;
+  l.last_seen = 2.0;
+  l.observations = 3;
+  return l;
+}
+
+slam::Landmark MakePoint(int id) {
+  slam::Landmark l;
+  l.id = id;
+  l.kind = slam::LandmarkKind::kPoint;
+  l.point = Eigen::Vector3d(4.5, -0.1, 1.6);
+  // covariance_diag left empty (before the first covariance computation)
+  l.first_seen = 5.0;
+  l.last_seen = 5.0;
+  l.observations = 1;
+  l.label = "door 3.14";
+  return l;
+}
+
+void ExpectSameLandmark(const slam::Landmark& a, const slam::Landmark& b) {
+  SCOPED_TRACE("landmark " + std::to_string(a.id));
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.kind, b.kind);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(std::bit_cast<std::uint64_t>(a.plane[k]), std::bit_cast<std::uint64_t>(b.plane[k]));
+  ASSERT_EQ(a.hull.size(), b.hull.size());
+  for (std::size_t i = 0; i < a.hull.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(a.hull[i][k]), std::bit_cast<std::uint64_t>(b.hull[i][k]));
+    }
+  }
+  EXPECT_EQ(a.line_from.x(), b.line_from.x());
+  EXPECT_EQ(a.line_from.y(), b.line_from.y());
+  EXPECT_EQ(a.line_to.x(), b.line_to.x());
+  EXPECT_EQ(a.line_to.y(), b.line_to.y());
+  EXPECT_EQ(a.line_alpha, b.line_alpha);
+  EXPECT_EQ(a.line_range, b.line_range);
+  EXPECT_EQ(a.point.x(), b.point.x());
+  EXPECT_EQ(a.point.y(), b.point.y());
+  EXPECT_EQ(a.point.z(), b.point.z());
+  EXPECT_EQ(ToVec(a.covariance_diag), ToVec(b.covariance_diag));
+  EXPECT_EQ(a.first_seen, b.first_seen);
+  EXPECT_EQ(a.last_seen, b.last_seen);
+  EXPECT_EQ(a.observations, b.observations);
+  EXPECT_EQ(a.label, b.label);
+}
+
+void ExpectSameLandmarks(const std::vector<slam::Landmark>& a, const std::vector<slam::Landmark>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) ExpectSameLandmark(a[i], b[i]);
+}
+
+std::vector<slam::Landmark> Load(Database& db, const std::string& world) {
+  auto r = db.LoadLandmarks(world);
+  EXPECT_TRUE(r) << r.error().message;
+  return r ? *r : std::vector<slam::Landmark>{};
+}
+
+TEST_F(DatabaseTest, LandmarkRoundTripIsExact) {
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  EXPECT_TRUE(Load(**db, "office").empty());
+  // Saved out of id order; loaded ordered by id.
+  const std::vector<slam::Landmark> in = {MakePoint(7), MakePlane(2), MakeLine(5)};
+  ASSERT_TRUE((*db)->SaveLandmarks("office", in)) ;
+  const auto out = Load(**db, "office");
+  ExpectSameLandmarks(out, {in[1], in[2], in[0]});
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_TRUE(std::signbit(out[0].hull[1].z()));  // -0.0 survives
+  EXPECT_EQ(out[0].hull[1].y(), 4.9406564584124654e-324);  // denormal survives
+  // A plane with an empty hull, and other worlds are independent.
+  slam::Landmark bare = MakePlane(0);
+  bare.hull.clear();
+  bare.covariance_diag.resize(0);
+  ASSERT_TRUE((*db)->SaveLandmarks("lab", {bare}));
+  ExpectSameLandmarks(Load(**db, "lab"), {bare});
+  EXPECT_EQ(Load(**db, "office").size(), 3u);
+  EXPECT_EQ((*db)->LoadLandmarks("").error().code, ErrorCode::kInvalidArgument);
+}
+
+TEST_F(DatabaseTest, LandmarkUpsertUpdatesAndRemoves) {
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), MakeLine(2), MakePoint(3)}));
+  ASSERT_TRUE((*db)->SaveLandmarks("lab", {MakePlane(1)}));
+
+  slam::Landmark grown = MakePlane(1);
+  grown.hull.push_back({9.0, 9.5, 0.7});
+  grown.plane[3] = -4.25;
+  grown.covariance_diag *= 0.5;
+  grown.last_seen = 200.0;
+  grown.observations = 40;
+  slam::Landmark moved = MakeLine(2);
+  moved.line_to = Eigen::Vector2d(8.0, -8.0);
+  // Update 1 and 2, add 4, remove 3 and a never-stored id.
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {grown, moved, MakePoint(4)}, {3, 1000}));
+  ExpectSameLandmarks(Load(**db, "office"), {grown, moved, MakePoint(4)});
+  // Removal only.
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {}, {2, 4}));
+  ExpectSameLandmarks(Load(**db, "office"), {grown});
+  // The other world's landmark 1 is untouched.
+  ExpectSameLandmarks(Load(**db, "lab"), {MakePlane(1)});
+  // A landmark may change kind; the old kind's columns are cleared.
+  slam::Landmark now_point = MakePoint(1);
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {now_point}));
+  ExpectSameLandmarks(Load(**db, "office"), {now_point});
+}
+
+TEST_F(DatabaseTest, InvalidLandmarkBatchChangesNothing) {
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  const std::vector<slam::Landmark> initial = {MakePlane(1), MakeLine(2)};
+  ASSERT_TRUE((*db)->SaveLandmarks("office", initial));
+
+  slam::Landmark update = MakePlane(1);
+  update.observations = 99;
+  const auto expect_rejected = [&](const slam::Landmark& bad, const char* what) {
+    SCOPED_TRACE(what);
+    auto s = (*db)->SaveLandmarks("office", {update, MakePoint(3), bad}, {2});
+    ASSERT_FALSE(s);
+    EXPECT_EQ(s.error().code, ErrorCode::kInvalidArgument) << s.error().message;
+    ExpectSameLandmarks(Load(**db, "office"), initial);
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  slam::Landmark b = MakePlane(4);
+  b.plane[2] = nan;
+  expect_rejected(b, "nan plane");
+  b = MakePlane(4);
+  b.hull[1].x() = inf;
+  expect_rejected(b, "inf hull vertex");
+  b = MakePlane(4);
+  b.covariance_diag = Eigen::Vector3d(1, 1, 1);
+  expect_rejected(b, "plane covariance of size 3");
+  b = MakeLine(4);
+  b.covariance_diag[1] = nan;
+  expect_rejected(b, "nan covariance");
+  b = MakeLine(4);
+  b.line_alpha = inf;
+  expect_rejected(b, "inf line");
+  b = MakeLine(4);
+  b.hull = {{0, 0, 0}};
+  expect_rejected(b, "line with a hull");
+  b = MakePoint(4);
+  b.point.z() = nan;
+  expect_rejected(b, "nan point");
+  b = MakePoint(4);
+  b.last_seen = nan;
+  expect_rejected(b, "nan stamp");
+  b = MakePoint(4);
+  b.observations = -1;
+  expect_rejected(b, "negative observations");
+  b = MakePoint(-4);
+  expect_rejected(b, "negative id");
+  b = MakePoint(3);
+  expect_rejected(b, "duplicate id in the batch");
+  b = MakePoint(2);
+  expect_rejected(b, "id both saved and removed");
+  b = MakePoint(4);
+  b.label = " padded ";
+  expect_rejected(b, "untrimmed label");
+  b = MakePoint(4);
+  b.label = "bad \xff utf8";
+  expect_rejected(b, "invalid utf-8 label");
+  b = MakePlane(4);
+  b.hull.assign(100001, Eigen::Vector3d(1, 2, 3));
+  expect_rejected(b, "huge hull");
+
+  EXPECT_EQ((*db)->SaveLandmarks("", {MakePoint(4)}).error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ((*db)->SaveLandmarks("office", {}, {-1}).error().code, ErrorCode::kInvalidArgument);
+  ExpectSameLandmarks(Load(**db, "office"), initial);
+}
+
+TEST_F(DatabaseTest, LandmarkBatchFailingInSqliteRollsBack) {
+  const std::vector<slam::Landmark> initial = {MakePlane(1), MakeLine(2)};
+  {
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db);
+    ASSERT_TRUE((*db)->SaveLandmarks("office", initial));
+  }
+  // A trigger makes the third row of the batch fail after the first rows were written.
+  RawExec(Path(),
+          "CREATE TRIGGER fail_99 BEFORE INSERT ON landmarks WHEN NEW.id = 99 "
+          "BEGIN SELECT RAISE(ABORT, 'injected failure'); END;");
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db) << db.error().message;
+  slam::Landmark update = MakePlane(1);
+  update.observations = 1234;
+  auto s = (*db)->SaveLandmarks("office", {update, MakePoint(5), MakePoint(99)}, {2});
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("injected failure"), std::string::npos) << s.error().message;
+  ExpectSameLandmarks(Load(**db, "office"), initial);
+  // The connection is usable afterwards (no transaction left open).
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {update}, {2}));
+  ExpectSameLandmarks(Load(**db, "office"), {update});
+}
+
+TEST_F(DatabaseTest, LandmarkLabels) {
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), MakePoint(2)}));
+
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 1, "  \tkitchen table \n"));
+  EXPECT_EQ(Load(**db, "office")[0].label, "kitchen table");
+  const std::string utf8 = "B\xc3\xbcro \xe2\x80\x94 \xe4\xbc\x9a\xe8\xad\xb0\xe5\xae\xa4 \xf0\x9f\x9a\xaa";
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 2, utf8));
+  EXPECT_EQ(Load(**db, "office")[1].label, utf8);
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 2, std::string(128, 'x')));
+  EXPECT_EQ(Load(**db, "office")[1].label, std::string(128, 'x'));
+
+  EXPECT_EQ((*db)->SetLandmarkLabel("office", 3, "desk").error().code, ErrorCode::kNotFound);
+  EXPECT_EQ((*db)->SetLandmarkLabel("lab", 1, "desk").error().code, ErrorCode::kNotFound);
+  for (const std::string& bad : {std::string(""), std::string(" \t\n "), std::string(129, 'x'),
+                                std::string("\xff"), std::string("\xc0\xaf"), std::string("a\xe2\x80"),
+                                std::string("\xed\xa0\x80"), std::string("tab\there"),
+                                std::string("nul\0x", 5)}) {
+    EXPECT_EQ((*db)->SetLandmarkLabel("office", 1, bad).error().code, ErrorCode::kInvalidArgument) << bad;
+  }
+  EXPECT_EQ((*db)->SetLandmarkLabel("", 1, "desk").error().code, ErrorCode::kInvalidArgument);
+  EXPECT_EQ(Load(**db, "office")[0].label, "kitchen table");
+
+  // A SLAM save (empty label) keeps the user's label; a non-empty label replaces it.
+  slam::Landmark again = MakePlane(1);
+  again.observations = 50;
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {again}));
+  auto loaded = Load(**db, "office");
+  EXPECT_EQ(loaded[0].label, "kitchen table");
+  EXPECT_EQ(loaded[0].observations, 50);
+  again.label = "dining table";
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {again}));
+  EXPECT_EQ(Load(**db, "office")[0].label, "dining table");
+}
+
+TEST_F(DatabaseTest, ReopenKeepsLandmarks) {
+  const std::vector<slam::Landmark> in = {MakePlane(1), MakeLine(2), MakePoint(3)};
+  {
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db);
+    ASSERT_TRUE((*db)->SaveLandmarks("office", in));
+    ASSERT_TRUE((*db)->SetLandmarkLabel("office", 1, "table"));
+  }
+  DatabaseOptions o;
+  o.create_if_missing = false;
+  auto db = Database::Open(Path(), o);
+  ASSERT_TRUE(db) << db.error().message;
+  auto expected = in;
+  expected[0].label = "table";
+  ExpectSameLandmarks(Load(**db, "office"), expected);
+  EXPECT_EQ(*(*db)->IntegrityCheck(), "ok");
+}
+
+TEST_F(DatabaseTest, MigratesVersion1FileToLandmarks) {
+  // A file written by a v1 build: exactly migration 1, plus a stored map.
+  fs::create_directories(dir_);
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
+    auto v = internal::ApplyMigrations(raw, Migrations().first(1));
+    ASSERT_TRUE(v) << v.error().message;
+    EXPECT_EQ(*v, 1);
+    sqlite3_close(raw);
+  }
+  RawExec(Path(),
+          "INSERT INTO maps VALUES ('office', 0.05, -3.25, 1.125, 2, 2, X'0064FF25', "
+          "'2024-01-01T00:00:00.000Z');");
+  std::string created_at;
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
+    EXPECT_EQ(*internal::UserVersion(raw), 1);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT value FROM meta WHERE key = 'created_at'", -1, &st, nullptr), SQLITE_OK);
+    ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+    created_at = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+    sqlite3_finalize(st);
+    sqlite3_close(raw);
+  }
+
+  {
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db) << db.error().message;
+    EXPECT_EQ((*db)->schema_version(), 2);
+    EXPECT_EQ(**(*db)->GetMeta("created_at"), created_at);  // v1 did not run again
+    auto map = (*db)->LoadOccupancyMap("office");
+    ASSERT_TRUE(map && map->has_value());
+    EXPECT_EQ((*map)->cells, (std::vector<std::int8_t>{0, 100, -1, 37}));
+    EXPECT_EQ(**(*db)->MapUpdatedAt("office"), "2024-01-01T00:00:00.000Z");
+    EXPECT_TRUE(Load(**db, "office").empty());
+    ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1)}));
+    ExpectSameLandmarks(Load(**db, "office"), {MakePlane(1)});
+  }
+  // The table and its index exist and are STRICT.
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(raw,
+                               "SELECT type, name FROM sqlite_master WHERE tbl_name = 'landmarks' "
+                               "AND name NOT LIKE 'sqlite_autoindex%' ORDER BY name",
+                               -1, &st, nullptr),
+            SQLITE_OK);
+  std::vector<std::string> names;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    names.push_back(std::string(reinterpret_cast<const char*>(sqlite3_column_text(st, 0))) + " " +
+                    reinterpret_cast<const char*>(sqlite3_column_text(st, 1)));
+  }
+  sqlite3_finalize(st);
+  EXPECT_EQ(names, (std::vector<std::string>{"table landmarks", "index landmarks_world_label"}));
+  ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT strict FROM pragma_table_list WHERE name = 'landmarks'", -1, &st, nullptr),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(st, 0), 1);
+  sqlite3_finalize(st);
+  EXPECT_EQ(*internal::UserVersion(raw), 2);
+  sqlite3_close(raw);
+}
+
+TEST_F(DatabaseTest, SchemaRejectsBadLandmarkRows) {
+  {
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db);
+  }
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
+  const std::string cols =
+      "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, covariance_diag, "
+      "first_seen, last_seen, observations, updated_at) VALUES ";
+  const auto rc = [&](const std::string& values) {
+    return sqlite3_exec(raw, (cols + values).c_str(), nullptr, nullptr, nullptr);
+  };
+  EXPECT_EQ(rc("('w', 1, 'plane', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);
+  EXPECT_NE(rc("('w', 2, 'wall', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);     // kind
+  EXPECT_NE(rc("('w', 3, 'plane', 0, 0, 1, 0, X'01', X'', 0, 0, 1, 't')"), SQLITE_OK);  // hull length
+  EXPECT_NE(rc("('w', 4, 'plane', 0, 0, 1, 0, X'', X'0102', 0, 0, 1, 't')"), SQLITE_OK);  // cov length
+  EXPECT_NE(rc("('w', 5, 'plane', 0, NULL, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);  // plane col
+  EXPECT_NE(rc("('w', 6, 'line', 0, 0, 1, 0, NULL, X'', 0, 0, 1, 't')"), SQLITE_OK);     // line cols
+  EXPECT_NE(rc("('w', 7, 'plane', 'x', 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);   // STRICT
+  EXPECT_NE(rc("('w', 1, 'plane', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);     // primary key
+  sqlite3_close(raw);
+}
+
+TEST_F(DatabaseTest, CorruptLandmarkRowsAreCorrupt) {
+  const std::vector<slam::Landmark> initial = {MakePlane(1), MakeLine(2)};
+  const auto reset = [&] {
+    RawExec(Path(), "DELETE FROM landmarks;");
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db) << db.error().message;
+    ASSERT_TRUE((*db)->SaveLandmarks("office", initial));
+  };
+  // Damage that passes the schema's CHECKs: LoadLandmarks re-validates every row.
+  const auto expect_load = [&](const std::string& sql, ErrorCode code, const char* what) {
+    SCOPED_TRACE(what);
+    reset();
+    RawExec(Path(), sql);
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db) << db.error().message;
+    auto r = (*db)->LoadLandmarks("office");
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().code, code) << r.error().message;
+  };
+  {
+    auto db = Database::Open(Path());
+    ASSERT_TRUE(db);
+  }
+  const std::string nan = "000000000000F87F", inf = "000000000000F07F", zero = "0000000000000000";
+  expect_load("UPDATE landmarks SET hull = X'" + zero + zero + zero + zero + nan + zero + "' WHERE id = 1;",
+              ErrorCode::kCorrupt, "nan in hull");
+  expect_load("UPDATE landmarks SET covariance_diag = X'" + zero + inf + "' WHERE id = 2;", ErrorCode::kCorrupt,
+              "inf covariance");
+  expect_load("UPDATE landmarks SET covariance_diag = X'" + zero + zero + zero + "' WHERE id = 2;",
+              ErrorCode::kCorrupt, "covariance count");
+  expect_load("UPDATE landmarks SET line_alpha = 9e999 WHERE id = 2;", ErrorCode::kCorrupt, "inf line");
+  expect_load("UPDATE landmarks SET first_seen = -9e999 WHERE id = 1;", ErrorCode::kCorrupt, "inf stamp");
+  // A kind reserved for later builds is not corrupt, but this build cannot represent it.
+  expect_load("INSERT INTO landmarks (world, id, kind, covariance_diag, first_seen, last_seen, observations, "
+              "updated_at, text) VALUES ('office', 9, 'door_sign', X'', 0, 0, 1, 't', '3.14');",
+              ErrorCode::kFailedPrecondition, "door sign");
+
+  // Damage that breaks a CHECK (bad blob length, missing column of the kind) is caught by the
+  // integrity check at Open: the file is refused as kCorrupt before any row is handed out.
+  const auto expect_open = [&](const std::string& sql, const char* what) {
+    SCOPED_TRACE(what);
+    reset();
+    RawExec(Path(), "PRAGMA ignore_check_constraints = ON; " + sql);
+    auto db = Database::Open(Path());
+    ASSERT_FALSE(db);
+    EXPECT_EQ(db.error().code, ErrorCode::kCorrupt) << db.error().message;
+    RawExec(Path(), "PRAGMA ignore_check_constraints = ON; DELETE FROM landmarks;");
+  };
+  expect_open("UPDATE landmarks SET hull = X'0102030405' WHERE id = 1;", "hull length");
+  expect_open("UPDATE landmarks SET covariance_diag = X'01' WHERE id = 2;", "covariance length");
+  expect_open("UPDATE landmarks SET line_alpha = NULL WHERE id = 2;", "missing line column");
+  expect_open("UPDATE landmarks SET hull = NULL WHERE id = 1;", "plane without hull");
+
+  // Repaired, the file opens and loads again.
+  reset();
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  ExpectSameLandmarks(Load(**db, "office"), initial);
+}
+
+TEST_F(DatabaseTest, ClosedDatabaseLandmarkCallsFail) {
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db);
+  (*db)->Close();
+  EXPECT_EQ((*db)->SaveLandmarks("office", {MakePlane(1)}).error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_EQ((*db)->LoadLandmarks("office").error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_EQ((*db)->SetLandmarkLabel("office", 1, "x").error().code, ErrorCode::kFailedPrecondition);
 }
 
 }  // namespace

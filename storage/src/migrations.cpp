@@ -25,8 +25,51 @@ CREATE TABLE maps (
 ) STRICT;
 )sql";
 
-constexpr std::array<Migration, 1> kMigrations = {{
+// v2: landmarks of the semantic map (slam::Landmark), one row per (world, id). Columns of the
+// other kinds are NULL (e.g. a line has no plane_*); the CHECKs below require the columns of
+// its own kind. Blobs are little-endian float64: hull = x,y,z per vertex, covariance_diag = one
+// value per parameter (plane a,b,c,d; line alpha,r; point x,y,z), empty until computed.
+// 'door_sign' and 'object' are reserved for later kinds (text = the door sign's reading).
+constexpr const char* kV2 = R"sql(
+CREATE TABLE landmarks (
+  world           TEXT NOT NULL CHECK (length(world) > 0),
+  id              INTEGER NOT NULL CHECK (id >= 0),
+  kind            TEXT NOT NULL CHECK (kind IN ('plane', 'line', 'point', 'door_sign', 'object')),
+  plane_a         REAL,                 -- plane a x + b y + c z + d = 0, unit normal (map frame)
+  plane_b         REAL,
+  plane_c         REAL,
+  plane_d         REAL,                 -- m
+  hull            BLOB CHECK (hull IS NULL OR length(hull) % 24 = 0),  -- m, float64 xyz triples
+  line_from_x     REAL,                 -- m, observed extent of a wall line
+  line_from_y     REAL,
+  line_to_x       REAL,
+  line_to_y       REAL,
+  line_alpha      REAL,                 -- rad, x cos(alpha) + y sin(alpha) = range
+  line_range      REAL,                 -- m
+  point_x         REAL,                 -- m
+  point_y         REAL,
+  point_z         REAL,
+  covariance_diag BLOB NOT NULL CHECK (length(covariance_diag) % 8 = 0),  -- float64 variances
+  label           TEXT NOT NULL DEFAULT '',
+  text            TEXT,                 -- door signs: recognized text (later)
+  first_seen      REAL NOT NULL,        -- s, measurement stamps
+  last_seen       REAL NOT NULL,
+  observations    INTEGER NOT NULL CHECK (observations >= 0),
+  updated_at      TEXT NOT NULL,        -- ISO-8601 UTC
+  PRIMARY KEY (world, id),
+  CHECK (kind <> 'plane' OR (plane_a IS NOT NULL AND plane_b IS NOT NULL AND plane_c IS NOT NULL
+                             AND plane_d IS NOT NULL AND hull IS NOT NULL)),
+  CHECK (kind <> 'line' OR (line_from_x IS NOT NULL AND line_from_y IS NOT NULL
+                            AND line_to_x IS NOT NULL AND line_to_y IS NOT NULL
+                            AND line_alpha IS NOT NULL AND line_range IS NOT NULL)),
+  CHECK (kind <> 'point' OR (point_x IS NOT NULL AND point_y IS NOT NULL AND point_z IS NOT NULL))
+) STRICT;
+CREATE INDEX landmarks_world_label ON landmarks (world, label);
+)sql";
+
+constexpr std::array<Migration, 2> kMigrations = {{
     {1, "meta and occupancy maps", kV1},
+    {2, "semantic map landmarks", kV2},
 }};
 static_assert(kMigrations.size() == kSchemaVersion, "kSchemaVersion must match the list");
 

@@ -8,7 +8,9 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "semnav/core/slam/semantic_slam.h"
 #include "semnav/core/status.h"
 #include "semnav/core/types.h"
 
@@ -50,6 +52,27 @@ class Database {
   Result<std::optional<OccupancyGrid>> LoadOccupancyMap(const std::string& world_name) const;
   // ISO-8601 UTC time of the last save of `world_name`, or nullopt if none.
   Result<std::optional<std::string>> MapUpdatedAt(const std::string& world_name) const;
+
+  // Semantic map (table `landmarks`, schema v2). Upserts `landmarks` of `world` and deletes the
+  // ids in `removed` (absent ids are ignored), all in ONE transaction: on any failure nothing
+  // changes. Only the columns of each landmark's kind are stored (a line's plane/hull/point are
+  // not), so those fields load as their defaults. An empty `label` keeps the stored label (the
+  // SLAM back end does not know labels; use SetLandmarkLabel); a non-empty one replaces it.
+  // kInvalidArgument (nothing written) if `world` is empty, an id is < 0 or repeated (also
+  // across `removed`), a value is not finite, observations < 0, covariance_diag.size() is not
+  // 0 or the kind's parameter count (plane 4, line 2, point 3), a non-plane has a hull, a hull
+  // has > 100000 vertices, or a non-empty label is not a valid label (see SetLandmarkLabel;
+  // it must already be trimmed).
+  Status SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+                       const std::vector<int>& removed = {});
+  // All landmarks of `world` ordered by id (empty if none). kCorrupt if a stored row is
+  // inconsistent (bad blob length, non-finite value, missing column of its kind);
+  // kFailedPrecondition for a kind this build cannot represent ('door_sign', 'object').
+  Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const;
+  // Sets the label of landmark `id` of `world`. The label is trimmed of ASCII whitespace and
+  // must then be 1..128 bytes of valid UTF-8 without control characters (kInvalidArgument).
+  // kNotFound if the landmark does not exist.
+  Status SetLandmarkLabel(const std::string& world, int id, const std::string& label);
 
   // A value of the `meta` table (e.g. "created_at", "semnav_version"), or nullopt.
   Result<std::optional<std::string>> GetMeta(const std::string& key) const;
