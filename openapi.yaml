@@ -117,6 +117,39 @@ paths:
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/landmarks:
+    get:
+      summary: The semantic map (paper §3) — landmarks and the optimized trajectory
+      description: |
+        Plane landmarks (n = [a, b, c, d] with the convex hull of everything seen of them), wall
+        lines from the laser, and point landmarks, in the map frame, as the graph SLAM currently
+        estimates them; plus the optimized keyframe poses. Updated at keyframes (a `map_changed`
+        stream event each time) and persisted in the database as it changes.
+      parameters:
+        - {name: kind, in: query, required: false, schema: {type: string, enum: [plane, line, point]}}
+        - {name: label, in: query, required: false, schema: {type: string}, description: exact label match}
+      responses:
+        "200":
+          description: The semantic map.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/SemanticMap"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/landmarks/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: integer, minimum: 0}}
+    get:
+      summary: One landmark
+      responses:
+        "200":
+          description: The landmark.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Landmark"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
   /api/v1/tasks:
     get:
       summary: List tasks (the running one first, then recent finished ones)
@@ -445,11 +478,68 @@ components:
         type: {type: string, enum: [event]}
         seq: {type: integer, minimum: 1, description: strictly increasing}
         sim_time: {type: number, nullable: true, description: s}
-        event: {type: string, description: "stable snake_case name: server_started, estop_engaged, estop_released, teleop_timeout, task_update"}
+        event: {type: string, description: "stable snake_case name: server_started, estop_engaged, estop_released, teleop_timeout, task_update, map_changed"}
         message: {type: string, description: human-readable}
         task:
           allOf: [{$ref: "#/components/schemas/TaskEvent"}]
           description: present for task_update events
+    Landmark:
+      type: object
+      required: [id, kind, label, first_seen, last_seen, observations, covariance_diag]
+      properties:
+        id: {type: integer, minimum: 0}
+        kind: {type: string, enum: [plane, line, point]}
+        label: {type: string, description: empty until a user labels it}
+        first_seen: {type: number, nullable: true, description: s, robot clock}
+        last_seen: {type: number, nullable: true, description: s, robot clock}
+        observations: {type: integer, minimum: 0}
+        covariance_diag:
+          type: array
+          description: "marginal variances: plane [a,b,c,d], line [alpha, range], point [x,y,z]"
+          items: {type: number, nullable: true}
+        plane:
+          type: array
+          description: "plane only: [a, b, c, d], unit normal, a x + b y + c z + d = 0 (map frame)"
+          minItems: 4
+          maxItems: 4
+          items: {type: number, nullable: true}
+        hull:
+          type: array
+          description: "plane only: ordered convex hull vertices [x, y, z], m"
+          items:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items: {type: number, nullable: true}
+        line:
+          type: object
+          description: "line only: wall segment in the floor plane"
+          required: [from, to, alpha, range]
+          properties:
+            from: {type: array, minItems: 2, maxItems: 2, items: {type: number, nullable: true}}
+            to: {type: array, minItems: 2, maxItems: 2, items: {type: number, nullable: true}}
+            alpha: {type: number, nullable: true, description: "rad, normal direction"}
+            range: {type: number, nullable: true, description: "m, distance from the origin"}
+        point:
+          type: array
+          description: "point only: [x, y, z], m"
+          minItems: 3
+          maxItems: 3
+          items: {type: number, nullable: true}
+    SemanticMap:
+      type: object
+      required: [version, keyframes, last_update_ms, landmarks, trajectory]
+      properties:
+        version: {type: integer, minimum: 0, description: increments when a keyframe changed the map}
+        keyframes: {type: integer, minimum: 0}
+        last_update_ms: {type: number, nullable: true, description: "wall ms of the last keyframe (front end + SLAM)"}
+        landmarks:
+          type: array
+          items: {$ref: "#/components/schemas/Landmark"}
+        trajectory:
+          type: array
+          description: optimized keyframe poses, map frame
+          items: {$ref: "#/components/schemas/Pose"}
     TaskRequest:
       type: object
       required: [type]

@@ -172,7 +172,20 @@ int main(int argc, char** argv) {
   if (auto s = loop_options.Validate(); !s) return Fail(s.error().message);
   auto people = server::PeoplePipeline::Load(flags.detector_params);
   if (!people) return Fail("cannot load people detectors: " + people.error().message);
-  server::RobotLoop loop(std::move(*simulator), std::move(*people), loop_options);
+  // Semantic mapping needs the camera; landmark changes are stored as they happen.
+  std::unique_ptr<server::MappingWorker> mapper;
+  if (flags.camera) {
+    storage::Database* database = db->get();
+    auto worker = server::MappingWorker::Create(
+        {}, [database, world_name](const std::vector<slam::Landmark>& changed, double) {
+          if (auto s = database->SaveLandmarks(world_name, changed); !s)
+            std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
+        });
+    if (!worker) return Fail("cannot start semantic mapping: " + worker.error().message);
+    mapper = std::move(*worker);
+  }
+  server::RobotLoop loop(std::move(*simulator), std::move(*people), std::move(mapper),
+                         loop_options);
 
   // The world's occupancy map is the metric map handed to planning; keep it with the semantic map.
   if (auto s = (*db)->SaveOccupancyMap(world_name, *loop.Map()); !s)

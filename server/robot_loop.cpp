@@ -25,12 +25,13 @@ Status RobotLoopOptions::Validate() const {
 }
 
 RobotLoop::RobotLoop(std::unique_ptr<sim::Simulator> sim, PeoplePipeline people,
-                     const RobotLoopOptions& options)
+                     std::unique_ptr<MappingWorker> mapper, const RobotLoopOptions& options)
     : options_(options),
       sim_(std::move(sim)),
       map_(std::make_shared<const OccupancyGrid>(sim_->StaticOccupancy())),
       gate_(options.gate),
       people_(std::move(people)),
+      mapper_(std::move(mapper)),
       tasks_(options.tasks) {
   Publish();
 }
@@ -41,12 +42,14 @@ void RobotLoop::Start() {
   if (running_.exchange(true)) return;
   started_ = std::chrono::steady_clock::now();
   Emit("server_started", "robot loop started in world '" + options_.world_name + "'");
+  if (mapper_) mapper_->Start();
   thread_ = std::thread([this] { Run(); });
 }
 
 void RobotLoop::Stop() {
   if (!running_.exchange(false)) return;
   if (thread_.joinable()) thread_.join();
+  if (mapper_) mapper_->Stop();
   std::deque<Pending> rest;
   {
     std::lock_guard lock(queue_mutex_);
@@ -78,6 +81,11 @@ std::vector<api::Event> RobotLoop::EventsSince(std::uint64_t after_seq) const {
   for (const auto& e : events_)
     if (e.seq > after_seq) out.push_back(e);
   return out;
+}
+
+std::shared_ptr<const api::SemanticMapSnapshot> RobotLoop::SemanticMap() const {
+  static const auto kEmpty = std::make_shared<const api::SemanticMapSnapshot>();
+  return mapper_ ? mapper_->Snapshot() : kEmpty;
 }
 
 api::HealthInfo RobotLoop::Health() const {
@@ -176,6 +184,17 @@ void RobotLoop::Tick() {
   if (auto scan = sim_->TakeBackScan()) people_.OnBackScan(*scan, odom.pose);
   people_.Predict(now);
   tracks_ = people_.Tracks();
+  if (mapper_) {
+    mapper_->PushOdometry(odom);
+    if (auto frame = sim_->TakeRgbd())
+      mapper_->OfferFrame(std::make_shared<const RgbdFrame>(std::move(*frame)), last_front_scan_);
+    const auto map = mapper_->Snapshot();
+    if (map->version != map_version_) {
+      map_version_ = map->version;
+      Emit("map_changed", "semantic map updated: " + std::to_string(map->landmarks.size()) +
+                              " landmarks after " + std::to_string(map->keyframes) + " keyframes");
+    }
+  }
 
   // 3. Tasks and control: every command source passes the gate (limits, deadman, e-stop).
   const bool teleop = gate_.TeleopActive(now);
@@ -206,7 +225,8 @@ void RobotLoop::Publish() {
   s->tick = tick_;
   s->sim_time = sim_->time();
   const Odometry odom = sim_->odometry();
-  s->robot_pose = odom.pose;  // dead reckoning until SLAM provides the map-frame estimate
+  // The map-frame estimate: odometry corrected by the SLAM's latest optimized keyframe.
+  s->robot_pose = mapper_ ? Compose(mapper_->Snapshot()->map_from_odom, odom.pose) : odom.pose;
   s->robot_velocity = odom.twist;
   s->command = command_;
   s->estop_engaged = gate_.estop_engaged();
@@ -219,11 +239,19 @@ void RobotLoop::Publish() {
                              p.velocity.x(), p.velocity.y()});
   }
   s->sim = std::move(truth);
-  for (const auto& track : tracks_)
-    s->people.push_back({track.id, track.state.x(), track.state.y(), track.state.z(),
-                         track.state.w()});
+  // People tracking and tasks run in the smooth odometry frame; publish them in the map frame.
+  const Pose2 correction = mapper_ ? mapper_->Snapshot()->map_from_odom : Pose2{};
+  const double c = std::cos(correction.theta), sn = std::sin(correction.theta);
+  for (const auto& track : tracks_) {
+    const Eigen::Vector2d p = TransformPoint(correction, track.position());
+    const Eigen::Vector2d v = track.velocity();
+    s->people.push_back({track.id, p.x(), p.y(), c * v.x() - sn * v.y(), sn * v.x() + c * v.y()});
+  }
   auto records = tasks_.List();
   if (records.size() > options_.tasks_in_snapshot) records.resize(options_.tasks_in_snapshot);
+  for (auto& r : records)
+    for (auto& [name, path] : r.feedback.paths)
+      for (auto& q : path) q = Compose(correction, q);
   s->tasks = std::move(records);
   sim_time_.store(s->sim_time);
   snapshot_.store(std::move(s));

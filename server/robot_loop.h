@@ -15,6 +15,7 @@
 
 #include "semnav/api/backend.h"
 #include "semnav/core/control/command_gate.h"
+#include "mapping_worker.h"
 #include "people_pipeline.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
@@ -35,8 +36,9 @@ struct RobotLoopOptions {
 
 class RobotLoop final : public api::Backend {
  public:
+  // `mapper` may be null (no semantic mapping, e.g. without a camera).
   RobotLoop(std::unique_ptr<sim::Simulator> sim, PeoplePipeline people,
-            const RobotLoopOptions& options);
+            std::unique_ptr<MappingWorker> mapper, const RobotLoopOptions& options);
   ~RobotLoop() override;
 
   void Start();  // spawns the loop thread
@@ -48,6 +50,7 @@ class RobotLoop final : public api::Backend {
   std::future<Result<api::CommandReply>> Submit(api::Command command) override;
   std::vector<api::Event> EventsSince(std::uint64_t after_seq) const override;
   api::HealthInfo Health() const override;
+  std::shared_ptr<const api::SemanticMapSnapshot> SemanticMap() const override;
 
  private:
   struct Pending {
@@ -70,6 +73,8 @@ class RobotLoop final : public api::Backend {
   std::shared_ptr<const OccupancyGrid> map_;
   CommandGate gate_;
   PeoplePipeline people_;
+  std::unique_ptr<MappingWorker> mapper_;
+  std::uint64_t map_version_ = 0;  // last semantic-map version announced on the stream
   tasks::TaskManager tasks_;
 
   // Loop-thread state.

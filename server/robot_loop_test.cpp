@@ -40,7 +40,7 @@ void WaitSimTime(const RobotLoop& loop, double t) {
 TEST(RobotLoop, DeadmanStopsTheRobotAndEmitsAnEvent) {
   RobotLoopOptions opt;
   opt.realtime_factor = 2.0;  // slow enough that the 0.2 s sim margins below are 100 ms of wall time
-  RobotLoop loop(MakeSim(), MakePeople(), opt);
+  RobotLoop loop(MakeSim(), MakePeople(), nullptr, opt);
   loop.Start();
   const Pose2 start = loop.Snapshot()->robot_pose;
   ASSERT_TRUE(loop.Submit(api::CmdVel{{0.4, 0.0}}).get().has_value());
@@ -68,7 +68,7 @@ TEST(RobotLoop, DeadmanStopsTheRobotAndEmitsAnEvent) {
 TEST(RobotLoop, EstopLatchesAndRejectsDriving) {
   RobotLoopOptions opt;
   opt.realtime_factor = 0.0;  // as fast as possible
-  RobotLoop loop(MakeSim(), MakePeople(), opt);
+  RobotLoop loop(MakeSim(), MakePeople(), nullptr, opt);
   loop.Start();
   ASSERT_TRUE(loop.Submit(api::EngageEstop{}).get().has_value());
   auto drive = loop.Submit(api::CmdVel{{0.4, 0.0}}).get();
@@ -94,7 +94,7 @@ TEST(RobotLoop, EstopLatchesAndRejectsDriving) {
 TEST(RobotLoop, PacesToTheRealtimeFactor) {
   RobotLoopOptions opt;
   opt.realtime_factor = 5.0;
-  RobotLoop loop(MakeSim(), MakePeople(), opt);
+  RobotLoop loop(MakeSim(), MakePeople(), nullptr, opt);
   loop.Start();
   std::this_thread::sleep_for(std::chrono::milliseconds(400));
   const double t = loop.Snapshot()->sim_time;

@@ -59,6 +59,7 @@ export const api = {
   cmdVel: (linear, angular) => request('POST', '/api/v1/cmd_vel', { linear, angular }),
   estop: () => request('POST', '/api/v1/estop'),
   releaseEstop: () => request('DELETE', '/api/v1/estop'),
+  landmarks: () => request('GET', '/api/v1/landmarks'),
   startTask: (body) => request('POST', '/api/v1/tasks', body),
   cancelTask: (id) => request('POST', `/api/v1/tasks/${id}/cancel`),
 };

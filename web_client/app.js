@@ -18,6 +18,7 @@ const app = {
   connected: false,
   events: [],
   lastSeq: 0,
+  landmarks: null,
   errors: 0,
 };
 
@@ -25,6 +26,7 @@ const app = {
 window.semnav = Object.freeze({
   get lastState() { return app.lastState; },
   get map() { return app.map; },
+  get landmarks() { return app.landmarks; },
   get connected() { return app.connected; },
   get frames() { return view.frames; },
   get scale() { return view.scale; },
@@ -55,6 +57,23 @@ async function loadMap() {
       if (attempt === 0) showError(`Cannot load the map. ${describeError(e)}`);
       await new Promise((r) => setTimeout(r, Math.min(RECONNECT_MAX_MS, RECONNECT_MIN_MS * 2 ** attempt)));
     }
+  }
+}
+
+// ---- semantic map (landmark hulls, wall lines, optimized trajectory) ------------------------------
+let landmarksInFlight = false, landmarksAgain = false;
+async function refreshLandmarks() {
+  if (landmarksInFlight) { landmarksAgain = true; return; }
+  landmarksInFlight = true;
+  try {
+    const sem = await api.landmarks();
+    app.landmarks = sem;
+    view.setLandmarks(sem);
+  } catch (e) {
+    /* the next map_changed event retries */
+  } finally {
+    landmarksInFlight = false;
+    if (landmarksAgain) { landmarksAgain = false; refreshLandmarks(); }
   }
 }
 
@@ -167,6 +186,7 @@ function connect() {
   }
   ws.onopen = () => {
     app.connected = true;
+    refreshLandmarks();
     app.lastSeq = 0;  // the server pushes only events newer than the connection (seq may restart)
     backoff = RECONNECT_MIN_MS;
     setConnection('live', 'live');
@@ -180,6 +200,7 @@ function connect() {
       renderStatus(m);
     } else if (m.type === 'event') {
       addEvent(m);
+      if (m.event === 'map_changed') refreshLandmarks();
     }
   };
   ws.onclose = () => {

@@ -13,6 +13,10 @@ export const COLORS = {
   user: '#13a36b',
   grid: 'rgba(38, 48, 61, 0.06)',
   plan: '#0a9bb5',
+  hull: 'rgba(214, 40, 40, 0.9)',
+  hullFill: 'rgba(214, 40, 40, 0.10)',
+  wallLine: 'rgba(214, 40, 40, 0.75)',
+  trajectory: 'rgba(214, 40, 40, 0.55)',
   target: '#d4145a',
 };
 
@@ -106,6 +110,13 @@ export class MapView {
     this.map = map;
     if (!this.userMoved) this.fitMap();
     this.invalidate();
+  }
+
+  // The semantic map from GET /api/v1/landmarks: plane hulls (projected to the floor), wall lines
+  // and the optimized keyframe trajectory, drawn like the paper's Fig. 1.
+  setLandmarks(semantic) {
+    this.semantic = semantic;
+    this.dirty = true;
   }
 
   setState(state) {
@@ -229,6 +240,7 @@ export class MapView {
         m.height * m.resolution * this.scale);
       this._drawGrid();
     }
+    if (this.semantic) this._drawSemantic(this.semantic);
     const s = this.state;
     if (!s) return;
     if (s.sim) this._drawTruth(s.sim);
@@ -240,6 +252,48 @@ export class MapView {
     }
     for (const p of s.people || []) this._drawTrack(p, p.track_id === target);
     if (s.robot) this._drawRobot(s.robot.pose, s.estop && s.estop.engaged);
+  }
+
+  _drawSemantic(sem) {
+    const ctx = this.ctx;
+    for (const l of sem.landmarks || []) {
+      if (l.kind === 'plane' && Array.isArray(l.hull) && l.hull.length >= 3) {
+        // Vertical planes (walls) project to a segment; horizontal ones (tables) to a polygon.
+        const horizontal = Math.abs(l.plane[2]) > 0.7;
+        const floor = horizontal && Math.abs(l.plane[3]) < 0.1;  // the floor itself: outline only
+        ctx.strokeStyle = floor ? COLORS.trajectory : COLORS.hull;
+        ctx.fillStyle = COLORS.hullFill;
+        ctx.lineWidth = floor ? 1 : horizontal ? 2 : 3;
+        ctx.beginPath();
+        l.hull.forEach((v, i) => {
+          const c = this.toScreen(v[0], v[1]);
+          if (i === 0) ctx.moveTo(c.x, c.y); else ctx.lineTo(c.x, c.y);
+        });
+        ctx.closePath();
+        if (horizontal && !floor) ctx.fill();
+        ctx.stroke();
+        if (l.label) {
+          const cx = l.hull.reduce((a, v) => a + v[0], 0) / l.hull.length;
+          const cy = l.hull.reduce((a, v) => a + v[1], 0) / l.hull.length;
+          const c = this.toScreen(cx, cy);
+          this._label(l.label, c.x, c.y, '#a01010');
+        }
+      } else if (l.kind === 'line' && l.line) {
+        const a = this.toScreen(l.line.from[0], l.line.from[1]);
+        const b = this.toScreen(l.line.to[0], l.line.to[1]);
+        ctx.strokeStyle = COLORS.wallLine;
+        ctx.lineWidth = 2;
+        ctx.setLineDash([6, 4]);
+        ctx.beginPath(); ctx.moveTo(a.x, a.y); ctx.lineTo(b.x, b.y); ctx.stroke();
+        ctx.setLineDash([]);
+      }
+    }
+    const traj = sem.trajectory || [];
+    ctx.fillStyle = COLORS.trajectory;
+    for (const p of traj) {
+      const c = this.toScreen(p.x, p.y);
+      ctx.beginPath(); ctx.arc(c.x, c.y, 2.5, 0, 2 * Math.PI); ctx.fill();
+    }
   }
 
   _drawPath(path, color) {

@@ -116,6 +116,24 @@ class FakeBackend : public Backend {
     }
     return out;
   }
+  std::shared_ptr<const SemanticMapSnapshot> SemanticMap() const override {
+    auto m = std::make_shared<SemanticMapSnapshot>();
+    m->version = 3;
+    slam::Landmark table;
+    table.id = 4;
+    table.kind = slam::LandmarkKind::kPlane;
+    table.plane = {0, 0, 1, -0.75};
+    table.hull = {{1, 1, 0.75}, {2, 1, 0.75}, {2, 2, 0.75}};
+    table.label = "Table";
+    slam::Landmark wall;
+    wall.id = 9;
+    wall.kind = slam::LandmarkKind::kLine;
+    wall.line_from = {0, 0};
+    wall.line_to = {3, 0};
+    m->landmarks = {table, wall};
+    m->trajectory = {Pose2{0, 0, 0}, Pose2{0.3, 0, 0}};
+    return m;
+  }
   HealthInfo Health() const override {
     HealthInfo h;
     h.version = "test";
@@ -350,6 +368,34 @@ TEST_F(HttpServerTest, TasksCreateGetListCancel) {
   EXPECT_EQ(Get("/api/v1/tasks/1/explode").status, 404);
   EXPECT_EQ(client_->Request("DELETE", "/api/v1/tasks").status, 405);
   EXPECT_EQ(Get("/api/v1/tasks/1/cancel").status, 405);
+}
+
+TEST_F(HttpServerTest, LandmarksListFilterAndById) {
+  StartServer();
+  HttpResult r = Get("/api/v1/landmarks");
+  ASSERT_EQ(r.status, 200) << r.body;
+  json j = json::parse(r.body);
+  EXPECT_EQ(j["version"], 3);
+  ASSERT_EQ(j["landmarks"].size(), 2u);
+  EXPECT_EQ(j["trajectory"].size(), 2u);
+  EXPECT_EQ(j["landmarks"][0]["kind"], "plane");
+  EXPECT_EQ(j["landmarks"][0]["hull"].size(), 3u);
+  EXPECT_DOUBLE_EQ(j["landmarks"][0]["plane"][3].get<double>(), -0.75);
+  EXPECT_EQ(j["landmarks"][1]["line"]["to"][0], 3.0);
+  j = json::parse(Get("/api/v1/landmarks?kind=line").body);
+  ASSERT_EQ(j["landmarks"].size(), 1u);
+  EXPECT_EQ(j["landmarks"][0]["id"], 9);
+  j = json::parse(Get("/api/v1/landmarks?label=Table").body);
+  ASSERT_EQ(j["landmarks"].size(), 1u);
+  EXPECT_EQ(j["landmarks"][0]["label"], "Table");
+  EXPECT_EQ(json::parse(Get("/api/v1/landmarks?label=Nope").body)["landmarks"].size(), 0u);
+  EXPECT_EQ(Get("/api/v1/landmarks?kind=sofa").status, 400);
+  r = Get("/api/v1/landmarks/4");
+  ASSERT_EQ(r.status, 200);
+  EXPECT_EQ(json::parse(r.body)["label"], "Table");
+  EXPECT_EQ(Get("/api/v1/landmarks/5").status, 404);
+  EXPECT_EQ(Get("/api/v1/landmarks/x").status, 404);
+  EXPECT_EQ(Post("/api/v1/landmarks", "{}").status, 405);
 }
 
 TEST_F(HttpServerTest, TaskBadBodies) {

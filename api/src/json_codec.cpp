@@ -108,6 +108,38 @@ json ToJson(const Event& e) {
   return out;
 }
 
+json ToJson(const slam::Landmark& l) {
+  auto vec3 = [](const Eigen::Vector3d& v) { return json::array({Num(v.x()), Num(v.y()), Num(v.z())}); };
+  json out = {{"id", l.id},
+              {"kind", slam::LandmarkKindName(l.kind)},
+              {"label", l.label},
+              {"first_seen", Num(l.first_seen)},
+              {"last_seen", Num(l.last_seen)},
+              {"observations", l.observations}};
+  json cov = json::array();
+  for (Eigen::Index i = 0; i < l.covariance_diag.size(); ++i) cov.push_back(Num(l.covariance_diag[i]));
+  out["covariance_diag"] = std::move(cov);
+  switch (l.kind) {
+    case slam::LandmarkKind::kPlane: {
+      out["plane"] = json::array({Num(l.plane[0]), Num(l.plane[1]), Num(l.plane[2]), Num(l.plane[3])});
+      json hull = json::array();
+      for (const auto& v : l.hull) hull.push_back(vec3(v));
+      out["hull"] = std::move(hull);
+      break;
+    }
+    case slam::LandmarkKind::kLine:
+      out["line"] = {{"from", json::array({Num(l.line_from.x()), Num(l.line_from.y())})},
+                     {"to", json::array({Num(l.line_to.x()), Num(l.line_to.y())})},
+                     {"alpha", Num(l.line_alpha)},
+                     {"range", Num(l.line_range)}};
+      break;
+    case slam::LandmarkKind::kPoint:
+      out["point"] = vec3(l.point);
+      break;
+  }
+  return out;
+}
+
 json ToJson(const tasks::TaskRecord& t) {
   json values = json::object();
   for (const auto& [k, v] : t.feedback.values) values[k] = Num(v);

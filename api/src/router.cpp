@@ -155,6 +155,9 @@ Routed Router::Dispatch(const HttpRequest& req) {
       if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
       return MethodNotAllowed("POST, DELETE");
     }
+    if (path == "/api/v1/landmarks") return get ? Landmarks(query) : MethodNotAllowed("GET, HEAD");
+    if (path.starts_with("/api/v1/landmarks/"))
+      return get ? LandmarkById(path.substr(18)) : MethodNotAllowed("GET, HEAD");
     if (path == "/api/v1/tasks") return Tasks(req);
     if (path.starts_with("/api/v1/tasks/")) return TaskById(req, path.substr(14));
     if (path == "/api" || path.starts_with("/api/")) {
@@ -209,6 +212,48 @@ std::shared_ptr<const std::string> Router::StateFrame(
   frame_key_ = s;
   frame_body_ = body;
   return body;
+}
+
+HttpResponse Router::Landmarks(std::string_view query) {
+  const auto map = backend_.SemanticMap();
+  if (!map) return ErrorResponse(503, "unavailable", "no semantic map yet");
+  const auto kind = QueryValue(query, "kind");
+  const auto label_raw = QueryValue(query, "label");
+  std::optional<std::string> label;
+  if (label_raw) {
+    std::string plus_as_space(*label_raw);
+    std::replace(plus_as_space.begin(), plus_as_space.end(), '+', ' ');
+    label = PercentDecode(plus_as_space);
+    if (!label) return ErrorResponse(400, "invalid_argument", "malformed label in the query");
+  }
+  if (kind && *kind != "plane" && *kind != "line" && *kind != "point")
+    return ErrorResponse(400, "invalid_argument",
+                         "kind must be one of plane, line, point (got '" + std::string(*kind) + "')");
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& l : map->landmarks) {
+    if (kind && *kind != slam::LandmarkKindName(l.kind)) continue;
+    if (label && *label != l.label) continue;
+    list.push_back(ToJson(l));
+  }
+  nlohmann::json trajectory = nlohmann::json::array();
+  for (const auto& p : map->trajectory) trajectory.push_back(ToJson(p));
+  return Json(200, {{"version", map->version},
+                    {"keyframes", map->keyframes},
+                    {"last_update_ms", map->last_update_ms},
+                    {"landmarks", std::move(list)},
+                    {"trajectory", std::move(trajectory)}});
+}
+
+HttpResponse Router::LandmarkById(std::string_view id_text) {
+  int id = 0;
+  const auto parsed = std::from_chars(id_text.data(), id_text.data() + id_text.size(), id);
+  if (id_text.empty() || parsed.ec != std::errc() || parsed.ptr != id_text.data() + id_text.size())
+    return ErrorResponse(404, "not_found", "no such landmark: " + std::string(id_text));
+  const auto map = backend_.SemanticMap();
+  if (map)
+    for (const auto& l : map->landmarks)
+      if (l.id == id) return Json(200, ToJson(l));
+  return ErrorResponse(404, "not_found", "no landmark with id " + std::to_string(id));
 }
 
 Routed Router::Tasks(const HttpRequest& req) {

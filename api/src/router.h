@@ -72,6 +72,8 @@ class Router {
   HttpResponse Map();
   Routed RunCommand(Command command, std::string ok_body, int ok_status = 200);
   Routed Tasks(const HttpRequest& request);
+  HttpResponse Landmarks(std::string_view query);
+  HttpResponse LandmarkById(std::string_view id_text);
   Routed TaskById(const HttpRequest& request, std::string_view rest);
   HttpResponse Static(const HttpRequest& request, std::string_view path);
 

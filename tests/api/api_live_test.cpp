@@ -343,6 +343,35 @@ TEST_F(ApiLiveTest, FollowTaskTracksTheUserAndCancels) {
   EXPECT_EQ(Post("/api/v1/tasks", R"({"type": "teleport"})").status, 400);
 }
 
+// Semantic mapping runs in the live server: plane and wall-line landmarks appear from the
+// simulated camera and laser, each retrievable by id.
+TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
+  json m = GetJson("/api/v1/landmarks");
+  for (int i = 0; i < 300 && m["landmarks"].empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    m = GetJson("/api/v1/landmarks");
+  }
+  ASSERT_FALSE(m["landmarks"].empty()) << "no landmark after 15 s";
+  EXPECT_GE(m["keyframes"].get<int>(), 1);
+  EXPECT_FALSE(m["trajectory"].empty());
+  bool plane = false;
+  for (const auto& l : m["landmarks"]) {
+    if (l["kind"] == "plane") {
+      plane = true;
+      const double n = std::hypot(l["plane"][0].get<double>(), l["plane"][1].get<double>(),
+                                  l["plane"][2].get<double>());
+      EXPECT_NEAR(n, 1.0, 1e-6);
+      EXPECT_GE(l["hull"].size(), 3u);
+    }
+  }
+  EXPECT_TRUE(plane);
+  const int id = m["landmarks"][0]["id"].get<int>();
+  EXPECT_EQ(GetJson("/api/v1/landmarks/" + std::to_string(id))["id"], id);
+  GetJson("/api/v1/landmarks/999999", 404);
+  GetJson("/api/v1/landmarks?kind=sofa", 400);
+  for (const auto& l : GetJson("/api/v1/landmarks?kind=line")["landmarks"]) EXPECT_EQ(l["kind"], "line");
+}
+
 TEST_F(ApiLiveTest, SigtermWithClientsConnectedExitsZero) {
   WsClient ws("127.0.0.1", server_.port());
   ASSERT_TRUE(ws.Connect("/api/v1/stream"));

@@ -326,6 +326,23 @@ try {
     check(pageProblems.length === 0, pageProblems.join('; '));
   });
 
+  await test('desktop: the semantic map (plane hulls, wall lines) from the mapper is drawn', async () => {
+    await page.waitForFunction(() => {
+      const m = window.semnav.landmarks;
+      return m && (m.landmarks || []).some((l) => l.kind === 'plane' && l.hull.length >= 3);
+    }, null, { timeout: 4 * WAIT_MS });
+    const sem = await page.evaluate(() => window.semnav.landmarks);
+    const api = await getJson(base, '/api/v1/landmarks');
+    check(api.version >= sem.version, `page map version ${sem.version} is ahead of the API's ${api.version}`);
+    const planes = sem.landmarks.filter((l) => l.kind === 'plane').length;
+    const lines = sem.landmarks.filter((l) => l.kind === 'line').length;
+    console.log(`     ${planes} plane and ${lines} line landmarks after ${sem.keyframes} keyframes (version ${sem.version})`);
+    await page.click('#fit');
+    await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+    await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-landmarks.png') });
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
   await desktop.close();
   desktop = null;
 

@@ -11,6 +11,7 @@
 #include <variant>
 #include <vector>
 
+#include "semnav/core/slam/semantic_slam.h"
 #include "semnav/core/status.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/core/types.h"
@@ -73,6 +74,17 @@ struct HealthInfo {
   std::string database;               // database path
 };
 
+// An immutable picture of the semantic map (paper §3), published by the mapping pipeline.
+struct SemanticMapSnapshot {
+  std::uint64_t version = 0;            // increments with every keyframe that changed the map
+  std::vector<slam::Landmark> landmarks;  // map frame
+  std::vector<Pose2> trajectory;        // optimized keyframe poses, map frame
+  Pose2 map_from_odom;                  // correction: map pose = map_from_odom * odometry pose
+  double last_update_ms = 0.0;          // wall time of the last keyframe (front end + SLAM)
+  std::size_t keyframes = 0;
+  std::size_t dropped_frames = 0;       // camera frames offered while the mapper was busy
+};
+
 // Commands the api may send to the robot loop.
 struct CmdVel {
   Twist2 twist;  // desired body velocity; the robot loop enforces limits
@@ -110,6 +122,8 @@ class Backend {
   // Events with seq > after_seq, oldest first (a bounded history; old ones are dropped).
   virtual std::vector<Event> EventsSince(std::uint64_t after_seq) const = 0;
   virtual HealthInfo Health() const = 0;
+  // The semantic map; never null (empty before the first keyframe).
+  virtual std::shared_ptr<const SemanticMapSnapshot> SemanticMap() const = 0;
 };
 
 }  // namespace semnav::api

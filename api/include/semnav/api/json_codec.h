@@ -27,6 +27,9 @@ nlohmann::json ToJson(const OccupancyGrid& grid);
 nlohmann::json ToJson(const Event& event);
 // {id, type, state, reason, created, updated, feedback {values, text, target_person, paths}}.
 nlohmann::json ToJson(const tasks::TaskRecord& task);
+// {id, kind, label, first_seen, last_seen, observations, covariance_diag, and per kind:
+//  plane [a,b,c,d] + hull [[x,y,z]...] | line {from, to, alpha, range} | point [x,y,z]}.
+nlohmann::json ToJson(const slam::Landmark& landmark);
 // HealthInfo fields plus "status":"ok".
 nlohmann::json ToJson(const HealthInfo& health);
 // {"error": {"code": code, "message": message}}

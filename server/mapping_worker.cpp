@@ -1,0 +1,123 @@
+#include "mapping_worker.h"
+
+#include <chrono>
+#include <unordered_set>
+
+namespace semnav::server {
+
+Status MappingWorkerOptions::Validate() const {
+  if (auto s = planes.Validate(); !s) return s;
+  if (auto s = lines.Validate(); !s) return s;
+  if (auto s = slam.Validate(); !s) return s;
+  if (max_pending_odometry == 0)
+    return MakeError(ErrorCode::kInvalidArgument, "max_pending_odometry must be > 0");
+  return OkStatus();
+}
+
+Result<std::unique_ptr<MappingWorker>> MappingWorker::Create(const MappingWorkerOptions& options,
+                                                             ChangeSink sink) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  auto slam = slam::SemanticSlam::Create(options.slam);
+  if (!slam) return std::unexpected(slam.error());
+  return std::unique_ptr<MappingWorker>(
+      new MappingWorker(options, std::move(*slam), std::move(sink)));
+}
+
+MappingWorker::MappingWorker(const MappingWorkerOptions& options, slam::SemanticSlam slam,
+                             ChangeSink sink)
+    : options_(options), slam_(std::move(slam)), sink_(std::move(sink)) {
+  snapshot_.store(std::make_shared<const SemanticMapSnapshot>());
+}
+
+MappingWorker::~MappingWorker() { Stop(); }
+
+void MappingWorker::Start() {
+  if (thread_.joinable()) return;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void MappingWorker::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void MappingWorker::PushOdometry(const Odometry& odom) {
+  std::lock_guard lock(mutex_);
+  odometry_.push_back(odom);
+  // Odometry poses are cumulative, so dropping the oldest samples only coarsens the travelled
+  // distance the keyframe test sees; it never loses motion.
+  while (odometry_.size() > options_.max_pending_odometry) odometry_.pop_front();
+}
+
+void MappingWorker::OfferFrame(std::shared_ptr<const RgbdFrame> frame,
+                               std::shared_ptr<const LaserScan> scan) {
+  {
+    std::lock_guard lock(mutex_);
+    if (frame_) ++dropped_;
+    frame_ = std::move(frame);
+    scan_ = std::move(scan);
+  }
+  wake_.notify_one();
+}
+
+void MappingWorker::Run() {
+  for (;;) {
+    std::deque<Odometry> odometry;
+    std::shared_ptr<const RgbdFrame> frame;
+    std::shared_ptr<const LaserScan> scan;
+    std::size_t dropped = 0;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [&] { return stop_ || frame_ != nullptr; });
+      if (stop_) return;
+      frame = std::move(frame_);
+      scan = std::move(scan_);
+      frame_.reset();
+      scan_.reset();
+      // Odometry up to the frame's stamp; later samples wait for the next frame.
+      while (!odometry_.empty() && odometry_.front().stamp <= frame->stamp + 1e-9) {
+        odometry.push_back(odometry_.front());
+        odometry_.pop_front();
+      }
+      dropped = dropped_;
+    }
+    for (const auto& o : odometry) slam_.AddOdometry(o);
+    if (odometry.empty() || !slam_.KeyframeDue()) continue;
+
+    const auto t0 = std::chrono::steady_clock::now();
+    auto planes = mapping::ExtractPlanes(*frame, options_.planes);
+    std::vector<mapping::LineMeasurement> lines;
+    if (scan) lines = mapping::ExtractLines(*scan, options_.lines, line_seed_++);
+    if (!planes) continue;  // a bad frame: skip the keyframe, keep mapping
+    if (!slam_.AddKeyframeMeasurements(frame->stamp, *planes, lines)) continue;
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+
+    auto changes = slam_.TakeChanges();
+    const auto previous = snapshot_.load();
+    auto s = std::make_shared<SemanticMapSnapshot>();
+    s->version = previous->version + (changes.empty() ? 0 : 1);
+    s->landmarks = slam_.Landmarks();
+    s->trajectory = slam_.Trajectory();
+    s->map_from_odom = Compose(slam_.CurrentPose(), Inverse(odometry.back().pose));
+    s->last_update_ms = ms;
+    s->keyframes = previous->keyframes + 1;
+    s->dropped_frames = dropped;
+    snapshot_.store(s);
+
+    if (!changes.empty() && sink_) {
+      std::unordered_set<int> ids;
+      for (const auto& c : changes) ids.insert(c.landmark_id);
+      std::vector<slam::Landmark> changed;
+      for (const auto& l : s->landmarks)
+        if (ids.count(l.id)) changed.push_back(l);
+      sink_(changed, frame->stamp);
+    }
+  }
+}
+
+}  // namespace semnav::server
