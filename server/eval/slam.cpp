@@ -28,6 +28,10 @@ namespace {
 // A ground-truth planar surface of the world.
 struct TruthSurface {
   std::string name;
+  // Index of the surface this one is part of (itself unless merged): the world file splits a
+  // wall at each doorway, but the faces on either side of a doorway are one physical wall plane
+  // (the front end extracts one plane across the opening), so they are one surface here.
+  int same_as = -1;
   Eigen::Vector4d plane;                 // map frame
   bool table = false, floor = false;
   Eigen::Vector2d a{0, 0}, b{0, 0};      // wall face: end points; table: min / max corner
@@ -37,7 +41,7 @@ struct TruthSurface {
 
 std::vector<TruthSurface> Surfaces(const sim::World& w) {
   std::vector<TruthSurface> out;
-  out.push_back({"floor", {0, 0, 1, 0}, false, true});
+  out.push_back({"floor", 0, {0, 0, 1, 0}, false, true});
   for (size_t i = 0; i < w.walls.size(); ++i) {
     const auto& wl = w.walls[i];
     const Eigen::Vector2d d = (wl.to - wl.from).normalized(), n(-d.y(), d.x());
@@ -53,8 +57,36 @@ std::vector<TruthSurface> Surfaces(const sim::World& w) {
       out.push_back(s);
     }
   }
+  // Doorways: coplanar wall faces whose gap holds a door's hinge are one wall.
+  for (size_t i = 0; i < out.size(); ++i) out[i].same_as = static_cast<int>(i);
+  auto root = [&out](int i) {
+    while (out[i].same_as != i) i = out[i].same_as;
+    return i;
+  };
+  for (size_t i = 1; i < out.size(); ++i)
+    for (size_t j = i + 1; j < out.size(); ++j) {
+      const TruthSurface &si = out[i], &sj = out[j];
+      if (si.plane.head<3>().dot(sj.plane.head<3>()) < 1.0 - 1e-9 || std::abs(si.plane(3) - sj.plane(3)) > 1e-6)
+        continue;
+      const Eigen::Vector2d d = (si.b - si.a).normalized();
+      const double i0 = std::min(d.dot(si.a), d.dot(si.b)), i1 = std::max(d.dot(si.a), d.dot(si.b));
+      const double j0 = std::min(d.dot(sj.a), d.dot(sj.b)), j1 = std::max(d.dot(sj.a), d.dot(sj.b));
+      const double g0 = std::min(i1, j1), g1 = std::max(i0, j0);  // the gap between them
+      for (const auto& door : w.doors) {
+        const double along = d.dot(door.hinge), across = std::abs(si.plane.head<2>().dot(door.hinge) + si.plane(3));
+        if (across < 0.2 && along > g0 - 0.2 && along < g1 + 0.2) {
+          out[root(static_cast<int>(j))].same_as = root(static_cast<int>(i));
+          break;
+        }
+      }
+    }
+  for (size_t i = 0; i < out.size(); ++i) {
+    out[i].same_as = root(static_cast<int>(i));
+    if (out[i].same_as != static_cast<int>(i)) out[out[i].same_as].name += "+" + out[i].name;
+  }
   for (const auto& t : w.tables) {
     TruthSurface s;
+    s.same_as = static_cast<int>(out.size());
     s.name = t.name;
     s.table = true;
     s.plane = {0, 0, 1, -t.height};
@@ -67,7 +99,7 @@ std::vector<TruthSurface> Surfaces(const sim::World& w) {
   return out;
 }
 
-// Index of the surface a map-frame plane with centroid c belongs to, or -1.
+// Index of the surface (its same_as) a map-frame plane with centroid c belongs to, or -1.
 int LabelPlane(const std::vector<TruthSurface>& S, const Eigen::Vector4d& pl, const Eigen::Vector3d& c) {
   int best = -1;
   double best_d = 0.12;
@@ -87,7 +119,7 @@ int LabelPlane(const std::vector<TruthSurface>& S, const Eigen::Vector4d& pl, co
     best = static_cast<int>(i);
     best_d = dist;
   }
-  return best;
+  return best >= 0 ? S[best].same_as : -1;
 }
 
 double Percentile(std::vector<double> v, double p) {
@@ -95,6 +127,12 @@ double Percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - 1);
   return v[i];
+}
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
 }
 
 std::string Fmt(double v, int prec) {
@@ -142,6 +180,7 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
   const std::vector<TruthSurface> surfaces = Surfaces(*world);
   std::vector<Pose2> truth_kf, odom_kf;
   std::vector<double> update_ms, frontend_ms;
+  std::vector<double> plane_nees, line_nees;  // labelled measurements vs the true surface
   // Per measurement: (landmark id, truth label).
   std::vector<std::pair<int, int>> plane_assoc, line_assoc;
   std::optional<LaserScan> last_scan;
@@ -177,6 +216,16 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
       const Eigen::Vector4d pl = slam::PlaneToMap(xt, pm.coefficients);
       const int label = LabelPlane(surfaces, pl, slam::PointToMap(xt, pm.centroid));
       plane_assoc.push_back({rep.plane_landmarks[i], label});
+      if (label >= 0) {  // consistency of the measurement (with the SLAM's floors) vs the truth
+        Eigen::Vector4d h = slam::PredictPlane(xt, surfaces[label].plane).h;
+        if (h.head<3>().dot(pm.coefficients.head<3>()) < 0) h = -h;
+        const auto P = slam::PlaneTangentProjection(pm.coefficients.head<3>());
+        const Eigen::Vector3d e = P * (h - pm.coefficients);
+        const double sn = sopt.plane_normal_sigma, sd = sopt.plane_offset_sigma;
+        const Eigen::Matrix4d C =
+            pm.covariance + Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
+        plane_nees.push_back(e.dot((P * C * P.transpose()).ldlt().solve(e)));
+      }
     }
     for (size_t i = 0; i < lines.size(); ++i) {
       const auto& lm = lines[i];
@@ -187,7 +236,18 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
       // The laser sees the wall face whose normal points at the robot.
       Eigen::Vector4d plf = pl;
       if (pl.head<3>().dot(Eigen::Vector3d(xt.x(), xt.y(), 0)) + pl(3) < 0) plf = -pl;
-      line_assoc.push_back({rep.line_landmarks[i], LabelPlane(surfaces, plf, c)});
+      const int label = LabelPlane(surfaces, plf, c);
+      line_assoc.push_back({rep.line_landmarks[i], label});
+      if (label >= 0) {
+        const Eigen::Vector4d& sp = surfaces[label].plane;
+        const auto pr = slam::PredictLine(xt, {std::atan2(sp(1), sp(0)), -sp(3)}, lm.alpha);
+        const Eigen::Vector2d e = pr.h - Eigen::Vector2d(lm.alpha, lm.range);
+        const Eigen::Matrix2d C =
+            lm.covariance + Eigen::Vector2d(sopt.line_alpha_sigma * sopt.line_alpha_sigma,
+                                            sopt.line_range_sigma * sopt.line_range_sigma)
+                                .asDiagonal().toDenseMatrix();
+        line_nees.push_back(e.dot(C.ldlt().solve(e)));
+      }
     }
   }
   if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
@@ -236,6 +296,15 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
   int unlabeled = 0;
   for (auto [lm, label] : plane_assoc) label >= 0 ? (void)surfaces_seen.insert(label) : (void)++unlabeled;
 
+  // Plane landmarks per surface seen (majority label): > 1 means the surface was split.
+  std::map<int, int> lm_per_surface;
+  for (auto [lm, label] : plane_major)
+    if (label >= 0) lm_per_surface[label]++;
+  int split_surfaces = 0, labelled_plane_landmarks = 0;
+  for (auto [label, n] : lm_per_surface) {
+    labelled_plane_landmarks += n;
+    split_surfaces += n > 1;
+  }
   const auto landmarks = slam.Landmarks();
   int n_planes = 0, n_lines = 0;
   for (const auto& l : landmarks) (l.kind == slam::LandmarkKind::kPlane ? n_planes : n_lines)++;
@@ -318,12 +387,19 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
       {"ate_rmse_m", {{"odometry", ate_odom}, {"slam", ate_slam}}},
       {"landmarks", {{"planes", n_planes}, {"lines", n_lines}}},
       {"planar_surfaces_seen", surfaces_seen.size()},
+      {"plane_landmarks_of_seen_surfaces", labelled_plane_landmarks},
+      {"surfaces_with_several_landmarks", split_surfaces},
       {"plane_measurements", plane_assoc.size()},
       {"plane_measurements_unlabelled", unlabeled},
       {"association_accuracy",
        {{"all", acc_all}, {"planes", acc_planes}, {"lines", acc_lines},
         {"labelled_planes", plane_labeled}, {"labelled_lines", line_labeled}}},
       {"tables", tables},
+      // Normalized squared error of the labelled measurements against their true surface with
+      // the covariance the SLAM uses (front end + floors); expected dof (planes 3, lines 2).
+      {"measurement_nees",
+       {{"planes", {{"mean", Mean(plane_nees)}, {"p95", Percentile(plane_nees, 0.95)}}},
+        {"lines", {{"mean", Mean(line_nees)}, {"p95", Percentile(line_nees, 0.95)}}}}},
       {"update_ms", {{"mean", mean_ms}, {"p95", Percentile(update_ms, 0.95)}, {"max", max_ms}}},
       {"frontend_ms", {{"mean", fe_mean}, {"p95", Percentile(frontend_ms, 0.95)}}},
       {"slam_options",
@@ -337,6 +413,8 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
                   {"ATE SLAM (m)", Fmt(ate_slam, 4)},
                   {"plane landmarks / surfaces seen", std::to_string(n_planes) + " / " +
                                                           std::to_string(surfaces_seen.size())},
+                  {"plane landmarks of those surfaces / surfaces split",
+                   std::to_string(labelled_plane_landmarks) + " / " + std::to_string(split_surfaces)},
                   {"line landmarks", std::to_string(n_lines)},
                   {"association accuracy planes / lines (%)",
                    Fmt(100 * acc_planes, 2) + " / " + Fmt(100 * acc_lines, 2)},

@@ -31,6 +31,11 @@ std::vector<Eigen::Vector3d> HullToMap(const Eigen::Vector3d& x,
   return out;
 }
 
+// Which side of the map line x cos(a) + y sin(a) = r the pose is on: +1 or -1.
+double LineSide(const Eigen::Vector3d& pose, double a, double r) {
+  return pose.x() * std::cos(a) + pose.y() * std::sin(a) - r >= 0.0 ? 1.0 : -1.0;
+}
+
 }  // namespace
 
 const char* LandmarkKindName(LandmarkKind kind) {
@@ -90,6 +95,10 @@ struct SemanticSlam::Impl {
     int cov_kf = -1;           // keyframe at which cov was computed
     int last_kf = -1;
     double s_min = 0.0, s_max = 0.0;  // line extent along (-sin a, cos a)
+    // Lines: the side of the line the laser saw the wall face from, sign(<n, t> - r) of the
+    // creating pose. A laser sees a face only from its free side, so the two faces of a thin
+    // wall (parallel lines a wall thickness apart, opposite normals) never share a landmark.
+    double side = 1.0;
     std::vector<int> obs;
   };
 
@@ -477,6 +486,7 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
         c.H_pose = mm.P * pr.J_pose;
         c.H_landmark = mm.P * pr.J_landmark;
       } else if (!mm.plane && l.pub.kind == LandmarkKind::kLine) {
+        if (LineSide(x, l.p[0], l.p[1]) != l.side) continue;  // the other face of the wall
         const LinePrediction pr = PredictLine(x, Eigen::Vector2d(l.p[0], l.p[1]), mm.obs.z(0));
         const Eigen::Vector2d e = pr.h - mm.obs.z.head<2>();
         if (std::abs(e(0)) > opt.max_normal_angle || std::abs(e(1)) > opt.max_offset_difference)
@@ -547,6 +557,7 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
         const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
         l.s_min = std::min(s0, s1);
         l.s_max = std::max(s0, s1);
+        l.side = LineSide(x, l.p[0], l.p[1]);
       }
       m.AddChange(MapChange::Type::kAdded, id, stamp);
     }
