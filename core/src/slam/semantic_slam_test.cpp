@@ -265,6 +265,50 @@ TEST(SemanticSlam, HullGrowsWhenTheRestOfATableIsSeen) {
   EXPECT_EQ(tables, 2);
 }
 
+// A laser sees a wall face only from its free side: a thin wall (a 4 cm door leaf at x = 3) seen
+// from the west (face x = 2.98) and later from the east (face x = 3.02) is two landmarks. The line
+// model alone is sign-agnostic ((alpha, r) == (alpha + pi, -r)), so without the side test the
+// east face is matched to the west face's landmark and pulls the east poses 4 cm west.
+TEST(SemanticSlam, OppositeFacesOfAThinWallAreDistinctLines) {
+  auto slam_or = SemanticSlam::Create({});
+  ASSERT_TRUE(slam_or.has_value());
+  SemanticSlam& slam = *slam_or;
+  std::vector<int> west_ids, east_ids;
+  double t = 0;
+  for (int k = 0; k <= 16; ++k) {
+    const Pose2 p{0.5 + 0.35 * k, 0.0, 0.0};  // exact odometry, x from 0.5 to 6.1
+    t += 1.0;
+    slam.AddOdometry({t, p, {}});
+    std::vector<LineMeasurement> lines;
+    const bool west = p.x < 2.5, east = p.x > 3.5;
+    if (west || east) {
+      LineMeasurement lm;
+      lm.alpha = west ? 0.0 : M_PI;                  // normal from the robot toward the face
+      lm.range = west ? 2.98 - p.x : p.x - 3.02;
+      lm.from = {west ? lm.range : -lm.range, -1.0};
+      lm.to = {west ? lm.range : -lm.range, 1.0};
+      lm.covariance = Eigen::Vector2d(1e-6, 1e-5).asDiagonal();
+      lines.push_back(lm);
+    }
+    ASSERT_TRUE(slam.AddKeyframeMeasurements(t, {}, lines).has_value());
+    if (west) west_ids.push_back(slam.LastUpdate().line_landmarks[0]);
+    if (east) east_ids.push_back(slam.LastUpdate().line_landmarks[0]);
+  }
+  ASSERT_FALSE(west_ids.empty());
+  ASSERT_FALSE(east_ids.empty());
+  for (int id : west_ids) EXPECT_EQ(id, west_ids[0]);
+  for (int id : east_ids) EXPECT_EQ(id, east_ids[0]);
+  EXPECT_NE(west_ids[0], east_ids[0]);
+  ASSERT_TRUE(slam.SolveFull().has_value());
+  const auto lms = slam.Landmarks();
+  ASSERT_EQ(lms.size(), 2u);
+  for (const auto& l : lms) {
+    const double x_face = l.line_range * std::cos(l.line_alpha);  // the faces are x = const
+    EXPECT_NEAR(x_face, l.id == west_ids[0] ? 2.98 : 3.02, 0.005);
+  }
+  EXPECT_NEAR(slam.Trajectory().back().x, 0.5 + 0.35 * 16, 0.01);
+}
+
 TEST(SemanticSlam, PointLandmarksConvergeAndChangesAreReported) {
   auto slam_or = SemanticSlam::Create({});
   ASSERT_TRUE(slam_or.has_value());
@@ -281,7 +325,9 @@ TEST(SemanticSlam, PointLandmarksConvergeAndChangesAreReported) {
     const Eigen::Vector3d z = PredictPoint(ToVector(p), sign).h + 0.01 * Eigen::Vector3d(g(rng), g(rng), g(rng));
     auto r = slam.AddPointMeasurement(z, Eigen::Matrix3d::Identity() * 1e-4, id);
     ASSERT_TRUE(r.has_value());
-    if (id >= 0) EXPECT_EQ(*r, id);
+    if (id >= 0) {
+      EXPECT_EQ(*r, id);
+    }
     id = *r;
   }
   EXPECT_FALSE(slam.AddPointMeasurement({0, 0, 0}, Eigen::Matrix3d::Identity(), 99).has_value());
