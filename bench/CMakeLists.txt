@@ -28,3 +28,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/people_bench.cpp)
   semnav_add_bench(semnav_people_bench SOURCES people_bench.cpp LIBS semnav_sim semnav_core)
   target_compile_definitions(semnav_people_bench PRIVATE SEMNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/slam_bench.cpp)
+  semnav_add_bench(semnav_slam_bench SOURCES slam_bench.cpp LIBS semnav_core)
+endif()

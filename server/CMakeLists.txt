@@ -77,14 +77,19 @@ if(SEMNAV_BUILD_TESTS)
     add_test(NAME semnav_eval_legs COMMAND ${CMAKE_COMMAND} -E echo
       "semnav_eval_legs skipped: ${SEMNAV_LASER_BAGS} is absent")
   endif()
-  # Both checks still fail (issue 3: held-out sim legs P/R 0.897/0.895 < 0.9; real bags recall
-  # ~0.5, 3.4 false positives per scan): registered but disabled until they pass, so CTest lists
-  # them as "Not Run (Disabled)" instead of hiding them.
-  set_tests_properties(semnav_eval_train_detectors semnav_eval_legs PROPERTIES DISABLED TRUE)
+  # The real-bag check still fails (issue 3: held-out recall ~0.4 at 1.75 false positives per
+  # scan with the segment-level distance classifier; even a threshold picked on negative_2 itself
+  # gives < 5% recall at 0.1 FP/scan): registered but disabled until it passes, so CTest lists
+  # it as "Not Run (Disabled)" instead of hiding it. semnav_eval_train_detectors passes.
+  set_tests_properties(semnav_eval_legs PROPERTIES DISABLED TRUE)
   add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
   # Person following end to end (2 subjects, 1 lap), with its own checks.
   add_test(NAME semnav_eval_follow_quick
     COMMAND semnav-eval follow --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval-follow)
+  # slam: office loop, ~50 s wall on 2 shared cores; fails on any failed check (exit 1).
+  add_test(NAME semnav_eval_slam_quick
+    COMMAND semnav-eval slam --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval-slam)
+  set_tests_properties(semnav_eval_slam_quick PROPERTIES TIMEOUT 300)
   set_tests_properties(semnav_eval_list PROPERTIES PASS_REGULAR_EXPRESSION "smoke")
   add_test(NAME semnav_server_help COMMAND semnav-server --help)
   set_tests_properties(semnav_server_help PROPERTIES
