@@ -201,9 +201,8 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
       }
       if (!tracks.empty()) task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
     }
-    const Twist2 want = manager.Tick(ctx);
-    if (auto st = gate.SetTeleop(want, now); !st) return std::unexpected(st.error());
-    sim.SetCommand(gate.Output(now));
+    // The task's command leaves through the gate (e-stop, teleop override, limits).
+    sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
 
     // Scoring from ground truth.
     const Pose2 p = sim.true_pose();

@@ -51,6 +51,8 @@ Status FollowerOptions::Validate() const {
   if (!pos(robot_radius)) return bad("robot_radius must be > 0");
   if (!nonneg(safety_margin)) return bad("safety_margin must be >= 0");
   if (!nonneg(person_clearance)) return bad("person_clearance must be >= 0");
+  if (!nonneg(stop_clearance)) return bad("stop_clearance must be >= 0");
+  if (!nonneg(reaction_time)) return bad("reaction_time must be >= 0");
   if (!nonneg(person_scan_radius)) return bad("person_scan_radius must be >= 0");
   if (!pos(cell)) return bad("cell must be > 0");
   if (!(pos(window) && window / cell <= 2000)) return bad("window must be > 0 and <= 2000 cells");
@@ -212,6 +214,9 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
   size_t level_begin = 0, level_end = 1;
   std::vector<double> lin, ang;
   const double clear2 = o.person_clearance * o.person_clearance;
+  const double stop2 = o.stop_clearance * o.stop_clearance;
+  const double inv_2a = 0.5 / o.limits.max_linear_accel;
+  const int min_substeps = std::max(1, static_cast<int>(std::ceil(o.slice / 0.1 - 1e-9)));
   double weight = 1.0;
   int reached = 0;
   size_t last_begin = 0, last_end = 1;
@@ -219,6 +224,7 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
     const bool root = k == 1;
     for (size_t ni = level_begin; ni < level_end; ++ni) {
       const Node parent = nodes_[ni];
+      const double parent_c = std::cos(parent.pose.theta), parent_s = std::sin(parent.pose.theta);
       const double dv = o.limits.max_linear_accel * o.slice;
       const double dw = o.limits.max_angular_accel * o.slice;
       Samples(std::max(o.limits.min_linear, parent.vel.linear - dv),
@@ -227,37 +233,78 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
       Samples(std::max(-o.limits.max_angular, parent.vel.angular - dw),
               std::min(o.limits.max_angular, parent.vel.angular + dw),
               root ? o.root_angular_samples : o.angular_samples, &ang);
-      // Standing still must stay possible when the window contains it.
-      if (lin.front() < 0 && lin.back() > 0) lin.push_back(0.0);
+      // Stopping (and not turning) must stay possible when the window contains it.
+      auto add_zero = [](std::vector<double>* s) {
+        if (s->front() < 0 && s->back() > 0 &&
+            std::none_of(s->begin(), s->end(), [](double x) { return std::abs(x) < 1e-9; }))
+          s->push_back(0.0);
+      };
+      add_zero(&lin);
+      add_zero(&ang);
       for (double v : lin)
         for (double w : ang) {
           const Twist2 cmd{v, w};
-          // Collision checks along the slice.
-          const double len = std::abs(v) * o.slice;
-          const int n = std::max(1, static_cast<int>(std::ceil(len / o.check_step)));
-          bool hard = false, near = false;
+          // Velocity ramps from the parent's to cmd at the acceleration limits (reached within
+          // the slice by construction of the samples); checks at every sub-step.
+          const double vmax = std::max(std::abs(v), std::abs(parent.vel.linear));
+          const int n = std::max(
+              min_substeps, static_cast<int>(std::ceil(vmax * o.slice / o.check_step)));
+          const double dt = o.slice / n;
+          const double step_v = o.limits.max_linear_accel * dt;
+          const double step_w = o.limits.max_angular_accel * dt;
+          bool hard = false, near = false, person_hit = false;
+          // Exact arcs per sub-step (mean velocity); the heading is carried as a unit vector
+          // and rotated by a series expansion (|angle| <= max_angular * dt is small).
           Pose2 end = parent.pose;
-          for (int j = 1; j <= n && !hard; ++j) {
-            end = IntegrateUnicycle(parent.pose, cmd, o.slice * j / n);
+          double hc = parent_c, hs = parent_s, th = parent.pose.theta;
+          Twist2 cur = parent.vel;
+          for (int j = 1; j <= n && !hard && !person_hit; ++j) {
+            const Twist2 prev = cur;
+            const Pose2 last = end;
+            cur.linear += std::clamp(v - cur.linear, -step_v, step_v);
+            cur.angular += std::clamp(w - cur.angular, -step_w, step_w);
+            const double vm = 0.5 * (prev.linear + cur.linear);
+            const double wm = 0.5 * (prev.angular + cur.angular);
+            const double da = wm * dt, da2 = da * da;
+            const double rc = 1 - da2 * (0.5 - da2 / 24), rs = da * (1 - da2 * (1.0 / 6 - da2 / 120));
+            const double nc = hc * rc - hs * rs, ns = hs * rc + hc * rs;
+            if (std::abs(wm) < 1e-9) {
+              end.x += vm * dt * hc;
+              end.y += vm * dt * hs;
+            } else {
+              const double rad = vm / wm;
+              end.x += rad * (ns - hs);
+              end.y -= rad * (nc - hc);
+            }
+            hc = nc;
+            hs = ns;
+            th += da;
             const std::uint8_t c = CellAt(end.x, end.y);
             hard = c == kHard;
             near = near || c == kNear;
-          }
-          ++plan.nodes;
-          if (hard) continue;
-          // People: prune when inside the clearance and getting closer.
-          bool person_hit = false;
-          for (size_t pi = 0; pi < people_at[k].size() && !person_hit; ++pi) {
-            const Eigen::Vector2d& pk = people_at[k][pi];
-            const double d2 = (Eigen::Vector2d(end.x, end.y) - pk).squaredNorm();
-            if (d2 < clear2) {
-              const Eigen::Vector2d& pp = people_at[k - 1][pi];
-              const double d2p =
-                  (Eigen::Vector2d(parent.pose.x, parent.pose.y) - pp).squaredNorm();
-              person_hit = d2 < d2p;
+            // People, interpolated along the slice.
+            const Eigen::Vector2d r(end.x, end.y);
+            const Eigen::Vector2d h(hc, hs);
+            const Eigen::Vector2d stop =
+                r + h * (cur.linear * (o.reaction_time + std::abs(cur.linear) * inv_2a));
+            const double a = static_cast<double>(j) / n, a0 = static_cast<double>(j - 1) / n;
+            for (size_t pi = 0; pi < people_at[k].size() && !person_hit; ++pi) {
+              const Eigen::Vector2d pk = (1 - a) * people_at[k - 1][pi] + a * people_at[k][pi];
+              const Eigen::Vector2d to_p = pk - r;
+              const double d2 = to_p.squaredNorm();
+              // Not closing in inside the clearance (whoever moves: the robot yields) ...
+              if (d2 < clear2) {
+                const Eigen::Vector2d p0 = (1 - a0) * people_at[k - 1][pi] + a0 * people_at[k][pi];
+                if (d2 < (p0 - Eigen::Vector2d(last.x, last.y)).squaredNorm()) person_hit = true;
+              }
+              // ... and always able to brake short of a person who stops dead here.
+              const double s2 = (pk - stop).squaredNorm();
+              if (s2 < stop2 && s2 < d2) person_hit = true;
             }
           }
-          if (person_hit) continue;
+          ++plan.nodes;
+          if (hard || person_hit) continue;
+          end.theta = WrapAngle(th);
           double g = GoalValue(o, end, target_at[k], heading);
           if (near) g *= kNearPenalty;
           const int root_action = root ? static_cast<int>(nodes_.size()) : parent.root_action;

@@ -211,6 +211,67 @@ TEST(PersonFollower, ClosedLoopKeepsAboutOneMetreBehind) {
   EXPECT_GT(robot.y, 8.0);  // it turned the corner with the person
 }
 
+// Closed loop with the base's acceleration limits: the person's true position comes from
+// `person_at(t)`, the planner sees it with its finite-difference velocity. Returns the minimum
+// centre distance between robot and person over `seconds`. The velocity estimate lags like a
+// tracker's (first-order filter, 0.3 s).
+template <typename PersonAt>
+double ClosedLoopMinDistance(PersonFollower& f, Pose2 robot, Twist2 vel, double heading,
+                             double seconds, PersonAt person_at) {
+  double min_d = 1e9;
+  Eigen::Vector2d prev = person_at(0.0, robot);
+  Eigen::Vector2d v = Eigen::Vector2d::Zero();
+  for (int k = 0; k * 0.025 < seconds; ++k) {
+    const double t = k * 0.025;
+    const Eigen::Vector2d p = person_at(t, robot);
+    if (k == 1) v = (p - prev) / 0.025;
+    if (k > 1) v += ((p - prev) / 0.025 - v) * (0.025 / 0.3);
+    prev = p;
+    FollowInput in;
+    in.stamp = t;
+    in.robot_pose = robot;
+    in.robot_velocity = vel;
+    in.target = Person(p.x(), p.y(), v.x(), v.y(), t);
+    in.target_heading = heading;
+    auto plan = f.Plan(in);
+    if (!plan) return -1;
+    heading = plan->person_heading;
+    vel = StepVelocity(vel, plan->command, 0.025, f.options().limits);
+    robot = IntegrateUnicycle(robot, vel, 0.025);
+    min_d = std::min(min_d, (person_at(t + 0.025, robot) - Eigen::Vector2d(robot.x, robot.y)).norm());
+  }
+  return min_d;
+}
+
+// The person walks straight at a stationary robot and stops 0.8 m from it (as people do): the
+// robot must never drive into them -- at most it yields (stops, backs off or turns away).
+TEST(PersonFollower, YieldsToAPersonWalkingStraightAtIt) {
+  PersonFollower f;
+  Eigen::Vector2d person(3.0, 0.0);
+  double last_t = 0;
+  auto person_at = [&](double t, const Pose2& r) {
+    const double dt = t - last_t;
+    last_t = t;
+    const Eigen::Vector2d step(-0.9 * dt, 0.0);
+    if ((person + step - Eigen::Vector2d(r.x, r.y)).norm() >= 0.8) person += step;
+    return person;
+  };
+  const double min_d =
+      ClosedLoopMinDistance(f, {0, 0, 0}, {0, 0}, M_PI, 6.0, person_at);
+  EXPECT_GE(min_d, f.options().person_clearance);
+}
+
+// Following at ~1 m behind a person walking at 0.95 m/s who stops dead: the robot, which needs
+// v^2 / 2a to brake, must keep enough distance to stop short of them.
+TEST(PersonFollower, StopsShortOfAPersonWhoStopsDead) {
+  PersonFollower f;
+  auto person_at = [](double t, const Pose2&) {
+    return Eigen::Vector2d(1.0 + 0.95 * std::min(t, 4.0), 0.0);
+  };
+  const double min_d = ClosedLoopMinDistance(f, {0, 0, 0}, {0.95, 0}, 0.0, 7.0, person_at);
+  EXPECT_GE(min_d, 0.55 + 0.03);  // person radius 0.25 + robot radius 0.3, plus a margin
+}
+
 TEST(PersonFollower, NonFiniteInputsAreErrors) {
   PersonFollower f;
   FollowInput in;

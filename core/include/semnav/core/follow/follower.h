@@ -4,7 +4,11 @@
 // of depth D over future slices (unicycle model). The person is projected along the tracker's
 // constant-velocity model to every slice. Nodes are scored by a goal function 0 <= g(q, p) <= 1
 // with two maxima -- 1 m behind the person, and 1 m behind and 0.8 m to their right -- and pruned
-// by collision checks against the laser scan and the occupancy grid (robot radius). Depth-limited
+// by collision checks against the laser scan and the occupancy grid (robot radius) and against the
+// predicted people at every check point along each slice: the robot keeps a clearance it may not
+// move into, and always keeps the distance it needs to brake short of a person who stops dead.
+// Within a slice the velocity ramps from the parent's to the action's at the acceleration limits
+// (as the base does). Depth-limited
 // breadth-first search finds the path of maximum (discounted) utility; its first action is sent.
 #pragma once
 
@@ -38,7 +42,15 @@ struct FollowerOptions {
   // Collision checking.
   double robot_radius = 0.3;         // m
   double safety_margin = 0.08;       // m, extra clearance to scan points and occupied cells
-  double person_clearance = 0.65;    // m, min centre distance to a (predicted) person
+  double person_clearance = 0.65;    // m, inside this centre distance to a (predicted) person
+                                     // the distance may not shrink, whoever moves: the robot
+                                     // yields (backs off, turns away) to an approaching person
+  // Braking safety: at every check point the robot must be able to stop -- after reacting for
+  // `reaction_time` at its current speed, then braking at limits.max_linear_accel -- at least
+  // `stop_clearance` (centre distance) short of a person who stops dead there (people do; the
+  // constant-velocity prediction alone would let the robot tailgate them).
+  double stop_clearance = 0.6;       // m (contact at person 0.25 + robot radius)
+  double reaction_time = 0.1;        // s, perception/tracking lag before braking starts
   double person_scan_radius = 0.45;  // m, scan points this close to a tracked person are that
                                      // person (checked by prediction, not as static obstacles)
   double window = 8.0;               // m, side of the local obstacle window around the robot
