@@ -45,8 +45,7 @@ Result<std::vector<LaserScan>> ReadBag(const std::string& path, std::vector<BagS
 
 Result<people::FeatureModel> TrainRealLegModel(const std::vector<std::string>& bag_paths,
                                                nlohmann::json* report) {
-  people::FeatureModel dummy{{}, std::vector<double>(people::kLegFeatureCount, 0.0),
-                             std::vector<double>(people::kLegFeatureCount, 1.0), 1.0};
+  const people::FeatureModel dummy = PlaceholderModel(kRealLegFeatures);
   auto det = people::LegDetector::Create(people::LegDetectorOptions{}, dummy);
   if (!det) return std::unexpected(det.error());
   std::vector<FeatureSample> samples;
@@ -62,12 +61,11 @@ Result<people::FeatureModel> TrainRealLegModel(const std::vector<std::string>& b
         double dmin = 1e9;
         for (const auto& [x, y] : raw[k].legs) dmin = std::min(dmin, (c.centroid - Eigen::Vector2d(x, y)).norm());
         if (dmin > 0.1 && dmin < 0.3) continue;
-        samples.push_back({people::LegFeatureVector(c.features), dmin <= 0.1});
+        samples.push_back({c.feature_vector, dmin <= 0.1});
       }
     }
   }
-  const std::vector<std::string> names(std::begin(people::kLegFeatureNames), std::end(people::kLegFeatureNames));
-  auto m = FitFeatureModel(samples, names, report);
+  auto m = FitFeatureModel(samples, kRealLegFeatures, report, /*full_covariance=*/true);
   (*report)["scans"] = scans;
   return m;
 }

@@ -11,6 +11,7 @@
 // segment is a torso if its centroid is within 0.2 m of a true torso centre, background if
 // farther than 0.5 m. Model: mean and variance of the positives' features, weight = 1/variance,
 // threshold = the score maximizing segment-level F1 on the training set.
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -34,6 +35,9 @@ namespace {
 using people::FeatureModel;
 
 using Sample = FeatureSample;
+
+// Legs: squared Mahalanobis distance (full covariance) instead of the diagonal weighted sum.
+constexpr bool kFullCovariance = true;
 
 // Per-person visibility in a scan: number of returns near the person's legs / torso.
 int ReturnsNear(const LaserScan& scan, const Pose2& robot, const Eigen::Vector2d& c, double radius) {
@@ -119,10 +123,72 @@ Status RunSim(const RunSpec& spec, Front on_front, Back on_back) {
   return OkStatus();
 }
 
+// Visibility rule of the held-out evaluation: >= 3 returns near the feet, within 8 m.
+bool LegsVisible(const LaserScan& scan, const Pose2& robot, const Eigen::Vector2d& left,
+                 const Eigen::Vector2d& right, const Eigen::Vector2d& centre) {
+  const int n = ReturnsNear(scan, robot, left, 0.09) + ReturnsNear(scan, robot, right, 0.09);
+  return n >= 3 && (centre - Eigen::Vector2d(robot.x, robot.y)).norm() < 8.0;
+}
+
+// One training front scan: its scored candidates and the ground truth.
+struct TrainScan {
+  Pose2 robot;
+  double stamp = 0.0;
+  std::vector<people::LegCandidate> candidates;
+  std::vector<Eigen::Vector2d> people;
+  std::vector<bool> visible;
+};
+
+// The leg threshold is chosen for the detector's actual output: the full pipeline (score ->
+// accept -> pair legs / single-leg fallback) is run on the TRAINING scans for candidate
+// thresholds (quantiles of the training positives' scores) and the one maximizing the smaller of
+// person-level precision and recall on the training world is kept. Nothing held-out is used.
+Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt, const FeatureModel& model,
+                                       const std::vector<Sample>& samples,
+                                       const std::vector<TrainScan>& scans, nlohmann::json* report) {
+  std::vector<double> pos;
+  for (const auto& s : samples)
+    if (s.positive) pos.push_back(model.Score(s.f));
+  std::sort(pos.begin(), pos.end());
+  if (pos.empty()) return model.threshold;
+  double best_f1 = -1.0, best_t = model.threshold, best_p = 0.0, best_r = 0.0;
+  for (int q = 500; q <= 995; q += 5) {
+    const double t = pos[std::min(pos.size() - 1, pos.size() * q / 1000)] * (1.0 + 1e-9) + 1e-12;
+    FeatureModel m = model;
+    m.threshold = t;
+    auto det = people::LegDetector::Create(opt, m);
+    if (!det) return std::unexpected(det.error());
+    PrCounts pr;
+    for (const auto& sc : scans) {
+      std::vector<people::LegCandidate> acc;
+      for (const auto& c : sc.candidates)
+        if (m.Score(c.feature_vector) <= t) acc.push_back(c), acc.back().score = m.Score(c.feature_vector);
+      std::vector<Eigen::Vector2d> dets;
+      for (const auto& d : det->PairLegs(acc, sc.stamp)) dets.push_back(TransformPoint(sc.robot, d.position));
+      ScorePeople(dets, sc.people, sc.visible, 0.4, &pr);
+    }
+    const double p = pr.precision(), r = pr.recall();
+    const double f1 = std::min(p, r);  // balanced: the expectations bound both P and R
+    if (f1 > best_f1) best_f1 = f1, best_t = t, best_p = p, best_r = r;
+  }
+  (*report)["segment_f1_threshold"] = model.threshold;
+  (*report)["threshold"] = best_t;
+  (*report)["threshold_rule"] = "max min(precision, recall), person level, on the training scans (pairing included)";
+  (*report)["train_person_precision"] = best_p;
+  (*report)["train_person_recall"] = best_r;
+  (*report)["train_person_f1"] = best_f1;
+  return best_t;
+}
+
 }  // namespace
 
+people::FeatureModel PlaceholderModel(const std::vector<std::string>& names) {
+  return {names, std::vector<double>(names.size(), 0.0), std::vector<double>(names.size(), 1.0), 1.0, {}};
+}
+
 people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
-                                     const std::vector<std::string>& names, nlohmann::json* report) {
+                                     const std::vector<std::string>& names, nlohmann::json* report,
+                                     bool full_covariance) {
   const size_t k = names.size();
   people::FeatureModel m;
   m.features = names;
@@ -145,6 +211,22 @@ people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
   for (size_t i = 0; i < k; ++i) {
     var[i] = std::max(var[i] / std::max(1L, npos - 1), 1e-8);
     m.weight[i] = 1.0 / var[i];
+  }
+  if (full_covariance) {
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(k, k);
+    for (const auto& s : samples) {
+      if (!s.positive) continue;
+      Eigen::VectorXd d(k);
+      for (size_t i = 0; i < k; ++i) d(i) = s.f[i] - m.mean[i];
+      cov += d * d.transpose();
+    }
+    cov /= static_cast<double>(std::max(1L, npos - 1));
+    for (size_t i = 0; i < k; ++i) cov(i, i) = std::max(cov(i, i), 1e-8) * (1.0 + 1e-3);
+    Eigen::MatrixXd prec = cov.ldlt().solve(Eigen::MatrixXd::Identity(k, k));
+    prec = 0.5 * (prec + prec.transpose());
+    m.precision.assign(prec.data(), prec.data() + k * k);  // symmetric: order irrelevant
+    for (size_t i = 0; i < k; ++i)
+      for (size_t j = i + 1; j < k; ++j) m.precision[j * k + i] = m.precision[i * k + j];
   }
   // Threshold: maximize F1 over the sorted scores.
   std::vector<std::pair<double, bool>> scored;
@@ -169,7 +251,8 @@ people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
   m.threshold = std::max(best_t, 1e-6);
   nlohmann::json stddev = nlohmann::json::array();
   for (double v : var) stddev.push_back(std::sqrt(v));
-  *report = {{"positives", npos}, {"negatives", nneg}, {"features", names},
+  *report = {{"distance", full_covariance ? "mahalanobis (full covariance)" : "weighted sum (diagonal)"},
+             {"positives", npos}, {"negatives", nneg}, {"features", names},
              {"mean", m.mean}, {"stddev", stddev}, {"threshold", m.threshold},
              {"segment_precision", best_p}, {"segment_recall", best_r}, {"segment_f1", best_f1}};
   return m;
@@ -185,8 +268,7 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   const people::LegDetectorOptions leg_opt;
   const people::TorsoDetectorOptions torso_opt;
   // Candidates are scored with a placeholder model while collecting features.
-  FeatureModel dummy_legs{{}, std::vector<double>(people::kLegFeatureCount, 0.0),
-                          std::vector<double>(people::kLegFeatureCount, 1.0), 1.0};
+  const FeatureModel dummy_legs = PlaceholderModel(kSimLegFeatures);
   FeatureModel dummy_torso{{}, std::vector<double>(people::kTorsoFeatureCount, 0.0),
                            std::vector<double>(people::kTorsoFeatureCount, 1.0), 1.0};
   auto leg_collect = people::LegDetector::Create(leg_opt, dummy_legs);
@@ -195,6 +277,7 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   if (!torso_collect) return std::unexpected(torso_collect.error());
 
   std::vector<Sample> leg_samples, torso_samples;
+  std::vector<TrainScan> leg_scans;
   long front_scans = 0, back_scans = 0;
   const RunSpec train{*hall, ctx.seed, ctx.quick ? 30.0 : 90.0, false};
   auto st = RunSim(
@@ -207,13 +290,22 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
         ++front_scans;
         const Pose2 robot = sim.true_pose();
         const auto truth = sim.people();
-        for (const auto& c : leg_collect->Candidates(scan)) {
+        TrainScan ts;
+        ts.robot = robot;
+        ts.stamp = scan.stamp;
+        for (const auto& t : truth) {
+          ts.people.push_back(0.5 * (t.left_foot + t.right_foot));
+          ts.visible.push_back(LegsVisible(scan, robot, t.left_foot, t.right_foot, ts.people.back()));
+        }
+        ts.candidates = leg_collect->Candidates(scan);
+        leg_scans.push_back(ts);
+        for (const auto& c : ts.candidates) {
           const Eigen::Vector2d p = TransformPoint(robot, c.centroid);
           double dmin = 1e9;
           for (const auto& t : truth)
             dmin = std::min({dmin, (t.left_foot - p).norm(), (t.right_foot - p).norm()});
           if (dmin > 0.1 && dmin < 0.3) continue;
-          leg_samples.push_back({people::LegFeatureVector(c.features), dmin <= 0.1});
+          leg_samples.push_back({c.feature_vector, dmin <= 0.1});
         }
       },
       [&](const LaserScan& scan, const sim::Simulator& sim) {
@@ -240,10 +332,14 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   std::vector<Sample> torso_fit;
   for (const auto& s : torso_samples)
     if (std::isfinite(s.f[0])) torso_fit.push_back(s);
-  const std::vector<std::string> leg_names(std::begin(people::kLegFeatureNames), std::end(people::kLegFeatureNames));
   const std::vector<std::string> torso_names(std::begin(people::kTorsoFeatureNames),
                                              std::end(people::kTorsoFeatureNames));
-  params.models["legs"] = FitFeatureModel(leg_samples, leg_names, &leg_report);
+  params.models["legs"] = FitFeatureModel(leg_samples, kSimLegFeatures, &leg_report, kFullCovariance);
+  {
+    auto t = PersonLevelLegThreshold(leg_opt, params.models["legs"], leg_samples, leg_scans, &leg_report);
+    if (!t) return std::unexpected(t.error());
+    params.models["legs"].threshold = *t;
+  }
   params.models["torso"] = FitFeatureModel(torso_fit, torso_names, &torso_report);
   torso_report["failed_ellipse_fits"] = static_cast<long>(torso_samples.size() - torso_fit.size());
   // The real scanner (0.352 deg, 11 m, people in trousers) gets its own leg model, trained on
@@ -289,9 +385,7 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
         for (const auto& d : legs->Detect(scan)) dets.push_back(TransformPoint(robot, d.position));
         for (const auto& t : sim.people()) {
           truth.push_back(0.5 * (t.left_foot + t.right_foot));
-          const int n = ReturnsNear(scan, robot, t.left_foot, 0.09) +
-                        ReturnsNear(scan, robot, t.right_foot, 0.09);
-          visible.push_back(n >= 3 && (truth.back() - Eigen::Vector2d(robot.x, robot.y)).norm() < 8.0);
+          visible.push_back(LegsVisible(scan, robot, t.left_foot, t.right_foot, truth.back()));
         }
         ScorePeople(dets, truth, visible, 0.4, &leg_pr);
       },
@@ -313,7 +407,8 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   res.json = {{"training", {{"world", "sim/worlds/people_hall.json"}, {"seed", ctx.seed},
                             {"duration_s", train.duration}, {"front_scans", front_scans},
                             {"back_scans", back_scans}, {"legs", leg_report}, {"torso", torso_report},
-                            {"legs_real", real_report}}},
+                            {"legs_real", real_report},
+                            {"real_held_out_bags", "positive_3, positive_4, negative_2: never used for training"}}},
               {"held_out", {{"world", "office (sim/worlds/office.json)"}, {"seed", held.seed},
                             {"duration_s", held.duration}, {"front_scans", ho_front},
                             {"back_scans", ho_back}, {"legs_person_level", leg_pr.Json()},

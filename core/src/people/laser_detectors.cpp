@@ -29,17 +29,37 @@ Status FeatureModel::Validate() const {
     if (!std::isfinite(mean[i]) || !std::isfinite(weight[i]) || weight[i] < 0.0)
       return Invalid("model: mean/weight must be finite, weights >= 0");
   if (!(threshold > 0.0) || !std::isfinite(threshold)) return Invalid("model: threshold must be > 0");
+  if (!precision.empty()) {
+    const size_t k = mean.size();
+    if (precision.size() != k * k) return Invalid("model: precision must have k*k values");
+    for (size_t i = 0; i < k; ++i) {
+      if (!(precision[i * k + i] >= 0.0)) return Invalid("model: precision diagonal must be >= 0");
+      for (size_t j = 0; j < k; ++j) {
+        const double a = precision[i * k + j], b = precision[j * k + i];
+        if (!std::isfinite(a)) return Invalid("model: precision must be finite");
+        if (std::abs(a - b) > 1e-9 * std::max({1.0, std::abs(a), std::abs(b)}))
+          return Invalid("model: precision must be symmetric");
+      }
+    }
+  }
   return OkStatus();
 }
 
 double FeatureModel::Score(const std::vector<double>& f) const {
   if (f.size() != mean.size()) return kInf;
-  double s = 0.0;
-  for (size_t i = 0; i < f.size(); ++i) {
+  const size_t k = f.size();
+  std::vector<double> d(k);
+  for (size_t i = 0; i < k; ++i) {
     if (!std::isfinite(f[i])) return kInf;
-    const double d = f[i] - mean[i];
-    s += weight[i] * d * d;
+    d[i] = f[i] - mean[i];
   }
+  double s = 0.0;
+  if (precision.size() == k * k) {
+    for (size_t i = 0; i < k; ++i)
+      for (size_t j = 0; j < k; ++j) s += d[i] * precision[i * k + j] * d[j];
+    return std::max(0.0, s);
+  }
+  for (size_t i = 0; i < k; ++i) s += weight[i] * d[i] * d[i];
   return s;
 }
 
@@ -97,6 +117,8 @@ Result<DetectorParams> ParseDetectorParams(const std::string& text) {
       cur->mean = vals;
     } else if (key == "weight") {
       cur->weight = vals;
+    } else if (key == "precision") {
+      cur->precision = vals;
     } else if (key == "threshold") {
       if (vals.size() != 1) return err("threshold takes one value");
       cur->threshold = vals[0];
@@ -136,6 +158,11 @@ std::string FormatDetectorParams(const DetectorParams& params) {
     out << "\nweight";
     for (double v : m.weight) out << " " << v;
     out << "\nthreshold " << m.threshold << "\n";
+    if (!m.precision.empty()) {
+      out << "precision";
+      for (double v : m.precision) out << " " << v;
+      out << "\n";
+    }
   }
   return out.str();
 }
@@ -167,9 +194,19 @@ Status LegDetectorOptions::Validate() const {
 Result<LegDetector> LegDetector::Create(const LegDetectorOptions& options, const FeatureModel& model) {
   if (auto st = options.Validate(); !st) return std::unexpected(st.error());
   if (auto st = model.Validate(); !st) return std::unexpected(st.error());
-  if (model.mean.size() != static_cast<size_t>(kLegFeatureCount))
-    return MakeError(ErrorCode::kInvalidArgument, "legs model needs 4 features");
-  return LegDetector(options, model);
+  FeatureModel m = model;
+  if (m.features.empty()) {
+    if (m.mean.size() != static_cast<size_t>(kLegFeatureCount))
+      return MakeError(ErrorCode::kInvalidArgument, "legs model without names needs 4 features");
+    m.features.assign(std::begin(kLegFeatureNames), std::end(kLegFeatureNames));
+  }
+  LegFeatures probe;
+  for (const auto& n : m.features)
+    if (!NamedLegFeature(probe, n)) return MakeError(ErrorCode::kInvalidArgument, "legs model: unknown feature '" + n + "'");
+  for (const char* req : kLegFeatureNames)
+    if (std::find(m.features.begin(), m.features.end(), req) == m.features.end())
+      return MakeError(ErrorCode::kInvalidArgument, std::string("legs model must use feature '") + req + "'");
+  return LegDetector(options, m);
 }
 
 std::vector<LegCandidate> LegDetector::Candidates(const LaserScan& scan) const {
@@ -177,17 +214,19 @@ std::vector<LegCandidate> LegDetector::Candidates(const LaserScan& scan) const {
   for (const Segment& s : SegmentScan(scan, options_.segmentation)) {
     const double width = (s.points.back() - s.points.front()).norm();
     if (width > options_.max_width) continue;
-    auto f = ComputeLegFeatures(s.points);
+    auto f = ComputeSegmentFeatures(s);
     if (!f) continue;
     LegCandidate c;
     c.features = *f;
     c.num_points = static_cast<int>(s.points.size());
+    c.feature_vector.reserve(model_.features.size());
+    for (const auto& n : model_.features) c.feature_vector.push_back(*NamedLegFeature(*f, n));
     const double d = s.centroid.norm();
     const Eigen::Vector2d centre =
         d > 1e-9 ? Eigen::Vector2d(s.centroid * (1.0 + options_.center_offset / d)) : s.centroid;
     c.position = ToBase(scan.mount, centre);
     c.centroid = ToBase(scan.mount, s.centroid);
-    c.score = model_.Score(LegFeatureVector(*f));
+    c.score = model_.Score(c.feature_vector);
     c.accepted = c.score <= model_.threshold;
     out.push_back(c);
   }

@@ -1,7 +1,9 @@
 #include "semnav/core/people/laser_features.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace semnav::people {
@@ -37,12 +39,21 @@ std::vector<Segment> SegmentScan(const LaserScan& scan, const SegmentationOption
                     : std::numeric_limits<double>::infinity();
   if (options.max_range > 0.0) rmax = std::min(rmax, options.max_range);
   const double jump2 = options.jump_distance * options.jump_distance;
+  auto NeighbourGap = [&](int beam, double r_end) {
+    if (beam < 0 || beam >= static_cast<int>(scan.ranges.size())) return kMaxGap;
+    const double r = scan.ranges[beam];
+    if (!std::isfinite(r) || r <= rmin || r >= rmax) return kMaxGap;
+    return std::clamp(r - r_end, -kMaxGap, kMaxGap);
+  };
 
   Segment cur;
   int prev_beam = -2;
   auto flush = [&]() {
     const int n = static_cast<int>(cur.points.size());
     if (n >= options.min_points && n <= options.max_points) {
+      cur.angle_increment = std::abs(scan.angle_increment);
+      cur.gap_before = NeighbourGap(cur.first_beam - 1, cur.points.front().norm());
+      cur.gap_after = NeighbourGap(cur.last_beam + 1, cur.points.back().norm());
       Eigen::Vector2d c = Eigen::Vector2d::Zero();
       for (const auto& p : cur.points) c += p;
       cur.centroid = c / n;
@@ -238,6 +249,42 @@ Result<Ellipse> FitEllipse(const std::vector<Eigen::Vector2d>& points,
     return MakeError(ErrorCode::kInvalidArgument,
                      "ellipse: residual " + std::to_string(e.residual) + " m too large");
   return e;
+}
+
+std::optional<double> NamedLegFeature(const LegFeatures& f, const std::string& name) {
+  if (name == "width") return f.width;
+  if (name == "circularity") return f.circularity;
+  if (name == "ia_mean") return f.ia_mean;
+  if (name == "ia_std") return f.ia_std;
+  if (name == "radius") return std::min(f.circle_radius > 0.0 ? f.circle_radius : 1.0, 1.0);
+  if (name == "num_points") return static_cast<double>(f.num_points);
+  if (name == "mean_range") return f.mean_range;
+  if (name == "linearity") return f.linearity;
+  if (name == "spread") return f.spread;
+  if (name == "angular_width") return f.angular_width;
+  if (name == "occlusion_gap") return f.occlusion_gap;
+  return std::nullopt;
+}
+
+Result<LegFeatures> ComputeSegmentFeatures(const Segment& segment) {
+  auto f = ComputeLegFeatures(segment.points);
+  if (!f) return f;
+  const int n = static_cast<int>(segment.points.size());
+  f->num_points = n;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double r = 0.0;
+  for (const auto& p : segment.points) c += p, r += p.norm();
+  c /= n;
+  f->mean_range = r / n;
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  for (const auto& p : segment.points) cov += (p - c) * (p - c).transpose();
+  cov /= n;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+  f->linearity = std::sqrt(std::max(0.0, es.eigenvalues()(0)));
+  f->spread = std::sqrt(std::max(0.0, cov.trace()));
+  f->angular_width = n * f->mean_range * segment.angle_increment;
+  f->occlusion_gap = std::min(segment.gap_before, segment.gap_after);
+  return f;
 }
 
 }  // namespace semnav::people

@@ -2,7 +2,10 @@
 // torso detector on the back (torso-height) scan. Each segment of the scan gets a distance score
 //   score = sum_i weight_i * (feature_i - mean_i)^2      (weights = 1 / trained variance)
 // and is accepted when score <= threshold; the means, weights and threshold are trained by
-// `semnav-eval train-detectors` and shipped in config/people_detectors.txt.
+// `semnav-eval train-detectors` and shipped in config/people_detectors.txt. A model may carry a
+// full precision matrix P (inverse trained covariance): then score = (f - mean)^T P (f - mean),
+// the squared Mahalanobis distance, which is the paper's weighted sum generalized to correlated
+// features (P diagonal = the weighted sum with weight_i = P_ii).
 //
 // Leg pairing: two accepted legs closer than max_leg_separation become one person at their
 // midpoint (covariance pair_sigma^2 I); a leg left unpaired becomes a person at the leg (larger
@@ -28,8 +31,12 @@ struct FeatureModel {
   std::vector<double> mean;           // trained feature means (feature units)
   std::vector<double> weight;         // 1 / variance (1 / feature unit^2)
   double threshold = 0.0;             // accept when Score <= threshold (dimensionless)
+  // Optional k x k precision matrix (row-major, symmetric positive semi-definite); when set,
+  // Score is the Mahalanobis form and `weight` is documentation (1 / marginal variance).
+  std::vector<double> precision;
 
-  // Sizes match and are non-empty, values finite, weights >= 0, threshold > 0.
+  // Sizes match and are non-empty, values finite, weights >= 0, threshold > 0; precision empty
+  // or k*k finite values, symmetric, non-negative diagonal.
   Status Validate() const;
   // Weighted squared distance; +inf if the size differs or a feature is not finite.
   double Score(const std::vector<double>& f) const;
@@ -37,7 +44,7 @@ struct FeatureModel {
 
 // Named models, e.g. "legs", "torso". File format (plain text, one "key value..." per line,
 // '#' comments): "model NAME" starts a model, followed by "features n1 n2 ..", "mean v1 v2 ..",
-// "weight w1 w2 ..", "threshold t".
+// "weight w1 w2 ..", "threshold t", optionally "precision p11 p12 .. pkk" (row-major).
 struct DetectorParams {
   std::map<std::string, FeatureModel> models;
   Result<FeatureModel> Get(const std::string& name) const;  // kNotFound if absent
@@ -54,6 +61,7 @@ struct LegCandidate {
   double score = 0.0;
   bool accepted = false;
   LegFeatures features;
+  std::vector<double> feature_vector;  // the model's features, in the model's order
   int num_points = 0;
 };
 
@@ -72,7 +80,8 @@ struct LegDetectorOptions {
 
 class LegDetector {
  public:
-  // `model` must have kLegFeatureCount features (width, circularity, ia_mean, ia_std).
+  // `model` lists its features by name (kAllLegFeatureNames; empty = the four kLegFeatureNames)
+  // and must include the four Xavier et al. features width, circularity, ia_mean, ia_std.
   static Result<LegDetector> Create(const LegDetectorOptions& options, const FeatureModel& model);
 
   // All segments with their score (legs: accepted == true). NaN/inf/empty scans are fine.
@@ -88,7 +97,7 @@ class LegDetector {
  private:
   LegDetector(const LegDetectorOptions& o, const FeatureModel& m) : options_(o), model_(m) {}
   LegDetectorOptions options_;
-  FeatureModel model_;
+  FeatureModel model_;  // features always filled in (names)
 };
 
 // Torso features: the leg features followed by the two ellipse semi-axes.

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "semnav/core/status.h"
@@ -29,7 +30,15 @@ struct Segment {
   int last_beam = 0;                    // scan index of the last return (inclusive)
   std::vector<Eigen::Vector2d> points;  // m, sensor frame, in beam order
   Eigen::Vector2d centroid{0, 0};       // m, sensor frame
+  // Occlusion context: range of the neighbouring beam minus the range of the segment's end
+  // point, clamped to [-kMaxGap, kMaxGap]; a missing/invalid neighbour counts as +kMaxGap (open
+  // background). Positive: the neighbour is behind (free-standing object); negative: the
+  // segment is partly occluded by something in front.
+  double gap_before = 1.0;  // m, beam first_beam - 1
+  double gap_after = 1.0;   // m, beam last_beam + 1
+  double angle_increment = 0.0;  // rad, of the scan (resolution-dependent features)
 };
+constexpr double kMaxGap = 1.0;
 
 // Splits a scan into segments. Beams that are NaN, infinite, <= range_min or >= range_max
 // (or beyond max_range) are skipped and always end the current segment. Empty or malformed
@@ -50,6 +59,14 @@ struct LegFeatures {
   double ia_std = 0.0;
   Eigen::Vector2d circle_center{0, 0};  // m, fitted circle (not a feature)
   double circle_radius = 0.0;           // m
+  // Extra features (optional; a model lists the ones it uses by name, see NamedLegFeature):
+  int num_points = 0;          // "num_points"
+  double mean_range = 0.0;     // m, "mean_range": mean sensor distance of the returns
+  double linearity = 0.0;      // m, "linearity": RMS distance of the points to their PCA line
+  double spread = 0.0;         // m, "spread": RMS distance of the points to their centroid
+  double angular_width = 0.0;  // m, "angular_width": num_points * mean_range * angle_increment,
+                               //    the beam footprint (point count made range/resolution free)
+  double occlusion_gap = kMaxGap;  // m, "occlusion_gap": min(gap_before, gap_after)
 };
 constexpr int kLegFeatureCount = 4;
 
@@ -58,6 +75,16 @@ Result<LegFeatures> ComputeLegFeatures(const std::vector<Eigen::Vector2d>& point
 // The feature vector in the order of kLegFeatureNames.
 std::vector<double> LegFeatureVector(const LegFeatures& f);
 inline constexpr const char* kLegFeatureNames[] = {"width", "circularity", "ia_mean", "ia_std"};
+// All feature names NamedLegFeature knows: the four above, "radius" (circle fit, clipped to
+// 1 m), and the extra features of LegFeatures.
+inline constexpr const char* kAllLegFeatureNames[] = {
+    "width",     "circularity", "ia_mean", "ia_std",        "radius",       "num_points",
+    "mean_range", "linearity",  "spread",  "angular_width", "occlusion_gap"};
+// Value of a named feature; nullopt for an unknown name.
+std::optional<double> NamedLegFeature(const LegFeatures& f, const std::string& name);
+// ComputeLegFeatures on the segment's points plus the context features (range, occlusion gaps,
+// beam footprint from the scan's angle_increment).
+Result<LegFeatures> ComputeSegmentFeatures(const Segment& segment);
 
 struct EllipseFitOptions {
   double min_axis = 0.02;      // m, smallest accepted semi-axis
