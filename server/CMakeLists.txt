@@ -86,6 +86,10 @@ if(SEMNAV_BUILD_TESTS)
   # Person following end to end (2 subjects, 1 lap), with its own checks.
   add_test(NAME semnav_eval_follow_quick
     COMMAND semnav-eval follow --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval-follow)
+  # slam: office loop, ~50 s wall on 2 shared cores; fails on any failed check (exit 1).
+  add_test(NAME semnav_eval_slam_quick
+    COMMAND semnav-eval slam --quick --out ${PROJECT_BINARY_DIR}/test-artifacts/eval-slam)
+  set_tests_properties(semnav_eval_slam_quick PROPERTIES TIMEOUT 300)
   set_tests_properties(semnav_eval_list PROPERTIES PASS_REGULAR_EXPRESSION "smoke")
   add_test(NAME semnav_server_help COMMAND semnav-server --help)
   set_tests_properties(semnav_server_help PROPERTIES
