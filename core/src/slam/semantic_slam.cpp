@@ -1,14 +1,16 @@
 #include "semnav/core/slam/semantic_slam.h"
 
 #include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <deque>
 #include <optional>
-#include <set>
 #include <map>
+#include <set>
+#include <unordered_map>
 
 #include "factors.h"
 #include "semnav/core/mapping/hull.h"
@@ -98,14 +100,20 @@ struct SemanticSlam::Impl {
     // Lines: the side of the line the laser saw the wall face from, sign(<n, t> - r) of the
     // creating pose. A laser sees a face only from its free side, so the two faces of a thin
     // wall (parallel lines a wall thickness apart, opposite normals) never share a landmark.
+    // 0: unknown (a restored line whose stored segment was degenerate); set on the next match.
     double side = 1.0;
+    // Restored landmarks: a prior at their stored value with these sigmas (empty: none).
+    std::array<double, 4> prior{};
+    Eigen::VectorXd prior_sigma;
     std::vector<int> obs;
   };
 
   SlamOptions opt;
   std::deque<Odometry> odom;
   std::deque<Keyframe> kfs;
-  std::deque<Lm> lms;
+  std::deque<Lm> lms;  // by internal index; Lm::pub.id is the public id
+  std::unordered_map<int, int> index_of;  // public id -> index into lms
+  int next_id = 0;
   std::deque<Obs> obs;
   Eigen::Matrix3d pose_cov = Eigen::Matrix3d::Identity() * 1e-6;
   // Landmark-landmark cross covariances of the last covariance computation (keys a < b); they
@@ -159,7 +167,8 @@ struct SemanticSlam::Impl {
 
   int NewLandmark(LandmarkKind kind, double stamp, int kf) {
     Lm l;
-    l.pub.id = static_cast<int>(lms.size());
+    l.pub.id = next_id++;
+    index_of[l.pub.id] = static_cast<int>(lms.size());
     l.pub.kind = kind;
     l.pub.first_seen = l.pub.last_seen = stamp;
     l.dim = kind == LandmarkKind::kPlane ? 4 : kind == LandmarkKind::kLine ? 2 : 3;
@@ -218,6 +227,15 @@ struct SemanticSlam::Impl {
       problem.AddParameterBlock(l.p.data(), l.dim);
       if (l.pub.kind == LandmarkKind::kPlane)
         problem.SetManifold(l.p.data(), internal::NewPlaneManifold());
+      if (l.prior_sigma.size() == l.dim) {
+        ceres::Matrix A = ceres::Matrix::Zero(l.dim, l.dim);
+        ceres::Vector b(l.dim);
+        for (int k = 0; k < l.dim; ++k) {
+          A(k, k) = 1.0 / l.prior_sigma(k);
+          b(k) = l.prior[k];
+        }
+        problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, l.p.data());
+      }
       for (int oi : l.obs) {
         const Obs& o = obs[oi];
         double* xp = pose_block(o.kf);
@@ -470,9 +488,10 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
     const Meas& mm = meas[i];
     jm[i].R = mm.R;
     jm[i].dof = mm.plane ? 3 : 2;
-    for (const auto& l : m.lms) {
+    for (int li = 0; li < static_cast<int>(m.lms.size()); ++li) {
+      const Impl::Lm& l = m.lms[li];
       JcbbCandidate c;
-      c.landmark = l.pub.id;
+      c.landmark = li;  // internal index (== id unless landmarks were restored)
       if (mm.plane && l.pub.kind == LandmarkKind::kPlane) {
         const PlanePrediction pr = PredictPlane(x, Eigen::Vector4d(l.p[0], l.p[1], l.p[2], l.p[3]));
         const double cosang = pr.h.head<3>().dot(mm.obs.z.head<3>());
@@ -486,7 +505,7 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
         c.H_pose = mm.P * pr.J_pose;
         c.H_landmark = mm.P * pr.J_landmark;
       } else if (!mm.plane && l.pub.kind == LandmarkKind::kLine) {
-        if (LineSide(x, l.p[0], l.p[1]) != l.side) continue;  // the other face of the wall
+        if (l.side != 0.0 && LineSide(x, l.p[0], l.p[1]) != l.side) continue;  // the other face
         const LinePrediction pr = PredictLine(x, Eigen::Vector2d(l.p[0], l.p[1]), mm.obs.z(0));
         const Eigen::Vector2d e = pr.h - mm.obs.z.head<2>();
         if (std::abs(e(0)) > opt.max_normal_angle || std::abs(e(1)) > opt.max_offset_difference)
@@ -559,11 +578,12 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
         l.s_max = std::max(s0, s1);
         l.side = LineSide(x, l.p[0], l.p[1]);
       }
-      m.AddChange(MapChange::Type::kAdded, id, stamp);
+      m.AddChange(MapChange::Type::kAdded, m.lms[id].pub.id, stamp);
     }
     mm.obs.lm = id;
-    (mm.plane ? rep.plane_landmarks : rep.line_landmarks)[mm.input] = id;
     Impl::Lm& l = m.lms[id];
+    (mm.plane ? rep.plane_landmarks : rep.line_landmarks)[mm.input] = l.pub.id;
+    if (l.pub.kind == LandmarkKind::kLine && l.side == 0.0) l.side = LineSide(x, l.p[0], l.p[1]);
     l.last_kf = K;
     l.pub.last_seen = std::max(l.pub.last_seen, stamp);
     l.pub.first_seen = std::min(l.pub.first_seen, stamp);
@@ -611,15 +631,17 @@ Result<int> SemanticSlam::AddPointMeasurement(const Eigen::Vector3d& point_base,
   if (!point_base.allFinite() || !cov.allFinite())
     return MakeError(ErrorCode::kInvalidArgument, "point measurement is not finite");
   const int K = static_cast<int>(m.kfs.size()) - 1;
-  int id = landmark_id;
-  if (id >= 0) {
-    if (id >= static_cast<int>(m.lms.size()) || m.lms[id].pub.kind != LandmarkKind::kPoint)
-      return MakeError(ErrorCode::kNotFound, "no point landmark " + std::to_string(id));
+  int id = -1;  // internal index
+  if (landmark_id >= 0) {
+    const auto it = m.index_of.find(landmark_id);
+    if (it == m.index_of.end() || m.lms[it->second].pub.kind != LandmarkKind::kPoint)
+      return MakeError(ErrorCode::kNotFound, "no point landmark " + std::to_string(landmark_id));
+    id = it->second;
   } else {
     id = m.NewLandmark(LandmarkKind::kPoint, m.kfs[K].stamp, K);
     const Eigen::Vector3d p = PointToMap(m.X(K), point_base);
     for (int k = 0; k < 3; ++k) m.lms[id].p[k] = p(k);
-    m.AddChange(MapChange::Type::kAdded, id, m.kfs[K].stamp);
+    m.AddChange(MapChange::Type::kAdded, m.lms[id].pub.id, m.kfs[K].stamp);
   }
   Impl::Obs o;
   o.kf = K;
@@ -632,7 +654,94 @@ Result<int> SemanticSlam::AddPointMeasurement(const Eigen::Vector3d& point_base,
   l.last_kf = K;
   l.pub.last_seen = m.kfs[K].stamp;
   ++l.pub.observations;
-  return id;
+  return l.pub.id;
+}
+
+Status SemanticSlam::RestoreLandmarks(const std::vector<Landmark>& landmarks) {
+  Impl& m = *impl_;
+  auto bad = [](const std::string& what) { return MakeError(ErrorCode::kInvalidArgument, what); };
+  if (!m.kfs.empty())
+    return MakeError(ErrorCode::kFailedPrecondition, "landmarks must be restored before any keyframe");
+  // Validate everything first: a rejected call leaves the map unchanged.
+  std::set<int> ids;
+  for (const auto& [id, idx] : m.index_of) ids.insert(id);
+  for (const Landmark& l : landmarks) {
+    const std::string what = "restored landmark " + std::to_string(l.id);
+    if (l.id < 0) return bad(what + ": negative id");
+    if (!ids.insert(l.id).second) return bad(what + ": duplicate id");
+    if (!Finite(l.first_seen) || !Finite(l.last_seen) || !l.covariance_diag.allFinite())
+      return bad(what + ": non-finite value");
+    if ((l.covariance_diag.array() < 0.0).any()) return bad(what + ": negative variance");
+    if (l.observations < 0) return bad(what + ": negative observation count");
+    const int dim = l.kind == LandmarkKind::kPlane ? 4 : l.kind == LandmarkKind::kLine ? 2 : 3;
+    if (l.covariance_diag.size() != 0 && l.covariance_diag.size() != dim)
+      return bad(what + ": covariance_diag has the wrong size");
+    switch (l.kind) {
+      case LandmarkKind::kPlane:
+        if (!l.plane.allFinite()) return bad(what + ": non-finite plane");
+        if (std::abs(l.plane.head<3>().norm() - 1.0) > 1e-6) return bad(what + ": plane normal not unit");
+        for (const auto& v : l.hull)
+          if (!v.allFinite()) return bad(what + ": non-finite hull");
+        break;
+      case LandmarkKind::kLine:
+        if (!Finite(l.line_alpha) || !Finite(l.line_range) || !l.line_from.allFinite() ||
+            !l.line_to.allFinite())
+          return bad(what + ": non-finite line");
+        break;
+      case LandmarkKind::kPoint:
+        if (!l.point.allFinite()) return bad(what + ": non-finite point");
+        break;
+      default:
+        return bad(what + ": unknown kind");
+    }
+  }
+  // Minimum prior sigmas (the stored marginals can be overconfident; a restart also re-anchors
+  // the map frame only up to the first-pose prior).
+  constexpr double kMinNormal = 0.01, kMinOffset = 0.01;  // plane: per normal component, m
+  constexpr double kMinAlpha = 0.005, kMinRange = 0.01;   // line: rad, m
+  constexpr double kMinPoint = 0.01;                      // point: m
+  constexpr double kDefaultVar = 0.01;                    // no stored covariance
+  for (const Landmark& in : landmarks) {
+    Impl::Lm l;
+    l.pub = in;
+    l.dim = in.kind == LandmarkKind::kPlane ? 4 : in.kind == LandmarkKind::kLine ? 2 : 3;
+    l.last_kf = -1;  // pairing gets the drift since the first keyframe
+    l.cov_kf = -1;
+    Eigen::VectorXd floors(l.dim);
+    if (in.kind == LandmarkKind::kPlane) {
+      const Eigen::Vector4d pl(in.plane.head<3>().normalized().x(), in.plane.head<3>().normalized().y(),
+                               in.plane.head<3>().normalized().z(), in.plane(3));
+      for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
+      l.pub.plane = pl;
+      floors << kMinNormal, kMinNormal, kMinNormal, kMinOffset;
+    } else if (in.kind == LandmarkKind::kLine) {
+      const double a = WrapAngle(in.line_alpha), r = in.line_range;
+      l.p[0] = a;
+      l.p[1] = r;
+      const Eigen::Vector2d n(std::cos(a), std::sin(a)), dir(-std::sin(a), std::cos(a));
+      const double s0 = dir.dot(in.line_from), s1 = dir.dot(in.line_to);
+      l.s_min = std::min(s0, s1);
+      l.s_max = std::max(s0, s1);
+      // Landmarks() orients from -> to with the seen face on its left.
+      const Eigen::Vector2d u = in.line_to - in.line_from;
+      const double left_n = Eigen::Vector2d(-u.y(), u.x()).dot(n);
+      l.side = u.norm() < 1e-6 || std::abs(left_n) < 1e-6 * u.norm() ? 0.0 : (left_n > 0 ? 1.0 : -1.0);
+      floors << kMinAlpha, kMinRange;
+    } else {
+      for (int k = 0; k < 3; ++k) l.p[k] = in.point(k);
+      floors << kMinPoint, kMinPoint, kMinPoint;
+    }
+    l.prior = l.p;
+    Eigen::VectorXd var = in.covariance_diag.size() == l.dim
+                              ? Eigen::VectorXd(in.covariance_diag)
+                              : Eigen::VectorXd::Constant(l.dim, kDefaultVar);
+    l.prior_sigma = var.cwiseSqrt().cwiseMax(floors);
+    l.cov = l.prior_sigma.cwiseAbs2().asDiagonal();
+    m.index_of[in.id] = static_cast<int>(m.lms.size());
+    m.next_id = std::max(m.next_id, in.id + 1);
+    m.lms.push_back(std::move(l));
+  }
+  return OkStatus();
 }
 
 Status SemanticSlam::SolveFull() {
@@ -673,8 +782,11 @@ std::vector<Landmark> SemanticSlam::Landmarks() const {
     } else if (p.kind == LandmarkKind::kLine) {
       double a = l.p[0], r = l.p[1];
       const Eigen::Vector2d n(std::cos(a), std::sin(a)), dir(-std::sin(a), std::cos(a));
+      // Oriented so that the face the laser saw lies left of line_from -> line_to (left of dir
+      // is -n, i.e. side -1); RestoreLandmarks reads the side back from this orientation.
       p.line_from = r * n + l.s_min * dir;
       p.line_to = r * n + l.s_max * dir;
+      if (l.side > 0.0) std::swap(p.line_from, p.line_to);
       if (r < 0) {
         a += M_PI;
         r = -r;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 #include <random>
 #include <set>
@@ -341,6 +342,142 @@ TEST(SemanticSlam, PointLandmarksConvergeAndChangesAreReported) {
   ASSERT_FALSE(changes.empty());
   EXPECT_EQ(changes[0].type, MapChange::Type::kAdded);
   EXPECT_TRUE(slam.TakeChanges().empty());
+}
+
+void ExpectSameLandmarks(const std::vector<Landmark>& a, const std::vector<Landmark>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE("landmark " + std::to_string(a[i].id));
+    EXPECT_EQ(a[i].id, b[i].id);
+    EXPECT_EQ(a[i].kind, b[i].kind);
+    EXPECT_EQ(a[i].label, b[i].label);
+    EXPECT_EQ(a[i].observations, b[i].observations);
+    EXPECT_EQ(a[i].first_seen, b[i].first_seen);
+    EXPECT_EQ(a[i].last_seen, b[i].last_seen);
+    EXPECT_EQ(a[i].covariance_diag, b[i].covariance_diag);
+    if (a[i].kind == LandmarkKind::kPlane) {
+      EXPECT_LT((a[i].plane - b[i].plane).norm(), 1e-12);
+      ASSERT_EQ(a[i].hull.size(), b[i].hull.size());
+      for (size_t k = 0; k < a[i].hull.size(); ++k) EXPECT_LT((a[i].hull[k] - b[i].hull[k]).norm(), 1e-9);
+    } else if (a[i].kind == LandmarkKind::kLine) {
+      EXPECT_NEAR(a[i].line_alpha, b[i].line_alpha, 1e-12);
+      EXPECT_NEAR(a[i].line_range, b[i].line_range, 1e-12);
+      EXPECT_LT((a[i].line_from - b[i].line_from).norm(), 1e-9);  // also checks the side
+      EXPECT_LT((a[i].line_to - b[i].line_to).norm(), 1e-9);
+    } else {
+      EXPECT_LT((a[i].point - b[i].point).norm(), 1e-12);
+    }
+  }
+}
+
+TEST(SemanticSlam, RestoredLandmarksAreReturnedUnchanged) {
+  Scenario sc;
+  std::vector<Landmark> stored = Drive(sc, {}, 1).landmarks;
+  ASSERT_EQ(stored.size(), 10u);
+  stored[0].label = "wall";
+  stored.back().label = "whiteboard";
+  auto slam = SemanticSlam::Create({});
+  ASSERT_TRUE(slam.has_value());
+  ASSERT_TRUE(slam->RestoreLandmarks(stored).has_value());
+  ExpectSameLandmarks(slam->Landmarks(), stored);
+  EXPECT_TRUE(slam->TakeChanges().empty());
+  // Also with sparse ids (landmarks deleted from storage).
+  std::vector<Landmark> sparse = {stored[1], stored[4], stored[7]};
+  sparse[1].id = 40;
+  auto slam2 = SemanticSlam::Create({});
+  ASSERT_TRUE(slam2->RestoreLandmarks(sparse).has_value());
+  ExpectSameLandmarks(slam2->Landmarks(), sparse);
+}
+
+TEST(SemanticSlam, NewKeyframesAssociateToRestoredLandmarks) {
+  Scenario sc;
+  const std::vector<Landmark> stored = Drive(sc, {}, 1).landmarks;
+  int max_id = -1;
+  for (const auto& l : stored) max_id = std::max(max_id, l.id);
+  // Restart: same room plus a low shelf the previous run never saw.
+  Scenario sc2;
+  sc2.room.push_back({true, {1.5, 1.9}, {0.3, 0.2}, {0, 0, 1, -0.45}});
+  const int shelf = static_cast<int>(sc2.room.size()) - 1;
+  auto slam_or = SemanticSlam::Create({});
+  ASSERT_TRUE(slam_or.has_value());
+  SemanticSlam& slam = *slam_or;
+  ASSERT_TRUE(slam.RestoreLandmarks(stored).has_value());
+  // The restarted robot starts where the previous run started (1, 0.9, 0) and drives along x.
+  std::map<int, std::set<int>> plane_ids, line_ids;
+  double t = 0;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d x(1.0 + 0.35 * k, 0.9, 0.0);
+    t += 1.0;
+    slam.AddOdometry({t, ToPose(x), {}});
+    std::vector<PlaneMeasurement> planes;
+    std::vector<LineMeasurement> lines;
+    std::vector<int> pt, lt;
+    sc2.Measure(x, &planes, &pt, &lines, &lt);
+    ASSERT_TRUE(slam.AddKeyframeMeasurements(t, planes, lines).has_value());
+    const UpdateReport& rep = slam.LastUpdate();
+    for (size_t i = 0; i < planes.size(); ++i) plane_ids[pt[i]].insert(rep.plane_landmarks[i]);
+    for (size_t i = 0; i < lines.size(); ++i) line_ids[lt[i]].insert(rep.line_landmarks[i]);
+  }
+  std::set<int> restored_ids;
+  for (const auto& l : stored) restored_ids.insert(l.id);
+  ASSERT_TRUE(plane_ids.count(shelf));
+  for (const auto& [surface, ids] : plane_ids) {
+    ASSERT_EQ(ids.size(), 1u) << "surface " << surface;
+    if (surface == shelf) EXPECT_GT(*ids.begin(), max_id);
+    else EXPECT_TRUE(restored_ids.count(*ids.begin())) << "surface " << surface;
+  }
+  for (const auto& [surface, ids] : line_ids) {
+    ASSERT_EQ(ids.size(), 1u) << "line " << surface;
+    EXPECT_TRUE(restored_ids.count(*ids.begin())) << "line " << surface;
+  }
+  const auto lms = slam.Landmarks();
+  EXPECT_EQ(lms.size(), stored.size() + 1);  // only the shelf is new
+  for (const auto& l : lms) {
+    if (!restored_ids.count(l.id)) continue;
+    const auto it = std::find_if(stored.begin(), stored.end(), [&](const Landmark& s) { return s.id == l.id; });
+    EXPECT_GE(l.observations, it->observations);
+    if (l.kind == LandmarkKind::kPlane) EXPECT_LT((l.plane - it->plane).norm(), 0.03);
+  }
+  // A sign seen now gets a new id too, and a restored point id is accepted.
+  auto pid = slam.AddPointMeasurement({1, 0, 1}, Eigen::Matrix3d::Identity() * 1e-4);
+  ASSERT_TRUE(pid.has_value());
+  EXPECT_GT(*pid, max_id + 1);
+}
+
+TEST(SemanticSlam, RestoreLandmarksRejectsBadInput) {
+  Landmark p;
+  p.id = 3;
+  p.plane = {0, 0, 1, -0.75};
+  p.hull = {{0, 0, 0.75}, {1, 0, 0.75}, {1, 1, 0.75}};
+  Landmark q = p;
+  q.id = 5;
+  auto fresh = [] { return std::move(*SemanticSlam::Create({})); };
+  {
+    SemanticSlam s = fresh();
+    EXPECT_EQ(s.RestoreLandmarks({p, q, p}).error().code, ErrorCode::kInvalidArgument);  // duplicate
+    EXPECT_TRUE(s.Landmarks().empty());  // all-or-nothing
+    ASSERT_TRUE(s.RestoreLandmarks({p}).has_value());
+    EXPECT_EQ(s.RestoreLandmarks({p}).error().code, ErrorCode::kInvalidArgument);  // already there
+  }
+  for (int which = 0; which < 6; ++which) {
+    Landmark b = q;
+    if (which == 0) b.plane(3) = NAN;
+    if (which == 1) b.hull[1].x() = NAN;
+    if (which == 2) b.covariance_diag = Eigen::Vector4d(1e-4, NAN, 1e-4, 1e-4);
+    if (which == 3) b.plane = {0, 0, 2, -1.5};  // not a unit normal
+    if (which == 4) {
+      b.kind = LandmarkKind::kLine;
+      b.line_range = NAN;
+    }
+    if (which == 5) b.last_seen = INFINITY;
+    SemanticSlam s = fresh();
+    EXPECT_EQ(s.RestoreLandmarks({p, b}).error().code, ErrorCode::kInvalidArgument) << which;
+    EXPECT_TRUE(s.Landmarks().empty());
+  }
+  SemanticSlam s = fresh();
+  s.AddOdometry({0.0, {0, 0, 0}, {}});
+  ASSERT_TRUE(s.AddKeyframeMeasurements(0.0, {}, {}).has_value());
+  EXPECT_EQ(s.RestoreLandmarks({p}).error().code, ErrorCode::kFailedPrecondition);
 }
 
 }  // namespace

@@ -43,7 +43,9 @@ struct Landmark {
   LandmarkKind kind = LandmarkKind::kPlane;
   Eigen::Vector4d plane{0, 0, 1, 0};       // planes: [a, b, c, d], unit normal
   std::vector<Eigen::Vector3d> hull;       // planes: m, ordered convex hull on the plane
-  Eigen::Vector2d line_from{0, 0}, line_to{0, 0};  // lines: m, observed extent end points
+  // lines: m, observed extent end points, oriented so that the face the laser saw (the wall's
+  // free side) lies to the left of line_from -> line_to (RestoreLandmarks reads the side from it).
+  Eigen::Vector2d line_from{0, 0}, line_to{0, 0};
   double line_alpha = 0.0, line_range = 0.0;       // lines: x cos(alpha) + y sin(alpha) = r
   Eigen::Vector3d point{0, 0, 0};          // points: m
   // Marginal variances of the parameters: plane [a, b, c, d] (ambient), line [alpha, r],
@@ -137,6 +139,22 @@ class SemanticSlam {
   // `landmark_id` if >= 0 and known, else creates a new point landmark. Returns its id.
   Result<int> AddPointMeasurement(const Eigen::Vector3d& point_base, const Eigen::Matrix3d& cov,
                                   int landmark_id = -1);
+  // Seeds the map with landmarks from a previous run (map frame) before any keyframe. Their ids,
+  // geometry, hulls, labels, stamps and observation counts are kept; new landmarks get ids above the
+  // largest restored id. Each restored landmark enters the graph as a variable with a prior from its
+  // stored covariance_diag (floored at sensible minimum sigmas), so later keyframes can associate
+  // measurements to it (JCBB) and refine it. kFailedPrecondition if keyframes were already added;
+  // kInvalidArgument on non-finite values, duplicate ids or a plane without a unit normal.
+  //
+  // Assumption: the map frame is the first keyframe's pose (anchored by the first-pose prior), so
+  // the restarted robot must start where the previous run started (true for the simulator); a
+  // robot starting elsewhere needs relocalization first. A restored landmark keeps its stored
+  // value until it is re-observed; its first pairing gets the odometry drift since the first
+  // keyframe, and its first re-observation counts as a loop closure. Restoring emits no
+  // MapChanges. Lines: the side the wall was seen from is read from the line_from -> line_to
+  // orientation (see Landmark); a degenerate segment leaves it unknown until the first match.
+  // Calls may be repeated before the first keyframe (ids must stay unique); all-or-nothing.
+  Status RestoreLandmarks(const std::vector<Landmark>& landmarks);
   // Full batch solve of the whole graph now.
   Status SolveFull();
 
