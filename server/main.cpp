@@ -176,11 +176,19 @@ int main(int argc, char** argv) {
   std::unique_ptr<server::MappingWorker> mapper;
   if (flags.camera) {
     storage::Database* database = db->get();
+    // The map of a previous run of this world comes back (same map frame: the robot's start).
+    auto stored = database->LoadLandmarks(world_name);
+    if (!stored) return Fail("cannot load the stored map: " + stored.error().message);
+    if (!stored->empty())
+      std::cout << "semnav-server: restored " << stored->size() << " landmarks from " << flags.db
+                << std::endl;
     auto worker = server::MappingWorker::Create(
-        {}, [database, world_name](const std::vector<slam::Landmark>& changed, double) {
+        {},
+        [database, world_name](const std::vector<slam::Landmark>& changed, double) {
           if (auto s = database->SaveLandmarks(world_name, changed); !s)
             std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
-        });
+        },
+        *stored);
     if (!worker) return Fail("cannot start semantic mapping: " + worker.error().message);
     mapper = std::move(*worker);
   }

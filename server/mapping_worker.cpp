@@ -14,13 +14,24 @@ Status MappingWorkerOptions::Validate() const {
   return OkStatus();
 }
 
-Result<std::unique_ptr<MappingWorker>> MappingWorker::Create(const MappingWorkerOptions& options,
-                                                             ChangeSink sink) {
+Result<std::unique_ptr<MappingWorker>> MappingWorker::Create(
+    const MappingWorkerOptions& options, ChangeSink sink,
+    const std::vector<slam::Landmark>& restored) {
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
   auto slam = slam::SemanticSlam::Create(options.slam);
   if (!slam) return std::unexpected(slam.error());
-  return std::unique_ptr<MappingWorker>(
+  if (!restored.empty()) {
+    if (auto s = slam->RestoreLandmarks(restored); !s) return std::unexpected(s.error());
+  }
+  auto worker = std::unique_ptr<MappingWorker>(
       new MappingWorker(options, std::move(*slam), std::move(sink)));
+  if (!restored.empty()) {
+    auto snap = std::make_shared<SemanticMapSnapshot>();
+    snap->version = 1;
+    snap->landmarks = worker->slam_.Landmarks();
+    worker->snapshot_.store(std::move(snap));
+  }
+  return worker;
 }
 
 MappingWorker::MappingWorker(const MappingWorkerOptions& options, slam::SemanticSlam slam,

@@ -40,8 +40,11 @@ class MappingWorker {
   using ChangeSink =
       std::function<void(const std::vector<slam::Landmark>& changed, double stamp)>;
 
-  static Result<std::unique_ptr<MappingWorker>> Create(const MappingWorkerOptions& options,
-                                                       ChangeSink sink);
+  // `restored`: the landmarks stored by a previous run (same map frame), seeded into the SLAM so a
+  // restarted server has the same map and keeps refining it.
+  static Result<std::unique_ptr<MappingWorker>> Create(
+      const MappingWorkerOptions& options, ChangeSink sink,
+      const std::vector<slam::Landmark>& restored = {});
   ~MappingWorker();
 
   void Start();

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -45,11 +46,15 @@ class ServerProcess {
   }
 
   // Starts the server and waits for its "listening" line; returns an error text or "".
-  std::string Start() {
-    char tmpl[] = "/tmp/semnav_api_live_XXXXXX";
-    if (!mkdtemp(tmpl)) return "mkdtemp failed";
-    dir_ = tmpl;
-    const std::string db = (dir_ / "t.db").string();
+  // `db_path` empty: a fresh database in a temporary directory owned (and removed) by this object.
+  std::string Start(const std::string& db_path = "") {
+    std::string db = db_path;
+    if (db.empty()) {
+      char tmpl[] = "/tmp/semnav_api_live_XXXXXX";
+      if (!mkdtemp(tmpl)) return "mkdtemp failed";
+      dir_ = tmpl;
+      db = (dir_ / "t.db").string();
+    }
     int fds[2];
     if (pipe(fds) != 0) return "pipe failed";
     pid_ = fork();
@@ -108,6 +113,7 @@ class ServerProcess {
   }
 
   std::uint16_t port() const { return port_; }
+  std::string db_path() const { return (dir_ / "t.db").string(); }
 
  private:
   void Drain() {  // keeps the pipe empty so the server never blocks on stdout
@@ -370,6 +376,38 @@ TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
   GetJson("/api/v1/landmarks/999999", 404);
   GetJson("/api/v1/landmarks?kind=sofa", 400);
   for (const auto& l : GetJson("/api/v1/landmarks?kind=line")["landmarks"]) EXPECT_EQ(l["kind"], "line");
+}
+
+// The semantic map persists: a server restarted on the same database serves the same landmarks
+// (ids and geometry) before it has seen anything new.
+TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
+  json m = GetJson("/api/v1/landmarks");
+  for (int i = 0; i < 300 && m["landmarks"].size() < 3; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    m = GetJson("/api/v1/landmarks");
+  }
+  ASSERT_GE(m["landmarks"].size(), 3u) << "too few landmarks after 15 s";
+  client_.reset();
+  ASSERT_EQ(server_.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
+  // What the first run stored is what it last served (stored on every change, and closed cleanly).
+  ServerProcess second;
+  ASSERT_EQ(second.Start(server_.db_path()), "");
+  HttpClient c2("127.0.0.1", second.port());
+  HttpResult r = c2.Request("GET", "/api/v1/landmarks");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json restored = json::parse(r.body);
+  std::map<int, json> by_id;
+  for (const auto& l : restored["landmarks"]) by_id[l["id"].get<int>()] = l;
+  for (const auto& l : m["landmarks"]) {
+    const int id = l["id"].get<int>();
+    ASSERT_TRUE(by_id.count(id)) << "landmark " << id << " missing after the restart";
+    EXPECT_EQ(by_id[id]["kind"], l["kind"]);
+    if (l["kind"] == "plane")
+      for (int k = 0; k < 4; ++k)
+        EXPECT_NEAR(by_id[id]["plane"][k].get<double>(), l["plane"][k].get<double>(), 0.05) << id;
+  }
+  EXPECT_EQ(second.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
+  terminated_ = true;
 }
 
 TEST_F(ApiLiveTest, SigtermWithClientsConnectedExitsZero) {
