@@ -270,7 +270,7 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   // Candidates are scored with a placeholder model while collecting features.
   const FeatureModel dummy_legs = PlaceholderModel(kSimLegFeatures);
   FeatureModel dummy_torso{{}, std::vector<double>(people::kTorsoFeatureCount, 0.0),
-                           std::vector<double>(people::kTorsoFeatureCount, 1.0), 1.0};
+                           std::vector<double>(people::kTorsoFeatureCount, 1.0), 1.0, {}};
   auto leg_collect = people::LegDetector::Create(leg_opt, dummy_legs);
   auto torso_collect = people::TorsoDetector::Create(torso_opt, dummy_torso);
   if (!leg_collect) return std::unexpected(leg_collect.error());

@@ -402,9 +402,11 @@ TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
     const int id = l["id"].get<int>();
     ASSERT_TRUE(by_id.count(id)) << "landmark " << id << " missing after the restart";
     EXPECT_EQ(by_id[id]["kind"], l["kind"]);
-    if (l["kind"] == "plane")
-      for (int k = 0; k < 4; ++k)
+    if (l["kind"] == "plane") {
+      for (int k = 0; k < 4; ++k) {
         EXPECT_NEAR(by_id[id]["plane"][k].get<double>(), l["plane"][k].get<double>(), 0.05) << id;
+      }
+    }
   }
   EXPECT_EQ(second.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
   terminated_ = true;
