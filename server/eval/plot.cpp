@@ -13,7 +13,7 @@ Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>&
     return MakeError(ErrorCode::kInvalidArgument, "empty occupancy grid");
   // Scale so the longer side is ~1000 px.
   const double scale = std::max(1.0, 1000.0 / std::max(grid.width, grid.height));
-  const int margin_top = 40;
+  const int margin_top = 66;  // title on the first line, legend on the second
   const int w = static_cast<int>(grid.width * scale);
   const int h = static_cast<int>(grid.height * scale);
   // The grid at one pixel per cell (row 0 is the lowest y: flip so y points up), scaled up.
@@ -38,16 +38,16 @@ Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>&
     if (!pts.empty())
       cv::polylines(img, pts, poly.closed, cv::Scalar(poly.b, poly.g, poly.r), 2, cv::LINE_AA);
   }
-  int legend_x = w - 160 * static_cast<int>(series.size());
+  int legend_x = 10;
   for (const auto& s : series) {
     const cv::Scalar colour(s.b, s.g, s.r);
     for (size_t i = 1; i < s.poses.size(); ++i)
       cv::line(img, to_px(s.poses[i - 1].x, s.poses[i - 1].y), to_px(s.poses[i].x, s.poses[i].y),
                colour, 2, cv::LINE_AA);
     if (!s.poses.empty()) cv::circle(img, to_px(s.poses.back().x, s.poses.back().y), 5, colour, 2);
-    // Legend entries side by side in the title bar.
-    cv::line(img, cv::Point(legend_x, 22), cv::Point(legend_x + 30, 22), colour, 3);
-    cv::putText(img, s.label, cv::Point(legend_x + 38, 27), cv::FONT_HERSHEY_SIMPLEX, 0.55,
+    // Legend entries side by side on the line below the title.
+    cv::line(img, cv::Point(legend_x, 49), cv::Point(legend_x + 30, 49), colour, 3);
+    cv::putText(img, s.label, cv::Point(legend_x + 38, 54), cv::FONT_HERSHEY_SIMPLEX, 0.55,
                 cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     legend_x += 160;
   }
