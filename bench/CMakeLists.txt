@@ -32,3 +32,11 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/slam_bench.cpp)
   semnav_add_bench(semnav_slam_bench SOURCES slam_bench.cpp LIBS semnav_core)
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/nav_bench.cpp)
+  # Grid A* vs Boost Graph Library astar_search (BGL is header-only; Boost stays out of core).
+  find_package(Boost 1.74 REQUIRED)
+  semnav_add_bench(semnav_nav_bench SOURCES nav_bench.cpp LIBS semnav_core Boost::headers)
+  target_compile_definitions(semnav_nav_bench PRIVATE
+                             SEMNAV_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+endif()

@@ -22,6 +22,8 @@ add_library(semnav_core
   src/mapping/line_extraction.cpp
   src/people/laser_features.cpp
   src/people/laser_detectors.cpp
+  src/nav/grid_astar.cpp
+  src/nav/movingai.cpp
 )
 target_include_directories(semnav_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(semnav_core PUBLIC Eigen3::Eigen)
@@ -49,6 +51,9 @@ semnav_add_test(semnav_mapping_frontend_test
     src/mapping/plane_extraction_test.cpp
     src/mapping/line_extraction_test.cpp
   LIBS semnav_core)
+
+# Static grid planner (A*), incl. the Moving AI benchmark ground truth (../shared/data/movingai).
+semnav_add_test(semnav_nav_test SOURCES src/nav/grid_astar_test.cpp LIBS semnav_core)
 
 semnav_add_test(semnav_follow_test
   SOURCES

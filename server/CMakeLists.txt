@@ -28,7 +28,8 @@ add_executable(semnav-eval
   eval/follow.cpp
   eval/train_detectors.cpp
   eval/legs.cpp
-  eval/planes.cpp)
+  eval/planes.cpp
+  eval/movingai.cpp)
 target_include_directories(semnav-eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # follow: world file and detector parameters from the source tree.
 target_compile_definitions(semnav-eval PRIVATE SEMNAV_FOLLOW_ROOT="${PROJECT_SOURCE_DIR}")
@@ -106,6 +107,12 @@ if(SEMNAV_BUILD_TESTS)
     COMMAND sh -c "test -d '${SEMNAV_PCD_DIR}' || exit 77; cd '${SEMNAV_PCD_DIR}' && exec \"$0\" planes table_scene_mug_stereo_textured.pcd milk_cartoon_all_small_clorox.pcd frame_20121214T142255.814212.pcd frame_20121214T142256.068683.pcd frame_20121214T142256.332395.pcd --quick --out '${PROJECT_BINARY_DIR}/test-artifacts/eval-planes'"
             $<TARGET_FILE:semnav-eval>)
   set_tests_properties(semnav_eval_planes_sac semnav_eval_planes_organized PROPERTIES SKIP_RETURN_CODE 77)
+  # Grid A* against the Moving AI optimal lengths (../shared/data/movingai); 77 = data absent.
+  set(SEMNAV_MOVINGAI_DIR ${PROJECT_SOURCE_DIR}/../shared/data/movingai)
+  add_test(NAME semnav_eval_movingai
+    COMMAND sh -c "test -d '${SEMNAV_MOVINGAI_DIR}' || exit 77; cd '${SEMNAV_MOVINGAI_DIR}' && exec \"$0\" movingai arena.map arena.map.scen random-32-32-20.map random-32-32-20-random-1.scen --out '${PROJECT_BINARY_DIR}/test-artifacts/eval-movingai'"
+            $<TARGET_FILE:semnav-eval>)
+  set_tests_properties(semnav_eval_movingai PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 # Plane front end on simulated office frames against the world geometry.

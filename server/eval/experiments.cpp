@@ -30,6 +30,10 @@ const std::vector<Experiment>& Experiments() {
        "planes FILE.pcd...: plane extraction on real PCD clouds (organized: normals + OMPS + hulls; "
        "unorganized: RANSAC), planes.json with coefficients, inliers, hull area, ms per frame",
        RunPlanes},
+      {"movingai",
+       "movingai MAP SCEN [MAP SCEN]...: grid A* on Moving AI benchmark scenarios; every path "
+       "length vs optimal_length (1e-4), movingai.json with mismatches, max error, ms per query",
+       RunMovingAi},
   };
   return kAll;
 }
