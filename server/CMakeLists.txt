@@ -50,7 +50,7 @@ target_include_directories(semnav_eval_bag SYSTEM PRIVATE ${rosbag_storage_INCLU
 target_link_libraries(semnav_eval_bag PRIVATE ${rosbag_storage_LIBRARIES} ${sensor_msgs_LIBRARIES}
   ${geometry_msgs_LIBRARIES} rostime roscpp_serialization cpp_common)
 target_link_libraries(semnav-eval PRIVATE semnav_eval_bag)
-target_link_libraries(semnav-eval PRIVATE semnav_sim semnav_core nlohmann_json::nlohmann_json
+target_link_libraries(semnav-eval PRIVATE semnav_server_loop semnav_sim semnav_core nlohmann_json::nlohmann_json
   ${OpenCV_LIBS})
 target_include_directories(semnav-eval SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # PCD loading for `semnav-eval planes` (PCL io only here; the core takes plain point vectors).

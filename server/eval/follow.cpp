@@ -16,8 +16,7 @@
 #include "eval/experiment.h"
 #include "semnav/core/control/command_gate.h"
 #include "semnav/core/follow/follow_task.h"
-#include "semnav/core/people/laser_detectors.h"
-#include "semnav/core/people/tracker.h"
+#include "people_pipeline.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
 #include "semnav/sim/world.h"
@@ -29,55 +28,9 @@
 namespace semnav::eval {
 namespace {
 
-// The robot's laser people detectors. Trained parameters come from config/people_detectors.txt
-// (`semnav-eval train-detectors --out config`); without that file an interim hand-set model of
-// the same features is used (reported in the JSON as detector_params).
-struct ScanPeopleDetectors {
-  people::LegDetector legs;
-  people::TorsoDetector torso;
-  std::string source;
-};
-
-people::FeatureModel InterimLegModel() {
-  people::FeatureModel m;
-  m.features = {"width", "circularity", "ia_mean", "ia_std"};
-  m.mean = {0.10, 0.006, 2.0, 0.25};
-  const double sd[] = {0.05, 0.01, 0.5, 0.3};
-  for (double s : sd) m.weight.push_back(1.0 / (s * s));
-  m.threshold = 13.0;
-  return m;
-}
-
-people::FeatureModel InterimTorsoModel() {
-  people::FeatureModel m;
-  m.features = {"width", "circularity", "ia_mean", "ia_std", "major_axis", "minor_axis"};
-  m.mean = {0.34, 0.01, 2.1, 0.3, 0.22, 0.14};
-  const double sd[] = {0.12, 0.02, 0.6, 0.35, 0.1, 0.08};
-  for (double s : sd) m.weight.push_back(1.0 / (s * s));
-  m.threshold = 16.8;
-  return m;
-}
-
-Result<ScanPeopleDetectors> MakeDetectors() {
-  const std::string path = std::string(SEMNAV_FOLLOW_ROOT) + "/config/people_detectors.txt";
-  people::FeatureModel leg_model = InterimLegModel(), torso_model = InterimTorsoModel();
-  std::string source = "interim hand-set model (no " + path + ")";
-  if (std::filesystem::exists(path)) {
-    auto params = people::LoadDetectorParams(path);
-    if (!params) return std::unexpected(params.error());
-    auto l = params->Get("legs");
-    auto t = params->Get("torso");
-    if (!l || !t) return MakeError(ErrorCode::kNotFound, path + ": needs models legs and torso");
-    leg_model = *l;
-    torso_model = *t;
-    source = path;
-  }
-  auto legs = people::LegDetector::Create({}, leg_model);
-  if (!legs) return std::unexpected(legs.error());
-  auto torso = people::TorsoDetector::Create({}, torso_model);
-  if (!torso) return std::unexpected(torso.error());
-  return ScanPeopleDetectors{*legs, *torso, source};
-}
+// The robot's people perception is the server's own pipeline (leg + torso detectors with the
+// trained config/people_detectors.txt, one Kalman tracker), built fresh for every subject.
+const std::string kDetectorParams = SEMNAV_CONFIG_DIR "/people_detectors.txt";
 
 struct Subject {
   int id;
@@ -137,7 +90,7 @@ struct RunResult {
 };
 
 Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int laps,
-                             std::uint64_t seed, const ScanPeopleDetectors& det) {
+                             std::uint64_t seed) {
   sim::World world = base_world;
   for (auto& p : world.people)
     if (p.is_user) {
@@ -155,7 +108,9 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
   const OccupancyGrid grid = sim.StaticOccupancy();
   const size_t script_len = world.user()->script.size();
 
-  people::PeopleTracker tracker;
+  auto pipeline = server::PeoplePipeline::Load(kDetectorParams);
+  if (!pipeline) return std::unexpected(pipeline.error());
+  server::PeoplePipeline& people = *pipeline;
   tasks::TaskManager manager;
   CommandGate gate;
   follow::FollowTaskOptions fo;
@@ -174,12 +129,12 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
     const double now = sim.time();
     const Odometry odom = sim.odometry();
     if (auto f = sim.TakeFrontScan()) {
-      tracker.Update(f->stamp, odom.pose, det.legs.Detect(*f));
+      people.OnFrontScan(*f, odom.pose);
       front = std::move(f);
     }
-    if (auto b = sim.TakeBackScan()) tracker.Update(b->stamp, odom.pose, det.torso.Detect(*b));
-    tracker.Predict(now);
-    const std::vector<people::Track> tracks = tracker.Tracks();
+    if (auto b = sim.TakeBackScan()) people.OnBackScan(*b, odom.pose);
+    people.Predict(now);
+    const std::vector<people::Track> tracks = people.Tracks();
 
     tasks::TickContext ctx;
     ctx.stamp = now;
@@ -289,8 +244,6 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
   const std::string world_path = std::string(SEMNAV_FOLLOW_ROOT) + "/sim/worlds/corridor_l.json";
   auto world = sim::LoadWorldFile(world_path);
   if (!world) return std::unexpected(world.error());
-  auto det = MakeDetectors();
-  if (!det) return std::unexpected(det.error());
   const int subjects = ctx.quick ? 2 : 7;
   const int laps = ctx.quick ? 1 : 3;
 
@@ -300,7 +253,7 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
   const auto wall0 = std::chrono::steady_clock::now();
   double total = 0, sum_avg = 0, sim_time = 0;
   for (int i = 0; i < subjects; ++i) {
-    auto r = RunSubject(*world, kSubjects[i], laps, ctx.seed, *det);
+    auto r = RunSubject(*world, kSubjects[i], laps, ctx.seed);
     if (!r) return std::unexpected(r.error());
     std::printf("  subject %d: %.1f m, avg %.2f m, min %.2f m, %d collisions, %d track losses%s\n",
                 r->id, r->distance_traversed, r->avg_distance, r->min_distance, r->collisions,
@@ -360,7 +313,7 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
               {"quick", ctx.quick},
               {"world", world->name},
               {"laps", laps},
-              {"detector_params", det->source},
+              {"detector_params", kDetectorParams},
               {"subjects", js},
               {"mean_avg_distance_m", mean_avg},
               {"total_distance_m", total},
@@ -375,7 +328,7 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
   res.table.push_back({"total distance (m)", fmt(total, 1)});
   res.table.push_back({"mean avg distance (m)", fmt(mean_avg, 2)});
   res.table.push_back({"sim speed (x real time)", fmt(sim_time / std::max(wall, 1e-9), 1)});
-  res.table.push_back({"detectors", det->source});
+  res.table.push_back({"detectors", kDetectorParams});
   return res;
 }
 
