@@ -523,6 +523,12 @@ export const SCENARIOS = {
       // Beside the opening on the latch side, within reach of the door and clear of the robot's
       // way in (it stands north-west of the user after being shown the sign).
       await lead(ctx, 10.5, -0.5);
+      // The walk counts as done 0.3 m out; the door is held from where the user stops (within
+      // 1.5 m of the opening's centre, 1.26 m from here).
+      await ctx.waitFor('the user to stop at door 211', (s) => {
+        const u = (s.sim.people || []).find((q) => q.is_user);
+        return u && Math.hypot(u.x - 10.5, u.y + 0.5) < 0.1;
+      }, 5);
       // Fig. 16: the user opens the spring door, points through it and holds it; the robot
       // passes (the §6.2.2 behaviour), then the user follows it in.
       ctx.step('holding the door open and pointing through it');

@@ -52,15 +52,11 @@ if(TARGET semnav-server)
     # table 6 of 6 runs, tour 6 of 6.
     set_tests_properties(browser_scenario_table PROPERTIES TIMEOUT 900)
     set_tests_properties(browser_scenario_door browser_scenario_tour PROPERTIES TIMEOUT 600)
-    # Door passing: disabled. It needs door 211's sign in the semantic map first. Walking the
-    # user toward it left them between the camera and the plate ("timed out waiting for door
-    # 211's sign to be mapped", 2 of 2 runs); the scenario now sends the robot to face the plate
-    # (a go_to pose) and follows again: the sign is mapped and the door-passing cue fires. Still
-    # failing (1 run): the Approach goal lies deep in the room along the pointing ray; driving
-    # there the robot turns its back on the user holding the door, loses their track, and the
-    # task ends "target lost during door_passing approach". Needs the robot to keep the user in
-    # view (or wait for them) beyond the door.
-    set_tests_properties(browser_scenario_door PROPERTIES DISABLED TRUE)
+    # Door passing (was disabled): the scenario sends the robot to face door 211's plate (a go_to
+    # pose) so the sign is mapped, then follows again. The Approach goal lies 3 m into the room
+    # along the pointing ray; driving there the robot turned its back on the user holding the
+    # door and lost their track, which ended the event ("target lost during door_passing
+    # approach"). Door passing now goes on unseen (DoorPassingOptions::unseen_wait).
     # The viewer against a server that requires its API token (the token prompt, #token= links).
     add_test(NAME browser_token
       COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/token.test.mjs

@@ -122,6 +122,7 @@ Status DoorPassingOptions::Validate() const {
     return Bad("door: need max_lateral >= 0 and lateral_step > 0");
   if (!NonNeg(passage_depth) || !NonNeg(passage_clearance) || !NonNeg(passed_margin))
     return Bad("door.passage_depth, passage_clearance, passed_margin must be >= 0");
+  if (!NonNeg(unseen_wait)) return Bad("door.unseen_wait must be >= 0");
   return OkStatus();
 }
 
@@ -588,6 +589,11 @@ void ContextMachine::ApproachFailed(double stamp, const std::string& reason) {
   suppressed_behavior_ = behavior_;
   suppressed_id_ = target_id_;
   SetPhase(stamp, ContextPhase::kRelease, "approach failed: " + reason);
+}
+
+bool ContextMachine::ContinuesUnseen() const {
+  return behavior_ == ContextBehavior::kDoorPassing && options_.door.unseen_wait > 0 &&
+         (phase_ == ContextPhase::kApproach || phase_ == ContextPhase::kExecution);
 }
 
 void ContextMachine::TargetLost(double stamp) {

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "semnav/core/follow/follow_task.h"
+#include "semnav/core/motion/unicycle.h"
 
 namespace semnav::follow {
 namespace {
@@ -573,6 +574,108 @@ TEST(FollowTaskContext, ApproachDrivesTheRobotAndReportsPhases) {
   step = task.Tick(ctx);
   ASSERT_TRUE(step.finished);
   EXPECT_EQ(step.reason, "target lost during labeling_stop approach");
+}
+
+// Paper §6.2.2: in a door passing's Approach the robot "does not aim to keep fixed distance to
+// the user anymore"; it drives to its goal beyond the door and waits there for the user. A user
+// the laser loses meanwhile (the robot turns its back on them) does not end the event: the task
+// goes on, waits facing the door, and adopts the user's new track when they come through.
+TEST(FollowTaskContext, ADoorPassingGoesOnWhileTheUserIsUnseenAndAdoptsThemWhenTheyComeThrough) {
+  struct Run {
+    std::vector<std::string> reasons;  // transition reasons, in order
+    std::optional<tasks::TaskStep> end;
+    FollowTask task;
+    tasks::TickContext ctx;
+    std::vector<people::Track> people;
+  };
+  DoorScene s;
+  auto start = [&](Run* r) {
+    r->people = {User(1.2, -0.5)};
+    r->ctx.robot_pose = {0.45, -2.0, M_PI / 2};
+    r->ctx.map = &s.grid;
+    r->ctx.people = &r->people;
+    r->ctx.semantic = &s.semantic;
+    r->ctx.stamp = 0;
+    ASSERT_TRUE(r->task.Start(r->ctx));
+  };
+  // Ticks at 20 Hz until `until` (s), the robot moving by its commands within its limits.
+  auto run = [&](Run* r, double until) {
+    const double dt = 0.05;
+    while (!r->end && r->ctx.stamp < until - 1e-9) {
+      r->ctx.stamp += dt;
+      for (auto& p : r->people) p.stamp = p.last_update = r->ctx.stamp;
+      const tasks::TaskStep step = r->task.Tick(r->ctx);
+      for (const auto& n : step.notices) r->reasons.push_back(n.fields.at("reason"));
+      if (step.finished) r->end = step;
+      r->ctx.robot_velocity = StepVelocity(r->ctx.robot_velocity, step.command, dt, {});
+      r->ctx.robot_pose = IntegrateUnicycle(r->ctx.robot_pose, r->ctx.robot_velocity, dt);
+    }
+  };
+  auto phase = [](const Run& r) { return r.task.Feedback().strings.at("phase"); };
+  s.Point(0.5, {1.25, -0.45}, {-0.2, 1.0, -0.3});  // through the door, north
+
+  Run a;
+  start(&a);
+  run(&a, 1.0);
+  ASSERT_EQ(phase(a), "approach");
+  a.people.clear();  // the laser loses the user
+  const Pose2 lost_at = a.ctx.robot_pose;
+  run(&a, 4.0);
+  ASSERT_FALSE(a.end) << a.end->reason;
+  EXPECT_EQ(phase(a), "approach");
+  EXPECT_NE(a.task.Feedback().text.find("not tracked"), std::string::npos);
+  EXPECT_GT(std::hypot(a.ctx.robot_pose.x - lost_at.x, a.ctx.robot_pose.y - lost_at.y), 0.5);
+  for (int i = 0; i < 200 && phase(a) == "approach" && !a.end; ++i) run(&a, a.ctx.stamp + 0.1);
+  ASSERT_FALSE(a.end) << a.end->reason;
+  ASSERT_EQ(phase(a), "execution");
+  EXPECT_GT(a.ctx.robot_pose.y, 0.3);  // beyond the door
+  // It waits facing the door (the user's last position is on the far side of it).
+  run(&a, a.ctx.stamp + 3.0);
+  EXPECT_EQ(phase(a), "execution");
+  const Eigen::Vector2d to_user =
+      Eigen::Vector2d(1.2, -0.5) - Eigen::Vector2d(a.ctx.robot_pose.x, a.ctx.robot_pose.y);
+  EXPECT_LT(std::abs(WrapAngle(std::atan2(to_user.y(), to_user.x()) - a.ctx.robot_pose.theta)),
+            0.4);
+  EXPECT_TRUE(std::find(a.reasons.begin(), a.reasons.end(), "tracking lost") == a.reasons.end());
+  // The user comes through the door: a new track, adopted; then they pass and walk on.
+  a.people = {User(0.45, -0.3, 0, 0.6)};
+  a.people[0].id = 5;
+  a.people[0].first_seen = a.ctx.stamp + 0.1;
+  run(&a, a.ctx.stamp + 0.2);
+  EXPECT_EQ(a.task.target_id(), 5);
+  EXPECT_EQ(a.task.reacquisitions(), 1);
+  for (double y : {0.4, 1.0, 1.6, 2.2}) {
+    a.people[0].state.head<2>() << 0.2, y;
+    run(&a, a.ctx.stamp + 0.5);
+  }
+  ASSERT_FALSE(a.end) << a.end->reason;
+  EXPECT_TRUE(std::find(a.reasons.begin(), a.reasons.end(),
+                        "user passed the door and moved away") != a.reasons.end());
+
+  // Nobody comes: it waits door.unseen_wait, then the task aborts and says where.
+  Run b;
+  start(&b);
+  run(&b, 1.0);
+  ASSERT_EQ(phase(b), "approach");
+  b.people.clear();
+  const double unseen_wait = ContextOptions{}.door.unseen_wait;
+  run(&b, 1.0 + unseen_wait - 0.5);
+  ASSERT_FALSE(b.end) << b.end->reason;
+  run(&b, 1.0 + unseen_wait + 1.0);
+  ASSERT_TRUE(b.end);
+  EXPECT_EQ(b.end->reason, "target lost during door_passing execution");
+
+  // With unseen_wait = 0 the loss ends the event at once (as for a labeling stop).
+  FollowTaskOptions o;
+  o.context.door.unseen_wait = 0;
+  Run c{{}, std::nullopt, FollowTask(o), {}, {}};
+  start(&c);
+  run(&c, 1.0);
+  ASSERT_EQ(phase(c), "approach");
+  c.people.clear();
+  run(&c, 1.2);
+  EXPECT_EQ(c.reasons.back(), "tracking lost");
+  EXPECT_EQ(phase(c), "following");
 }
 
 }  // namespace

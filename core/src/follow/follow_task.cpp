@@ -374,6 +374,29 @@ tasks::TaskStep FollowTask::Tick(const tasks::TickContext& ctx) {
     search_failed_ = false;
   }
   if (!target) {
+    const double missing = ctx.stamp - last_seen_;
+    feedback_.values["lost_s"] = missing;
+    // A door passing goes on to its goal beyond the door and waits there for the user to come
+    // through (ContextMachine::ContinuesUnseen): the user stands where last seen, at the door.
+    if (options_.context_aware && context_.ContinuesUnseen() &&
+        missing <= options_.context.door.unseen_wait) {
+      const std::optional<Twist2> cmd = RunContext(ctx, Coasted(last_target_, ctx.stamp));
+      DrainTransitions(&step);
+      UpdateContextFeedback();
+      if (cmd) {
+        step.command = *cmd;
+        feedback_.paths.erase("planned_trajectory");
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%s %s: person %d not tracked for %.1f s; %s",
+                      ContextBehaviorName(context_.behavior()), ContextPhaseName(context_.phase()),
+                      target_id_, missing,
+                      context_.phase() == ContextPhase::kApproach
+                          ? "going on to the goal beyond the door"
+                          : "waiting beyond the door for them to come through");
+        feedback_.text = buf;
+        return step;
+      }
+    }
     if (options_.context_aware && context_.active()) {
       const std::string was = std::string(ContextBehaviorName(context_.behavior())) + " " +
                               ContextPhaseName(context_.phase());
@@ -384,8 +407,6 @@ tasks::TaskStep FollowTask::Tick(const tasks::TickContext& ctx) {
       UpdateContextFeedback();
       lost_during_ = was;
     }
-    const double missing = ctx.stamp - last_seen_;
-    feedback_.values["lost_s"] = missing;
     if (missing > options_.lost_timeout) {
       step.finished = tasks::TaskState::kAborted;
       step.reason = lost_during_.empty() ? "target lost" : "target lost during " + lost_during_;

@@ -19,8 +19,11 @@
 //    block the doorway is chosen (the robot stops keeping its following distance). Execution: the
 //    robot waits at the goal until the user has passed the door; Release: the user is farther
 //    than `threshold` from the door.
-// Losing the target's track during any phase ends the event with a "tracking lost" transition
-// (the task tells the user, so following can be restarted).
+// Losing the target's track ends the event with a "tracking lost" transition (the task tells the
+// user, so following can be restarted) -- except in a door passing's Approach and Execution,
+// where the robot "does not aim to keep fixed distance to the user anymore" (§6.2.2): it goes on
+// to its goal beyond the door and waits there, facing the door, for up to `door.unseen_wait`
+// for the user to come through and be tracked again (ContinuesUnseen()).
 //
 // Pure: the caller (FollowTask) passes stamps, the user's track, the semantic context, the laser
 // scan and the static map, drives the approach goal with the navigation stack and reports
@@ -130,6 +133,15 @@ struct DoorPassingOptions {
   // The goal must see the user through the opening (static map free along the line): behind
   // the wall the laser loses the user's track and following ends (measured in the office).
   bool require_line_of_sight = true;
+  // s, how long the robot goes on with Approach and Execution while the user is not tracked:
+  // it drives away from the user holding the door and may turn its laser from them on the way
+  // (the goal lies beyond the door along the pointing ray); it waits at the goal facing the door
+  // for them to come through. Measured (browser door scenario, door 211): the path to the goal
+  // 3.3 m beyond the door turned the robot's back on the user, the track died and the event
+  // ended "tracking lost"; the robot searched back to the wall and the follow task aborted. 20 s:
+  // the user holds a spring door while the robot passes (~8 s) and then walks in. 0 = end the
+  // event as soon as the track is lost.
+  double unseen_wait = 20.0;  // s
 
   Status Validate() const;
 };
@@ -218,6 +230,9 @@ class ContextMachine {
   void ApproachFailed(double stamp, const std::string& reason);
   // The followed person's track is lost: an active event ends ("tracking lost").
   void TargetLost(double stamp);
+  // True while a door passing is in Approach or Execution (and door.unseen_wait > 0): the event
+  // goes on without the user tracked; the caller feeds Update() the user where last seen.
+  bool ContinuesUnseen() const;
 
   ContextPhase phase() const { return phase_; }
   ContextBehavior behavior() const { return behavior_; }

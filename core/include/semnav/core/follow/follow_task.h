@@ -7,8 +7,12 @@
 // semantic context every tick; during an event's Approach the task drives to the approach pose
 // with the navigation stack (GoToTask: human-aware A* + social forces + DWA), during Execution it
 // holds the pose facing the group (labeling stop) or the door (door passing), and after Release
-// plain following resumes. Each phase change is a TaskNotice (kind "phase"); the feedback carries
-// strings behavior / phase, the approach goal (path "approach_goal"), the navigation path
+// plain following resumes. A door passing's Approach and Execution go on while the target is not
+// tracked (the robot drives away from the user holding the door; ContextMachine::ContinuesUnseen,
+// up to context.door.unseen_wait): the user counts as standing where last seen, and is adopted
+// again by the re-acquisition rules when they come through. Each phase change is a TaskNotice (kind
+// "phase"); the feedback carries strings behavior / phase, the approach goal (path
+// "approach_goal"), the navigation path
 // ("approach_path") and the sampled approach poses with their scores (scored_poses).
 #pragma once
 
