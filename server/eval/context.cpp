@@ -23,6 +23,7 @@
 
 #include "eval/experiment.h"
 #include "eval/plot.h"
+#include "robot_loop.h"
 #include "semnav/core/control/command_gate.h"
 #include "semnav/core/follow/follow_task.h"
 #include "semnav/core/gesture/pointing.h"
@@ -132,36 +133,39 @@ std::vector<Eigen::Vector2d> TableHull(const sim::Table& t) {
           t.center - a * ax + b * ay};
 }
 
-// The semantic map as if mapped beforehand: table-top planes (unlabeled) and door signs.
-void BuildSemanticMap(const sim::World& w, std::vector<slam::Landmark>* planes,
+// The semantic map as if mapped beforehand -- table-top planes (unlabeled), door signs and the
+// wall line each sign hangs on -- as the mapper's landmarks; the follow task's semantic context
+// is made from them as the server makes it (server::SemanticContextFromMap).
+void BuildSemanticMap(const sim::World& w, std::vector<slam::Landmark>* landmarks,
                       tasks::SemanticContext* semantic) {
   int id = 1;
   for (const auto& t : w.tables) {
     slam::Landmark l;
-    l.id = id;
+    l.id = id++;
     l.kind = slam::LandmarkKind::kPlane;
     l.plane = {0, 0, 1, -t.height};
     for (const auto& c : TableHull(t)) l.hull.push_back({c.x(), c.y(), t.height});
-    planes->push_back(l);
-    tasks::ContextLandmark cl;
-    cl.id = id;
-    cl.horizontal = true;
-    cl.height = t.height;
-    cl.hull = TableHull(t);
-    cl.centroid = t.center;
-    semantic->landmarks.push_back(cl);
-    ++id;
+    landmarks->push_back(l);
   }
   id = 100;
   for (const auto& d : w.doors) {
     if (!d.sign) continue;
-    tasks::ContextDoor cd;
-    cd.id = id++;
-    cd.name = d.sign->room + " " + d.sign->name;
-    cd.position = d.sign->position;
-    cd.normal = {std::cos(d.sign->facing), std::sin(d.sign->facing)};
-    semantic->doors.push_back(cd);
+    const Eigen::Vector2d n(std::cos(d.sign->facing), std::sin(d.sign->facing));
+    const Eigen::Vector2d along(n.y(), -n.x());  // the facing side lies to the left of from -> to
+    slam::Landmark wall;
+    wall.id = id++;
+    wall.kind = slam::LandmarkKind::kLine;
+    wall.line_from = d.sign->position - 1.0 * along;
+    wall.line_to = d.sign->position + 1.0 * along;
+    landmarks->push_back(wall);
+    slam::Landmark sign;
+    sign.id = id++;
+    sign.kind = slam::LandmarkKind::kDoorSign;
+    sign.point = {d.sign->position.x(), d.sign->position.y(), d.sign->height};
+    sign.text = d.sign->room + " " + d.sign->name;
+    landmarks->push_back(sign);
   }
+  *semantic = server::SemanticContextFromMap(*landmarks);
 }
 
 // Is map point `p` in the camera's image and unoccluded? `own_kind`: the surface expected there
@@ -260,9 +264,12 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
     if (world.people[i].is_user) user_index = static_cast<int>(i);
   const sim::Person& user_spec = world.people[user_index];
 
-  std::vector<slam::Landmark> planes;
+  std::vector<slam::Landmark> landmarks;
   tasks::SemanticContext semantic;
-  BuildSemanticMap(world, &planes, &semantic);
+  BuildSemanticMap(world, &landmarks, &semantic);
+  std::vector<slam::Landmark> planes;  // what the labeling session labels
+  for (const auto& l : landmarks)
+    if (l.kind == slam::LandmarkKind::kPlane) planes.push_back(l);
   const sim::Table* table = nullptr;
   for (const auto& t : world.tables)
     if (t.name == "lab_table_1") table = &t;

@@ -52,35 +52,50 @@ void FollowTask::OnCancel() {
   detour_.reset();
 }
 
-bool FollowTask::Search(const tasks::TickContext& ctx, const people::Track& target,
-                        tasks::TaskStep* step) {
-  if (search_failed_ || !ctx.map) return false;
-  if (!search_) {
-    const people::Track aim = Coasted(target, ctx.stamp);
-    const Eigen::Vector2d p = aim.position();
-    nav::GoToGoal goal;
-    goal.pose = {p.x(), p.y(), std::atan2(p.y() - ctx.robot_pose.y, p.x() - ctx.robot_pose.x)};
-    goal.orientation_free = true;
-    goal.description = "where person " + std::to_string(target_id_) + " was last seen";
-    auto task = nav::GoToTask::Create(std::make_shared<const OccupancyGrid>(*ctx.map), goal,
-                                      options_.approach);
-    if (!task || !(*task)->Start(ctx)) {
-      search_failed_ = true;
-      return false;
-    }
-    search_ = std::move(*task);
-  }
-  const tasks::TaskStep s = search_->Tick(ctx);
+std::unique_ptr<nav::GoToTask> FollowTask::StartDrive(const tasks::TickContext& ctx,
+                                                      const Eigen::Vector2d& p,
+                                                      const std::string& description) const {
+  if (!ctx.map) return nullptr;
+  nav::GoToGoal goal;
+  goal.pose = {p.x(), p.y(), std::atan2(p.y() - ctx.robot_pose.y, p.x() - ctx.robot_pose.x)};
+  goal.orientation_free = true;
+  goal.description = description;
+  auto task = nav::GoToTask::Create(std::make_shared<const OccupancyGrid>(*ctx.map), goal,
+                                    options_.approach);
+  if (!task || !(*task)->Start(ctx)) return nullptr;
+  return std::move(*task);
+}
+
+bool FollowTask::TickDrive(const tasks::TickContext& ctx, std::unique_ptr<nav::GoToTask>* drive,
+                           tasks::TaskStep* step) {
+  const tasks::TaskStep s = (*drive)->Tick(ctx);
   if (s.finished) {
-    search_.reset();
-    search_failed_ = true;
+    drive->reset();
     return false;
   }
   step->command = s.command;
   feedback_.paths.erase("planned_trajectory");
-  if (auto it = search_->Feedback().paths.find("dynamic_path");
-      it != search_->Feedback().paths.end())
+  const auto& paths = (*drive)->Feedback().paths;
+  if (auto it = paths.find("dynamic_path"); it != paths.end())
     feedback_.paths["planned_trajectory"] = it->second;
+  return true;
+}
+
+bool FollowTask::Search(const tasks::TickContext& ctx, const people::Track& target,
+                        tasks::TaskStep* step) {
+  if (search_failed_ || !ctx.map) return false;
+  if (!search_) {
+    search_ = StartDrive(ctx, Coasted(target, ctx.stamp).position(),
+                         "where person " + std::to_string(target_id_) + " was last seen");
+    if (!search_) {
+      search_failed_ = true;
+      return false;
+    }
+  }
+  if (!TickDrive(ctx, &search_, step)) {
+    search_failed_ = true;
+    return false;
+  }
   feedback_.text = "driving to where person " + std::to_string(target_id_) + " was last seen";
   return true;
 }
@@ -98,26 +113,11 @@ bool FollowTask::Detour(const tasks::TickContext& ctx, const people::Track& targ
   }
   if (!needed) return false;
   if (!detour_) {
-    nav::GoToGoal goal;
-    goal.pose = {p.x(), p.y(), std::atan2(p.y() - r.y(), p.x() - r.x())};
-    goal.orientation_free = true;
-    goal.description = "round to person " + std::to_string(target_id_);
-    auto task = nav::GoToTask::Create(std::make_shared<const OccupancyGrid>(*ctx.map), goal,
-                                      options_.approach);
-    if (!task || !(*task)->Start(ctx)) return false;
-    detour_ = std::move(*task);
+    detour_ = StartDrive(ctx, p, "round to person " + std::to_string(target_id_));
+    if (!detour_) return false;
     detour_goal_ = p;
   }
-  const tasks::TaskStep s = detour_->Tick(ctx);
-  if (s.finished) {
-    detour_.reset();
-    return false;
-  }
-  step->command = s.command;
-  feedback_.paths.erase("planned_trajectory");
-  if (auto it = detour_->Feedback().paths.find("dynamic_path");
-      it != detour_->Feedback().paths.end())
-    feedback_.paths["planned_trajectory"] = it->second;
+  if (!TickDrive(ctx, &detour_, step)) return false;
   char buf[160];
   std::snprintf(buf, sizeof buf, "going round to person %d at %.2f m (no line of sight)",
                 target_id_, (p - r).norm());

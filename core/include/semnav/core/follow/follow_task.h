@@ -130,6 +130,12 @@ class FollowTask : public tasks::Task {
   // Plans toward `target` and fills step/feedback; `searching` when the track is gone.
   void PlanFollow(const tasks::TickContext& ctx, const people::Track& target, bool searching,
                   tasks::TaskStep* step);
+  // A navigation-stack drive to `p` (orientation free), or null (no map, no path).
+  std::unique_ptr<nav::GoToTask> StartDrive(const tasks::TickContext& ctx, const Eigen::Vector2d& p,
+                                            const std::string& description) const;
+  // Ticks `drive`: its command and path into step / feedback; false (and reset) once it ended.
+  bool TickDrive(const tasks::TickContext& ctx, std::unique_ptr<nav::GoToTask>* drive,
+                 tasks::TaskStep* step);
   // Drives toward where `target` was last detected with the navigation stack; false when it
   // cannot (no map, unreachable, arrived): the caller plans with the follower instead.
   bool Search(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
