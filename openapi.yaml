@@ -65,15 +65,19 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     head:
       operationId: headHealth
       summary: "The headers of GET /api/v1/health, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
+        "503": {description: "unavailable or too_many_connections, without a body."}
   /api/v1/state:
     get:
       operationId: getState
@@ -86,6 +90,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/State"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -96,6 +102,8 @@ paths:
         - {$ref: "#/components/parameters/StateScan"}
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -109,6 +117,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/OccupancyGrid"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -117,6 +127,8 @@ paths:
       summary: "The headers of GET /api/v1/map, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -139,6 +151,8 @@ paths:
           content:
             application/geo+json:
               schema: {$ref: "#/components/schemas/SemanticMapGeoJson"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -147,6 +161,8 @@ paths:
       summary: "The headers of GET /api/v1/map/export, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -167,6 +183,8 @@ paths:
           content:
             image/x-portable-graymap:
               schema: {type: string, format: binary}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -175,6 +193,8 @@ paths:
       summary: "The headers of GET /api/v1/map/grid.pgm, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -193,6 +213,8 @@ paths:
           content:
             application/yaml:
               schema: {type: string}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -201,6 +223,8 @@ paths:
       summary: "The headers of GET /api/v1/map/grid.yaml, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -224,6 +248,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Ok"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -244,6 +270,9 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EstopState"}
               example: {engaged: true}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -258,6 +287,9 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/EstopState"}
               example: {engaged: false}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -281,6 +313,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/SemanticMap"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -293,6 +326,7 @@ paths:
       responses:
         "200": {description: "As GET, without a body."}
         "400": {description: "As GET (bad_request / invalid_argument), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -308,17 +342,23 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Landmark"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     head:
       operationId: headLandmark
       summary: "The headers of GET /api/v1/landmarks/{id}, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "404": {description: "As GET (not_found), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
+        "503": {description: "unavailable or too_many_connections, without a body."}
     patch:
       operationId: labelLandmark
       summary: Label a landmark (paper §4.3), or remove its label with `null`
@@ -343,6 +383,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Landmark"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
@@ -360,6 +402,9 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Landmark"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/StorageFailed"}
@@ -380,6 +425,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/CostLayer"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -388,6 +435,8 @@ paths:
       summary: "The headers of GET /api/v1/nav/costs, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -405,6 +454,8 @@ paths:
                 required: [sessions]
                 properties:
                   sessions: {type: array, items: {$ref: "#/components/schemas/LabelingSession"}}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -413,6 +464,8 @@ paths:
       summary: "The headers of GET /api/v1/labeling, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -452,6 +505,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/LabelingSession"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -468,6 +523,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/LabelingSession"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -477,6 +534,8 @@ paths:
       summary: "The headers of GET /api/v1/labeling/{id}, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "404": {description: "As GET (not_found), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
@@ -505,6 +564,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/LabelingSession"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -522,6 +583,9 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/LabelingSession"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -550,6 +614,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Ok"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -575,6 +641,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Ok"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -604,6 +672,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Ok"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -625,6 +695,8 @@ paths:
                   tasks:
                     type: array
                     items: {$ref: "#/components/schemas/Task"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
         "503": {$ref: "#/components/responses/Unavailable"}
@@ -633,6 +705,8 @@ paths:
       summary: "The headers of GET /api/v1/tasks, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
         "503": {description: "As GET (unavailable), without a body."}
@@ -677,6 +751,8 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Task"}
         "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -695,6 +771,8 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Task"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -704,6 +782,8 @@ paths:
       summary: "The headers of GET /api/v1/tasks/{id}, without a body"
       responses:
         "200": {description: "As GET, without a body."}
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "404": {description: "As GET (not_found), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
@@ -721,6 +801,9 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Task"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -745,6 +828,9 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Task"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
@@ -770,10 +856,12 @@ paths:
                 properties:
                   ticket: {type: string, description: 32 hex characters}
                   expires_in: {type: number, description: "s"}
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/v1/stream:
     get:
       operationId: openStream
@@ -811,6 +899,7 @@ paths:
                   mapping:
                     state: "#/components/schemas/StateMessage"
                     event: "#/components/schemas/EventMessage"
+        "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "426":
@@ -826,12 +915,15 @@ paths:
       operationId: headStream
       summary: "The headers of a plain GET /api/v1/stream (426), without a body"
       responses:
+        "400": {description: "invalid_argument (an unknown query parameter), without a body."}
+        "401": {description: "unauthorized (the server needs its API token), without a body."}
         "426":
           description: "upgrade_required, without a body."
           headers:
             Upgrade:
               description: The protocol to upgrade to.
               schema: {type: string, enum: [websocket]}
+        "503": {description: "unavailable or too_many_connections, without a body."}
   /:
     get:
       operationId: getViewer
@@ -843,6 +935,7 @@ paths:
             text/html: {schema: {type: string}}
         "404": {$ref: "#/components/responses/NotFound"}
         "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     head:
       operationId: headViewer
       summary: "The headers of GET /, without a body"
@@ -850,6 +943,7 @@ paths:
         "200": {description: "As GET, without a body."}
         "404": {description: "As GET (not_found), without a body."}
         "500": {description: "As GET (internal), without a body."}
+        "503": {description: "unavailable or too_many_connections, without a body."}
   /{file}:
     get:
       operationId: getStaticFile
@@ -869,6 +963,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     head:
       operationId: headStaticFile
       summary: "The headers of GET /{file}, without a body"
@@ -884,6 +979,7 @@ paths:
         "404": {description: "As GET (not_found), without a body."}
         "405": {description: "method_not_allowed, without a body."}
         "500": {description: "As GET (internal), without a body."}
+        "503": {description: "unavailable or too_many_connections, without a body."}
 components:
   parameters:
     StateScan:
@@ -962,7 +1058,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     Unavailable:
-      description: unavailable (no snapshot/map yet, or the robot loop did not answer in time).
+      description: "unavailable (no snapshot/map yet, or the robot loop did not answer in time), or too_many_connections (the server's connection limit, answered on a new connection to any path)."
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -389,6 +389,30 @@ void RobotLoop::EnableLabeling(std::shared_ptr<const gesture::PointingEstimator>
   if (m) labeling_.emplace(std::move(*m));
 }
 
+Result<std::vector<slam::Landmark>> LandmarksNamed(const std::vector<slam::Landmark>& landmarks,
+                                                   const std::string& label) {
+  std::vector<slam::Landmark> chosen;
+  std::set<std::string> known;
+  for (const auto& l : landmarks) {
+    // A door sign is also named by its text, its room number or name ("go to 214"), with or
+    // without a label of its own (a cleared label leaves the text).
+    const bool sign = l.kind == slam::LandmarkKind::kDoorSign && !l.text.empty();
+    if (!l.label.empty()) known.insert(l.label);
+    if (sign && l.label.empty()) known.insert(l.text);
+    if ((!l.label.empty() && semantic_map::LabelMatches(label, l.label)) ||
+        (sign && signs::SignTextNames(label, l.text)))
+      chosen.push_back(l);
+  }
+  if (chosen.empty()) {
+    std::string list;
+    for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+    return MakeError(ErrorCode::kNotFound,
+                     "no landmark labeled '" + label + "'; known labels: " +
+                         (list.empty() ? "none yet (label landmarks first)" : list));
+  }
+  return chosen;
+}
+
 tasks::SemanticContext SemanticContextFromMap(const std::vector<slam::Landmark>& landmarks) {
   tasks::SemanticContext out;
   for (const auto& l : landmarks) {
@@ -887,24 +911,10 @@ Result<std::unique_ptr<tasks::Task>> RobotLoop::MakeTask(const api::TaskRequest&
         name = chosen.front().label.empty() ? "landmark " + std::to_string(chosen.front().id)
                                             : chosen.front().label;
       } else {
-        std::set<std::string> known;
-        // A door sign is also named by its text's room number or name ("go to 214").
-        for (const auto& l : semantic->landmarks) {
-          if (l.label.empty()) continue;
-          known.insert(l.label);
-          if (semantic_map::LabelMatches(*request.label, l.label) ||
-              (l.kind == slam::LandmarkKind::kDoorSign &&
-               signs::SignTextNames(*request.label, l.text)))
-            chosen.push_back(l);
-        }
-        if (chosen.empty()) {
-          std::string list;
-          for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-          return MakeError(ErrorCode::kNotFound,
-                           "no landmark labeled '" + *request.label + "'; known labels: " +
-                               (list.empty() ? "none yet (label landmarks first)" : list));
-        }
-        name = chosen.front().label;
+        auto named = LandmarksNamed(semantic->landmarks, *request.label);
+        if (!named) return std::unexpected(named.error());
+        chosen = std::move(*named);
+        name = chosen.front().label.empty() ? chosen.front().text : chosen.front().label;
       }
       auto g = nav::GoalFromLandmarks(chosen, robot, *map_, options_.go_to_goal);
       if (!g) return std::unexpected(g.error());

@@ -88,6 +88,12 @@ std::vector<people::Track> ToMapFrame(const std::vector<people::Track>& tracks,
 // wall normal from the nearest wall line within 0.3 m; signs without one are left out).
 tasks::SemanticContext SemanticContextFromMap(const std::vector<slam::Landmark>& landmarks);
 
+// The landmarks a go_to label names: those whose label matches it (semantic_map::LabelMatches;
+// several = a region) and door signs whose text it names (signs::SignTextNames: "214", "Robotics
+// Lab", "214 Robotics Lab"), labeled or not. kNotFound listing the known names when none.
+Result<std::vector<slam::Landmark>> LandmarksNamed(const std::vector<slam::Landmark>& landmarks,
+                                                   const std::string& label);
+
 class RobotLoop final : public api::Backend {
  public:
   // `mapper` may be null (no semantic mapping, e.g. without a camera).

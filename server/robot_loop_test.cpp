@@ -336,6 +336,39 @@ TEST(RobotLoop, SemanticContextFromTheMap) {
   EXPECT_TRUE(SemanticContextFromMap(lms).doors.empty());
 }
 
+// go_to's names: labels (case-insensitive; several landmarks = a region) and door-sign texts,
+// also of a sign whose label was cleared (the web client offers the text as a goal).
+TEST(RobotLoop, GoToNamesLabelsRegionsAndDoorSignTexts) {
+  std::vector<slam::Landmark> lms(4);
+  lms[0].id = 1;
+  lms[0].label = "Hallway";
+  lms[1].id = 2;
+  lms[1].label = "Hallway";
+  lms[2].id = 3;
+  lms[2].kind = slam::LandmarkKind::kDoorSign;
+  lms[2].text = lms[2].label = "214 Robotics Lab";
+  lms[3].id = 4;
+  lms[3].kind = slam::LandmarkKind::kDoorSign;
+  lms[3].text = "211 Conference Room";  // its label cleared
+  auto ids = [&](const std::string& label) {
+    std::vector<int> out;
+    if (auto r = LandmarksNamed(lms, label))
+      for (const auto& l : *r) out.push_back(l.id);
+    return out;
+  };
+  EXPECT_EQ(ids("hallway"), (std::vector<int>{1, 2}));
+  EXPECT_EQ(ids("214"), (std::vector<int>{3}));
+  EXPECT_EQ(ids("Robotics Lab"), (std::vector<int>{3}));
+  EXPECT_EQ(ids("211"), (std::vector<int>{4}));
+  EXPECT_EQ(ids("Conference Room"), (std::vector<int>{4}));
+  auto none = LandmarksNamed(lms, "Kitchen");
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().code, ErrorCode::kNotFound);
+  EXPECT_NE(none.error().message.find("211 Conference Room"), std::string::npos);
+  EXPECT_NE(none.error().message.find("Hallway"), std::string::npos);
+  EXPECT_FALSE(LandmarksNamed({}, "Table"));
+}
+
 TEST(RobotLoop, GoToRefusesUnknownLabelsAndUnreachableGoals) {
   RobotLoopOptions opt;
   opt.realtime_factor = 0.0;

@@ -425,6 +425,32 @@ TEST_F(ApiLiveTest, ErrorsAndServerKeepsServing) {
   EXPECT_EQ(r.body, "");
 }
 
+// The errors every endpoint can answer, through Prism in contract mode (each must be declared
+// on the operation): an unknown query parameter (400 invalid_argument) and a command from a
+// browser page of another origin (403 forbidden_origin, nothing done).
+TEST_F(ApiLiveTest, UnknownQueryParametersAndForeignOriginsGetTheirDeclaredErrors) {
+  for (const char* path : {"/api/v1/health", "/api/v1/state", "/api/v1/map", "/api/v1/map/export",
+                           "/api/v1/map/grid.pgm", "/api/v1/map/grid.yaml", "/api/v1/landmarks",
+                           "/api/v1/landmarks/1", "/api/v1/nav/costs", "/api/v1/tasks",
+                           "/api/v1/tasks/424242", "/api/v1/labeling", "/api/v1/labeling/424242"}) {
+    HttpResult r = client_->Request("GET", std::string(path) + "?bogus=1");
+    EXPECT_EQ(r.status, 400) << path << ": " << r.body;
+    EXPECT_EQ(CodeOf(r), "invalid_argument") << path;
+  }
+  EXPECT_EQ(Post("/api/v1/estop?bogus=1", "").status, 400);
+  const std::map<std::string, std::string> foreign = {{"Origin", "http://evil.example"},
+                                                      {"Content-Type", "application/json"}};
+  HttpResult r = client_->Request("POST", "/api/v1/estop", "", foreign);
+  EXPECT_EQ(r.status, 403) << r.body;
+  EXPECT_EQ(CodeOf(r), "forbidden_origin");
+  EXPECT_EQ(GetJson("/api/v1/state")["estop"]["engaged"], false);
+  r = client_->Request("POST", "/api/v1/tasks", R"({"type": "follow"})", foreign);
+  EXPECT_EQ(r.status, 403) << r.body;
+  EXPECT_TRUE(GetJson("/api/v1/tasks")["tasks"].empty());
+  // A read from another origin is answered (the same-origin policy keeps it from the page).
+  EXPECT_EQ(client_->Request("GET", "/api/v1/health", "", foreign).status, 200);
+}
+
 // The endpoints the other tests leave out, each through Prism in contract mode: the social cost
 // layer, the task and labeling lists, a go_to pose task canceled, the simulated user walking, a
 // labeling session canceled, the e-stop refusing a task.

@@ -131,6 +131,8 @@ await session(server, 'phone', { viewport: { width: 390, height: 844 }, deviceSc
     check(renamed, 'no landmark was renamed in the previous test');
     const mapBefore = await page.evaluate(() => ({ w: window.semnav.map.width, h: window.semnav.map.height }));
     const reconnects0 = await page.evaluate(() => window.semnav.reconnects);
+    // Tag what the page holds now: only a fresh fetch from the restarted server replaces it.
+    await page.evaluate(() => { window.semnav.map.beforeRestart = true; window.semnav.landmarks.beforeRestart = true; });
     await server.stop();
     await page.waitForFunction(() => document.getElementById('conn').dataset.state === 'down' &&
       !document.getElementById('offline-banner').hidden, null, { timeout: WAIT_MS });
@@ -143,8 +145,9 @@ await session(server, 'phone', { viewport: { width: 390, height: 844 }, deviceSc
     await page.waitForFunction((n) => window.semnav.reconnects > n && window.semnav.connected &&
       document.getElementById('conn').dataset.state === 'live', reconnects0, { timeout: 2 * WAIT_MS });
     check(await page.isHidden('#offline-banner'), 'the offline banner stays after the reconnect');
-    // The map and the stored label come back from the restarted server.
-    await page.waitForFunction((id) => window.semnav.map && window.semnav.landmarks &&
+    // The map and the stored label come back from the restarted server (fetched again).
+    await page.waitForFunction((id) => window.semnav.map && !window.semnav.map.beforeRestart &&
+      window.semnav.landmarks && !window.semnav.landmarks.beforeRestart &&
       window.semnav.landmarks.landmarks.some((l) => l.id === id && l.label === 'Corridor') &&
       [...document.querySelectorAll('#goto-labels option')].some((o) => o.value === 'Corridor'), renamed.id, { timeout: WAIT_MS });
     const mapAfter = await page.evaluate(() => ({ w: window.semnav.map.width, h: window.semnav.map.height }));
