@@ -10,8 +10,8 @@
 //   node scenarios.test.mjs --server <semnav-server> --scenario table [--artifacts <dir>]
 import path from 'node:path';
 import {
-  artifacts, check, flag, getJson, nextFrames, Server, session, startOrExit, startTrace, test, waitLive, watchPage,
-  WAIT_MS,
+  artifacts, check, countPixels, flag, getJson, nextFrames, Server, session, startOrExit, startTrace, test, waitLive,
+  watchPage, WAIT_MS,
 } from './harness.mjs';
 
 const which = flag('--scenario', 'table');
@@ -32,6 +32,39 @@ const lastState = (page) => page.evaluate(() => window.semnav.lastState);
 
 // Clicks a scenario's button and waits until it ends; returns { state, text, steps, simS } (the
 // step lines the page showed, in order).
+// In the page: the followed track, when walking faster than 0.5 m/s, and how many canvas pixels
+// show its body (track orange around its position), its velocity arrow (orange, 70 % of the way
+// to where it will be in 1 s, past the body) and its "T<id>" label (dark orange, above the body).
+function trackDrawing() {
+  const s = window.semnav.lastState, t = ((s && s.tasks) || [])[0];
+  if (!t || t.type !== 'follow' || t.state !== 'executing') return null;
+  const p = (s.people || []).find((q) => q.track_id === t.feedback.target_person);
+  if (!p || !(Math.hypot(p.vx, p.vy) > 0.5)) return null;
+  const c = window.semnav.worldToScreen(p.x, p.y);
+  const tip = window.semnav.worldToScreen(p.x + 0.7 * p.vx, p.y + 0.7 * p.vy);
+  const r = Math.max(4, 0.25 * 0.8 * window.semnav.scale);
+  const canvas = document.getElementById('map');
+  const k = canvas.width / canvas.getBoundingClientRect().width;
+  const ctx = canvas.getContext('2d');
+  const count = (x, y, hw, hh, pred) => {
+    const x0 = Math.round((x - hw) * k), y0 = Math.round((y - hh) * k);
+    const w = Math.round(2 * hw * k), h = Math.round(2 * hh * k);
+    if (x0 < 0 || y0 < 0 || x0 + w > canvas.width || y0 + h > canvas.height) return 0;
+    const d = ctx.getImageData(x0, y0, w, h).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (pred(d[i], d[i + 1], d[i + 2])) n++;
+    return n;
+  };
+  const orange = (r8, g, b) => r8 > 200 && g > 100 && g < 180 && b < 80;
+  return {
+    id: p.track_id,
+    speed: Math.hypot(p.vx, p.vy),
+    body: count(c.x, c.y, 0.6 * r, 0.6 * r, orange),
+    arrow: count(tip.x, tip.y, 4, 4, orange),
+    label: count(c.x, c.y - r - 9, 14, 7, (r8, g, b) => Math.abs(r8 - 138) < 40 && Math.abs(g - 79) < 35 && b < 60),
+  };
+}
+
 async function runScenario(page, name) {
   const button = `#scenarios button[data-scenario="${name}"]`;
   check(await page.isVisible(button), `no "${name}" scenario button`);
@@ -175,13 +208,37 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
       console.log(`     door signs mapped: ${signs.map((l) => `${l.id} "${l.text}" at (${l.point[0].toFixed(2)}, ${l.point[1].toFixed(2)})`).join(', ') || 'none'}`);
       check(task.type === 'follow' && task.state === 'executing', `the follow task is ${task.state} (${task.reason})`);
       check(e.robot.pose.y < -1.5, `the robot did not follow through the door (at ${e.robot.pose.x.toFixed(2)}, ${e.robot.pose.y.toFixed(2)})`);
+      // The viewer draws the mapped sign: a plate with its text above a diamond at its floor point.
+      const sign = signs.find((l) => /^211\b/.test(l.text || ''));
+      check(sign, 'door 211 sign is not among the landmarks');
+      await page.click('#fit');
+      await nextFrames(page);
+      const sp = await page.evaluate(([x, y]) => window.semnav.worldToScreen(x, y), [sign.point[0], sign.point[1]]);
+      const plate = await countPixels(page, sp.x, sp.y - 6, 14, 14,
+        '([r, g, b]) => Math.abs(r - 29) < 30 && Math.abs(g - 79) < 30 && Math.abs(b - 145) < 30');
+      console.log(`     door sign drawn: ${plate} sign-blue pixels at its screen position`);
+      check(plate >= 40, `door 211's sign is not drawn at its position (${plate} sign-blue pixels)`);
       await shot(page, 'door_passing-done');
       check(problems.length === 0, problems.join('; '));
     });
   } else if (which === 'tour') {
     await test('scenario "Map the corridor": the robot follows the user along the corridor and maps its walls', async () => {
+      // Meanwhile: the followed person walking is drawn as a track with its velocity arrow and id.
+      let drawn = null, probing = true;
+      const probe = (async () => {
+        while (probing && !drawn) {
+          drawn = await page.evaluate(trackDrawing).catch(() => null);
+          await page.waitForTimeout(150);
+        }
+      })();
       const r = await runScenario(page, 'tour');
+      probing = false;
+      await probe;
       if (r.state !== 'done') await shot(page, 'tour-failed');
+      check(drawn, 'the followed person was never seen walking faster than 0.5 m/s');
+      console.log(`     walking track T${drawn.id} at ${drawn.speed.toFixed(2)} m/s: ${drawn.body} body, ${drawn.arrow} arrow, ${drawn.label} id-label pixels`);
+      check(drawn.body >= 20 && drawn.arrow >= 4 && drawn.label >= 3,
+        `the walking track is not drawn with its arrow and id: ${JSON.stringify(drawn)}`);
       check(r.state === 'done' && /tour done/.test(r.text), `the scenario ended ${r.state}: "${r.text}"`);
       // Both corridor walls (y = +-1.2) mapped as wall lines over most of the toured x range.
       const lines = (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks;

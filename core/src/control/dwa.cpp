@@ -205,6 +205,9 @@ Status DwaOptions::Validate() const {
   if (2.0 * reach / grid_resolution > 2000) return bad("local grid would exceed 2000 cells a side");
   if (!pos(goal_tolerance)) return bad("goal_tolerance must be > 0");
   if (!pos(yaw_tolerance)) return bad("yaw_tolerance must be > 0");
+  if (!(std::isfinite(goal_turn_min_angle) && goal_turn_min_angle >= 0 &&
+        goal_turn_min_angle <= M_PI))
+    return bad("goal_turn_min_angle must be in [0, pi]");
   return OkStatus();
 }
 
@@ -352,6 +355,20 @@ Result<DwaOutput> DwaPlanner::Compute(const DwaInput& in) {
       if (std::abs(err) > M_PI - 0.2 && cur.angular * err < 0) err -= std::copysign(2 * M_PI, err);
       return finish_turn(TurnVelocity(err, lim), DwaOutput::State::kTracking, false);
     }
+  }
+
+  // Near the goal, a goal beside the robot: an arc through it has curvature 2 sin(err) / d, and at
+  // the speed the window allows (capped by the goal approach profile) that needs more than the
+  // base's angular rate: the goal lies inside the turning circle, and the fast candidates circle
+  // it for good. Brake and turn towards it in place, then drive on.
+  if (to_goal <= o.lookahead) {
+    const double err = HeadingError(in.pose, goal);
+    const double v_reach =
+        std::min({lim.max_linear, std::max(0.0, cur.linear) + lim.max_linear_accel * o.window_time,
+                  std::sqrt(2.0 * o.goal_decel * out.distance_to_goal)});
+    if (std::abs(err) > o.goal_turn_min_angle &&
+        v_reach * 2.0 * std::abs(std::sin(err)) / to_goal > lim.max_angular)
+      return finish_turn(TurnVelocity(err, lim), DwaOutput::State::kTracking, false);
   }
 
   // The dynamic window: reachable within window_time, within the velocity limits, no reversing

@@ -181,6 +181,7 @@ TEST(DwaOptions, Validate) {
   rejects([](DwaOptions& o) { o.grid_resolution = 0.0001; });
   rejects([](DwaOptions& o) { o.goal_tolerance = 0; });
   rejects([](DwaOptions& o) { o.yaw_tolerance = std::numeric_limits<double>::infinity(); });
+  rejects([](DwaOptions& o) { o.goal_turn_min_angle = -0.1; });
   rejects([](DwaOptions& o) { o.limits.max_linear_accel = 0; });
 }
 
@@ -392,6 +393,27 @@ TEST(DwaPlanner, RotatesInPlaceWhenPathIsBehind) {
       EXPECT_EQ(out.command.linear, 0.0);
     }
   EXPECT_GT(rotating, 10);
+}
+
+// Near the goal the approach speed cap still leaves the base too fast to turn onto a goal that
+// lies beside it: it must turn first instead of circling the goal. Measured (browser door
+// scenario): the robot circled its approach goal 0.1-0.15 m away for 10 s and never arrived.
+TEST(DwaPlanner, TurnsOntoAGoalBesideItInsteadOfCirclingIt) {
+  World world;
+  for (double side : {0.12, 0.2, 0.35}) {
+    for (double bearing : {1.2, 1.45}) {
+      // The path came from behind the robot and ends at the goal, `bearing` rad to its left.
+      const Eigen::Vector2d goal(side * std::cos(bearing), side * std::sin(bearing));
+      const auto path = Path({{-1.0, 0.0}, {0.0, 0.0}, goal});
+      DwaPlanner planner;
+      const RunResult r = RunLoop(planner, world, path, {0, 0, 0}, std::nullopt, 15.0, true, false,
+                                  Twist2{0.3, 0.0});
+      EXPECT_EQ(r.state, DwaOutput::State::kGoalReached)
+          << "goal " << side << " m at " << bearing << " rad; ended at " << r.pose.x << ", "
+          << r.pose.y;
+      EXPECT_EQ(r.limit_violations, 0);
+    }
+  }
 }
 
 TEST(DwaPlanner, IgnoresNanAndInfBeams) {

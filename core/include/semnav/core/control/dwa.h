@@ -44,7 +44,8 @@
 // Around the candidates: the robot rotates in place (braking its linear velocity) when the path
 // direction is more than rotate_in_place_angle off its heading; the linear velocity is capped to
 // sqrt(2 * goal_decel * distance_to_goal) near the goal; within goal_tolerance of the goal the
-// robot brakes and then turns to goal_theta when one is given; kGoalReached once it stands
+// robot brakes and then turns to goal_theta when one is given (and before that, near the goal, it
+// turns in place onto a goal it could not turn onto at speed); kGoalReached once it stands
 // there. kBlocked when no admissible candidate advances along the path by min_progress or turns
 // towards the path direction (the caller replans); the command is then the hardest braking step
 // the limits allow.
@@ -102,6 +103,11 @@ struct DwaOptions {
   double grid_resolution = 0.05;  // m, local obstacle distance grid
   double goal_tolerance = 0.1;    // m
   double yaw_tolerance = 0.05;    // rad, used when a goal heading is given
+  // rad: within lookahead of the goal, a goal more than this off the heading that the window's
+  // fastest speed cannot turn onto (curvature 2 sin(err) / distance at max_angular) is turned to
+  // in place. Measured (browser door scenario): the robot circled its approach goal 0.1-0.15 m
+  // away for 10 s and never arrived. Smaller errors are left to the candidates' arcs.
+  double goal_turn_min_angle = 0.5;
 
   Status Validate() const;
 };
