@@ -531,8 +531,24 @@ export const SCENARIOS = {
       }, 5);
       // Fig. 16: the user opens the spring door, points through it and holds it; the robot
       // passes (the §6.2.2 behaviour), then the user follows it in.
+      // The user points into the room through the doorway (well inside the cue's 60 deg of the
+      // door's normal, whichever ray the robot reads), and again, holding on, when the robot did
+      // not take the gesture (as when labeling).
       ctx.step('holding the door open and pointing through it');
-      await api.simUserHoldDoor('door_211', DOOR_HOLD_S, [8.3, -2.6, 0.0], WALK_OPTIONS.point_duration);
+      for (let k = 1; ; k++) {
+        await api.simUserHoldDoor('door_211', DOOR_HOLD_S, [9.6, -2.6, 0.0], WALK_OPTIONS.point_duration);
+        try {
+          await ctx.waitFor('the robot to take the door gesture', (s) => {
+            stillFollowing(ctx);
+            const st = (activeTask(s) || {}).feedback;
+            return st && st.strings && st.strings.behavior === 'door_passing';
+          }, WALK_OPTIONS.point_duration + 4);
+          break;
+        } catch (e) {
+          if (k === POINT_TRIES || e.message === 'canceled') throw e;
+          ctx.step(`the robot did not take the gesture: pointing again (${k + 1} of ${POINT_TRIES})`);
+        }
+      }
       // Through the door and at its goal beyond it (Execution: it waits there, out of the
       // doorway, until the user has passed).
       await ctx.waitFor('the robot to pass the held door', (s) => {

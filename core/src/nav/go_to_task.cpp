@@ -306,7 +306,13 @@ bool GoToTask::RearIsFree(const tasks::TickContext& ctx, double distance) const 
   const int n = static_cast<int>(std::ceil(radius / map.resolution));
   for (double s = map.resolution; s <= distance + 1e-9; s += map.resolution) {
     const Eigen::Vector2d q = here + s * back;
-    if (NearPerson(q, ctx.people, options_.person_radius + radius)) return false;
+    // Within a person's margin only when it leaves the robot closer to them than it is (backing
+    // away from someone it crept up to is the recovery itself).
+    if (ctx.people)
+      for (const auto& t : *ctx.people) {
+        const double d = (t.position() - q).norm();
+        if (d < options_.person_radius + radius && d < (t.position() - here).norm()) return false;
+      }
     const Eigen::Vector2i c = map.CellOf(q);
     for (int dr = -n; dr <= n; ++dr)
       for (int dc = -n; dc <= n; ++dc) {

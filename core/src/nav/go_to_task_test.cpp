@@ -163,6 +163,38 @@ TEST(GoToTask, AbortsWhenTheWayIsBlocked) {
   EXPECT_LT(r.pose.x, 5.0);
 }
 
+// The back-off recovery is allowed away from a person the robot crept up to (inside their
+// margin), never towards one. Measured (browser door scenario): the approach go_to stood
+// "blocked" 0.56-0.59 m from the user for 15 s, no back-off, because every point behind was
+// still within 0.7 m of them.
+TEST(GoToTask, BacksOffAwayFromAPersonButNotIntoOne) {
+  GoToGoal goal{{10.0, 2.0, 0.0}, true, "pose"};
+  auto task = GoToTask::Create(Room(), goal);
+  ASSERT_TRUE(task);
+  tasks::TickContext ctx;
+  ctx.robot_pose = {4.0, 2.0, 0.0};
+  auto person = [](double x, double y) {
+    people::Track t;
+    t.id = 1;
+    t.state << x, y, 0, 0;
+    t.confirmed = true;
+    return std::vector<people::Track>{t};
+  };
+  std::vector<people::Track> ahead = person(4.55, 2.0), beside = person(4.1, 2.55),
+                             behind = person(3.45, 2.0), nobody;
+  ctx.people = &nobody;
+  EXPECT_TRUE((*task)->RearIsFree(ctx, 0.3));
+  ctx.people = &ahead;  // 0.55 m in front: backing away
+  EXPECT_TRUE((*task)->RearIsFree(ctx, 0.3));
+  ctx.people = &beside;  // 0.56 m to the side, a little ahead: backing away too
+  EXPECT_TRUE((*task)->RearIsFree(ctx, 0.3));
+  ctx.people = &behind;  // 0.55 m behind: backing into them
+  EXPECT_FALSE((*task)->RearIsFree(ctx, 0.3));
+  ctx.robot_pose = {0.5, 2.0, 0.0};  // the wall 0.4 m behind
+  ctx.people = &nobody;
+  EXPECT_FALSE((*task)->RearIsFree(ctx, 0.3));
+}
+
 TEST(GoToTask, RefusesBadInput) {
   GoToGoal goal{{std::nan(""), 2.0, 0.0}, true, "pose"};
   EXPECT_FALSE(GoToTask::Create(Room(), goal));

@@ -90,6 +90,10 @@ class GoToTask : public tasks::Task {
   const std::optional<HumanAwarePlan>& plan() const { return plan_; }
   int replans() const { return replans_; }
   int backoffs() const { return backoffs_; }
+  // True when the straight line `distance` (m) back from the robot is free of the static map and
+  // leaves the robot no closer to a tracked person within their margin (person_radius + robot
+  // radius + safety margin) than it is: backing away from someone it crept up to is the recovery.
+  bool RearIsFree(const tasks::TickContext& ctx, double distance) const;
 
  private:
   GoToTask(HumanAwarePlanner planner, const GoToGoal& goal, const GoToTaskOptions& options);
@@ -115,8 +119,6 @@ class GoToTask : public tasks::Task {
   int backoffs_ = 0;
   std::optional<double> backoff_until_;  // s, set while backing off
   Eigen::Vector2d backoff_from_{0, 0};
-  // True when the straight line `distance` (m) back is free of the static map and the people.
-  bool RearIsFree(const tasks::TickContext& ctx, double distance) const;
   int replans_ = 0;
   std::string last_error_;
   tasks::TaskFeedback feedback_;
