@@ -36,7 +36,7 @@ export const COLORS = {
 
 // How each named task path is drawn; unknown names fall back to `plan`.
 const PATH_STYLES = {
-  static_path: { color: COLORS.staticPath, width: 4 },
+  static_path: { color: COLORS.staticPath, width: 6 },  // wide: the dynamic path runs on top of it
   dynamic_path: { color: COLORS.dynamicPath, width: 2.5 },
   local_trajectory: { color: COLORS.localTrajectory, width: 2 },
   planned_trajectory: { color: COLORS.plan, width: 3 },
@@ -456,7 +456,12 @@ export class MapView {
     const task = (s.tasks || []).find((t) => t.state === 'accepted' || t.state === 'executing');
     const target = task && task.feedback ? task.feedback.target_person : null;
     if (task && task.feedback && task.feedback.paths) {
-      for (const [name, path] of Object.entries(task.feedback.paths)) {
+      // In PATH_STYLES order (the dynamic path over the static one, as in Fig. 13), whatever order
+      // the JSON object has (the server's keys come sorted: dynamic_path first).
+      const order = Object.keys(PATH_STYLES);
+      const rank = (n) => (order.includes(n) ? order.indexOf(n) : order.length);
+      const entries = Object.entries(task.feedback.paths).sort((a, b) => rank(a[0]) - rank(b[0]));
+      for (const [name, path] of entries) {
         if (name === 'goal' || name === 'approach_goal') { this._drawGoal(path[0]); continue; }
         const st = PATH_STYLES[name] || { color: COLORS.plan, width: 3 };
         this._drawPath(path, st.color, st.width);

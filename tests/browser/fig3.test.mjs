@@ -251,10 +251,23 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     // label-coloured pixels with the user at the table's edge).
     await page.click('#fit');
     await nextFrames(page);
-    const tc = centroid(table.hull);
-    const sc = await page.evaluate(({ x, y }) => window.semnav.worldToScreen(x, y), tc);
-    // Tag text colour #a04a00 (dark orange); the hull stroke and fill are lighter.
-    const ink = await countPixels(page, sc.x, sc.y, 30, 9, '([r, g, b]) => r > 120 && r < 200 && g > 40 && g < 110 && b < 50');
+    // Where the page draws the tag now: the table's current hull (re-observed since it was
+    // labeled, its centre moves; CI counted 11 pixels around the centre of the hull at labeling).
+    const tagAt = () => page.evaluate((id) => {
+      const l = window.semnav.landmarks.landmarks.find((q) => q.id === id);
+      const c = l && window.semnav.landmarkCenter(l);
+      return c ? window.semnav.worldToScreen(c.x, c.y) : null;
+    }, table.id);
+    const sc0 = await tagAt();
+    check(sc0, `landmark ${table.id} is no longer in the page's semantic map`);
+    // Zoomed in about the tag (wheel), so that the robot and the user nearby are drawn clear of it.
+    const rect = await page.$eval('#map', (el) => { const b = el.getBoundingClientRect(); return { x: b.left, y: b.top }; });
+    await page.mouse.move(rect.x + sc0.x, rect.y + sc0.y);
+    await page.mouse.wheel(0, -600);
+    await nextFrames(page);
+    const sc = await tagAt();
+    // Tag text and border colour #a04a00 (dark orange); the hull stroke and fill are lighter.
+    const ink = await countPixels(page, sc.x, sc.y, 34, 12, '([r, g, b]) => r > 120 && r < 200 && g > 40 && g < 110 && b < 50');
     console.log(`     ${ink} label-ink pixels at the table on the canvas`);
     check(ink >= 15, `the label "Table" is not drawn at the table (only ${ink} label-coloured pixels)`);
     await page.click('#btn-stop-task');
@@ -266,6 +279,21 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
       null, { timeout: WAIT_MS });
     const progress = await page.textContent('#task-status');
     console.log(`     ${progress}`);
+    // Progress in plain words and as a bar: the ETA, and the bar filling as the robot drives.
+    await page.waitForFunction(() => /, arriving in about (a moment|\d+ (s|min))/.test(document.getElementById('task-status').textContent),
+      null, { timeout: WAIT_MS });
+    const bar = () => page.evaluate(() => {
+      const m = document.getElementById('task-meter');
+      return m.hidden ? null : parseFloat(m.firstElementChild.style.width);
+    });
+    const bar0 = await bar();
+    check(bar0 !== null && bar0 >= 0 && bar0 < 100, `the progress bar shows ${bar0}`);
+    await page.waitForFunction((b0) => {
+      const m = document.getElementById('task-meter');
+      return document.getElementById('task-status').dataset.state === 'succeeded' ||
+        (!m.hidden && parseFloat(m.firstElementChild.style.width) >= b0 + 20);
+    }, bar0, { timeout: SIM_WAIT_MS });
+    console.log(`     progress bar ${bar0}% -> ${await bar()}%`);
     await shot(page, '4-going');
     await page.waitForFunction(() => ['succeeded', 'aborted', 'canceled'].includes(document.getElementById('task-status').dataset.state),
       null, { timeout: SIM_WAIT_MS });

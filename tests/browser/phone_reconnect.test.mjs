@@ -87,7 +87,28 @@ await session(server, 'phone', { viewport: { width: 390, height: 844 }, deviceSc
     check(problems.length === 0, problems.join('; '));
   });
 
-  await test('phone: tapping a landmark shows its details; Rename labels it (PATCH)', async () => {
+  await test('phone: a two-finger pinch zooms the map about the fingers', async () => {
+    const box = await page.$eval('#map', (el) => { const b = el.getBoundingClientRect(); return { x: b.left, y: b.top, w: b.width, h: b.height }; });
+    await page.evaluate(() => document.getElementById('map').scrollIntoView({ block: 'center' }));
+    const b = await page.$eval('#map', (el) => { const r = el.getBoundingClientRect(); return { x: r.left, y: r.top, w: r.width, h: r.height }; });
+    const c = { x: b.x + b.w / 2, y: b.y + b.h / 2 };
+    const s0 = await page.evaluate(() => window.semnav.scale);
+    const cdp = await page.context().newCDPSession(page);
+    const touch = (type, half) => cdp.send('Input.dispatchTouchEvent', {
+      type,
+      touchPoints: type === 'touchEnd' ? [] : [{ x: c.x - half, y: c.y, id: 1 }, { x: c.x + half, y: c.y, id: 2 }],
+    });
+    await touch('touchStart', 30);
+    for (let h = 40; h <= 90; h += 10) await touch('touchMove', h);
+    await touch('touchEnd', 0);
+    const s1 = await page.evaluate(() => window.semnav.scale);
+    console.log(`     pinch 60 -> 180 px: scale ${s0.toFixed(1)} -> ${s1.toFixed(1)} px/m (${(s1 / s0).toFixed(2)}x; map ${box.w.toFixed(0)} x ${box.h.toFixed(0)} px)`);
+    check(s1 / s0 > 2.5 && s1 / s0 < 3.5, `a 3x pinch zoomed ${(s1 / s0).toFixed(2)}x`);
+    await page.tap('#fit');
+    check(problems.length === 0, problems.join('; '));
+  });
+
+  await test('phone: tapping a landmark shows its details; Rename (PATCH), Clear label and Go here work', async () => {
     // A corridor wall line, mapped within the first keyframes.
     let line = null;
     for (let i = 0; i < 300 && !line; i++) {
@@ -116,6 +137,22 @@ await session(server, 'phone', { viewport: { width: 390, height: 844 }, deviceSc
     const lm = await getJson(base, `/api/v1/landmarks/${id}`);
     check(lm.label === 'Corridor', `the API says landmark ${id} is labeled "${lm.label}"`);
     check(/“Corridor”/.test(await page.textContent('#lm-title')), 'the details title does not show the new name');
+    // Clear label removes it (DELETE), then it is named again for the restart test.
+    await page.tap('#lm-clear');
+    await page.waitForFunction((lid) => window.semnav.landmarks.landmarks.some((l) => l.id === lid && !l.label) &&
+      ![...document.querySelectorAll('#goto-labels option')].some((o) => o.value === 'Corridor'), id, { timeout: WAIT_MS });
+    check(!(await getJson(base, `/api/v1/landmarks/${id}`)).label, 'Clear label left the label in the API');
+    await page.fill('#lm-label', 'Corridor');
+    await page.tap('#lm-save');
+    await page.waitForFunction((lid) => window.semnav.landmarks.landmarks.some((l) => l.id === lid && l.label === 'Corridor'), id, { timeout: WAIT_MS });
+    // Go here sends the robot to this landmark (go_to by landmark_id); Stop cancels it.
+    await page.tap('#lm-goto');
+    await page.waitForFunction(() => document.getElementById('task-status').dataset.type === 'go_to' &&
+      /(Planning a path to|Going to) “Corridor”/.test(document.getElementById('task-status').textContent), null, { timeout: WAIT_MS });
+    const goHere = (await getJson(base, '/api/v1/tasks')).tasks.find((t) => t.type === 'go_to');
+    check(goHere, 'Go here started no go_to task');
+    await page.tap('#btn-stop-task');
+    await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'canceled', null, { timeout: WAIT_MS });
     renamed = lm;
     await page.screenshot({ path: path.join(artifacts, 'phone-details.png'), fullPage: true });
     // A scenario runs from its button and reports in words; Go to "Table" needs the label first.

@@ -78,6 +78,40 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     check(pageProblems.length === 0, pageProblems.join('; '));
   });
 
+  await test('desktop: dragging pans the map; the wheel zooms about the cursor', async () => {
+    const box = await page.$eval('#map', (el) => { const b = el.getBoundingClientRect(); return { x: b.left, y: b.top, w: b.width, h: b.height }; });
+    // Press well away from the robot and the simulated user (a press on the user drags them).
+    const avoid = [await page.evaluate(() => window.semnav.robotScreenPos()), await page.evaluate(() => window.semnav.userScreenPos())]
+      .filter((q) => q && Number.isFinite(q.x));
+    const starts = [[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]].map(([fx, fy]) => ({ x: fx * box.w, y: fy * box.h }));
+    const far = (q) => Math.min(...avoid.map((a) => Math.hypot(a.x - q.x, a.y - q.y)), Infinity);
+    const q = starts.reduce((a, b) => (far(b) > far(a) ? b : a));
+    const toScreen = (x, y) => page.evaluate(([wx, wy]) => window.semnav.worldToScreen(wx, wy), [x, y]);
+    const o0 = await toScreen(0, 0);
+    await page.mouse.move(box.x + q.x, box.y + q.y);
+    await page.mouse.down();
+    await page.mouse.move(box.x + q.x + 60, box.y + q.y + 30, { steps: 6 });
+    await page.mouse.up();
+    const o1 = await toScreen(0, 0);
+    check(Math.abs(o1.x - o0.x - 60) <= 2 && Math.abs(o1.y - o0.y - 30) <= 2,
+      `a 60 x 30 px drag moved the map by ${(o1.x - o0.x).toFixed(1)} x ${(o1.y - o0.y).toFixed(1)} px`);
+    // The world point under the cursor (the view is axis-aligned) stays under it while zooming.
+    const p = { x: q.x + 60, y: q.y + 30 };
+    const a = await toScreen(0, 0), bx = await toScreen(1, 0), by = await toScreen(0, 1);
+    const w = { x: (p.x - a.x) / (bx.x - a.x), y: (p.y - a.y) / (by.y - a.y) };
+    const s0 = await page.evaluate(() => window.semnav.scale);
+    await page.mouse.wheel(0, -200);
+    await page.waitForFunction((s) => window.semnav.scale > s * 1.2, s0, { timeout: WAIT_MS });
+    const s1 = await page.evaluate(() => window.semnav.scale);
+    const pw = await toScreen(w.x, w.y);
+    console.log(`     drag panned ${(o1.x - o0.x).toFixed(1)} x ${(o1.y - o0.y).toFixed(1)} px; wheel zoomed ${(s1 / s0).toFixed(2)}x, ` +
+      `the point under the cursor moved ${Math.hypot(pw.x - p.x, pw.y - p.y).toFixed(1)} px`);
+    check(Math.hypot(pw.x - p.x, pw.y - p.y) <= 2, `the wheel zoom moved the point under the cursor by ${Math.hypot(pw.x - p.x, pw.y - p.y).toFixed(1)} px`);
+    await page.click('#fit');
+    await nextFrames(page);
+    check(pageProblems.length === 0, pageProblems.join('; '));
+  });
+
   await test('desktop: holding forward drives the robot forward', async () => {
     await waitLive(page);
     const before = await page.evaluate(() => window.semnav.lastState);
@@ -301,6 +335,30 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     await page.waitForFunction(() => window.semnav.costs && window.semnav.costs.width > 0, null, { timeout: WAIT_MS });
     await nextFrames(page);
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-goto.png') });
+    // Both paths are drawn in their colours (static green under dynamic pink), sampled at points
+    // along each: pixels of that colour within 4 px.
+    const drawn = await page.evaluate(() => {
+      const t = window.semnav.lastState.tasks[0];
+      const canvas = document.getElementById('map');
+      const k = canvas.width / canvas.getBoundingClientRect().width;
+      const ctx = canvas.getContext('2d');
+      const near = (poses, rgb) => {
+        let n = 0;
+        for (const f of [0.3, 0.45, 0.6, 0.75]) {
+          const q = poses[Math.floor(f * (poses.length - 1))];
+          const c = window.semnav.worldToScreen(q.x, q.y);
+          const x0 = Math.round((c.x - 4) * k), y0 = Math.round((c.y - 4) * k), w = Math.round(8 * k);
+          if (x0 < 0 || y0 < 0 || x0 + w > canvas.width || y0 + w > canvas.height) continue;
+          const d = ctx.getImageData(x0, y0, w, w).data;
+          for (let i = 0; i < d.length; i += 4)
+            if (Math.abs(d[i] - rgb[0]) < 40 && Math.abs(d[i + 1] - rgb[1]) < 40 && Math.abs(d[i + 2] - rgb[2]) < 40) n++;
+        }
+        return n;
+      };
+      return { static: near(t.feedback.paths.static_path, [31, 157, 58]), dynamic: near(t.feedback.paths.dynamic_path, [224, 72, 155]) };
+    });
+    console.log(`     paths drawn: ${drawn.static} static-green, ${drawn.dynamic} dynamic-pink pixels at 4 points each`);
+    check(drawn.static >= 4 && drawn.dynamic >= 4, `the go_to paths are not drawn: ${JSON.stringify(drawn)}`);
     const status = await page.textContent('#task-status');
     check(/^(Planning a path to|Going to) “Hallway”/.test(status), `task status reads "${status}"`);
     await page.waitForFunction(() => ['succeeded', 'aborted'].includes(document.getElementById('task-status').dataset.state),
