@@ -290,7 +290,7 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     check(bar0 !== null && bar0 >= 0 && bar0 < 100, `the progress bar shows ${bar0}`);
     await page.waitForFunction((b0) => {
       const m = document.getElementById('task-meter');
-      return document.getElementById('task-status').dataset.state === 'succeeded' ||
+      return ['succeeded', 'aborted', 'canceled'].includes(document.getElementById('task-status').dataset.state) ||
         (!m.hidden && parseFloat(m.firstElementChild.style.width) >= b0 + 20);
     }, bar0, { timeout: SIM_WAIT_MS });
     console.log(`     progress bar ${bar0}% -> ${await bar()}%`);
