@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 namespace semnav::follow {
 namespace {
@@ -22,6 +23,27 @@ tasks::TickContext Ctx(double stamp, const Pose2& pose, const std::vector<people
   c.robot_pose = pose;
   c.people = people;
   return c;
+}
+
+// A free grid of cols x rows 5 cm cells, its lower-left corner at `origin`.
+OccupancyGrid FreeMap(int cols, int rows, const Eigen::Vector2d& origin) {
+  OccupancyGrid map;
+  map.resolution = 0.05;
+  map.width = cols;
+  map.height = rows;
+  map.origin = origin;
+  map.cells.assign(static_cast<size_t>(cols) * rows, OccupancyGrid::kFree);
+  return map;
+}
+
+// Marks occupied the cells whose centres lie in [x0, x1] x [y0, y1].
+void Occupy(OccupancyGrid* map, double x0, double x1, double y0, double y1) {
+  for (int row = 0; row < map->height; ++row)
+    for (int col = 0; col < map->width; ++col) {
+      const Eigen::Vector2d c = map->CellCenter(col, row);
+      if (c.x() >= x0 && c.x() <= x1 && c.y() >= y0 && c.y() <= y1)
+        map->cells[static_cast<size_t>(row) * map->width + col] = OccupancyGrid::kOccupied;
+    }
 }
 
 TEST(FollowTaskOptions, Validate) {
@@ -211,21 +233,8 @@ TEST(FollowTask, SwitchesFromACoastingTrackToTheOneThatSeesThePerson) {
 // to them crosses it, so the robot drives round it with the navigation stack (the tree search
 // alone stood behind the table, browser Fig. 3 flow); once the line is clear it follows again.
 TEST(FollowTask, GoesRoundATableBetweenItAndTheSeenPerson) {
-  OccupancyGrid map;
-  map.resolution = 0.05;
-  map.width = 120;
-  map.height = 120;
-  map.origin = Eigen::Vector2d(-2.0, -3.0);
-  map.cells.assign(static_cast<size_t>(map.width) * map.height, OccupancyGrid::kFree);
-  auto block = [&](double x0, double x1, double y0, double y1) {
-    for (int row = 0; row < map.height; ++row)
-      for (int col = 0; col < map.width; ++col) {
-        const Eigen::Vector2d c = map.CellCenter(col, row);
-        if (c.x() >= x0 && c.x() <= x1 && c.y() >= y0 && c.y() <= y1)
-          map.cells[row * map.width + col] = OccupancyGrid::kOccupied;
-      }
-  };
-  block(0.7, 1.5, -0.8, 0.8);  // the table, between robot (0, 0) and user (2.5, 0)
+  OccupancyGrid map = FreeMap(120, 120, {-2.0, -3.0});
+  Occupy(&map, 0.7, 1.5, -0.8, 0.8);  // the table, between robot (0, 0) and user (2.5, 0)
   FollowTask task;
   std::vector<people::Track> people = {Track(1, 1.5, 0, 0, 0, 0.0)};
   tasks::TickContext ctx = Ctx(0, {}, &people);
@@ -266,19 +275,9 @@ TEST(FollowTask, GoesRoundATableBetweenItAndTheSeenPerson) {
 // A "person" on a wall of the static map (the leg detector's false positive on a door frame seen
 // edge-on) is neither re-acquired as the target nor kept clear of as a person.
 TEST(FollowTask, TracksOnTheMapsWallsAreNotPeople) {
-  OccupancyGrid map;
-  map.resolution = 0.05;
-  map.width = 120;
-  map.height = 80;
-  map.origin = Eigen::Vector2d(-1.0, -2.0);
-  map.cells.assign(static_cast<size_t>(map.width) * map.height, OccupancyGrid::kFree);
-  // A wall end at x = 2.5, y >= 1.2 (a door frame).
-  for (int row = 0; row < map.height; ++row)
-    for (int col = 0; col < map.width; ++col) {
-      const Eigen::Vector2d c = map.CellCenter(col, row);
-      if (c.y() >= 1.2 && c.y() <= 1.3 && c.x() >= 2.5)
-        map.cells[row * map.width + col] = OccupancyGrid::kOccupied;
-    }
+  OccupancyGrid map = FreeMap(120, 80, {-1.0, -2.0});
+  // A wall end at x = 2.5, y in [1.2, 1.3] (a door frame), to the map's east edge.
+  Occupy(&map, 2.5, std::numeric_limits<double>::infinity(), 1.2, 1.3);
   FollowTask task;
   std::vector<people::Track> people = {Track(1, 2.0, 0.5, 0, 0.5, 0.0)};
   tasks::TickContext ctx = Ctx(0, {}, &people);
