@@ -3,6 +3,8 @@
 // the user standing behind it (the paper's Fig. 9 set-up); type "Can", click Label Object, the
 // simulated user points at can_1; an ambiguous gesture (the cans stand 3.4 cm apart) is answered
 // in the confirm dialog with the can meant. The object landmark lands on can_1 and is drawn.
+// Then the dialog on purpose: gestures between the cans until two are ambiguous; the first is
+// answered with Cancel (nothing stored), the second with can_2.
 //   node objects.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
 import fs from 'node:fs';
 import path from 'node:path';
@@ -72,6 +74,98 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
     const orange = px.filter(([rr, g, b]) => rr > 150 && g > 40 && g < 140 && b < 80).length;
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-object.png') });
     check(orange >= 1, `object colour not found at its screen position: ${JSON.stringify(px)}`);
+    check(problems.length === 0, problems.join('; '));
+  });
+
+  // The confirm dialog on purpose: the user points between the two cans, 3.4 cm apart, where a
+  // gesture is ambiguous more often than not (semnav-eval pointing: the other can within D_thresh
+  // in 30-60% of the gestures at 2-4 cm, and here neither is meant). Attempts that end otherwise
+  // are logged and repeated. The first ambiguous request is answered with Cancel, the second
+  // with the right-hand can (can_2).
+  await test('desktop: an ambiguous gesture opens the dialog with the candidates drawn; Cancel and a candidate answer it', async () => {
+    const cans = ['can_1', 'can_2'].map((n) => world.objects.find((o) => o.name === n));
+    const between = [(cans[0].center[0] + cans[1].center[0]) / 2, (cans[0].center[1] + cans[1].center[1]) / 2, 0.75 + 0.061];
+    await page.click('#center');  // zoomed in by the first test
+    const objectsBefore = (await getJson(base, '/api/v1/landmarks?kind=object')).landmarks.length;
+    let canceled = false, confirmed = null, attempts = 0;
+    const outcomes = [];
+    for (; attempts < 14 && !confirmed; attempts++) {
+      await page.fill('#label-text', 'Right can');
+      await page.click('#btn-label-object');
+      await page.waitForFunction(() => /point at the object now/.test(document.getElementById('label-status').textContent),
+        null, { timeout: WAIT_MS });
+      const id = await page.evaluate(() => window.semnav.lastState.labeling[0].id);
+      const r = await fetch(`${base}/api/v1/sim/user/point`, {
+        method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ target: between, duration: 4 }),
+      });
+      check(r.ok, `sim point answered ${r.status}`);
+      await page.waitForFunction((sid) => {
+        const s = (window.semnav.lastState.labeling || [])[0];
+        return s && s.id === sid && !['waiting', 'locating', 'committing'].includes(s.state);
+      }, id, { timeout: WAIT_MS });
+      const s = await page.evaluate(() => window.semnav.lastState.labeling[0]);
+      outcomes.push(s.state);
+      if (s.state !== 'ambiguous') continue;  // labeled one can outright, or no object: try again
+      // The dialog: shown, one button per candidate (the page's words), both cans' boxes drawn.
+      await page.waitForSelector('#label-confirm:not([hidden])', { timeout: WAIT_MS });
+      const buttons = await page.$$eval('#label-candidates button', (bs) => bs.map((b) => ({ id: b.dataset.candidate, text: b.textContent })));
+      check(buttons.length === s.candidates.length && buttons.length >= 2,
+        `${buttons.length} candidate buttons for ${s.candidates.length} candidates`);
+      check(buttons.every((b) => /^object at \(.+\) \(D \d+\.\d\d\)$/.test(b.text)), `button words: ${JSON.stringify(buttons)}`);
+      check(/which one did you mean\?/.test(await page.textContent('#label-status')), 'the status does not ask which one');
+      await nextFrames(page);
+      const pink = await page.evaluate((cands) => {
+        const canvas = document.getElementById('map');
+        const k = canvas.width / canvas.getBoundingClientRect().width;
+        const ctx = canvas.getContext('2d');
+        return cands.filter((c) => c.box).map((c) => {
+          // The box is drawn 2 px outside the cluster's box: look along its top edge.
+          const a = window.semnav.worldToScreen(c.box.min[0], c.box.max[1]);
+          const b = window.semnav.worldToScreen(c.box.max[0], c.box.max[1]);
+          const x0 = Math.round((Math.min(a.x, b.x) - 4) * k), y0 = Math.round((Math.min(a.y, b.y) - 5) * k);
+          const d = ctx.getImageData(x0, y0, Math.round((Math.abs(b.x - a.x) + 8) * k), Math.round(6 * k)).data;
+          let n = 0;
+          for (let i = 0; i < d.length; i += 4) if (d[i] > d[i + 1] + 40 && d[i + 2] > d[i + 1] + 20 && d[i] > d[i + 2]) n++;  // pink, solid or half over the table
+          return n;
+        });
+      }, s.candidates);
+      console.log(`     attempt ${attempts + 1}: ambiguous, ${buttons.map((b) => b.text).join(' / ')}; candidate box pixels ${pink}`);
+      await page.screenshot({ path: path.join(artifacts, `viewer-desktop-ambiguous-${canceled ? 'confirm' : 'cancel'}.png`) });
+      check(pink.length >= 2 && pink.every((n) => n >= 3), `candidate boxes not drawn in pink: ${pink}`);
+      if (!canceled) {
+        await page.click('#btn-label-cancel');
+        await page.waitForFunction((sid) => {
+          const st = (window.semnav.lastState.labeling || [])[0];
+          return st && st.id === sid && st.state === 'canceled';
+        }, id, { timeout: WAIT_MS });
+        check(await page.isHidden('#label-confirm'), 'the dialog stays open after Cancel');
+        check(/"Right can": canceled/.test(await page.textContent('#label-status')), `status after Cancel: ${await page.textContent('#label-status')}`);
+        const api = await getJson(base, `/api/v1/labeling/${id}`);
+        check(api.state === 'canceled' && api.landmark_id == null, `the API says the canceled session is ${api.state}, landmark ${api.landmark_id}`);
+        canceled = true;
+        continue;
+      }
+      const dist = (c) => Math.hypot(c.position[0] - cans[1].center[0], c.position[1] - cans[1].center[1]);
+      const pick = s.candidates.reduce((a, c) => (dist(c) < dist(a) ? c : a));
+      await page.click(`#label-candidates button[data-candidate="${pick.candidate_id}"]`);
+      await page.waitForFunction(() => /labeled|could not/.test(document.getElementById('label-status').textContent),
+        null, { timeout: WAIT_MS });
+      const status = await page.textContent('#label-status');
+      const m = /labeled \(object landmark (\d+)\)/.exec(status);
+      check(m, `status after choosing candidate ${pick.candidate_id}: "${status}"`);
+      check(await page.isHidden('#label-confirm'), 'the dialog stays open after the choice');
+      confirmed = await getJson(base, `/api/v1/landmarks/${m[1]}`);
+    }
+    console.log(`     ${attempts} attempts: ${outcomes.join(', ')}`);
+    check(canceled && confirmed, `no two ambiguous gestures in ${attempts} attempts between the cans (${outcomes.join(', ')})`);
+    check(confirmed.kind === 'object' && confirmed.label === 'Right can', `landmark ${confirmed.id} is ${confirmed.kind} "${confirmed.label}"`);
+    const off = Math.hypot(confirmed.point[0] - cans[1].center[0], confirmed.point[1] - cans[1].center[1]);
+    check(off < 0.033, `the confirmed object landmark is ${off.toFixed(3)} m from can_2's axis`);
+    // Cancel stored nothing: the only new object landmarks are this one and any labeled outright.
+    const after = (await getJson(base, '/api/v1/landmarks?kind=object')).landmarks.filter((l) => l.label === 'Right can');
+    const outright = outcomes.filter((o) => o === 'labeled').length;
+    check(after.length <= 1 + outright, `${after.length} "Right can" objects after ${outright} outright labels and one confirm`);
+    check(objectsBefore >= 1, 'the first test left no object landmark');
     check(problems.length === 0, problems.join('; '));
   });
 });

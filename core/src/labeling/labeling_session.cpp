@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 namespace semnav::labeling {
 namespace {
@@ -13,6 +15,13 @@ Eigen::Isometry3d PlanarPose(const Pose2& p) {
   t.translation() = Eigen::Vector3d(p.x, p.y, 0.0);
   t.linear() = Eigen::AngleAxisd(p.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   return t;
+}
+
+// A ratio in words: two decimals ("0.97"), what a person reads in the app.
+std::string Fixed2(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", v);
+  return buf;
 }
 
 }  // namespace
@@ -195,7 +204,7 @@ void LabelingManager::Decide(LabelingRecord& r, const gesture::PointingGesture& 
       r.landmark_id = ranked->landmark_id;
       r.deadline = stamp + options_.confirmation_timeout;
       SetState(r, LabelingState::kAmbiguous,
-               "the gesture fits several landmarks (ratio " + std::to_string(ranked->ratio) +
+               "the gesture fits several landmarks (D_mah ratio " + Fixed2(ranked->ratio) +
                    "); confirm one",
                stamp);
       break;
@@ -345,7 +354,7 @@ void LabelingManager::ObjectsLocated(std::uint64_t id, const Result<ObjectLocate
       r->deadline = stamp + options_.confirmation_timeout;
       SetState(
           *r, LabelingState::kAmbiguous,
-          "the gesture fits several objects (ratio " + std::to_string(t.ratio) + "); confirm one",
+          "the gesture fits several objects (D_mah ratio " + Fixed2(t.ratio) + "); confirm one",
           stamp);
       break;
     case gesture::PointingDecision::kNone:
