@@ -1,6 +1,6 @@
 // semnav viewer: draws the map, robot, scan and people from the live stream and drives the robot.
 import { api, ApiError, describeError, setApiToken } from './api.js';
-import { MapView, landmarkClass, planeHeight } from './map_view.js';
+import { LAYERS, MapView, landmarkClass, planeHeight } from './map_view.js';
 import { UserWalker, SCENARIOS, makeScenarioContext, pointTargetFor } from './sim.js';
 
 const TELEOP_PERIOD_MS = 200;       // resend period while a drive button is held (deadman 0.5 s)
@@ -679,6 +679,37 @@ $('costs').addEventListener('click', () => {
   } else {
     view.setCosts(null);
   }
+});
+// Map layers: the Layers panel's check boxes, remembered in this browser.
+const LAYER_KEY = 'semnav.hiddenLayers';
+function loadHiddenLayers() {
+  try {
+    const v = JSON.parse(localStorage.getItem(LAYER_KEY) || '[]');
+    return Array.isArray(v) ? v.filter((l) => LAYERS.includes(l)) : [];
+  } catch (e) {
+    return [];
+  }
+}
+for (const box of document.querySelectorAll('#layers-panel input[data-layer]')) {
+  const name = box.dataset.layer;
+  box.checked = !loadHiddenLayers().includes(name);
+  view.setLayer(name, box.checked);
+  box.addEventListener('change', () => {
+    view.setLayer(name, box.checked);
+    const hidden = new Set(loadHiddenLayers());
+    if (box.checked) hidden.delete(name); else hidden.add(name);
+    try { localStorage.setItem(LAYER_KEY, JSON.stringify([...hidden])); } catch (e) { /* private mode: not remembered */ }
+  });
+}
+$('layers').addEventListener('click', () => {
+  const panel = $('layers-panel');
+  const open = panel.hidden;
+  if (open) {  // just under the map tools, however many rows they wrap to
+    const pane = panel.parentElement.getBoundingClientRect(), tools = document.querySelector('.map-tools').getBoundingClientRect();
+    panel.style.top = `${Math.round(tools.bottom - pane.top + 6)}px`;
+  }
+  panel.hidden = !open;
+  $('layers').setAttribute('aria-expanded', String(open));
 });
 const zoomCenter = (f) => view.zoomAt(f, view.cssWidth / 2, view.cssHeight / 2);
 $('zoom-in').addEventListener('click', () => zoomCenter(1.4));

@@ -42,6 +42,11 @@ const PATH_STYLES = {
   planned_trajectory: { color: COLORS.plan, width: 3 },
 };
 
+// The layers a viewer can hide (the grid, the robot and the simulated user's controls always show).
+export const LAYERS = ['scan', 'people', 'truth', 'paths', 'walls', 'tables', 'lines', 'signs', 'objects', 'keyframes', 'camera'];
+// The layer of each landmark class (landmarkClass).
+const CLASS_LAYER = { floor: 'walls', wall: 'walls', surface: 'tables', line: 'lines', door_sign: 'signs', object: 'objects', point: 'objects' };
+
 const ROBOT_RADIUS = 0.3;   // m, footprint
 const PERSON_RADIUS = 0.25; // m, drawn body radius
 const CLICK_SLOP_PX = 6;    // a press that moves less than this is a click, not a pan
@@ -110,6 +115,7 @@ export class MapView {
     this.walkRoute = null;    // [{x, y}, ...] the simulated user is walking along
     this.pointTarget = null;  // {x, y} the simulated user was told to point at
     this.pointMode = false;   // the next click is a pointing target (no user drag)
+    this.layers = Object.fromEntries(LAYERS.map((l) => [l, true]));  // what is drawn (setLayer)
     this._bindInput();
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
@@ -451,11 +457,12 @@ export class MapView {
     if (this.labeling) this._drawLabeling(this.labeling);
     const s = this.state;
     if (!s) return;
-    if (s.sim) this._drawTruth(s.sim);
-    if (s.scan && s.robot) this._drawScan(s.scan, s.robot.pose);
+    const show = this.layers;
+    if (show.truth && s.sim) this._drawTruth(s.sim);
+    if (show.scan && s.scan && s.robot) this._drawScan(s.scan, s.robot.pose);
     const task = (s.tasks || []).find((t) => t.state === 'accepted' || t.state === 'executing');
     const target = task && task.feedback ? task.feedback.target_person : null;
-    if (task && task.feedback && task.feedback.paths) {
+    if (show.paths && task && task.feedback && task.feedback.paths) {
       // In PATH_STYLES order (the dynamic path over the static one, as in Fig. 13), whatever order
       // the JSON object has (the server's keys come sorted: dynamic_path first).
       const order = Object.keys(PATH_STYLES);
@@ -467,9 +474,9 @@ export class MapView {
         this._drawPath(path, st.color, st.width);
       }
     }
-    if (task && task.feedback && task.feedback.scored_poses) this._drawScoredPoses(task.feedback.scored_poses);
-    for (const p of s.people || []) this._drawTrack(p, p.track_id === target);
-    if (s.robot && s.camera) this._drawCameraFov(s.robot.pose, s.camera, s.people || []);
+    if (show.paths && task && task.feedback && task.feedback.scored_poses) this._drawScoredPoses(task.feedback.scored_poses);
+    if (show.people) for (const p of s.people || []) this._drawTrack(p, p.track_id === target);
+    if (show.camera && s.robot && s.camera) this._drawCameraFov(s.robot.pose, s.camera, s.people || []);
     if (s.robot) this._drawRobot(s.robot.pose, s.estop && s.estop.engaged);
     this._drawSimControls();
   }
@@ -624,6 +631,7 @@ export class MapView {
     for (const l of sorted) {
       const cls = landmarkClass(l);
       const selected = l.id === this.selectedId;
+      if (!this.layers[CLASS_LAYER[cls] || 'objects'] && !selected) continue;
       if (l.kind === 'plane' && Array.isArray(l.hull) && l.hull.length >= 3) {
         // Vertical planes (walls) project to a segment; horizontal ones (tables) to a polygon.
         ctx.strokeStyle = selected ? COLORS.selected : cls === 'floor' ? COLORS.floor : cls === 'surface' ? COLORS.surface : COLORS.hull;
@@ -661,7 +669,7 @@ export class MapView {
         if (c) labels.push({ text: l.label, c: this.toScreen(c.x, c.y), cls });
       }
     }
-    const traj = sem.trajectory || [];
+    const traj = this.layers.keyframes ? sem.trajectory || [] : [];
     ctx.fillStyle = COLORS.trajectory;
     for (const p of traj) {
       const c = this.toScreen(p.x, p.y);
@@ -686,6 +694,13 @@ export class MapView {
     ctx.textAlign = 'center';
     ctx.textBaseline = 'middle';
     ctx.fillText(text, x, y + 0.5);
+  }
+
+  // Shows or hides one of LAYERS.
+  setLayer(name, on) {
+    if (!(name in this.layers)) return;
+    this.layers[name] = !!on;
+    this.invalidate();
   }
 
   // The planner's social cost layer (grid like the map, cells 0..100), or null to hide it.

@@ -5,7 +5,7 @@
 // Prints "browser: N passed, M failed" last and exits non-zero on any failure.
 import path from 'node:path';
 import {
-  artifacts, check, checkRobotDrawn, getJson, isDark, isLight, nextFrames, samplePixels, Server, session,
+  artifacts, check, checkRobotDrawn, countPixels, getJson, isDark, isLight, nextFrames, samplePixels, Server, session,
   startOrExit, test, waitLive, watchPage, WAIT_MS,
 } from './harness.mjs';
 
@@ -248,6 +248,71 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     await page.click('#fit');
     await nextFrames(page);
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-landmarks.png') });
+    // Coloured by kind: wall planes' hull edges red, laser wall lines brown (dashed), each looked
+    // for in a 7 px box at five points along every edge, zoomed in on the robot, with the laser
+    // scan and the keyframes (red dots over the walls) hidden in the Layers panel. Hiding a layer
+    // takes its colour away at the same points.
+    await page.click('#center');
+    for (let i = 0; i < 2; i++) await page.click('#zoom-in');
+    await page.click('#layers');
+    check(await page.isVisible('#layers-panel'), 'the Layers panel did not open');
+    const layer = async (name, on) => {
+      await page.setChecked(`#layers-panel input[data-layer="${name}"]`, on);
+      await nextFrames(page);
+    };
+    await layer('scan', false);
+    await layer('keyframes', false);
+    const pts = await page.evaluate(() => {
+      const rect = document.getElementById('map').getBoundingClientRect();
+      const toS = (x, y) => window.semnav.worldToScreen(x, y);
+      const out = { wall: [], line: [] };
+      for (const l of window.semnav.landmarks.landmarks) {
+        let cls = null;
+        const segs = [];
+        if (l.kind === 'plane' && Array.isArray(l.plane) && Math.abs(l.plane[2]) < 0.7 && l.hull.length >= 2) {
+          cls = 'wall';
+          l.hull.forEach((v, i) => segs.push([v, l.hull[(i + 1) % l.hull.length]]));
+        } else if (l.kind === 'line' && l.line) {
+          cls = 'line';
+          segs.push([l.line.from, l.line.to]);
+        }
+        if (!cls) continue;
+        for (const [a, b] of segs) {
+          const A = toS(a[0], a[1]), B = toS(b[0], b[1]);
+          if (Math.hypot(B.x - A.x, B.y - A.y) < 10) continue;  // a vertical edge of a wall seen from above
+          for (const f of [0.2, 0.35, 0.5, 0.65, 0.8]) {
+            const p = { x: A.x + f * (B.x - A.x), y: A.y + f * (B.y - A.y) };
+            if (p.x >= 8 && p.y >= 8 && p.x <= rect.width - 8 && p.y <= rect.height - 8) out[cls].push(p);
+          }
+        }
+      }
+      return out;
+    });
+    const colour = {
+      wall: '([r, g, b]) => r > 150 && r - g > 90 && Math.abs(g - b) < 25',
+      line: '([r, g, b]) => r >= 85 && r <= 175 && g >= 50 && g <= 125 && b <= 100 && r - b >= 40 && r - g >= 25',
+    };
+    const hits = async (cls) => {
+      let n = 0;
+      for (const p of pts[cls]) if ((await countPixels(page, p.x, p.y, 3.5, 3.5, colour[cls])) > 0) n++;
+      return n;
+    };
+    const shown = { wall: await hits('wall'), line: await hits('line') };
+    await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-landmark-kinds.png') });
+    await layer('walls', false);
+    await layer('lines', false);
+    const hidden = { wall: await hits('wall'), line: await hits('line') };
+    for (const name of ['walls', 'lines', 'scan', 'keyframes']) await layer(name, true);
+    await page.click('#layers');
+    check(await page.isHidden('#layers-panel'), 'the Layers panel did not close');
+    console.log(`     kind colours: wall planes red at ${shown.wall}/${pts.wall.length} points (${hidden.wall} hidden), ` +
+      `wall lines brown at ${shown.line}/${pts.line.length} (${hidden.line} hidden)`);
+    for (const c of ['wall', 'line']) {
+      check(pts[c].length >= 5, `only ${pts[c].length} sample points on ${c} landmarks on screen`);
+      check(shown[c] >= 0.8 * pts[c].length, `${c} landmarks drawn in their colour at only ${shown[c]}/${pts[c].length} points`);
+      check(hidden[c] <= 0.2 * pts[c].length, `${c} colour at ${hidden[c]}/${pts[c].length} points with the layer hidden`);
+    }
+    await page.click('#fit');  // as before, for the tests after
     check(pageProblems.length === 0, pageProblems.join('; '));
   });
 
@@ -359,6 +424,53 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     });
     console.log(`     paths drawn: ${drawn.static} static-green, ${drawn.dynamic} dynamic-pink pixels at 4 points each`);
     check(drawn.static >= 4 && drawn.dynamic >= 4, `the go_to paths are not drawn: ${JSON.stringify(drawn)}`);
+    // The cost layer alone (every other layer hidden in the Layers panel): free cells it marks
+    // >= 60 (of 100) are tinted red and cells it marks 0 are not, read in the frame drawn from
+    // that cost grid; then Costs again hides it and the same cells are light. Cells within
+    // 0.8 m of the robot are not used.
+    const others = ['scan', 'people', 'truth', 'paths', 'walls', 'tables', 'lines', 'signs', 'objects', 'keyframes', 'camera'];
+    await page.click('#layers');
+    for (const name of others) await page.setChecked(`#layers-panel input[data-layer="${name}"]`, false);
+    await page.click('#layers');
+    await nextFrames(page);
+    const reddish = '([r, g, b]) => r - g > 30 && r - b > 30';
+    const costCells = await page.evaluate((redSrc) => {
+      const isRed = new Function('return ' + redSrc)();
+      const c = window.semnav.costs, m = window.semnav.map, robot = window.semnav.lastState.robot.pose;
+      const canvas = document.getElementById('map');
+      const rect = canvas.getBoundingClientRect(), k = canvas.width / rect.width, ctx = canvas.getContext('2d');
+      const hot = [], cold = [];
+      for (let row = 0; row < c.height; row++) {
+        for (let col = 0; col < c.width; col++) {
+          const v = c.cells[row * c.width + col];
+          const x = c.origin.x + (col + 0.5) * c.resolution, y = c.origin.y + (row + 0.5) * c.resolution;
+          const mc = Math.floor((x - m.origin.x) / m.resolution), mr = Math.floor((y - m.origin.y) / m.resolution);
+          if (mc < 0 || mr < 0 || mc >= m.width || mr >= m.height || m.cells[mr * m.width + mc] !== 0) continue;
+          if (Math.hypot(robot.x - x, robot.y - y) < 0.8) continue;
+          const s = window.semnav.worldToScreen(x, y);
+          if (s.x < 4 || s.y < 4 || s.x > rect.width - 4 || s.y > rect.height - 4) continue;
+          if (v >= 60) hot.push(s); else if (v === 0) cold.push(s);
+        }
+      }
+      const pick = (a) => a.filter((_, i) => i % Math.max(1, Math.floor(a.length / 40)) === 0).slice(0, 40);
+      const nRed = (ps) => ps.filter((p) => isRed(Array.from(ctx.getImageData(Math.round(p.x * k), Math.round(p.y * k), 1, 1).data))).length;
+      const h = pick(hot), z = pick(cold);
+      return { hot: h, cold: z, hotOn: nRed(h), coldOn: nRed(z) };
+    }, reddish);
+    await page.click('#costs');
+    await nextFrames(page);
+    let hotOff = 0;
+    for (const p of costCells.hot) if ((await countPixels(page, p.x, p.y, 0.5, 0.5, reddish)) > 0) hotOff++;
+    await page.click('#layers');
+    for (const name of others) await page.setChecked(`#layers-panel input[data-layer="${name}"]`, true);
+    await page.click('#layers');
+    const { hotOn, coldOn } = costCells;
+    console.log(`     cost layer: ${hotOn}/${costCells.hot.length} high-cost cells red with the layer, ${hotOff} without; ` +
+      `${coldOn}/${costCells.cold.length} zero-cost cells red`);
+    check(costCells.hot.length >= 5, `only ${costCells.hot.length} free high-cost cells on screen`);
+    check(hotOn >= 0.8 * costCells.hot.length, `the cost layer tints only ${hotOn}/${costCells.hot.length} high-cost cells`);
+    check(hotOff <= 0.2 * costCells.hot.length, `${hotOff}/${costCells.hot.length} high-cost cells stay red with the layer off`);
+    check(coldOn <= 0.2 * costCells.cold.length, `${coldOn}/${costCells.cold.length} zero-cost cells are red`);
     const status = await page.textContent('#task-status');
     check(/^(Planning a path to|Going to) “Hallway”/.test(status), `task status reads "${status}"`);
     await page.waitForFunction(() => ['succeeded', 'aborted'].includes(document.getElementById('task-status').dataset.state),
@@ -366,7 +478,6 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     const final = await page.textContent('#task-status');
     console.log(`     ${final}`);
     check(final === 'Arrived at “Hallway”.', `go_to ended: "${final}"`);
-    await page.click('#costs');
     check(pageProblems.length === 0, pageProblems.join('; '));
   });
 
