@@ -10,7 +10,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import {
-  artifacts, check, getJson, nextFrames, samplePixels, Server, session, startOrExit, test, tmp, waitLive,
+  artifacts, check, countPixels, getJson, nextFrames, samplePixels, Server, session, startOrExit, test, tmp, waitLive,
   watchPage, WAIT_MS,
 } from './harness.mjs';
 
@@ -74,6 +74,35 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
     const orange = px.filter(([rr, g, b]) => rr > 150 && g > 40 && g < 140 && b < 80).length;
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-object.png') });
     check(orange >= 1, `object colour not found at its screen position: ${JSON.stringify(px)}`);
+    // The table top is a surface, filled orange (tables layer; the camera's wedge hidden); with the
+    // tables layer hidden, its fill goes.
+    const table = (await getJson(base, '/api/v1/landmarks?kind=plane')).landmarks.find((l) =>
+      Math.abs(l.plane[2]) > 0.7 && Math.abs(-l.plane[3] / l.plane[2] - 0.75) < 0.05 &&
+      l.hull.some((v) => Math.abs(v[0] - 14.5) < 0.8 && Math.abs(v[1] - 4.8) < 0.4));
+    check(table, 'lab_table_1 is not mapped as a surface at 0.75 m');
+    const tc = table.hull.reduce((a, v) => [a[0] + v[0] / table.hull.length, a[1] + v[1] / table.hull.length], [0, 0]);
+    const inside = [[0.25, 0.12], [-0.25, 0.12], [0.25, -0.12], [-0.25, -0.12]].map(([dx, dy]) => [tc[0] + dx, tc[1] + dy]);
+    const fill = '([r, g, b]) => r - b > 25 && g - b > 10 && r > g';
+    const fillAt = async () => {
+      let n = 0;
+      for (const [x, y] of inside) {
+        const q = await page.evaluate(([wx, wy]) => window.semnav.worldToScreen(wx, wy), [x, y]);
+        if ((await countPixels(page, q.x, q.y, 1, 1, fill)) > 0) n++;
+      }
+      return n;
+    };
+    await page.click('#layers');
+    await page.setChecked('#layers-panel input[data-layer="camera"]', false);  // its wedge tints the table blue
+    await nextFrames(page);
+    const shown = await fillAt();
+    await page.setChecked('#layers-panel input[data-layer="tables"]', false);
+    await nextFrames(page);
+    const hidden = await fillAt();
+    await page.setChecked('#layers-panel input[data-layer="tables"]', true);
+    await page.setChecked('#layers-panel input[data-layer="camera"]', true);
+    await page.click('#layers');
+    console.log(`     table top ${table.id}: orange at ${shown}/4 points inside, ${hidden}/4 with the tables layer hidden`);
+    check(shown === 4 && hidden === 0, `table fill at ${shown}/4 points, ${hidden}/4 hidden`);
     check(problems.length === 0, problems.join('; '));
   });
 
