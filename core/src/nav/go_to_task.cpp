@@ -64,6 +64,12 @@ Status GoToTaskOptions::Validate() const {
   if (!(blocked_memory >= 0)) return bad("blocked_memory must be >= 0");
   if (!(backoff_delay >= 0) || !(backoff_speed > 0) || !(backoff_distance > 0) || max_backoffs < 0)
     return bad("backoff_delay >= 0, backoff_speed > 0, backoff_distance > 0, max_backoffs >= 0");
+  if (escape_headings < 4 || !(escape_distance > 0) || !(escape_min_gain >= 0) ||
+      !(turn_tolerance > 0) || !(turn_speed > 0) || !std::isfinite(turn_speed) ||
+      !std::isfinite(escape_distance) || max_escapes < 0)
+    return bad(
+        "escape_headings >= 4, escape_distance, turn_tolerance, turn_speed > 0, "
+        "escape_min_gain >= 0, max_escapes >= 0");
   return OkStatus();
 }
 
@@ -181,6 +187,33 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     return step;
   }
 
+  // Escaping (recovery): turn in place to the escape heading, drive out, replan.
+  if (turn_until_) {
+    const double err = WrapAngle(turn_heading_ - ctx.robot_pose.theta);
+    if (ctx.stamp >= *turn_until_ || std::abs(err) <= options_.turn_tolerance) {
+      turn_until_.reset();
+      escape_until_ = ctx.stamp + options_.escape_distance / options_.backoff_speed + 1.0;
+      escape_from_ = Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y);
+    } else {
+      step.command = {0.0, std::clamp(2.0 * err, -options_.turn_speed, options_.turn_speed)};
+      feedback_.text = "going to " + goal_.description + " (blocked: turning to get clear)";
+      return step;
+    }
+  }
+  if (escape_until_) {
+    const double travelled =
+        (Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y) - escape_from_).norm();
+    if (ctx.stamp >= *escape_until_ || travelled >= options_.escape_distance ||
+        !StraightIsFree(ctx, ctx.robot_pose.theta, options_.escape_distance - travelled)) {
+      escape_until_.reset();
+      AfterRecovery(ctx);
+    } else {
+      step.command = {options_.backoff_speed, 0.0};
+      feedback_.text = "going to " + goal_.description + " (blocked: driving clear)";
+      return step;
+    }
+  }
+
   // Backing off (recovery): straight back, then replan around everything the laser sees.
   if (backoff_until_) {
     const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
@@ -191,11 +224,7 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     if (ctx.stamp >= *backoff_until_ || travelled >= options_.backoff_distance ||
         !RearIsFree(ctx, options_.backoff_distance - travelled)) {
       backoff_until_.reset();
-      (void)Replan(ctx, true);
-      around_scan_until_ = ctx.stamp + options_.blocked_memory;
-      blocked_since_ = ctx.stamp;  // give the new path its delay before the next back-off
-      best_remaining_ = std::numeric_limits<double>::infinity();
-      stall_stamp_ = ctx.stamp;
+      AfterRecovery(ctx);
     } else {
       step.command = {-options_.backoff_speed, 0.0};
       feedback_.text = "going to " + goal_.description + " (backing off, blocked)";
@@ -242,6 +271,15 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     best_remaining_ = out->distance_to_goal;
     stall_stamp_ = ctx.stamp;
   }
+  if (out) {
+    if (std::isnan(progress_record_)) {
+      progress_record_ = out->distance_to_goal;
+    } else if (out->distance_to_goal < progress_record_ - options_.stall_distance ||
+               out->distance_to_goal <= 3 * options_.dwa.goal_tolerance) {
+      progress_record_ = std::min(progress_record_, out->distance_to_goal);
+      last_progress_stamp_ = ctx.stamp;  // (at the goal: aligning with its heading)
+    }
+  }
   // (Not while aligning with the goal heading at the goal.)
   const bool stalled = ctx.stamp - stall_stamp_ > options_.stall_time && out &&
                        out->distance_to_goal > 3 * options_.dwa.goal_tolerance;
@@ -260,7 +298,6 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
       return step;
     case control::DwaOutput::State::kTracking:
       blocked_since_.reset();
-      last_progress_stamp_ = ctx.stamp;
       break;
     case control::DwaOutput::State::kBlocked:
       if (!blocked_since_) blocked_since_ = ctx.stamp;
@@ -269,21 +306,31 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
         (void)Replan(ctx, true);
         around_scan_until_ = ctx.stamp + options_.blocked_memory;
         best_remaining_ = std::numeric_limits<double>::infinity();
+        progress_record_ = std::numeric_limits<double>::quiet_NaN();
         stall_stamp_ = ctx.stamp;
       }
-      if (ctx.stamp - *blocked_since_ >= options_.backoff_delay &&
-          backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
-        ++backoffs_;
-        backoff_until_ = ctx.stamp + options_.backoff_distance / options_.backoff_speed + 1.0;
-        backoff_from_ = Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y);
+      if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
+        if (backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
+          ++backoffs_;
+          backoff_until_ = ctx.stamp + options_.backoff_distance / options_.backoff_speed + 1.0;
+          backoff_from_ = Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y);
+        } else if (escapes_ < options_.max_escapes) {
+          if (const auto heading = EscapeHeading(ctx)) {
+            ++escapes_;
+            turn_heading_ = *heading;
+            turn_until_ = ctx.stamp + M_PI / options_.turn_speed + 2.0;
+          }
+        }
       }
-      const bool out_of_recoveries = backoffs_ >= options_.max_backoffs &&
+      const bool out_of_recoveries = backoffs_ >= options_.max_backoffs && !turn_until_ &&
+                                     escapes_ >= options_.max_escapes &&
                                      ctx.stamp - *blocked_since_ > 2 * options_.backoff_delay;
       if (ctx.stamp - last_progress_stamp_ > options_.blocked_timeout || out_of_recoveries) {
         step.finished = tasks::TaskState::kAborted;
         step.reason = out_of_recoveries
                           ? "blocked: still no collision-free way forward after " +
-                                std::to_string(backoffs_) + " back-offs and replans"
+                                std::to_string(backoffs_) + " back-offs, " +
+                                std::to_string(escapes_) + " escapes and replans"
                           : "blocked: no collision-free way forward for " +
                                 std::to_string(static_cast<int>(options_.blocked_timeout)) + " s";
         if (!last_error_.empty()) step.reason += " (" + last_error_ + ")";
@@ -296,18 +343,93 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
   return step;
 }
 
+void GoToTask::AfterRecovery(const tasks::TickContext& ctx) {
+  (void)Replan(ctx, true);
+  around_scan_until_ = ctx.stamp + options_.blocked_memory;
+  blocked_since_ = ctx.stamp;  // give the new path its delay before the next recovery
+  best_remaining_ = std::numeric_limits<double>::infinity();
+  progress_record_ = std::numeric_limits<double>::quiet_NaN();
+  stall_stamp_ = ctx.stamp;
+}
+
+bool GoToTask::StraightIsFree(const tasks::TickContext& ctx, double heading,
+                              double distance) const {
+  const double radius = options_.dwa.robot_radius + options_.dwa.safety_margin;
+  const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
+  const Eigen::Vector2d end =
+      here + distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+  if (ctx.front_scan) {
+    std::vector<Eigen::Vector2d> hits;
+    AppendScanPoints(*ctx.front_scan, ctx.robot_pose, &hits);
+    const Eigen::Vector2d e = end - here;
+    const double here_clear = [&] {
+      double d = std::numeric_limits<double>::infinity();
+      for (const auto& p : hits) d = std::min(d, (p - here).norm());
+      return d;
+    }();
+    for (const auto& p : hits) {
+      const double t =
+          e.squaredNorm() > 0 ? std::clamp((p - here).dot(e) / e.squaredNorm(), 0.0, 1.0) : 0.0;
+      // Inside the margin already: no closer than now (driving away from it is the point).
+      if ((p - (here + t * e)).norm() < std::min(radius, here_clear - 1e-6)) return false;
+    }
+  }
+  return LineIsFree(ctx, heading, distance);
+}
+
+std::optional<double> GoToTask::EscapeHeading(const tasks::TickContext& ctx) const {
+  std::vector<Eigen::Vector2d> obstacles;
+  if (ctx.front_scan) AppendScanPoints(*ctx.front_scan, ctx.robot_pose, &obstacles);
+  const OccupancyGrid& map = planner_.map();
+  const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
+  const double reach = options_.escape_distance + 1.0;
+  const Eigen::Vector2i c = map.CellOf(here);
+  const int n = static_cast<int>(std::ceil(reach / map.resolution));
+  for (int row = c.y() - n; row <= c.y() + n; ++row)
+    for (int col = c.x() - n; col <= c.x() + n; ++col)
+      if (!map.InBounds(col, row) || map.At(col, row) != OccupancyGrid::kFree)
+        obstacles.push_back(map.CellCenter(col, row));
+  if (ctx.people)
+    for (const auto& t : *ctx.people) obstacles.push_back(t.position());
+  auto clearance = [&](const Eigen::Vector2d& q) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& p : obstacles) d = std::min(d, (p - q).norm());
+    return d;
+  };
+  const double now = clearance(here);
+  std::optional<double> best;
+  double best_gain = options_.escape_min_gain, best_turn = 0.0;
+  for (int k = 0; k < options_.escape_headings; ++k) {
+    const double heading = WrapAngle(2.0 * M_PI * k / options_.escape_headings);
+    const Eigen::Vector2d end =
+        here + options_.escape_distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+    const double gain = clearance(end) - now;
+    const double turn = std::abs(WrapAngle(heading - ctx.robot_pose.theta));
+    if (gain < best_gain - 1e-9 || (best && gain < best_gain + 1e-9 && turn >= best_turn)) continue;
+    if (!StraightIsFree(ctx, heading, options_.escape_distance)) continue;
+    best = heading;
+    best_gain = gain;
+    best_turn = turn;
+  }
+  return best;
+}
+
 bool GoToTask::RearIsFree(const tasks::TickContext& ctx, double distance) const {
-  // The front laser does not see behind: check the static map and the tracked people along the
-  // straight line back (robot radius + the task's DWA margin around it).
+  // The front laser does not see behind: the static map and the tracked people only.
+  return LineIsFree(ctx, ctx.robot_pose.theta + M_PI, distance);
+}
+
+bool GoToTask::LineIsFree(const tasks::TickContext& ctx, double heading, double distance) const {
+  // Along the straight line from the robot (robot radius + the task's DWA margin around it).
   const OccupancyGrid& map = planner_.map();
   const double radius = options_.dwa.robot_radius + options_.dwa.safety_margin;
-  const Eigen::Vector2d back(-std::cos(ctx.robot_pose.theta), -std::sin(ctx.robot_pose.theta));
+  const Eigen::Vector2d dir(std::cos(heading), std::sin(heading));
   const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
   const int n = static_cast<int>(std::ceil(radius / map.resolution));
   for (double s = map.resolution; s <= distance + 1e-9; s += map.resolution) {
-    const Eigen::Vector2d q = here + s * back;
-    // Within a person's margin only when it leaves the robot closer to them than it is (backing
-    // away from someone it crept up to is the recovery itself).
+    const Eigen::Vector2d q = here + s * dir;
+    // Within a margin only when it leaves the robot no closer than it is (moving away from
+    // someone or something it crept up to is the recovery itself).
     if (ctx.people)
       for (const auto& t : *ctx.people) {
         const double d = (t.position() - q).norm();
@@ -318,7 +440,9 @@ bool GoToTask::RearIsFree(const tasks::TickContext& ctx, double distance) const 
       for (int dc = -n; dc <= n; ++dc) {
         if (!map.InBounds(c.x() + dc, c.y() + dr)) return false;
         if (map.At(c.x() + dc, c.y() + dr) == OccupancyGrid::kFree) continue;
-        if ((map.CellCenter(c.x() + dc, c.y() + dr) - q).norm() < radius) return false;
+        const Eigen::Vector2d cell = map.CellCenter(c.x() + dc, c.y() + dr);
+        const double d = (cell - q).norm();
+        if (d < radius && d < (cell - here).norm()) return false;
       }
   }
   return true;

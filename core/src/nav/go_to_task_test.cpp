@@ -5,8 +5,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <numbers>
+#include <optional>
+#include <vector>
 
 #include "semnav/core/motion/unicycle.h"
 
@@ -195,6 +198,124 @@ TEST(GoToTask, BacksOffAwayFromAPersonButNotIntoOne) {
   EXPECT_FALSE((*task)->RearIsFree(ctx, 0.3));
 }
 
+// The lab beside door 214 (sim/worlds/office.json): the corridor's north wall at y = 1.2 with the
+// door gap x 12.95-13.95, the room's west wall at x = 11.0, the door's leaf open into the room
+// along x = 13.0 from its hinge (13.0, 1.2) to its tip (13.0, 2.1). As on the robot, the map
+// has no door leaves (they move); the laser sees it (the scan ray-marched through a grid that
+// has it, 1 cm cells, 1 deg beams).
+std::shared_ptr<OccupancyGrid> LabBesideDoorLeaf(bool leaf, bool cabinet, double resolution) {
+  auto g = std::make_shared<OccupancyGrid>();
+  g->resolution = resolution;
+  g->origin = {10.5, 0.5};
+  g->width = static_cast<int>(std::lround(7.0 / resolution));   // to x = 17.5
+  g->height = static_cast<int>(std::lround(5.0 / resolution));  // to y = 5.5
+  g->cells.assign(static_cast<size_t>(g->width) * g->height, OccupancyGrid::kFree);
+  // Cells whose centre lies within thickness / 2 of the segment (the world's walls are 0.1 m
+  // thick, door leaves 0.04 m: sim/include/semnav/sim/world.h).
+  auto wall = [&](Eigen::Vector2d a, Eigen::Vector2d b, double thickness) {
+    for (int r = 0; r < g->height; ++r)
+      for (int c = 0; c < g->width; ++c) {
+        const Eigen::Vector2d p = g->CellCenter(c, r), e = b - a;
+        const double t = std::clamp((p - a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+        if ((p - (a + t * e)).norm() <= thickness / 2)
+          g->cells[static_cast<size_t>(r) * g->width + c] = OccupancyGrid::kOccupied;
+      }
+  };
+  wall({11.0, 1.2}, {12.95, 1.2}, 0.1);
+  wall({13.95, 1.2}, {17.5, 1.2}, 0.1);
+  wall({11.0, 1.2}, {11.0, 5.5}, 0.1);
+  if (leaf) wall({13.0, 1.2}, {13.0, 2.1}, 0.04);
+  if (cabinet) wall({11.9, 1.45}, {12.45, 1.45}, 0.4);  // against the wall, behind the robot
+  return g;
+}
+
+LaserScan GridScan(const OccupancyGrid& g, const Pose2& robot) {
+  LaserScan s;
+  s.angle_min = -3 * std::numbers::pi / 4;
+  s.angle_increment = std::numbers::pi / 180;
+  s.range_min = 0.05;
+  s.range_max = 6.0;
+  for (int i = 0; i < 271; ++i) {
+    const double a = robot.theta + s.BeamAngle(i);
+    const Eigen::Vector2d o(robot.x, robot.y), d(std::cos(a), std::sin(a));
+    float range = std::numeric_limits<float>::infinity();
+    for (double t = 0.02; t < s.range_max; t += 0.005) {
+      const Eigen::Vector2i c = g.CellOf(o + t * d);
+      if (!g.InBounds(c.x(), c.y())) break;
+      if (g.At(c.x(), c.y()) == OccupancyGrid::kOccupied) {
+        range = static_cast<float>(t);
+        break;
+      }
+    }
+    s.ranges.push_back(range);
+  }
+  return s;
+}
+
+// Measured (browser fig3, then through the API on the office world): the robot stood in the lab
+// 0.4 m west of door 214's open leaf, facing past its tip; the go_to to the lab table planned
+// north along the leaf and round its tip, DWA found no candidate making progress, and the task
+// stood "blocked, replanning" for 60 s (never moving) before it aborted. It must get out, and a
+// robot that cannot move must not count as making progress. With a cabinet behind the robot no
+// back-off is free, and the escape recovery gets it out.
+TEST(GoToTask, GetsOutFromBesideADoorLeaf) {
+  int turned = 0;
+  for (bool cabinet : {false, true})
+    for (double theta : {0.97, 0.8, 0.6, -2.0}) {
+      const auto map = LabBesideDoorLeaf(false, cabinet, 0.05);
+      const auto world = LabBesideDoorLeaf(true, cabinet, 0.01);
+      GoToGoal goal{{14.5, 3.9, std::numbers::pi / 2}, false, "pose"};
+      GoToTaskOptions options;
+      if (std::getenv("SEMNAV_GOTO_NO_ESCAPES")) options.max_escapes = 0;
+      auto task = GoToTask::Create(map, goal, options);
+      ASSERT_TRUE(task) << task.error().message;
+      Pose2 pose{12.61, 1.82, theta};
+      Twist2 vel;
+      UnicycleLimits limits;
+      tasks::TickContext ctx;
+      ctx.map = map.get();
+      std::optional<tasks::TaskStep> end;
+      double min_gap = 1e9, t = 0.0;
+      const LaserScan first = GridScan(*world, pose);
+      ctx.robot_pose = pose;
+      ctx.front_scan = &first;
+      auto started = (*task)->Start(ctx);
+      ASSERT_TRUE(started) << started.error().message;
+      for (; t < 40.0 && !end; t += 0.025) {
+        const LaserScan scan = GridScan(*world, pose);
+        ctx.stamp = t;
+        ctx.robot_pose = pose;
+        ctx.robot_velocity = vel;
+        ctx.front_scan = &scan;
+        const tasks::TaskStep step = (*task)->Tick(ctx);
+        if (step.finished) end = step;
+        if (std::getenv("SEMNAV_DEBUG_GOTO") && static_cast<int>(std::lround(t / 0.025)) % 40 == 0)
+          std::cout << "t=" << t << " pose " << pose.x << "," << pose.y << "," << pose.theta
+                    << " cmd " << step.command.linear << "," << step.command.angular << " "
+                    << (*task)->Feedback().text << "\n";
+        vel = StepVelocity(vel, step.command, 0.025, limits);
+        pose = IntegrateUnicycle(pose, vel, 0.025);
+        // The leaf is the nearest obstacle here: gap between the footprint and the leaf segment.
+        const double dy = std::clamp(pose.y, 1.2, 2.1);
+        const double gap = std::hypot(pose.x - 13.0, pose.y - dy) - 0.02 - 0.3;
+        min_gap = std::min(min_gap, gap);
+      }
+      ASSERT_TRUE(end.has_value()) << "heading " << theta << ": still running at " << t << " s at "
+                                   << pose.x << ", " << pose.y;
+      EXPECT_EQ(*end->finished, tasks::TaskState::kSucceeded)
+          << "heading " << theta << ": " << end->reason << " after " << t << " s at " << pose.x
+          << ", " << pose.y;
+      // No contact, to the world grid's resolution (1 cm cells: the leaf's faces are known to 5
+      // mm).
+      EXPECT_GT(min_gap, -0.005) << "heading " << theta;
+      if (cabinet) turned += (*task)->escapes() > 0;
+      if (std::getenv("SEMNAV_DEBUG_GOTO"))
+        std::cout << "cabinet " << cabinet << " heading " << theta << ": " << t << " s, "
+                  << (*task)->backoffs() << " back-offs, " << (*task)->escapes() << " escapes\n";
+    }
+  EXPECT_GT(turned, 0) << "the cabinet never left the robot without a back-off";
+}
+
 TEST(GoToTask, RefusesBadInput) {
   GoToGoal goal{{std::nan(""), 2.0, 0.0}, true, "pose"};
   EXPECT_FALSE(GoToTask::Create(Room(), goal));
@@ -203,6 +324,18 @@ TEST(GoToTask, RefusesBadInput) {
   GoToTaskOptions o;
   o.replan_period = 0.0;
   EXPECT_EQ(GoToTask::Create(Room(), goal, o).error().code, ErrorCode::kInvalidArgument);
+  EXPECT_TRUE(GoToTaskOptions{}.Validate());
+  for (auto bad : std::vector<void (*)(GoToTaskOptions&)>{
+           [](GoToTaskOptions& x) { x.escape_headings = 3; },
+           [](GoToTaskOptions& x) { x.escape_distance = 0; },
+           [](GoToTaskOptions& x) { x.escape_min_gain = -0.1; },
+           [](GoToTaskOptions& x) { x.turn_tolerance = 0; },
+           [](GoToTaskOptions& x) { x.turn_speed = std::numeric_limits<double>::infinity(); },
+           [](GoToTaskOptions& x) { x.max_escapes = -1; }}) {
+    GoToTaskOptions x;
+    bad(x);
+    EXPECT_FALSE(x.Validate());
+  }
   // A goal inside the wall: Start fails (kNotFound), so the task aborts with the planner's reason.
   goal.pose = {0.02, 2.0, 0.0};
   auto task = GoToTask::Create(Room(), goal);

@@ -3,7 +3,9 @@
 // safety and disturbance costs + Social Force refinement, human_aware_planner.h) plans the path
 // with the tracked people; DWA (control/dwa.h) tracks it against the live laser. The task replans
 // periodically (people move), and when DWA reports the path blocked it replans with the laser's
-// hits as obstacles; it aborts with a reason when no path exists for `blocked_timeout`.
+// hits as obstacles; stuck, it backs off, or escapes when there is no room behind (turns to the
+// heading that gains most clearance and drives clear); it aborts with a reason when it has not
+// got closer along the path for `blocked_timeout`.
 //
 // Feedback: values distance_remaining_m, eta_s, replans, blocked_s; paths "static_path",
 // "dynamic_path" (the refined path DWA tracks), "local_trajectory" (DWA's chosen arc) and "goal".
@@ -39,7 +41,11 @@ struct GoToTaskOptions {
   double replan_period = 2.0;         // s, replan with the people's current states; > 0
   double blocked_replan_delay = 0.5;  // s DWA reports blocked before replanning around the laser
                                       // hits; >= 0
-  double blocked_timeout = 15.0;      // s without any progress-making command or path -> abort; > 0
+  // s without progress -> abort; > 0. Progress: the distance still to go along the path shrinks
+  // by stall_distance below its record (a replan around obstacles starts a new record, without
+  // counting as progress). Measured: counting every tick DWA reported "tracking" as progress, a
+  // robot that stood still cycling stall -> replan -> tracking never timed out (60-95 s).
+  double blocked_timeout = 15.0;
   double scan_obstacle_range = 4.0;   // m, laser hits within this range become planning
                                       // obstacles on a blocked replan; > 0
   double map_obstacle_range = 1.5;    // m, occupied map cells within this range of the robot are
@@ -63,6 +69,20 @@ struct GoToTaskOptions {
   double backoff_speed = 0.15;      // m/s; > 0
   double backoff_distance = 0.3;    // m; > 0
   int max_backoffs = 3;             // >= 0
+  // Recovery when blocked and no back-off is free: escape. Of escape_headings headings around
+  // the robot, the one whose straight drive of escape_distance stays free (static map, tracked
+  // people, the front laser's returns) and ends farthest from every obstacle -- at least
+  // escape_min_gain farther than the robot is now -- with the least turn: turn in place to it
+  // (a round base turns without sweeping anything), drive out at backoff_speed, replan. At most
+  // max_escapes times. Measured (browser fig3, through the API): beside an open door leaf, 4 cm
+  // from it, facing past its tip with the corridor wall behind, DWA's carrot 1 m along the path
+  // lay beyond the tip, no candidate made progress, no back-off was free: 60 s blocked.
+  int escape_headings = 16;         // >= 4
+  double escape_distance = 0.3;     // m; > 0
+  double escape_min_gain = 0.05;    // m; >= 0
+  double turn_tolerance = 0.05;     // rad, the turn ends this close to the heading; > 0
+  double turn_speed = 0.8;          // rad/s, top angular speed of the turn; > 0
+  int max_escapes = 3;              // >= 0
   double blocked_memory = 10.0;     // s after a blocked replan during which periodic replans
                                     // still treat every laser hit (people included) as an
                                     // obstacle (else the next one returns the blocked path:
@@ -90,13 +110,25 @@ class GoToTask : public tasks::Task {
   const std::optional<HumanAwarePlan>& plan() const { return plan_; }
   int replans() const { return replans_; }
   int backoffs() const { return backoffs_; }
+  int escapes() const { return escapes_; }
   // True when the straight line `distance` (m) back from the robot is free of the static map and
-  // leaves the robot no closer to a tracked person within their margin (person_radius + robot
-  // radius + safety margin) than it is: backing away from someone it crept up to is the recovery.
+  // the tracked people within their margins (robot radius + safety margin; for people plus
+  // person_radius), except for points that leave the robot no closer to them than it is:
+  // backing away from someone or something it crept up to is the recovery.
   bool RearIsFree(const tasks::TickContext& ctx, double distance) const;
+  // The escape heading (rad, map frame; see GoToTaskOptions::escape_headings), if any.
+  std::optional<double> EscapeHeading(const tasks::TickContext& ctx) const;
 
  private:
   GoToTask(HumanAwarePlanner planner, const GoToGoal& goal, const GoToTaskOptions& options);
+  // True when the footprint (+ the DWA margin) driven straight from the robot along `heading`
+  // for `distance` stays clear of the static map, the front laser's returns and the tracked
+  // people (RearIsFree's rule for people).
+  bool StraightIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
+  // The static map and the tracked people only (RearIsFree, StraightIsFree).
+  bool LineIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
+  // Ends a recovery motion: replan around everything the laser sees, restart the clocks.
+  void AfterRecovery(const tasks::TickContext& ctx);
   // Plans from the robot with the current people (and the laser hits when `around_scan`).
   Status Replan(const tasks::TickContext& ctx, bool around_scan);
   std::vector<Eigen::Vector2d> RemainingPath(const Pose2& robot);
@@ -119,6 +151,14 @@ class GoToTask : public tasks::Task {
   int backoffs_ = 0;
   std::optional<double> backoff_until_;  // s, set while backing off
   Eigen::Vector2d backoff_from_{0, 0};
+  // Escape recovery state.
+  int escapes_ = 0;
+  std::optional<double> turn_until_;    // s, set while turning to the escape heading
+  double turn_heading_ = 0.0;           // rad, map frame
+  std::optional<double> escape_until_;  // s, set while driving out
+  Eigen::Vector2d escape_from_{0, 0};
+  // Progress record (see blocked_timeout); NaN: start a new record on the next tick.
+  double progress_record_ = std::numeric_limits<double>::quiet_NaN();
   int replans_ = 0;
   std::string last_error_;
   tasks::TaskFeedback feedback_;
