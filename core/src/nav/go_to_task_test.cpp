@@ -31,14 +31,19 @@ std::shared_ptr<const OccupancyGrid> Room() {
   return g;
 }
 
-// A 270° scan from the robot centre hitting the room's walls and round obstacles the map does not
-// have (exact ray casting).
-LaserScan Scan(const Pose2& robot, const std::vector<std::pair<Eigen::Vector2d, double>>& circles) {
+// A 270° scan from the robot centre without ranges: `beams` beams, range_max m.
+LaserScan ScanGeometry(int beams, double range_max) {
   LaserScan s;
   s.angle_min = -3 * std::numbers::pi / 4;
-  s.angle_increment = std::numbers::pi / 720;
+  s.angle_increment = 1.5 * std::numbers::pi / (beams - 1);
   s.range_min = 0.05;
-  s.range_max = 20.0;
+  s.range_max = range_max;
+  return s;
+}
+
+// The room's walls and round obstacles the map does not have (exact ray casting).
+LaserScan Scan(const Pose2& robot, const std::vector<std::pair<Eigen::Vector2d, double>>& circles) {
+  LaserScan s = ScanGeometry(1081, 20.0);
   for (int i = 0; i < 1081; ++i) {
     const double a = robot.theta + s.BeamAngle(i);
     const Eigen::Vector2d o(robot.x, robot.y), d(std::cos(a), std::sin(a));
@@ -230,14 +235,11 @@ std::shared_ptr<OccupancyGrid> LabBesideDoorLeaf(bool leaf, bool cabinet, double
 }
 
 LaserScan GridScan(const OccupancyGrid& g, const Pose2& robot) {
-  LaserScan s;
-  s.angle_min = -3 * std::numbers::pi / 4;
-  s.angle_increment = std::numbers::pi / 180;
-  s.range_min = 0.05;
-  s.range_max = 6.0;
+  LaserScan s = ScanGeometry(271, 6.0);
   for (int i = 0; i < 271; ++i) {
-    const double a = robot.theta + s.BeamAngle(i);
-    const Eigen::Vector2d o(robot.x, robot.y), d(std::cos(a), std::sin(a));
+    const Eigen::Vector2d o(robot.x, robot.y);
+    const Eigen::Vector2d d(std::cos(robot.theta + s.BeamAngle(i)),
+                            std::sin(robot.theta + s.BeamAngle(i)));
     float range = std::numeric_limits<float>::infinity();
     for (double t = 0.02; t < s.range_max; t += 0.005) {
       const Eigen::Vector2i c = g.CellOf(o + t * d);
