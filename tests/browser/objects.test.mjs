@@ -107,10 +107,11 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
   });
 
   // The confirm dialog on purpose: the user points between the two cans, 3.4 cm apart, where a
-  // gesture is ambiguous more often than not (semnav-eval pointing: the other can within D_thresh
-  // in 30-60% of the gestures at 2-4 cm, and here neither is meant). Attempts that end otherwise
-  // are logged and repeated. The first ambiguous request is answered with Cancel, the second
-  // with the right-hand can (can_2).
+  // gesture is often ambiguous (semnav-eval pointing: the other can within D_thresh in 30-60% of
+  // the gestures at 2-4 cm, and here neither is meant; measured here: 16 of 31 gestures in 8
+  // runs). Attempts that end otherwise are logged and repeated, up to 24 (at a rate of 1/3, two
+  // ambiguous ones fail to come with p < 1e-3). The first ambiguous request is answered with
+  // Cancel, the second with the right-hand can (can_2).
   await test('desktop: an ambiguous gesture opens the dialog with the candidates drawn; Cancel and a candidate answer it', async () => {
     const cans = ['can_1', 'can_2'].map((n) => world.objects.find((o) => o.name === n));
     const between = [(cans[0].center[0] + cans[1].center[0]) / 2, (cans[0].center[1] + cans[1].center[1]) / 2, 0.75 + 0.061];
@@ -118,7 +119,7 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
     const objectsBefore = (await getJson(base, '/api/v1/landmarks?kind=object')).landmarks.length;
     let canceled = false, confirmed = null, attempts = 0;
     const outcomes = [];
-    for (; attempts < 14 && !confirmed; attempts++) {
+    for (; attempts < 24 && !confirmed; attempts++) {
       await page.fill('#label-text', 'Right can');
       await page.click('#btn-label-object');
       await page.waitForFunction(() => /point at the object now/.test(document.getElementById('label-status').textContent),
