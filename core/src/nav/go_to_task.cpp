@@ -275,7 +275,8 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     if (std::isnan(progress_record_)) {
       progress_record_ = out->distance_to_goal;
     } else if (out->distance_to_goal < progress_record_ - options_.stall_distance ||
-               out->distance_to_goal <= 3 * options_.dwa.goal_tolerance) {
+               (out->state != control::DwaOutput::State::kBlocked &&
+                out->distance_to_goal <= 3 * options_.dwa.goal_tolerance)) {
       progress_record_ = std::min(progress_record_, out->distance_to_goal);
       last_progress_stamp_ = ctx.stamp;  // (at the goal: aligning with its heading)
     }
@@ -309,6 +310,7 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
         progress_record_ = std::numeric_limits<double>::quiet_NaN();
         stall_stamp_ = ctx.stamp;
       }
+      bool escape_none = false;
       if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
         if (backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
           ++backoffs_;
@@ -319,13 +321,19 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
             ++escapes_;
             turn_heading_ = *heading;
             turn_until_ = ctx.stamp + M_PI / options_.turn_speed + 2.0;
+          } else {
+            escape_none = true;  // nowhere to go now
           }
         }
       }
       const bool out_of_recoveries = backoffs_ >= options_.max_backoffs && !turn_until_ &&
-                                     escapes_ >= options_.max_escapes &&
+                                     !backoff_until_ &&
+                                     (escapes_ >= options_.max_escapes || escape_none) &&
                                      ctx.stamp - *blocked_since_ > 2 * options_.backoff_delay;
-      if (ctx.stamp - last_progress_stamp_ > options_.blocked_timeout || out_of_recoveries) {
+      // (A recovery started this tick runs first.)
+      const bool timed_out = ctx.stamp - last_progress_stamp_ > options_.blocked_timeout &&
+                             !turn_until_ && !backoff_until_;
+      if (timed_out || out_of_recoveries) {
         step.finished = tasks::TaskState::kAborted;
         step.reason = out_of_recoveries
                           ? "blocked: still no collision-free way forward after " +
@@ -344,6 +352,9 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
 }
 
 void GoToTask::AfterRecovery(const tasks::TickContext& ctx) {
+  // The recovery's own time does not count against blocked_timeout (bounded: each kind of
+  // recovery has its maximum count).
+  last_progress_stamp_ = ctx.stamp;
   (void)Replan(ctx, true);
   around_scan_until_ = ctx.stamp + options_.blocked_memory;
   blocked_since_ = ctx.stamp;  // give the new path its delay before the next recovery
@@ -397,19 +408,26 @@ std::optional<double> GoToTask::EscapeHeading(const tasks::TickContext& ctx) con
     return d;
   };
   const double now = clearance(here);
-  std::optional<double> best;
-  double best_gain = options_.escape_min_gain, best_turn = 0.0;
+  // The free headings and their gains; then the least turn among those within 2 cm of the best
+  // gain (map cells make gains differ by millimetres; a half turn costs ~4 s).
+  constexpr double kGainTie = 0.02;             // m
+  std::vector<std::pair<double, double>> free;  // (heading, gain)
+  double top = -std::numeric_limits<double>::infinity();
   for (int k = 0; k < options_.escape_headings; ++k) {
     const double heading = WrapAngle(2.0 * M_PI * k / options_.escape_headings);
     const Eigen::Vector2d end =
         here + options_.escape_distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
     const double gain = clearance(end) - now;
-    const double turn = std::abs(WrapAngle(heading - ctx.robot_pose.theta));
-    if (gain < best_gain - 1e-9 || (best && gain < best_gain + 1e-9 && turn >= best_turn)) continue;
+    if (gain < options_.escape_min_gain) continue;
     if (!StraightIsFree(ctx, heading, options_.escape_distance)) continue;
-    best = heading;
-    best_gain = gain;
-    best_turn = turn;
+    free.emplace_back(heading, gain);
+    top = std::max(top, gain);
+  }
+  std::optional<double> best;
+  double best_turn = std::numeric_limits<double>::infinity();
+  for (const auto& [heading, gain] : free) {
+    const double turn = std::abs(WrapAngle(heading - ctx.robot_pose.theta));
+    if (gain >= top - kGainTie && turn < best_turn) best = heading, best_turn = turn;
   }
   return best;
 }

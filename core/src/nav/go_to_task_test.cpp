@@ -82,13 +82,15 @@ struct RunResult {
 };
 
 RunResult Drive(GoToTask& task, Pose2 pose,
-                const std::vector<std::pair<Eigen::Vector2d, double>>& circles, double max_time) {
+                const std::vector<std::pair<Eigen::Vector2d, double>>& circles, double max_time,
+                const std::vector<people::Track>* people = nullptr) {
   RunResult out;
   const auto map = Room();
   Twist2 vel;
   UnicycleLimits limits;
   tasks::TickContext ctx;
   ctx.map = map.get();
+  ctx.people = people;
   const double dt = 0.025;
   bool started = false;
   for (double t = 0; t < max_time; t += dt) {
@@ -169,6 +171,31 @@ TEST(GoToTask, AbortsWhenTheWayIsBlocked) {
   EXPECT_EQ((*task)->backoffs(), 1);
   EXPECT_GT(r.min_clearance, 0.0);
   EXPECT_LT(r.pose.x, 5.0);
+}
+
+// A goal the robot cannot reach although it stands within 0.3 m of it (a person stands on it, a
+// soft cost for the planner, an obstacle for DWA): blocked_timeout must still end the task.
+// (Counting every tick near the goal as progress, as the heading alignment there needs, blocked
+// ticks included, kept it running until "out of recoveries".)
+TEST(GoToTask, AbortsWhenAGoalCloseByCannotBeReached) {
+  GoToGoal goal{{5.25, 2.0, 0.0}, true, "pose"};
+  GoToTaskOptions o;
+  o.max_backoffs = o.max_escapes = 0;  // only the timeout can end it ...
+  o.backoff_delay = 40.0;              // ... before "out of recoveries" (2 x 40 s blocked)
+  auto task = GoToTask::Create(Room(), goal, o);
+  ASSERT_TRUE(task);
+  people::Track person;
+  person.id = 1;
+  person.state << 5.45, 2.0, 0, 0;
+  person.confirmed = true;
+  const std::vector<people::Track> people{person};
+  const RunResult r = Drive(**task, {5.0, 2.0, 0.0}, {{{5.45, 2.0}, 0.15}}, 240.0, &people);
+  std::cout << "close-by goal: " << r.reason << " after " << r.time << " s, " << (*task)->backoffs()
+            << " back-offs, " << (*task)->escapes() << " escapes\n";
+  EXPECT_EQ(r.state, tasks::TaskState::kAborted) << "still running after " << r.time << " s";
+  EXPECT_NE(r.reason.find("no collision-free way forward for 15 s"), std::string::npos) << r.reason;
+  EXPECT_LT(r.time, 30.0);
+  EXPECT_GT(r.min_clearance, 0.0);
 }
 
 // The back-off recovery is allowed away from a person the robot crept up to (inside their

@@ -43,8 +43,9 @@ struct GoToTaskOptions {
                                       // hits; >= 0
   // s without progress -> abort; > 0. Progress: the distance still to go along the path shrinks
   // by stall_distance below its record (a replan around obstacles starts a new record, without
-  // counting as progress). Measured: counting every tick DWA reported "tracking" as progress, a
-  // robot that stood still cycling stall -> replan -> tracking never timed out (60-95 s).
+  // counting as progress; the end of a back-off or escape restarts the clock). Measured: counting
+  // every tick DWA reported "tracking" as progress, a robot that stood still cycling stall ->
+  // replan -> tracking never timed out (60-95 s).
   double blocked_timeout = 15.0;
   double scan_obstacle_range = 4.0;   // m, laser hits within this range become planning
                                       // obstacles on a blocked replan; > 0
