@@ -204,7 +204,8 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     const double travelled =
         (Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y) - escape_from_).norm();
     if (ctx.stamp >= *escape_until_ || travelled >= options_.escape_distance ||
-        !StraightIsFree(ctx, ctx.robot_pose.theta, options_.escape_distance - travelled)) {
+        !StraightIsFree(ctx, ScanHits(ctx), ctx.robot_pose.theta,
+                        options_.escape_distance - travelled)) {
       escape_until_.reset();
       AfterRecovery(ctx);
     } else {
@@ -304,11 +305,7 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
       if (!blocked_since_) blocked_since_ = ctx.stamp;
       if (ctx.stamp - *blocked_since_ >= options_.blocked_replan_delay &&
           ctx.stamp - last_plan_stamp_ >= options_.blocked_replan_delay) {
-        (void)Replan(ctx, true);
-        around_scan_until_ = ctx.stamp + options_.blocked_memory;
-        best_remaining_ = std::numeric_limits<double>::infinity();
-        progress_record_ = std::numeric_limits<double>::quiet_NaN();
-        stall_stamp_ = ctx.stamp;
+        ReplanAroundScan(ctx);
       }
       bool escape_none = false;
       if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
@@ -351,46 +348,48 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
   return step;
 }
 
-void GoToTask::AfterRecovery(const tasks::TickContext& ctx) {
-  // The recovery's own time does not count against blocked_timeout (bounded: each kind of
-  // recovery has its maximum count).
-  last_progress_stamp_ = ctx.stamp;
+void GoToTask::ReplanAroundScan(const tasks::TickContext& ctx) {
   (void)Replan(ctx, true);
   around_scan_until_ = ctx.stamp + options_.blocked_memory;
-  blocked_since_ = ctx.stamp;  // give the new path its delay before the next recovery
   best_remaining_ = std::numeric_limits<double>::infinity();
   progress_record_ = std::numeric_limits<double>::quiet_NaN();
   stall_stamp_ = ctx.stamp;
 }
 
-bool GoToTask::StraightIsFree(const tasks::TickContext& ctx, double heading,
+void GoToTask::AfterRecovery(const tasks::TickContext& ctx) {
+  // The recovery's own time does not count against blocked_timeout (bounded: each kind of
+  // recovery has its maximum count).
+  last_progress_stamp_ = ctx.stamp;
+  ReplanAroundScan(ctx);
+  blocked_since_ = ctx.stamp;  // give the new path its delay before the next recovery
+}
+
+std::vector<Eigen::Vector2d> GoToTask::ScanHits(const tasks::TickContext& ctx) {
+  std::vector<Eigen::Vector2d> hits;
+  if (ctx.front_scan) AppendScanPoints(*ctx.front_scan, ctx.robot_pose, &hits);
+  return hits;
+}
+
+bool GoToTask::StraightIsFree(const tasks::TickContext& ctx,
+                              const std::vector<Eigen::Vector2d>& hits, double heading,
                               double distance) const {
   const double radius = options_.dwa.robot_radius + options_.dwa.safety_margin;
   const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
-  const Eigen::Vector2d end =
-      here + distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
-  if (ctx.front_scan) {
-    std::vector<Eigen::Vector2d> hits;
-    AppendScanPoints(*ctx.front_scan, ctx.robot_pose, &hits);
-    const Eigen::Vector2d e = end - here;
-    const double here_clear = [&] {
-      double d = std::numeric_limits<double>::infinity();
-      for (const auto& p : hits) d = std::min(d, (p - here).norm());
-      return d;
-    }();
-    for (const auto& p : hits) {
-      const double t =
-          e.squaredNorm() > 0 ? std::clamp((p - here).dot(e) / e.squaredNorm(), 0.0, 1.0) : 0.0;
-      // Inside the margin already: no closer than now (driving away from it is the point).
-      if ((p - (here + t * e)).norm() < std::min(radius, here_clear - 1e-6)) return false;
-    }
+  const Eigen::Vector2d e = distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+  double here_clear = std::numeric_limits<double>::infinity();
+  for (const auto& p : hits) here_clear = std::min(here_clear, (p - here).norm());
+  for (const auto& p : hits) {
+    const double t =
+        e.squaredNorm() > 0 ? std::clamp((p - here).dot(e) / e.squaredNorm(), 0.0, 1.0) : 0.0;
+    // Inside the margin already: no closer than now (driving away from it is the point).
+    if ((p - (here + t * e)).norm() < std::min(radius, here_clear - 1e-6)) return false;
   }
   return LineIsFree(ctx, heading, distance);
 }
 
 std::optional<double> GoToTask::EscapeHeading(const tasks::TickContext& ctx) const {
-  std::vector<Eigen::Vector2d> obstacles;
-  if (ctx.front_scan) AppendScanPoints(*ctx.front_scan, ctx.robot_pose, &obstacles);
+  const std::vector<Eigen::Vector2d> hits = ScanHits(ctx);
+  std::vector<Eigen::Vector2d> obstacles = hits;
   const OccupancyGrid& map = planner_.map();
   const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
   const double reach = options_.escape_distance + 1.0;
@@ -419,7 +418,7 @@ std::optional<double> GoToTask::EscapeHeading(const tasks::TickContext& ctx) con
         here + options_.escape_distance * Eigen::Vector2d(std::cos(heading), std::sin(heading));
     const double gain = clearance(end) - now;
     if (gain < options_.escape_min_gain) continue;
-    if (!StraightIsFree(ctx, heading, options_.escape_distance)) continue;
+    if (!StraightIsFree(ctx, hits, heading, options_.escape_distance)) continue;
     free.emplace_back(heading, gain);
     top = std::max(top, gain);
   }

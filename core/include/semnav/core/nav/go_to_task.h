@@ -122,13 +122,18 @@ class GoToTask : public tasks::Task {
 
  private:
   GoToTask(HumanAwarePlanner planner, const GoToGoal& goal, const GoToTaskOptions& options);
+  // The front laser's returns in the map frame (none without a scan).
+  static std::vector<Eigen::Vector2d> ScanHits(const tasks::TickContext& ctx);
   // True when the footprint (+ the DWA margin) driven straight from the robot along `heading`
-  // for `distance` stays clear of the static map, the front laser's returns and the tracked
-  // people (RearIsFree's rule for people).
-  bool StraightIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
+  // for `distance` stays clear of the static map, the laser returns `hits` (ScanHits) and the
+  // tracked people (RearIsFree's rule for people).
+  bool StraightIsFree(const tasks::TickContext& ctx, const std::vector<Eigen::Vector2d>& hits,
+                      double heading, double distance) const;
   // The static map and the tracked people only (RearIsFree, StraightIsFree).
   bool LineIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
-  // Ends a recovery motion: replan around everything the laser sees, restart the clocks.
+  // Replans around everything the laser sees and starts new progress records.
+  void ReplanAroundScan(const tasks::TickContext& ctx);
+  // Ends a recovery motion: ReplanAroundScan, and restart the clocks.
   void AfterRecovery(const tasks::TickContext& ctx);
   // Plans from the robot with the current people (and the laser hits when `around_scan`).
   Status Replan(const tasks::TickContext& ctx, bool around_scan);
