@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "grid_test_util.h"
 #include "semnav/core/follow/follow_task.h"
 #include "semnav/core/motion/unicycle.h"
 
@@ -19,23 +20,10 @@ people::Track User(double x, double y, double vx = 0, double vy = 0, double stam
   return t;
 }
 
+using testing::Occupy;
+
 // 10 x 10 m free grid centred on the origin.
-OccupancyGrid FreeGrid() {
-  OccupancyGrid g;
-  g.resolution = 0.05;
-  g.origin = {-5, -5};
-  g.width = g.height = 200;
-  g.cells.assign(200 * 200, OccupancyGrid::kFree);
-  return g;
-}
-void Fill(OccupancyGrid* g, double x0, double y0, double x1, double y1) {
-  for (int r = 0; r < g->height; ++r)
-    for (int c = 0; c < g->width; ++c) {
-      const Eigen::Vector2d p = g->CellCenter(c, r);
-      if (p.x() >= x0 && p.x() <= x1 && p.y() >= y0 && p.y() <= y1)
-        g->cells[static_cast<size_t>(r) * g->width + c] = OccupancyGrid::kOccupied;
-    }
-}
+OccupancyGrid FreeGrid() { return testing::FreeMap(200, 200, {-5, -5}); }
 
 // A table (1.2 x 0.6 m, centre (0, 1.5)) as an unlabeled horizontal landmark; the user stands
 // 0.4 m south of it.
@@ -53,7 +41,7 @@ tasks::ContextLandmark Table(bool labeled = false) {
 struct Scene {
   OccupancyGrid grid = FreeGrid();
   tasks::SemanticContext semantic;
-  Scene() { Fill(&grid, -0.6, 1.2, 0.6, 1.8); }
+  Scene() { Occupy(&grid, -0.6, 0.6, 1.2, 1.8); }
   ContextInput In(double stamp, const people::Track& user, double heading,
                   Pose2 robot = {0, -0.4, M_PI / 2}) const {
     ContextInput in;
@@ -96,7 +84,7 @@ TEST(ContextScore, VisibilityCostAndScoreFollowThePaper) {
 TEST(ContextScore, ObstacleCostIsTheInflationModel) {
   ObstacleCostOptions o;
   OccupancyGrid g = FreeGrid();
-  Fill(&g, 1.0, -0.03, 1.05, 0.03);  // the cells centred at (1.025, +-0.025)
+  Occupy(&g, 1.0, 1.05, -0.03, 0.03);  // the cells centred at (1.025, +-0.025)
   ObstacleCost cost(o, nullptr, {}, &g);
   EXPECT_DOUBLE_EQ(cost.CostOfDistance(0.1), 1.0);
   EXPECT_DOUBLE_EQ(cost.CostOfDistance(o.robot_radius), 1.0);
@@ -315,7 +303,7 @@ TEST(LabelingStop, TheFloorIsNotASurfaceToLabel) {
 TEST(LabelingStop, NoApproachPoseReleasesAndSuppressesUntilTheUserLeaves) {
   Scene s;
   s.semantic.landmarks = {Table()};
-  Fill(&s.grid, -5, -5, 5, 5);  // everything occupied: no collision-free sample
+  Occupy(&s.grid, -5, 5, -5, 5);  // everything occupied: no collision-free sample
   ContextMachine m;
   s.Stand(&m, {0.0, 1.0});
   ASSERT_EQ(m.phase(), ContextPhase::kSignal);
@@ -373,8 +361,8 @@ struct DoorScene {
   OccupancyGrid grid = FreeGrid();
   tasks::SemanticContext semantic;
   DoorScene() {
-    Fill(&grid, -5, -0.05, -0.05, 0.05);
-    Fill(&grid, 0.95, -0.05, 5, 0.05);
+    Occupy(&grid, -5, -0.05, -0.05, 0.05);
+    Occupy(&grid, 0.95, 5, -0.05, 0.05);
     tasks::ContextDoor d;
     d.id = 3;
     d.name = "211 Conference Room";
@@ -418,7 +406,7 @@ TEST(DoorPassing, FindsTheOpeningInTheMap) {
   EXPECT_NEAR(op->width, 0.9, 0.11);
   EXPECT_FALSE(m.FindOpening(s.semantic.doors[0], {1.2, 0}, nullptr));
   OccupancyGrid closed = s.grid;
-  Fill(&closed, -5, -0.05, 5, 0.05);
+  Occupy(&closed, -5, 5, -0.05, 0.05);
   EXPECT_FALSE(m.FindOpening(s.semantic.doors[0], {1.2, 0}, &closed));
 }
 

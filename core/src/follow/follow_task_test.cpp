@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "grid_test_util.h"
+
 namespace semnav::follow {
 namespace {
 
@@ -25,26 +27,8 @@ tasks::TickContext Ctx(double stamp, const Pose2& pose, const std::vector<people
   return c;
 }
 
-// A free grid of cols x rows 5 cm cells, its lower-left corner at `origin`.
-OccupancyGrid FreeMap(int cols, int rows, const Eigen::Vector2d& origin) {
-  OccupancyGrid map;
-  map.resolution = 0.05;
-  map.width = cols;
-  map.height = rows;
-  map.origin = origin;
-  map.cells.assign(static_cast<size_t>(cols) * rows, OccupancyGrid::kFree);
-  return map;
-}
-
-// Marks occupied the cells whose centres lie in [x0, x1] x [y0, y1].
-void Occupy(OccupancyGrid* map, double x0, double x1, double y0, double y1) {
-  for (int row = 0; row < map->height; ++row)
-    for (int col = 0; col < map->width; ++col) {
-      const Eigen::Vector2d c = map->CellCenter(col, row);
-      if (c.x() >= x0 && c.x() <= x1 && c.y() >= y0 && c.y() <= y1)
-        map->cells[static_cast<size_t>(row) * map->width + col] = OccupancyGrid::kOccupied;
-    }
-}
+using testing::FreeMap;
+using testing::Occupy;
 
 TEST(FollowTaskOptions, Validate) {
   EXPECT_TRUE(FollowTaskOptions{}.Validate());
