@@ -690,9 +690,10 @@ function loadHiddenLayers() {
     return [];
   }
 }
+const hiddenAtLoad = loadHiddenLayers();
 for (const box of document.querySelectorAll('#layers-panel input[data-layer]')) {
   const name = box.dataset.layer;
-  box.checked = !loadHiddenLayers().includes(name);
+  box.checked = !hiddenAtLoad.includes(name);
   view.setLayer(name, box.checked);
   box.addEventListener('change', () => {
     view.setLayer(name, box.checked);

@@ -144,21 +144,15 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
       check(buttons.every((b) => /^object at \(.+\) \(D \d+\.\d\d\)$/.test(b.text)), `button words: ${JSON.stringify(buttons)}`);
       check(/which one did you mean\?/.test(await page.textContent('#label-status')), 'the status does not ask which one');
       await nextFrames(page);
-      const pink = await page.evaluate((cands) => {
-        const canvas = document.getElementById('map');
-        const k = canvas.width / canvas.getBoundingClientRect().width;
-        const ctx = canvas.getContext('2d');
-        return cands.filter((c) => c.box).map((c) => {
-          // The box is drawn 2 px outside the cluster's box: look along its top edge.
-          const a = window.semnav.worldToScreen(c.box.min[0], c.box.max[1]);
-          const b = window.semnav.worldToScreen(c.box.max[0], c.box.max[1]);
-          const x0 = Math.round((Math.min(a.x, b.x) - 4) * k), y0 = Math.round((Math.min(a.y, b.y) - 5) * k);
-          const d = ctx.getImageData(x0, y0, Math.round((Math.abs(b.x - a.x) + 8) * k), Math.round(6 * k)).data;
-          let n = 0;
-          for (let i = 0; i < d.length; i += 4) if (d[i] > d[i + 1] + 40 && d[i + 2] > d[i + 1] + 20 && d[i] > d[i + 2]) n++;  // pink, solid or half over the table
-          return n;
-        });
-      }, s.candidates);
+      // Each box is drawn 2 px outside its cluster's box: look along its top edge.
+      const edges = await page.evaluate((cands) => cands.filter((c) => c.box).map((c) => [
+        window.semnav.worldToScreen(c.box.min[0], c.box.max[1]), window.semnav.worldToScreen(c.box.max[0], c.box.max[1]),
+      ]), s.candidates);
+      const pinkish = '([r, g, b]) => r > g + 40 && b > g + 20 && r > b';  // pink, solid or half over the table
+      const pink = [];
+      for (const [a, b] of edges) {
+        pink.push(await countPixels(page, (a.x + b.x) / 2, Math.min(a.y, b.y) - 2, Math.abs(b.x - a.x) / 2 + 4, 3, pinkish));
+      }
       console.log(`     attempt ${attempts + 1}: ambiguous, ${buttons.map((b) => b.text).join(' / ')}; candidate box pixels ${pink}`);
       await page.screenshot({ path: path.join(artifacts, `viewer-desktop-ambiguous-${canceled ? 'confirm' : 'cancel'}.png`) });
       check(pink.length >= 2 && pink.every((n) => n >= 3), `candidate boxes not drawn in pink: ${pink}`);
