@@ -148,16 +148,18 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
 
     await test('scenario "Go to \\"Table\\"": the robot drives to the labeled table and arrives', async () => {
       check(labeled, 'skipped: "Label the table" failed');
-      // Away from the table first (the user leads the robot back to the corridor), so the go to
-      // has a way to drive: Follow me, walk the user to the lab door, Stop.
+      // Away from the table first, so the go to has a way to drive: Follow me, walk the user to
+      // the lab's south-east corner, Stop. (Not to the lab door: a fresh-clone CI run had the
+      // robot still standing in door 214 from the labeling, and the user at (13.8, 2.2) left
+      // 0.48 m between them and the open leaf, for a 0.6 m robot: every go_to was blocked.)
       await page.click('#btn-follow');
       await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'executing', null, { timeout: WAIT_MS });
       await page.evaluate(() => fetch('/api/v1/sim/user/walk', {
-        method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ to: [13.8, 2.2] }),
+        method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ to: [15.6, 2.0] }),
       }));
       const away = await waitSim(page, (s) => {
         const u = s.sim.people.find((p) => p.is_user);
-        return Math.hypot(u.x - 13.8, u.y - 2.2) < 0.3 && Math.hypot(s.robot.pose.x - 14.5, s.robot.pose.y - 4.8) > 1.6;
+        return Math.hypot(u.x - 15.6, u.y - 2.0) < 0.3 && Math.hypot(s.robot.pose.x - 14.5, s.robot.pose.y - 4.8) > 1.6;
       }, 30);
       check(away, 'the user did not lead the robot away from the table');
       await page.click('#btn-stop-task');
