@@ -151,15 +151,17 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
       // Away from the table first, so the go to has a way to drive: Follow me, walk the user to
       // the lab's south-east corner, Stop. (Not to the lab door: a fresh-clone CI run had the
       // robot still standing in door 214 from the labeling, and the user at (13.8, 2.2) left
-      // 0.48 m between them and the open leaf, for a 0.6 m robot: every go_to was blocked.)
+      // 0.48 m between them and the open leaf, for a 0.6 m robot: every go_to was blocked. Not
+      // to (15.6, 2.0) either: the robot stopped 1.87 m from the table's centre, already about
+      // at its goal, and a go to of 0.23 m tested little.)
       await page.click('#btn-follow');
       await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'executing', null, { timeout: WAIT_MS });
       await page.evaluate(() => fetch('/api/v1/sim/user/walk', {
-        method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ to: [15.6, 2.0] }),
+        method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ to: [18.8, 2.0] }),
       }));
       const away = await waitSim(page, (s) => {
         const u = s.sim.people.find((p) => p.is_user);
-        return Math.hypot(u.x - 15.6, u.y - 2.0) < 0.3 && Math.hypot(s.robot.pose.x - 14.5, s.robot.pose.y - 4.8) > 1.6;
+        return Math.hypot(u.x - 18.8, u.y - 2.0) < 0.3 && Math.hypot(s.robot.pose.x - 14.5, s.robot.pose.y - 4.8) > 3.0;
       }, 30);
       check(away, 'the user did not lead the robot away from the table');
       await page.click('#btn-stop-task');
@@ -178,8 +180,13 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
       const lm = await getJson(base, `/api/v1/landmarks/${tableId}`);
       const c = centroid(lm.hull), p = s.robot.pose;
       const d0 = Math.hypot(before.x - c.x, before.y - c.y), d1 = Math.hypot(p.x - c.x, p.y - c.y);
-      console.log(`     robot ${d0.toFixed(2)} m -> ${d1.toFixed(2)} m from the table's centre`);
-      check(d1 < 1.6 && d1 < d0, `the robot stopped ${d1.toFixed(2)} m from the table (started ${d0.toFixed(2)} m away)`);
+      // §6.1.1: the goal is a meter from the hull vertex nearest the robot, on the robot's side.
+      const vertex = (q) => Math.min(...lm.hull.map((v) => Math.hypot(q.x - v[0], q.y - v[1])));
+      const v0 = vertex(before), v1 = vertex(p);
+      console.log(`     robot ${d0.toFixed(2)} m -> ${d1.toFixed(2)} m from the table's centre, ` +
+        `${v0.toFixed(2)} m -> ${v1.toFixed(2)} m from its nearest hull vertex`);
+      check(d0 - d1 > 1.0, `the robot drove only ${(d0 - d1).toFixed(2)} m closer to the table (${d0.toFixed(2)} m -> ${d1.toFixed(2)} m)`);
+      check(Math.abs(v1 - 1.0) < 0.4, `the robot stopped ${v1.toFixed(2)} m from the table's nearest hull vertex, not about the paper's 1 m`);
       await shot(page, 'go_to_table-done');
       check(problems.length === 0, problems.join('; '));
     });
