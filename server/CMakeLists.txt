@@ -95,15 +95,23 @@ if(SEMNAV_BUILD_TESTS)
   # The real-bag check still fails (issue 3). Random forest (core/people/leg_forest.h, 16 cluster
   # features, 40 trees of depth 12) on leg_tracker's beam-window clustering, trained on 3 positive
   # bags + simulated background, threshold = 0.1 out-of-bag FP/scan on the training bags;
-  # held-out recall / negative_2 FP per scan for the folds positive_1..4: 0.08/0.36, 0.16/0.60,
-  # 0.16/0.24, 0.41/1.04 (target >= 0.8 / <= 0.1). Its audit checks pass (labels in the scan's
+  # held-out recall / negative_2 FP per scan for the folds positive_1..4: 0.08/0.39, 0.14/0.52,
+  # 0.16/0.25, 0.45/1.17 (target >= 0.8 / <= 0.1; the shipped model, trained on all four: recall
+  # 0.32-0.67 on its own training bags at 0.44 FP/scan). Its audit checks pass (labels in the scan's
   # frame, 1155/1164 labels are our cluster centroids, bag geometry = sim::LegTrackerScanner):
   # no pipeline bug left; held-out ROC is the limit (recall 0.5-0.7 already costs 2-5 FP/scan
   # on negative_2, a moving robot in clutter no training bag shows: the positive bags are one
   # room seen by a stationary scanner). Diagnostic only (not shipped): even with negative_2's
   # left and right scanners added to training, held-out recall at ~0.1 FP/scan on its rear scanner
-  # is 0.01-0.06, so held-out positive bags generalize badly too. Registered but disabled until it passes, so CTest lists
-  # it as "Not Run (Disabled)" instead of hiding it. ~1 min. semnav_eval_train_detectors passes.
+  # is 0.01-0.06, so held-out positive bags generalize badly too. A motion cue does not rescue it
+  # either (measured in session 10 with a prototype, not shipped): the fraction of a cluster's
+  # points lying in space an earlier scan saw free (negative_2's ego-motion by scan-to-scan ICP,
+  # 81-91% of beams re-hit within 5 cm). Lenient test (0.1 m margin, +-1 beam, no return = free,
+  # last 0.67 s), fraction > 0.5: 39-59% of the labelled legs, but also 8.6 of the 21.6 narrow
+  # clusters per negative_2 scan; strict test (0.2 m, +-2 beams, no return = unknown, 0.4 s),
+  # fraction > 0.3: 8-27% of the legs, 2.2 clusters per negative_2 scan. Registered but disabled
+  # until it passes, so CTest lists it as "Not Run (Disabled)" instead of hiding it. ~1 min.
+  # semnav_eval_train_detectors passes.
   set_tests_properties(semnav_eval_legs PROPERTIES DISABLED TRUE)
   add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
   # Person following end to end (2 subjects, 1 lap), with its own checks.
@@ -170,7 +178,9 @@ if(SEMNAV_BUILD_TESTS)
   #    radius below 5 deg, i.e. its literal S = diag(sigma) in degrees (effective sd 2.6 deg),
   #    with which most users of a Table 2 population would miss "intended D < 2". Not a
   #    decomposition issue: 90% across-user share (sim.between_user_fraction=0.9) gives 6/20 and
-  #    2/20 users passing.
+  #    2/20 users passing. Nor the ratio (the paper gives none; 0.7 is not tuned on this test):
+  #    estimator.ambiguity_ratio=0.8 / 0.85 / 0.9 still flags seed 1 at 5-9 / 5-7 / 5-7 cm
+  #    elbow-hand and 5-15 / 5-15 / 5-15 cm head-hand (rays between the cans pass any ratio).
   #  - not reliable across users: 20 fresh users pass "below 2" 13/20 elbow-hand, 17/20
   #    head-hand and "lower" 20/20, 16/20. Expected for any honest population: a user whose bias
   #    lies outside the trained 2-sigma ellipse has intended D > 2 (~14% of users even with
