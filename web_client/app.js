@@ -32,6 +32,7 @@ const app = {
 // ---- debug hooks (read-only) ------------------------------------------------------------------
 window.semnav = Object.freeze({
   get lastState() { return app.lastState; },
+  get drawnState() { return view.drawnState; },  // the state the map canvas was last drawn from
   get map() { return app.map; },
   get landmarks() { return app.landmarks; },
   get costs() { return view.costs; },
@@ -664,7 +665,9 @@ $('fit').addEventListener('click', () => {
 let costsTimer = null;
 async function refreshCosts() {
   try {
-    view.setCosts(await api.socialCosts());
+    const costs = await api.socialCosts();
+    // Costs may have been switched off while the request was in flight.
+    if ($('costs').getAttribute('aria-pressed') === 'true') view.setCosts(costs);
   } catch (e) {
     /* next refresh retries */
   }

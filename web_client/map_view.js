@@ -100,6 +100,7 @@ export class MapView {
     this.mapImage = null;   // offscreen canvas, one pixel per cell, north up
     this.map = null;
     this.state = null;
+    this.drawnState = null;
     this.center = { x: 0, y: 0 };  // m, map point at the canvas centre
     this.scale = 40;               // px per m (CSS pixels)
     this.follow = false;
@@ -432,6 +433,7 @@ export class MapView {
   draw() {
     this.dirty = false;
     this.frames++;
+    this.drawnState = this.state;  // what the canvas shows (tests read it, not the newest state)
     const ctx = this.ctx;
     const dpr = this.canvas.width / this.cssWidth;
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);

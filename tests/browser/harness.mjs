@@ -180,7 +180,16 @@ export function watchPage(page, label, allowed = /status of 409/) {
   const problems = [];
   page.on('pageerror', (e) => problems.push(`${label}: uncaught ${e.message}`));
   page.on('console', (m) => {
-    if (m.type() === 'error' && !allowed.test(m.text())) problems.push(`${label}: console error ${m.text()}`);
+    if (m.type() !== 'error' || allowed.test(m.text())) return;
+    const url = m.location() && m.location().url;
+    problems.push(`${label}: console error ${m.text()}${url ? ` (${url})` : ''}`);
+  });
+  // A server error's body says why (e.g. 503 "robot loop did not answer in time").
+  page.on('response', async (r) => {
+    if (r.status() < 500) return;
+    let body = '';
+    try { body = (await r.text()).slice(0, 300); } catch { /* page gone */ }
+    problems.push(`${label}: ${r.request().method()} ${new URL(r.url()).pathname} -> ${r.status()} ${body}`);
   });
   return problems;
 }

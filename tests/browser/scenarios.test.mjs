@@ -36,7 +36,8 @@ const lastState = (page) => page.evaluate(() => window.semnav.lastState);
 // show its body (track orange around its position), its velocity arrow (orange, 70 % of the way
 // to where it will be in 1 s, past the body) and its "T<id>" label (dark orange, above the body).
 function trackDrawing() {
-  const s = window.semnav.lastState, t = ((s && s.tasks) || [])[0];
+  // The state the canvas shows (a newer one may have arrived since the last frame was drawn).
+  const s = window.semnav.drawnState, t = ((s && s.tasks) || [])[0];
   if (!t || t.type !== 'follow' || t.state !== 'executing') return null;
   const p = (s.people || []).find((q) => q.track_id === t.feedback.target_person);
   if (!p || !(Math.hypot(p.vx, p.vy) > 0.5)) return null;

@@ -457,7 +457,26 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
       const h = pick(hot), z = pick(cold);
       return { hot: h, cold: z, hotOn: nRed(h), coldOn: nRed(z) };
     }, reddish);
+    // Switched off while a refresh is in flight (the page refreshes the costs once a second):
+    // the late answer must not bring the layer back. The next costs request is held until
+    // after the click.
+    let release;
+    const held = new Promise((r) => { release = r; });
+    let heldOne = false;
+    await page.route('**/api/v1/nav/costs', async (route) => {
+      if (heldOne) return route.continue();
+      heldOne = true;
+      await held;
+      return route.continue();
+    });
+    const inFlight = page.waitForRequest((r) => r.url().endsWith('/api/v1/nav/costs'), { timeout: 5000 });
+    await inFlight;
     await page.click('#costs');
+    const late = page.waitForResponse((r) => r.url().endsWith('/api/v1/nav/costs'), { timeout: 5000 });
+    release();
+    await late;
+    await page.unroute('**/api/v1/nav/costs');
+    await page.waitForTimeout(100);  // the page's handler of the late answer has run
     await nextFrames(page);
     let hotOff = 0;
     for (const p of costCells.hot) if ((await countPixels(page, p.x, p.y, 0.5, 0.5, reddish)) > 0) hotOff++;
@@ -472,7 +491,8 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     check(hotOff <= 0.2 * costCells.hot.length, `${hotOff}/${costCells.hot.length} high-cost cells stay red with the layer off`);
     check(coldOn <= 0.2 * costCells.cold.length, `${coldOn}/${costCells.cold.length} zero-cost cells are red`);
     const status = await page.textContent('#task-status');
-    check(/^(Planning a path to|Going to) “Hallway”/.test(status), `task status reads "${status}"`);
+    // (The cost layer checks take a second or two: the short go to may have arrived by now.)
+    check(/^(Planning a path to|Going to|Arrived at) “Hallway”/.test(status), `task status reads "${status}"`);
     await page.waitForFunction(() => ['succeeded', 'aborted'].includes(document.getElementById('task-status').dataset.state),
       null, { timeout: 4 * WAIT_MS });
     const final = await page.textContent('#task-status');
