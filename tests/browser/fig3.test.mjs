@@ -223,8 +223,20 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     }
     check(m, `label status: "${status}"`);
     const lm = await getJson(base, `/api/v1/landmarks/${m[1]}`);
-    check(isSurface(lm) && Math.hypot(centroid(lm.hull).x - TABLE.x, centroid(lm.hull).y - TABLE.y) < 1.0,
-      `the label went to landmark ${lm.id} (${lm.kind}, plane ${lm.plane}), not to the table`);
+    const lc = centroid(lm.hull);
+    if (!(isSurface(lm) && Math.hypot(lc.x - TABLE.x, lc.y - TABLE.y) < 1.0)) {
+      const all = await getJson(base, '/api/v1/landmarks');
+      const surfaces = all.landmarks.filter(isSurface).map((l) => {
+        const c = centroid(l.hull);
+        return `${l.id} at (${c.x.toFixed(2)}, ${c.y.toFixed(2)})`;
+      });
+      const s = await page.evaluate(() => window.semnav.lastState);
+      console.log(`     surfaces: ${surfaces.join(', ')}; user ${JSON.stringify(s.sim.people.find((p) => p.is_user))}; ` +
+        `labeling ${JSON.stringify(s.labeling[0])}`);
+    }
+    check(isSurface(lm) && Math.hypot(lc.x - TABLE.x, lc.y - TABLE.y) < 1.0,
+      `the label went to landmark ${lm.id} (${lm.kind}, plane ${lm.plane}, hull centre ` +
+      `(${lc.x.toFixed(2)}, ${lc.y.toFixed(2)})), not to the table`);
     check(lm.label === 'Table', `the API says the table is labeled "${lm.label}"`);
     table = lm;
     // The page shows it: the semantic map it holds and the tag drawn at the table on the canvas.
