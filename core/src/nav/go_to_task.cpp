@@ -187,48 +187,39 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     return step;
   }
 
-  // Escaping (recovery): turn in place to the escape heading, drive out, replan.
+  // Escaping (recovery): turn in place to the escape heading, then drive out (below).
   if (turn_until_) {
     const double err = WrapAngle(turn_heading_ - ctx.robot_pose.theta);
     if (ctx.stamp >= *turn_until_ || std::abs(err) <= options_.turn_tolerance) {
       turn_until_.reset();
-      escape_until_ = ctx.stamp + options_.escape_distance / options_.backoff_speed + 1.0;
-      escape_from_ = Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y);
+      StartDrive(ctx, options_.escape_distance, true);
     } else {
       step.command = {0.0, std::clamp(2.0 * err, -options_.turn_speed, options_.turn_speed)};
       feedback_.text = "going to " + goal_.description + " (blocked: turning to get clear)";
       return step;
     }
   }
-  if (escape_until_) {
-    const double travelled =
-        (Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y) - escape_from_).norm();
-    if (ctx.stamp >= *escape_until_ || travelled >= options_.escape_distance ||
-        !StraightIsFree(ctx, ScanHits(ctx), ctx.robot_pose.theta,
-                        options_.escape_distance - travelled)) {
-      escape_until_.reset();
-      AfterRecovery(ctx);
-    } else {
-      step.command = {options_.backoff_speed, 0.0};
-      feedback_.text = "going to " + goal_.description + " (blocked: driving clear)";
-      return step;
-    }
-  }
 
-  // Backing off (recovery): straight back, then replan around everything the laser sees.
-  if (backoff_until_) {
+  // Driving clear (recovery): straight back (a back-off) or out along the escape heading, then
+  // replan around everything the laser sees.
+  if (drive_) {
     const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
-    // The rest of the back-off must stay free (not a whole backoff_distance beyond where the
-    // robot is now: measured, that stopped a back-off from the user after 5 cm, the wall 0.6 m
-    // behind being "in the way" of a 0.3 m back-off that needed only 0.25 m more).
-    const double travelled = (here - backoff_from_).norm();
-    if (ctx.stamp >= *backoff_until_ || travelled >= options_.backoff_distance ||
-        !RearIsFree(ctx, options_.backoff_distance - travelled)) {
-      backoff_until_.reset();
+    // The rest of the drive must stay free (not a whole drive beyond where the robot is now:
+    // measured, that stopped a back-off from the user after 5 cm, the wall 0.6 m behind being
+    // "in the way" of a 0.3 m back-off that needed only 0.25 m more).
+    const double travelled = (here - drive_->from).norm();
+    const double rest = drive_->distance - travelled;
+    auto rest_is_free = [&] {
+      return drive_->forward ? StraightIsFree(ctx, ScanHits(ctx), ctx.robot_pose.theta, rest)
+                             : RearIsFree(ctx, rest);
+    };
+    if (ctx.stamp >= drive_->until || travelled >= drive_->distance || !rest_is_free()) {
+      drive_.reset();
       AfterRecovery(ctx);
     } else {
-      step.command = {-options_.backoff_speed, 0.0};
-      feedback_.text = "going to " + goal_.description + " (backing off, blocked)";
+      step.command = {drive_->forward ? options_.backoff_speed : -options_.backoff_speed, 0.0};
+      feedback_.text = "going to " + goal_.description +
+                       (drive_->forward ? " (blocked: driving clear)" : " (backing off, blocked)");
       return step;
     }
   }
@@ -311,8 +302,7 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
       if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
         if (backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
           ++backoffs_;
-          backoff_until_ = ctx.stamp + options_.backoff_distance / options_.backoff_speed + 1.0;
-          backoff_from_ = Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y);
+          StartDrive(ctx, options_.backoff_distance, false);
         } else if (escapes_ < options_.max_escapes) {
           if (const auto heading = EscapeHeading(ctx)) {
             ++escapes_;
@@ -324,12 +314,12 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
         }
       }
       const bool out_of_recoveries = backoffs_ >= options_.max_backoffs && !turn_until_ &&
-                                     !backoff_until_ &&
+                                     !drive_ &&
                                      (escapes_ >= options_.max_escapes || escape_none) &&
                                      ctx.stamp - *blocked_since_ > 2 * options_.backoff_delay;
       // (A recovery started this tick runs first.)
       const bool timed_out = ctx.stamp - last_progress_stamp_ > options_.blocked_timeout &&
-                             !turn_until_ && !backoff_until_;
+                             !turn_until_ && !drive_;
       if (timed_out || out_of_recoveries) {
         step.finished = tasks::TaskState::kAborted;
         step.reason = out_of_recoveries
@@ -354,6 +344,11 @@ void GoToTask::ReplanAroundScan(const tasks::TickContext& ctx) {
   best_remaining_ = std::numeric_limits<double>::infinity();
   progress_record_ = std::numeric_limits<double>::quiet_NaN();
   stall_stamp_ = ctx.stamp;
+}
+
+void GoToTask::StartDrive(const tasks::TickContext& ctx, double distance, bool forward) {
+  drive_ = RecoveryDrive{ctx.stamp + distance / options_.backoff_speed + 1.0,
+                         Eigen::Vector2d(ctx.robot_pose.x, ctx.robot_pose.y), distance, forward};
 }
 
 void GoToTask::AfterRecovery(const tasks::TickContext& ctx) {

@@ -133,6 +133,8 @@ class GoToTask : public tasks::Task {
   bool LineIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
   // Replans around everything the laser sees and starts new progress records.
   void ReplanAroundScan(const tasks::TickContext& ctx);
+  // Starts the straight drive of a recovery from the robot's pose (drive_).
+  void StartDrive(const tasks::TickContext& ctx, double distance, bool forward);
   // Ends a recovery motion: ReplanAroundScan, and restart the clocks.
   void AfterRecovery(const tasks::TickContext& ctx);
   // Plans from the robot with the current people (and the laser hits when `around_scan`).
@@ -155,14 +157,19 @@ class GoToTask : public tasks::Task {
   double around_scan_until_ = -1.0;  // s, see GoToTaskOptions::blocked_memory
   // Back-off recovery state.
   int backoffs_ = 0;
-  std::optional<double> backoff_until_;  // s, set while backing off
-  Eigen::Vector2d backoff_from_{0, 0};
   // Escape recovery state.
   int escapes_ = 0;
-  std::optional<double> turn_until_;    // s, set while turning to the escape heading
-  double turn_heading_ = 0.0;           // rad, map frame
-  std::optional<double> escape_until_;  // s, set while driving out
-  Eigen::Vector2d escape_from_{0, 0};
+  std::optional<double> turn_until_;  // s, set while turning to the escape heading
+  double turn_heading_ = 0.0;         // rad, map frame
+  // The straight drive of a recovery, set while it runs: back (a back-off) or forward (an
+  // escape, after its turn), at backoff_speed.
+  struct RecoveryDrive {
+    double until = 0.0;             // s, it ends by then at the latest
+    Eigen::Vector2d from{0, 0};     // map frame, where it started
+    double distance = 0.0;          // m to drive
+    bool forward = false;
+  };
+  std::optional<RecoveryDrive> drive_;
   // Progress record (see blocked_timeout); NaN: start a new record on the next tick.
   double progress_record_ = std::numeric_limits<double>::quiet_NaN();
   int replans_ = 0;
