@@ -224,7 +224,8 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     check(m, `label status: "${status}"`);
     const lm = await getJson(base, `/api/v1/landmarks/${m[1]}`);
     const lc = centroid(lm.hull);
-    if (!(isSurface(lm) && Math.hypot(lc.x - TABLE.x, lc.y - TABLE.y) < 1.0)) {
+    const onTable = isSurface(lm) && Math.hypot(lc.x - TABLE.x, lc.y - TABLE.y) < 1.0;
+    if (!onTable) {
       const all = await getJson(base, '/api/v1/landmarks');
       const surfaces = all.landmarks.filter(isSurface).map((l) => {
         const c = centroid(l.hull);
@@ -234,7 +235,7 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
       console.log(`     surfaces: ${surfaces.join(', ')}; user ${JSON.stringify(s.sim.people.find((p) => p.is_user))}; ` +
         `labeling ${JSON.stringify(s.labeling[0])}`);
     }
-    check(isSurface(lm) && Math.hypot(lc.x - TABLE.x, lc.y - TABLE.y) < 1.0,
+    check(onTable,
       `the label went to landmark ${lm.id} (${lm.kind}, plane ${lm.plane}, hull centre ` +
       `(${lc.x.toFixed(2)}, ${lc.y.toFixed(2)})), not to the table`);
     check(lm.label === 'Table', `the API says the table is labeled "${lm.label}"`);

@@ -184,9 +184,11 @@ export function watchPage(page, label, allowed = /status of 409/) {
     const url = m.location() && m.location().url;
     problems.push(`${label}: console error ${m.text()}${url ? ` (${url})` : ''}`);
   });
-  // A server error's body says why (e.g. 503 "robot loop did not answer in time").
+  // A server error's body says why (e.g. 503 "robot loop did not answer in time"). Allowed as
+  // the console error Chromium logs for it is allowed.
   page.on('response', async (r) => {
-    if (r.status() < 500) return;
+    const logged = `Failed to load resource: the server responded with a status of ${r.status()}`;
+    if (r.status() < 500 || allowed.test(logged)) return;
     let body = '';
     try { body = (await r.text()).slice(0, 300); } catch { /* page gone */ }
     problems.push(`${label}: ${r.request().method()} ${new URL(r.url()).pathname} -> ${r.status()} ${body}`);

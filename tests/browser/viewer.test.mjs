@@ -469,8 +469,7 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
       await held;
       return route.continue();
     });
-    const inFlight = page.waitForRequest((r) => r.url().endsWith('/api/v1/nav/costs'), { timeout: 5000 });
-    await inFlight;
+    await page.waitForRequest((r) => r.url().endsWith('/api/v1/nav/costs'), { timeout: 5000 });
     await page.click('#costs');
     const late = page.waitForResponse((r) => r.url().endsWith('/api/v1/nav/costs'), { timeout: 5000 });
     release();
