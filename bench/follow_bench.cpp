@@ -44,8 +44,19 @@ OccupancyGrid CorridorGrid() {
   return g;
 }
 
-void PlanCycle(benchmark::State& state, bool with_obstacles) {
+// Plans `in` once per iteration; reports the tree's size.
+void RunPlans(benchmark::State& state, const follow::FollowInput& in) {
   follow::PersonFollower follower;
+  std::int64_t nodes = 0;
+  for (auto _ : state) {
+    auto plan = follower.Plan(in);
+    benchmark::DoNotOptimize(plan);
+    nodes = plan ? plan->nodes : 0;
+  }
+  state.counters["nodes"] = static_cast<double>(nodes);
+}
+
+void PlanCycle(benchmark::State& state, bool with_obstacles) {
   const LaserScan scan = CorridorScan();
   const OccupancyGrid grid = CorridorGrid();
   follow::FollowInput in;
@@ -57,18 +68,36 @@ void PlanCycle(benchmark::State& state, bool with_obstacles) {
     in.scan = &scan;
     in.map = &grid;
   }
-  std::int64_t nodes = 0;
-  for (auto _ : state) {
-    auto plan = follower.Plan(in);
-    benchmark::DoNotOptimize(plan);
-    nodes = plan ? plan->nodes : 0;
-  }
-  state.counters["nodes"] = static_cast<double>(nodes);
+  RunPlans(state, in);
 }
 void BM_FollowPlan(benchmark::State& state) { PlanCycle(state, true); }
 void BM_FollowPlanNoObstacles(benchmark::State& state) { PlanCycle(state, false); }
 BENCHMARK(BM_FollowPlan)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FollowPlanNoObstacles)->Unit(benchmark::kMillisecond);
+
+// The robot in a 0.9 m door opening (wall across x = 0, 0.1 m thick), the person 1.5 m ahead in
+// the room: most tree nodes lie within the contact check's exact range of the frame.
+void BM_FollowPlanDoorway(benchmark::State& state) {
+  OccupancyGrid g;
+  g.resolution = 0.05;
+  g.origin = {-10, -10};
+  g.width = g.height = 400;
+  g.cells.assign(400 * 400, OccupancyGrid::kFree);
+  for (int row = 0; row < 400; ++row)
+    for (int col = 0; col < 400; ++col) {
+      const Eigen::Vector2d c = g.CellCenter(col, row);
+      if (std::abs(c.x()) < 0.05 && std::abs(c.y()) > 0.45)
+        g.cells[row * 400 + col] = OccupancyGrid::kOccupied;
+    }
+  follow::FollowInput in;
+  in.robot_pose = {0, 0.05, 0.05};
+  in.robot_velocity = {0.3, 0.0};
+  in.target.state << 1.5, 0.1, 0.5, 0.0;
+  in.target.confirmed = true;
+  in.map = &g;
+  RunPlans(state, in);
+}
+BENCHMARK(BM_FollowPlanDoorway)->Unit(benchmark::kMillisecond);
 
 // One tracker update with 5 people and 3 clutter detections per scan.
 void BM_TrackerUpdate(benchmark::State& state) {

@@ -46,6 +46,7 @@ target_include_directories(semnav_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${Open
 semnav_add_test(semnav_core_test
   SOURCES
     src/types_test.cpp
+    src/scan_points_test.cpp
     src/motion/unicycle_test.cpp
     src/control/command_gate_test.cpp
     src/control/collision_check_test.cpp

@@ -2,12 +2,14 @@
 // (the browser Fig. 3 flow without the browser, issue 3/10). The robot perceives with the server's
 // own people pipeline (front leg + back torso lasers -> Kalman tracker, pose = noisy wheel
 // odometry), the FollowTask (context-aware, as the server creates it) drives it through the
-// command gate. The user walks like the web client's simulated-user drag does: an A* route on the
-// static occupancy grid kept 0.3 m from walls, string-pulled, one straight walk per waypoint at
-// the simulator's user_walk_speed. Each run starts the walk after a seed-dependent delay, so the
-// office's other walker (Dana, who loops along the corridor) meets the pair at different places.
-// Measured (ground truth): the task ends "target lost" or follows someone else, and doorway
-// stalls (the robot is not through the door `kThroughTimeout` s after the user arrived).
+// command gate with its collision check on the newest scans and tracks (as the robot loop does;
+// before, the test's gate had no sensors, and a doorway stall the gate caused never showed). The
+// user walks like the web client's simulated-user drag does: an A* route on the static occupancy
+// grid kept 0.3 m from walls, string-pulled, one straight walk per waypoint at the simulator's
+// user_walk_speed. Each run starts the walk after a seed-dependent delay, so the office's other
+// walker (Dana, who loops along the corridor) meets the pair at different places. Measured (ground
+// truth): the task ends "target lost" or follows someone else, and doorway stalls (the robot is not
+// through the door `kThroughTimeout` s after the user arrived).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -80,6 +82,7 @@ struct RunOutcome {
   bool stalled = false;  // not through the door in time
   bool contact = false;
   std::string reason;
+  std::string contact_what;  // where the first contact happened
   double min_user_distance = 1e9;
   double through_after = -1;  // s after the user's arrival the robot was through the door
 };
@@ -144,7 +147,7 @@ RunOutcome RunOnce(const sim::World& world, const DoorCase& dc, std::uint64_t se
         }
       }
     }
-    sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
+    sim.SetCommand(gate.Filter(manager.Tick(ctx), now, inputs->gate_sensors()));
 
     const Pose2 r = sim.true_pose();
     if (now >= start_walk) {
@@ -194,7 +197,15 @@ RunOutcome RunOnce(const sim::World& world, const DoorCase& dc, std::uint64_t se
                   u.pose.x, u.pose.y, r.x, r.y, r.theta, odom.twist.linear, tr.c_str(),
                   rec ? rec->feedback.text.c_str() : "");
     }
-    if (sim.contact_count() > 0) out.contact = true;
+    if (sim.contact_count() > 0 && !out.contact) {
+      out.contact = true;
+      char b[200];
+      std::snprintf(
+          b, sizeof b,
+          "contact at t=%.2f s into the walk: robot (%.3f, %.3f, %.2f) v %.2f, user (%.2f, %.2f)",
+          now - start_walk, r.x, r.y, r.theta, sim.true_velocity().linear, u.pose.x, u.pose.y);
+      out.contact_what = b;
+    }
     const bool through = dc.inside_sign * (r.y - dc.wall_y) > 0.5;
     if (through && out.through_after < 0 && arrived >= 0) out.through_after = now - arrived;
     if (through && arrived >= 0) {
@@ -236,7 +247,7 @@ int RunDoor(const DoorCase& dc) {
     failures += o.lost || o.stalled || o.contact;
     EXPECT_FALSE(o.lost) << dc.door << " seed " << s << ": " << o.reason;
     EXPECT_FALSE(o.stalled) << dc.door << " seed " << s << ": " << o.reason;
-    EXPECT_FALSE(o.contact) << dc.door << " seed " << s;
+    EXPECT_FALSE(o.contact) << dc.door << " seed " << s << ": " << o.contact_what;
   }
   std::printf("%s: %d runs, %d lost, %d stalled, %d with contact\n", dc.door, runs, lost, stalled,
               contacts);
@@ -253,7 +264,7 @@ TEST(FollowThroughDoors, OneRunOnRequest) {
     if (spec.rfind(dc.door, 0) == 0) {
       const int s = std::atoi(spec.c_str() + spec.find(':') + 1);
       const RunOutcome o = RunOnce(*world, dc, 1000 * s + 7);
-      std::printf("%s seed %d: %s\n", dc.door, s, o.reason.c_str());
+      std::printf("%s seed %d: %s %s\n", dc.door, s, o.reason.c_str(), o.contact_what.c_str());
     }
 }
 
@@ -268,6 +279,53 @@ TEST(FollowThroughDoors, Door210) { EXPECT_EQ(RunDoor(kDoors[2]), 0); }
 // frame, rotation included. With the gate keeping the rotation of a refused command: 6/6 and
 // 10/10 seeds.
 TEST(FollowThroughDoors, Door212) { EXPECT_EQ(RunDoor(kDoors[1]), 0); }
+
+// The robot starts in door 214's opening, 1-3 cm from a frame post (the gate's 2 cm margin), the
+// user standing 2.9 m ahead at the lab table; it must drive through. Measured (browser Fig. 3
+// flow, a loaded run): the follower, checking contact on its 5 cm grid, planned straight ahead
+// along a heading 0.08 rad towards the post; the gate, checking the exact returns, refused every
+// such command (the clearance would shrink inside its margin) and the robot stood in the doorway
+// for 100 s "following person 1 at 2.88 m". Before the follower's exact contact check 4 of these
+// 9 starts stood there for good (those at the east post heading towards it or straight on);
+// after, all 9 were through in 1.5-3.8 s.
+TEST(FollowThroughDoors, StartingAgainstAFramePostItDrivesThrough) {
+  auto world = sim::LoadWorldFile(SEMNAV_SOURCE_ROOT "/sim/worlds/office.json");
+  ASSERT_TRUE(world.has_value()) << world.error().message;
+  // Posts: x in [12.95, 13.0] and [13.9, 13.95], y in [1.13, 1.27]; the robot's radius 0.3 m.
+  for (const double x : {13.33, 13.57, 13.585})
+    for (const double theta : {1.3, 1.49, 1.7}) {
+      sim::World w = *world;
+      w.robot.start = Pose2{x, 1.12, theta};
+      for (auto& p : w.people)
+        if (p.is_user) p.start = Pose2{13.7, 4.0, M_PI / 2};
+      sim::SimulatorOptions so;
+      so.enable_camera = false;
+      so.enable_skeletons = false;
+      auto simr = sim::Simulator::Create(w, so);
+      ASSERT_TRUE(simr.has_value()) << simr.error().message;
+      sim::Simulator& sim = **simr;
+      const OccupancyGrid grid = sim.StaticOccupancy();
+      auto in = SimTaskInputs::Load();
+      ASSERT_TRUE(in.has_value()) << in.error().message;
+      tasks::TaskManager manager;
+      CommandGate gate;
+      std::optional<std::uint64_t> id;
+      double through = -1;
+      while (sim.time() < 15.0 && through < 0) {
+        sim.Step();
+        const double now = sim.time();
+        const tasks::TickContext& ctx = in->Update(sim, &grid);
+        if (!id && now >= 1.0) id = manager.Submit(std::make_unique<follow::FollowTask>(), now);
+        sim.SetCommand(gate.Filter(manager.Tick(ctx), now, in->gate_sensors()));
+        if (id && sim.true_pose().y > 2.0) through = now - 1.0;
+      }
+      const Pose2 r = sim.true_pose();
+      EXPECT_GE(through, 0) << "start (" << x << ", 1.12, " << theta << "): still at (" << r.x
+                            << ", " << r.y << ") after 14 s of following";
+      EXPECT_EQ(sim.contact_count(), 0) << "start (" << x << ", 1.12, " << theta << ")";
+      std::printf("start (%.3f, 1.12, %.2f): through after %.2f s\n", x, theta, through);
+    }
+}
 
 }  // namespace
 }  // namespace semnav::server

@@ -15,10 +15,25 @@ const tasks::TickContext& SimTaskInputs::Update(sim::Simulator& sim, const Occup
   if (auto f = sim.TakeFrontScan()) {
     people_.OnFrontScan(*f, odom_.pose);
     front_ = std::move(f);
+    front_pose_ = odom_.pose;
   }
-  if (auto b = sim.TakeBackScan()) people_.OnBackScan(*b, odom_.pose);
+  if (auto b = sim.TakeBackScan()) {
+    people_.OnBackScan(*b, odom_.pose);
+    back_ = std::move(b);
+    back_pose_ = odom_.pose;
+  }
   people_.Predict(now);
   tracks_ = people_.Tracks();
+  gate_people_.clear();
+  for (const auto& t : tracks_) gate_people_.push_back({t.position(), t.state.segment<2>(2)});
+  sensors_ = {};
+  sensors_.front_scan = front_ ? &*front_ : nullptr;
+  sensors_.front_scan_pose = front_pose_;
+  sensors_.back_scan = back_ ? &*back_ : nullptr;
+  sensors_.back_scan_pose = back_pose_;
+  sensors_.people = &gate_people_;
+  sensors_.odometry_stamp = odom_.stamp;
+  sensors_.odometry_pose = odom_.pose;
   ctx_ = {};
   ctx_.stamp = now;
   ctx_.robot_pose = odom_.pose;

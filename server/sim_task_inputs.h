@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "people_pipeline.h"
+#include "semnav/core/control/command_gate.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
 
@@ -29,6 +30,11 @@ class SimTaskInputs {
   const tasks::TickContext& Update(sim::Simulator& sim, const OccupancyGrid* map,
                                    const tasks::SemanticContext* semantic = nullptr);
 
+  // The command gate's sensors at the last Update, as the robot loop passes them: the newest
+  // front and back scans with the odometry poses they were taken at, the tracked people (odometry
+  // frame) and the odometry. Points into this object; valid until the next Update.
+  const GateSensors& gate_sensors() const { return sensors_; }
+
   const tasks::TickContext& context() const { return ctx_; }
   const std::vector<people::Track>& tracks() const { return tracks_; }
   const Odometry& odometry() const { return odom_; }  // at the last Update
@@ -38,6 +44,11 @@ class SimTaskInputs {
 
   PeoplePipeline people_;
   std::optional<LaserScan> front_;  // newest front scan
+  Pose2 front_pose_;                // odometry pose it was taken at
+  std::optional<LaserScan> back_;   // newest back scan
+  Pose2 back_pose_;
+  std::vector<GatePerson> gate_people_;
+  GateSensors sensors_;
   std::vector<people::Track> tracks_;
   Odometry odom_;
   tasks::TickContext ctx_;

@@ -7,7 +7,7 @@
 //   node fig3.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
 import path from 'node:path';
 import {
-  artifacts, check, clientPoint, countPixels, getJson, nextFrames, Server, session, startOrExit, startTrace,
+  artifacts, check, clientPoint, countPixels, getJson, nextFrames, robotSummary, Server, session, startOrExit, startTrace,
   test, waitLive, watchPage, WAIT_MS,
 } from './harness.mjs';
 
@@ -257,8 +257,7 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
       const s = window.semnav.lastState, u = s.sim.people.find((p) => p.is_user);
       return Math.hypot(u.x - s.robot.pose.x, u.y - s.robot.pose.y) < 2.5;
     }, null, { timeout: SIM_WAIT_MS }).then(() => true, () => false);
-    const back = await page.evaluate(() => window.semnav.lastState.robot.pose);
-    check(followed, `the robot did not follow the user back to the doorway (at ${back.x.toFixed(2)}, ${back.y.toFixed(2)})`);
+    check(followed, `the robot did not follow the user back to the doorway: ${await robotSummary(page)}`);
     // The tag drawn at the table on the canvas, checked now that the user and the robot no
     // longer stand over it (their icons and the user's name are drawn on top: CI counted 10
     // label-coloured pixels with the user at the table's edge).
@@ -318,6 +317,7 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     const edge = Math.hypot(dx, dy);
     console.log(`     ${final} robot from (${start.x.toFixed(2)}, ${start.y.toFixed(2)}) to (${p.x.toFixed(2)}, ${p.y.toFixed(2)}), ` +
       `${edge.toFixed(2)} m from the table's edge; contacts ${s.sim.contacts}`);
+    for (const c of await page.evaluate(() => window.__contacts || [])) console.log(`     contact: ${c}`);
     check(final === 'Arrived at “Table”.', `go to ended: "${final}"`);
     check(edge < 1.5, `the robot stopped ${edge.toFixed(2)} m from the table`);
     check(Math.hypot(p.x - start.x, p.y - start.y) > 1.0, 'the robot hardly moved: Go to started at the table');

@@ -346,21 +346,49 @@ if (!serverPath) {
 // per new state): [sim_time, robot x, y, theta, v, user truth [x, y], tracks [[id, x, y]],
 // "task type/state behaviour/phase feedback text", gate clearance]. dumpTrace writes it (JSON
 // lines) to the artifacts directory, for a failed step.
+// One line on what the robot is doing, for failure messages: pose, the command it was sent and
+// what the safety gate did to it, its task (type, state, reason, phase, feedback text) and where
+// the simulated user is.
+export function robotSummary(page) {
+  return page.evaluate(() => {
+    const s = window.semnav.lastState;
+    if (!s) return 'no robot state yet';
+    const f = (v) => (v == null ? '?' : Number(v).toFixed(2));
+    const p = s.robot.pose, c = s.command || {}, g = s.safety || {}, t = (s.tasks || [])[0];
+    const u = s.sim && s.sim.people.find((q) => q.is_user);
+    const st = t && t.feedback && t.feedback.strings ? t.feedback.strings : {};
+    return `t=${f(s.sim_time)} robot (${f(p.x)}, ${f(p.y)}, ${f(p.theta)}) cmd (${f(c.linear)}, ${f(c.angular)})` +
+      ` gate "${g.reason || ''}" clearance ${f(g.clearance_m)} m; ` +
+      (t ? `task ${t.type}/${t.state}${t.reason ? ` (${t.reason})` : ''} ${st.behavior || ''}/${st.phase || ''} "${t.feedback ? t.feedback.text : ''}"` : 'no task') +
+      (u ? `; user (${f(u.x)}, ${f(u.y)})` : '');
+  });
+}
+
 export async function startTrace(page) {
   await page.evaluate(() => {
     window.__trace = [];
-    let last = -1;
+    // Every new contact of the simulated base (sim.contacts going up), with what was going on.
+    window.__contacts = [];
+    let last = -1, contacts = 0;
     setInterval(() => {
       const s = window.semnav.lastState;
       if (!s || s.sim_time === last) return;
       last = s.sim_time;
+      if (s.sim && s.sim.contacts > contacts) {
+        contacts = s.sim.contacts;
+        const t = (s.tasks || [])[0], r = s.robot.pose;
+        const near = s.sim.people.map((p) => `${p.name} at ${Math.hypot(p.x - r.x, p.y - r.y).toFixed(2)} m`).join(', ');
+        window.__contacts.push(`t=${s.sim_time.toFixed(2)} robot (${r.x.toFixed(2)}, ${r.y.toFixed(2)}, ${r.theta.toFixed(2)}) ` +
+          `v (${s.robot.velocity.linear.toFixed(2)}, ${s.robot.velocity.angular.toFixed(2)}) ${t ? `${t.type}/${t.state} "${t.feedback.text}"` : 'no task'}; ${near}`);
+      }
       const u = s.sim && s.sim.people.find((p) => p.is_user), t = (s.tasks || [])[0];
       const f = (v) => Math.round(v * 100) / 100;
       const st = t && t.feedback && t.feedback.strings ? t.feedback.strings : {};
       window.__trace.push([f(s.sim_time), f(s.robot.pose.x), f(s.robot.pose.y), f(s.robot.pose.theta),
         f(s.robot.velocity.linear), u ? [f(u.x), f(u.y)] : null, s.people.map((p) => [p.track_id, f(p.x), f(p.y)]),
         t ? `${t.type}/${t.state} ${st.behavior}/${st.phase} ${t.feedback.text}` : '',
-        s.safety && s.safety.clearance_m != null ? f(s.safety.clearance_m) : null]);
+        s.safety && s.safety.clearance_m != null ? f(s.safety.clearance_m) : null,
+        s.command ? [f(s.command.linear), f(s.command.angular)] : null, s.safety ? s.safety.reason : null]);
     }, 100);
   });
 }

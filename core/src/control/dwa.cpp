@@ -216,27 +216,13 @@ void DwaPlanner::Field::Build(const Eigen::Vector2d& centre, double half_size, d
   n = static_cast<int>(std::ceil(2.0 * half_size / res));
   origin = centre - Eigen::Vector2d::Constant(0.5 * n * res);
   const size_t cells = static_cast<size_t>(n) * n;
-  start.assign(cells + 1, 0);
-  auto cell_of = [&](const Eigen::Vector2d& p) -> std::int64_t {
-    const double fx = std::floor((p.x() - origin.x()) / res);
-    const double fy = std::floor((p.y() - origin.y()) / res);
-    if (!(fx >= 0 && fy >= 0 && fx < n && fy < n)) return -1;  // also rejects NaN
-    return static_cast<std::int64_t>(fy) * n + static_cast<std::int64_t>(fx);
-  };
-  // Counting sort of the points by cell.
-  for (const auto& p : scratch)
-    if (const std::int64_t c = cell_of(p); c >= 0) ++start[c + 1];
-  for (size_t i = 0; i < cells; ++i) start[i + 1] += start[i];
-  points.resize(static_cast<size_t>(start[cells]));
-  std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
-  for (const auto& p : scratch)
-    if (const std::int64_t c = cell_of(p); c >= 0) points[fill[c]++] = p;
+  buckets.Build(scratch, origin, res, n);
 
   dist.assign(cells, std::numeric_limits<float>::infinity());
-  if (points.empty()) return;
+  if (buckets.empty()) return;
   cv::Mat free_mask(n, n, CV_8U, cv::Scalar(1));
   for (size_t c = 0; c < cells; ++c)
-    if (start[c + 1] > start[c]) free_mask.data[c] = 0;
+    if (buckets.Occupied(c)) free_mask.data[c] = 0;
   cv::Mat d;
   cv::distanceTransform(free_mask, d, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
   for (int row = 0; row < n; ++row) {
@@ -256,13 +242,7 @@ double DwaPlanner::Field::Distance(const Eigen::Vector2d& q, double exact_below)
   const double slack = resolution * std::sqrt(2.0);
   if (grid - slack >= exact_below) return grid;
   const int reach = static_cast<int>(std::ceil(exact_below / resolution)) + 1;
-  double best2 = kInf;
-  for (int row = std::max(0, cy - reach); row <= std::min(n - 1, cy + reach); ++row) {
-    const size_t base = static_cast<size_t>(row) * n;
-    const int c0 = std::max(0, cx - reach), c1 = std::min(n - 1, cx + reach);
-    for (std::int32_t i = start[base + c0]; i < start[base + c1 + 1]; ++i)
-      best2 = std::min(best2, (points[i] - q).squaredNorm());
-  }
+  const double best2 = buckets.NearestSquared(q, reach);
   const double best = std::sqrt(best2);
   return best < exact_below ? best : std::max(exact_below, grid);
 }

@@ -99,7 +99,7 @@ TEST(FollowTask, AbortsWithTargetLostThroughTheTaskManager) {
   manager.Tick(Ctx(0.0, {}, &people));
   ASSERT_EQ(manager.Get(id)->state, tasks::TaskState::kExecuting);
   people.clear();  // the track is gone
-  Twist2 cmd = manager.Tick(Ctx(0.5, {}, &people));
+  manager.Tick(Ctx(0.5, {}, &people));
   EXPECT_EQ(manager.Get(id)->state, tasks::TaskState::kExecuting);
   EXPECT_NE(manager.Get(id)->feedback.text.find("searching where last seen"), std::string::npos);
   manager.Tick(Ctx(1.2, {}, &people));

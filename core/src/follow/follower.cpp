@@ -12,8 +12,12 @@ namespace semnav::follow {
 namespace {
 
 constexpr float kFar = 1e9f;          // clearance of a cell with no obstacle near
-constexpr double kHardExtra = 0.02;   // m beyond the radius that already counts as contact
 constexpr double kNearPenalty = 0.6;  // g factor for a node within the safety margin
+
+// m: how far a cell's grid clearance (distance between the cell centres of the robot and of the
+// obstacle point) can be from the exact one -- both points lie within half a cell diagonal of
+// their cell centres.
+double GridSlack(double cell) { return cell * std::sqrt(2.0); }
 
 bool FinitePose(const Pose2& p) {
   return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta);
@@ -52,6 +56,7 @@ Status FollowerOptions::Validate() const {
   if (!nonneg(standing_speed)) return bad("standing_speed must be >= 0");
   if (!pos(robot_radius)) return bad("robot_radius must be > 0");
   if (!nonneg(safety_margin)) return bad("safety_margin must be >= 0");
+  if (!nonneg(contact_margin)) return bad("contact_margin must be >= 0");
   if (!nonneg(person_clearance)) return bad("person_clearance must be >= 0");
   if (!nonneg(stop_clearance)) return bad("stop_clearance must be >= 0");
   if (!nonneg(bystander_stop_clearance)) return bad("bystander_stop_clearance must be >= 0");
@@ -109,8 +114,11 @@ void PersonFollower::BuildObstacles(const FollowInput& in,
                 Eigen::Vector2d::Constant(0.5 * win_n_ * res);
   clearance_.assign(static_cast<size_t>(win_n_) * win_n_, kFar);
 
-  const double hard_r = options_.robot_radius + kHardExtra;
-  const double near_r = std::max(hard_r, options_.robot_radius + options_.safety_margin);
+  const double hard_r = options_.robot_radius + options_.contact_margin;
+  // Stamped out to where the exact contact check takes over (ContactClearanceAt): a cell left
+  // unstamped is farther than the contact radius from every obstacle point.
+  const double near_r =
+      std::max({hard_r + GridSlack(res), options_.robot_radius + options_.safety_margin});
   const int rc = static_cast<int>(std::ceil(near_r / res));
   struct Off {
     int dx, dy;
@@ -122,7 +130,9 @@ void PersonFollower::BuildObstacles(const FollowInput& in,
       const double d = std::hypot(dx * res, dy * res);
       if (d <= near_r) disk.push_back({dx, dy, static_cast<float>(d)});
     }
+  scratch_.clear();
   auto stamp = [&](const Eigen::Vector2d& p) {
+    scratch_.push_back(p);
     const int cx = static_cast<int>(std::floor((p.x() - win_origin_.x()) / res));
     const int cy = static_cast<int>(std::floor((p.y() - win_origin_.y()) / res));
     if (cx < -rc || cy < -rc || cx >= win_n_ + rc || cy >= win_n_ + rc) return;
@@ -170,6 +180,9 @@ void PersonFollower::BuildObstacles(const FollowInput& in,
       for (const auto& c : occupied) stamp(c);
     }
   }
+
+  // The points by window cell, for the exact distances near contact.
+  buckets_.Build(scratch_, win_origin_, res, win_n_);
 }
 
 float PersonFollower::ClearanceAt(double x, double y) const {
@@ -177,6 +190,16 @@ float PersonFollower::ClearanceAt(double x, double y) const {
   const int cy = static_cast<int>(std::floor((y - win_origin_.y()) / options_.cell));
   if (cx < 0 || cy < 0 || cx >= win_n_ || cy >= win_n_) return kFar;
   return clearance_[static_cast<size_t>(cy) * win_n_ + cx];
+}
+
+float PersonFollower::ContactClearanceAt(double x, double y) const {
+  const float grid = ClearanceAt(x, y);
+  const double res = options_.cell;
+  const double exact_below = options_.robot_radius + options_.contact_margin + GridSlack(res);
+  if (grid > exact_below) return grid;
+  const int reach = static_cast<int>(std::ceil(exact_below / res)) + 1;
+  const double best2 = buckets_.NearestSquared(Eigen::Vector2d(x, y), reach);
+  return std::isfinite(best2) ? static_cast<float>(std::sqrt(best2)) : grid;
 }
 
 Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
@@ -229,7 +252,7 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
   nodes_.push_back({in.robot_pose, ClampVelocity(in.robot_velocity, o.limits), 0.0, -1, -1});
   size_t level_begin = 0, level_end = 1;
   std::vector<double> lin, ang;
-  const float hard_r = static_cast<float>(o.robot_radius + kHardExtra);
+  const float hard_r = static_cast<float>(o.robot_radius + o.contact_margin);
   const float near_r =
       static_cast<float>(std::max<double>(hard_r, o.robot_radius + o.safety_margin));
   const double clear2 = o.person_clearance * o.person_clearance;
@@ -273,7 +296,7 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
           const double step_v = o.limits.max_linear_accel * dt;
           const double step_w = o.limits.max_angular_accel * dt;
           bool hard = false, near = false, person_hit = false;
-          float clear_prev = ClearanceAt(parent.pose.x, parent.pose.y);
+          float clear_prev = ContactClearanceAt(parent.pose.x, parent.pose.y);
           // Exact arcs per sub-step (mean velocity); the heading is carried as a unit vector
           // and rotated by a series expansion (|angle| <= max_angular * dt is small).
           Pose2 end = parent.pose;
@@ -304,8 +327,10 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
             // Contact: into the contact radius, or deeper inside it. A robot that already is
             // inside (the map and the laser disagree by the odometry drift, e.g. in a 0.9 m
             // doorway) may move along or out; before, every action "collided" there and the
-            // robot braked in the doorway for good (follow_door scenario, door 214).
-            const float c = ClearanceAt(end.x, end.y);
+            // robot braked in the doorway for good (follow_door scenario, door 214). Exact near
+            // contact: on the grid alone the robot planned straight on 1 cm from a door post,
+            // closing in on it, and the gate (exact returns) refused every such command.
+            const float c = ContactClearanceAt(end.x, end.y);
             hard = c <= hard_r && c < clear_prev - 1e-4f;
             near = near || c <= near_r;
             clear_prev = c;

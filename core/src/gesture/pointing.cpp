@@ -459,7 +459,8 @@ PointingDecision Decide(const std::vector<double>& d, const PointingEstimatorOpt
       std::count_if(d.begin(), d.end(), [&](double x) { return x <= o.d_thresh; }));
   if (within == 0) return PointingDecision::kNone;
   if (within == 1) return PointingDecision::kTarget;
-  const double ratio = d[1] > 0 ? d[0] / d[1] : 1.0;
+  constexpr double kZero = 1e-6;  // Mahalanobis distances below this are numerically zero
+  const double ratio = std::max(d[0], kZero) / std::max(d[1], kZero);
   if (ratio_out) *ratio_out = ratio;
   return ratio > o.ambiguity_ratio ? PointingDecision::kAmbiguous : PointingDecision::kTarget;
 }

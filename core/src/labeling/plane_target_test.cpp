@@ -179,6 +179,23 @@ TEST(PlaneTargetTest, RanksTheTableOverTheWallAndSkipsOtherLandmarks) {
   EXPECT_TRUE(r->ranked[0].inside_hull);
 }
 
+// Two landmarks of the same table top whose hulls overlap where the ray hits: both score ~0
+// (rounding level), a tie -- the user is asked, whatever the rounding errors divide to.
+TEST(PlaneTargetTest, TwoHullsContainingTheHitAreAmbiguous) {
+  const auto e = Estimator();
+  const auto g = GestureAiming({1.6, 0.1, 0.75});
+  slam::Landmark wide = TableTop(7);
+  wide.hull = {{1.5, -0.6, 0.75}, {4.0, -0.6, 0.75}, {4.0, 0.6, 0.75}, {1.5, 0.6, 0.75}};
+  auto r = RankPlaneTargets(e, g, PointingMethod::kElbowHand, {TableTop(), wide});
+  ASSERT_TRUE(r.has_value());
+  ASSERT_EQ(r->ranked.size(), 2u);
+  EXPECT_TRUE(r->ranked[0].inside_hull);
+  EXPECT_TRUE(r->ranked[1].inside_hull);
+  EXPECT_LT(r->ranked[1].d_mah, 1e-6);
+  EXPECT_EQ(r->decision, PointingDecision::kAmbiguous);
+  EXPECT_EQ(r->ratio, 1.0);
+}
+
 // The floor under the table: the corrected ray meets the table top first, so the floor behind it
 // is occluded (without occlusion both score D_mah 0 inside their hulls and the floor could win).
 TEST(PlaneTargetTest, TheTableTopOccludesTheFloorUnderIt) {

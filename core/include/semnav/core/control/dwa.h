@@ -60,6 +60,7 @@
 #include <vector>
 
 #include "semnav/core/motion/unicycle.h"
+#include "semnav/core/scan_points.h"
 #include "semnav/core/status.h"
 #include "semnav/core/types.h"
 
@@ -161,8 +162,7 @@ class DwaPlanner {
     double resolution = 0.05;              // m
     int n = 0;                             // cells per side
     std::vector<float> dist;               // m, n*n, row-major
-    std::vector<std::int32_t> start;       // n*n + 1, offsets into points
-    std::vector<Eigen::Vector2d> points;   // m, map frame, grouped by cell
+    PointBuckets buckets;                  // the obstacle points, by cell
     std::vector<Eigen::Vector2d> scratch;  // input points of the current cycle
 
     void Build(const Eigen::Vector2d& centre, double half_size, double resolution);

@@ -7,6 +7,9 @@
 // by collision checks against the laser scan and the occupancy grid (robot radius) and against the
 // predicted people at every check point along each slice: the robot keeps a clearance it may not
 // move into, and always keeps the distance it needs to brake short of a person who stops dead.
+// Contact (robot_radius + contact_margin) is checked with exact distances to
+// the obstacle points wherever the 5 cm grid's estimate is within its quantization error of it,
+// so the follower and the gate agree at the margin.
 // Within a slice the velocity ramps from the parent's to the action's at the acceleration limits
 // (as the base does). Depth-limited
 // breadth-first search finds the path of maximum (discounted) utility; its first action is sent.
@@ -19,6 +22,7 @@
 
 #include "semnav/core/motion/unicycle.h"
 #include "semnav/core/people/track.h"
+#include "semnav/core/scan_points.h"
 #include "semnav/core/status.h"
 #include "semnav/core/types.h"
 
@@ -45,6 +49,13 @@ struct FollowerOptions {
   // Collision checking.
   double robot_radius = 0.3;         // m
   double safety_margin = 0.08;       // m, extra clearance to scan points and occupied cells
+                                     // (nodes inside it score less)
+  // m, beyond robot_radius: the hard limit -- a node closer than this to an obstacle point, and
+  // closer than its parent, is a contact. Outside the command gate's margin (0.02 m), so what the
+  // follower plans the gate lets through, with room for the 1 cm laser noise both see: measured
+  // (follow_door scenario, door 214, 80 seeds), with the gate's 0.02 m and exact distances the
+  // robot touched the frame post in 2 runs; with 0.04 m in none.
+  double contact_margin = 0.04;
   double person_clearance = 0.75;    // m, inside this centre distance to a (predicted) person
                                      // the distance may not shrink, whoever moves: the robot
                                      // yields (backs off, turns away) to an approaching person.
@@ -145,13 +156,20 @@ class PersonFollower {
   };
   void BuildObstacles(const FollowInput& in, const std::vector<Eigen::Vector2d>& people_now);
   float ClearanceAt(double x, double y) const;  // m to the nearest obstacle (up to the margin)
+  // The clearance the contact rule uses: exact (to the nearest obstacle point) where the grid
+  // estimate is within its quantization error of the contact radius, the grid's elsewhere.
+  float ContactClearanceAt(double x, double y) const;
 
   FollowerOptions options_;
-  // Local obstacle window (robot-centred): per cell the distance (m) to the nearest obstacle
-  // within robot radius + margin, else a large value.
+  // Local obstacle window (robot-centred): per cell the distance (m) between its centre and the
+  // centre of the nearest obstacle point's cell, within robot radius + margin (and at least the
+  // contact radius plus the grid's quantization error), else a large value.
   Eigen::Vector2d win_origin_{0, 0};
   int win_n_ = 0;
   std::vector<float> clearance_;
+  // The obstacle points (scan returns, occupied cell centres) bucketed per window cell.
+  PointBuckets buckets_;
+  std::vector<Eigen::Vector2d> scratch_;
   bool last_map_ignored_ = false;
   std::vector<Node> nodes_;
 };

@@ -330,7 +330,9 @@ struct PointingEstimate {
 };
 
 // The paper's decision rule on ascending distances (shared with labeling::RankPlaneTargets).
-// ratio_out: best / second best when both are within d_thresh (1 when both are 0), else 0.
+// ratio_out: best / second best when both are within d_thresh, else 0. Distances below 1e-6 are
+// numerical zeros and count as 1e-6 (a ray that hits inside two overlapping hulls scores ~1e-14
+// for both: a tie, ratio 1, not whatever their rounding errors divide to).
 PointingDecision Decide(const std::vector<double>& ascending_d, const PointingEstimatorOptions& o,
                         double* ratio_out = nullptr);
 
