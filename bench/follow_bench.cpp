@@ -31,7 +31,9 @@ LaserScan CorridorScan() {
   return s;
 }
 
-OccupancyGrid CorridorGrid() {
+// A 20 x 20 m grid (5 cm cells) centred on the origin, occupied where `occupied(cell centre)`.
+template <typename Pred>
+OccupancyGrid GridWhere(Pred occupied) {
   OccupancyGrid g;
   g.resolution = 0.05;
   g.origin = {-10, -10};
@@ -39,9 +41,12 @@ OccupancyGrid CorridorGrid() {
   g.cells.assign(400 * 400, OccupancyGrid::kFree);
   for (int row = 0; row < 400; ++row)
     for (int col = 0; col < 400; ++col)
-      if (std::abs(std::abs(g.CellCenter(col, row).y()) - 1.5) < 0.05)
-        g.cells[row * 400 + col] = OccupancyGrid::kOccupied;
+      if (occupied(g.CellCenter(col, row))) g.cells[row * 400 + col] = OccupancyGrid::kOccupied;
   return g;
+}
+
+OccupancyGrid CorridorGrid() {
+  return GridWhere([](const Eigen::Vector2d& c) { return std::abs(std::abs(c.y()) - 1.5) < 0.05; });
 }
 
 // Plans `in` once per iteration; reports the tree's size.
@@ -78,17 +83,8 @@ BENCHMARK(BM_FollowPlanNoObstacles)->Unit(benchmark::kMillisecond);
 // The robot in a 0.9 m door opening (wall across x = 0, 0.1 m thick), the person 1.5 m ahead in
 // the room: most tree nodes lie within the contact check's exact range of the frame.
 void BM_FollowPlanDoorway(benchmark::State& state) {
-  OccupancyGrid g;
-  g.resolution = 0.05;
-  g.origin = {-10, -10};
-  g.width = g.height = 400;
-  g.cells.assign(400 * 400, OccupancyGrid::kFree);
-  for (int row = 0; row < 400; ++row)
-    for (int col = 0; col < 400; ++col) {
-      const Eigen::Vector2d c = g.CellCenter(col, row);
-      if (std::abs(c.x()) < 0.05 && std::abs(c.y()) > 0.45)
-        g.cells[row * 400 + col] = OccupancyGrid::kOccupied;
-    }
+  const OccupancyGrid g = GridWhere(
+      [](const Eigen::Vector2d& c) { return std::abs(c.x()) < 0.05 && std::abs(c.y()) > 0.45; });
   follow::FollowInput in;
   in.robot_pose = {0, 0.05, 0.05};
   in.robot_velocity = {0.3, 0.0};
