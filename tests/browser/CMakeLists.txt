@@ -21,7 +21,11 @@ if(TARGET semnav-server)
     # stop, the robot fell 4.7 m behind and lost the user behind the door frame (4 of 4 runs).
     # With the floor excluded, newcomer tracks re-acquired and the user pointing again when no
     # gesture was taken: 6 of 7 runs before the re-pointing (the failure: the one gesture not
-    # taken), 3 of 3 after it (one needed a second gesture), 35-45 s wall each.
+    # taken), 3 of 3 after it (one needed a second gesture), 35-45 s wall each. Then (loaded
+    # runs, 1 in ~10): the robot stood pressed against door 214's frame post (the follower's grid
+    # contact check and the gate's exact one disagreed; fixed, follower.h contact_margin), and a
+    # gesture inside two overlapping hulls was not called ambiguous (fixed, gesture::Decide):
+    # 12 of 12 runs after, 2 at a time.
     set_tests_properties(browser_fig3 PROPERTIES TIMEOUT 480)
     set_tests_properties(browser_phone_reconnect PROPERTIES TIMEOUT 180)
     # Label Object at the lab table (paper 4.3).
