@@ -26,4 +26,11 @@ void PeoplePipeline::OnBackScan(const LaserScan& scan, const Pose2& robot_pose) 
   tracker_.Update(scan.stamp, robot_pose, torso_.Detect(scan));
 }
 
+std::vector<GatePerson> GatePeople(const std::vector<people::Track>& tracks) {
+  std::vector<GatePerson> out;
+  out.reserve(tracks.size());
+  for (const auto& t : tracks) out.push_back({t.position(), t.velocity()});
+  return out;
+}
+
 }  // namespace semnav::server

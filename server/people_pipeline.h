@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "semnav/core/control/command_gate.h"
 #include "semnav/core/people/laser_detectors.h"
 #include "semnav/core/people/tracker.h"
 #include "semnav/core/status.h"
@@ -33,5 +34,8 @@ class PeoplePipeline {
   people::TorsoDetector torso_;
   people::PeopleTracker tracker_;
 };
+
+// The tracked people as the command gate checks them (position and velocity, the tracks' frame).
+std::vector<GatePerson> GatePeople(const std::vector<people::Track>& tracks);
 
 }  // namespace semnav::server

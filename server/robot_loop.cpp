@@ -696,8 +696,7 @@ void RobotLoop::Tick(std::array<double, kStageCount>* stage_s) {
   sensors.front_scan_pose = front_scan_pose_;
   sensors.back_scan = last_back_scan_.get();
   sensors.back_scan_pose = back_scan_pose_;
-  std::vector<GatePerson> people_odom;
-  for (const auto& t : odom_tracks) people_odom.push_back({t.position(), t.state.segment<2>(2)});
+  const std::vector<GatePerson> people_odom = GatePeople(odom_tracks);
   sensors.people = &people_odom;
   sensors.odometry_stamp = odom.stamp;
   sensors.odometry_pose = odom.pose;

@@ -24,8 +24,7 @@ const tasks::TickContext& SimTaskInputs::Update(sim::Simulator& sim, const Occup
   }
   people_.Predict(now);
   tracks_ = people_.Tracks();
-  gate_people_.clear();
-  for (const auto& t : tracks_) gate_people_.push_back({t.position(), t.state.segment<2>(2)});
+  gate_people_ = GatePeople(tracks_);
   sensors_ = {};
   sensors_.front_scan = front_ ? &*front_ : nullptr;
   sensors_.front_scan_pose = front_pose_;

@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "people_pipeline.h"
-#include "semnav/core/control/command_gate.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
 

@@ -342,10 +342,6 @@ if (!serverPath) {
   process.exit(2);
 }
 
-// A compact trace of what the robot did, sampled in the page every 100 ms of wall time (one row
-// per new state): [sim_time, robot x, y, theta, v, user truth [x, y], tracks [[id, x, y]],
-// "task type/state behaviour/phase feedback text", gate clearance]. dumpTrace writes it (JSON
-// lines) to the artifacts directory, for a failed step.
 // One line on what the robot is doing, for failure messages: pose, the command it was sent and
 // what the safety gate did to it, its task (type, state, reason, phase, feedback text) and where
 // the simulated user is.
@@ -364,6 +360,11 @@ export function robotSummary(page) {
   });
 }
 
+// A compact trace of what the robot did, sampled in the page every 100 ms of wall time (one row
+// per new state): [sim_time, robot x, y, theta, v, user truth [x, y], tracks [[id, x, y]],
+// "task type/state behaviour/phase feedback text", gate clearance, command sent [v, w], gate
+// reason]. dumpTrace writes it (JSON lines) to the artifacts directory, for a failed step. Every
+// new contact of the simulated base is kept in window.__contacts.
 export async function startTrace(page) {
   await page.evaluate(() => {
     window.__trace = [];
