@@ -63,13 +63,15 @@ function(semnav_add_test name)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-# Layering (one way): core <- sim, storage, mapio; mapio <- api; all <- server. Each target links only what it may use.
+# Layering (one way): core <- sim, storage, mapio; mapio <- api; all <- server; server <- eval.
+# Each target links only what it may use.
 add_subdirectory(core)
 add_subdirectory(sim)
 add_subdirectory(storage)
 add_subdirectory(mapio)
 add_subdirectory(api)
 add_subdirectory(server)
+add_subdirectory(eval)
 add_subdirectory(tests)
 add_subdirectory(fuzz)
 if(SEMNAV_BUILD_BENCH)

@@ -1,7 +1,7 @@
 // Mapping front-end speed (paper §3.1 plane landmarks, §3 wall lines), in one program:
 //  - Planes/<cloud>/semnav: semnav::mapping::ExtractPlanesOrganized on each of the 5 organized
 //    640x480 PCL clouds in ../shared/data/pcd, with the real-data options of `semnav-eval planes`
-//    (server/eval/planes.cpp: 10 px fixed smoothing, 1000 min inliers, curvature 0.02);
+//    (eval/planes.cpp: 10 px fixed smoothing, 1000 min inliers, curvature 0.02);
 //  - Planes/<cloud>/pcl_full: PCL's plain pipeline on the same cloud (IntegralImageNormalEstimation
 //    AVERAGE_3D_GRADIENT, the method semnav uses, same depth-change factor and smoothing window,
 //    + OrganizedMultiPlaneSegmentation::segmentAndRefine with the same min inliers / angular /
@@ -43,7 +43,7 @@ constexpr std::array<const char*, 5> kClouds = {
     "frame_20121214T142255.814212.pcd", "frame_20121214T142256.068683.pcd",
     "frame_20121214T142256.332395.pcd"};
 
-// Same as RunPlanes in server/eval/planes.cpp (keep in sync).
+// Same as RunPlanes in eval/planes.cpp (keep in sync).
 PlaneExtractionOptions EvalRealDataOptions() {
   PlaneExtractionOptions opt;
   opt.normal_smoothing_size = 10.0f;
