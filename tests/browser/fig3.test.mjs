@@ -3,12 +3,15 @@
 // Follow me, drag the user to the lab table (the page routes the walk through door 214), Label
 // Planar Surface "Table", make the user point at the table top, see the label on the map; then
 // the user leads the robot back to the doorway, Go to "Table", and the robot arrives.
-// Screenshots of every step go to the artifacts directory (fig3-*.png).
+// Screenshots of every step go to the artifacts directory (fig3-*.png). At the successful end the
+// whole map, fitted, goes to fig3-viewer.png there and to docs/images/viewer.png of the source
+// tree (the web root's parent), the README's picture of the viewer.
 //   node fig3.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
+import fs from 'node:fs';
 import path from 'node:path';
 import {
   artifacts, check, clientPoint, countPixels, getJson, nextFrames, robotSummary, Server, session, startOrExit, startTrace,
-  test, waitLive, watchPage, WAIT_MS,
+  test, waitLive, watchPage, webRoot, WAIT_MS,
 } from './harness.mjs';
 
 const TABLE = { x: 14.5, y: 4.8, z: 0.75, w: 1.6, d: 0.8 };  // lab_table_1 in sim/worlds/office.json
@@ -323,5 +326,16 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     check(Math.hypot(p.x - start.x, p.y - start.y) > 1.0, 'the robot hardly moved: Go to started at the table');
     await shot(page, '5-arrived');
     check(problems.length === 0, problems.join('; '));
+    // The README's screenshot: the whole office, the robot at the labeled table.
+    await page.click('#fit');
+    await nextFrames(page);
+    const png = await page.screenshot();
+    fs.writeFileSync(path.join(artifacts, 'fig3-viewer.png'), png);
+    const docs = path.join(path.dirname(webRoot), 'docs');
+    if (fs.existsSync(docs)) {
+      fs.mkdirSync(path.join(docs, 'images'), { recursive: true });
+      fs.writeFileSync(path.join(docs, 'images', 'viewer.png'), png);
+      console.log(`     ${path.join(docs, 'images', 'viewer.png')}: ${(png.length / 1024).toFixed(0)} kB`);
+    }
   });
 });

@@ -16,11 +16,12 @@ else()
   message(STATUS "node not found: api_contract_lint disabled")
 endif()
 
-# The README's curl sessions, verbatim, against a live server behind Prism (readme_curl.test.mjs).
+# The curl sessions of docs/api.md, verbatim, against a live server behind Prism
+# (readme_curl.test.mjs; docs_lint checks that the page's console blocks name this test).
 if(NODE_EXECUTABLE AND TARGET semnav-server)
   add_test(NAME api_readme_curl
     COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_curl.test.mjs
-      --server $<TARGET_FILE:semnav-server> --readme ${PROJECT_SOURCE_DIR}/README.md
+      --server $<TARGET_FILE:semnav-server> --doc ${PROJECT_SOURCE_DIR}/docs/api.md
       --prism ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/.bin/prism --spec ${PROJECT_SOURCE_DIR}/openapi.yaml
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(api_readme_curl PROPERTIES

@@ -1,28 +1,30 @@
-// Runs the README's curl sessions verbatim against a live semnav-server (built-in office
-// simulation) and checks every command's output against the README.
+// Runs the documented curl sessions verbatim against a live semnav-server (built-in office
+// simulation) and checks every command's output against the document (docs/api.md).
 //
-// The sessions are the ```console blocks of README.md, in order, in one bash process (variables
+// The sessions are the ```console blocks of the --doc file, in order, in one bash process (variables
 // carry over): a `$ ` line is a command, the lines under it up to the next command are what it
 // must print (`...` matches any text within a line), `# ` lines are comments. Each command must
 // exit 0 within the timeout. The server runs with its defaults on a free port and a fresh
 // database; BASE points at it. Before the first block the harness waits (bounded) for what a
 // user of `make run` waits for: a tracked person and a mapped plane. With --prism and --spec the
-// commands go through `prism proxy --errors` (openapi.yaml), so the README's requests and the
+// commands go through `prism proxy --errors` (openapi.yaml), so the documented requests and the
 // answers they get are checked against the contract too; any error Prism logs fails the run.
 //
-//   node readme_curl.test.mjs --server build/server/semnav-server --readme README.md \
+//   node readme_curl.test.mjs --server build/server/semnav-server --doc docs/api.md \
 //     [--prism tests/contract/node_modules/.bin/prism --spec openapi.yaml]
 import { spawn } from 'node:child_process';
 import { readFileSync } from 'node:fs';
 import net from 'node:net';
+import { relative } from 'node:path';
 
 import { kStartupTimeoutMs, ParseArgs, StartServer } from './live_server.mjs';
 
 const args = ParseArgs(process.argv);
 const kCommandTimeoutMs = 120_000;  // a go_to on a loaded 2-core machine
 
-// The console blocks of the README as [{line, command, expected: [lines]}].
-export function ParseSessions(markdown) {
+// The console blocks of a Markdown file as [{line, command, expected: [lines]}]; `name` is the
+// file's name for messages.
+export function ParseSessions(markdown, name) {
   const steps = [];
   const lines = markdown.split('\n');
   let inBlock = false;
@@ -36,7 +38,7 @@ export function ParseSessions(markdown) {
     if (l.startsWith('$ ')) steps.push({ line: i + 1, command: l.slice(2), expected: [] });
     else if (l.startsWith('# ') || l === '#') continue;
     else if (steps.length) steps[steps.length - 1].expected.push(l);
-    else throw new Error(`README.md:${i + 1}: output before any command`);
+    else throw new Error(`${name}:${i + 1}: output before any command`);
   }
   return steps;
 }
@@ -122,8 +124,10 @@ function Shell(env) {
 }
 
 async function Main() {
-  const steps = ParseSessions(readFileSync(args.readme, 'utf8'));
-  if (steps.length === 0) throw new Error('no ```console blocks in ' + args.readme);
+  if (!args.doc) throw new Error('usage: readme_curl.test.mjs --server FILE --doc FILE.md [--prism FILE --spec FILE]');
+  const doc = relative(process.cwd(), args.doc) || args.doc;
+  const steps = ParseSessions(readFileSync(args.doc, 'utf8'), doc);
+  if (steps.length === 0) throw new Error('no ```console blocks in ' + args.doc);
   const server = await StartServer(args.server);
   const port = server.port;
   const direct = `http://127.0.0.1:${port}`;
@@ -155,11 +159,11 @@ async function Main() {
       const secs = ((Date.now() - s0) / 1000).toFixed(1);
       if (problems.length) {
         ++failed;
-        console.log(`FAIL README.md:${step.line} (${secs} s) $ ${step.command}\n  ${problems.join('\n  ')}`);
+        console.log(`FAIL ${doc}:${step.line} (${secs} s) $ ${step.command}\n  ${problems.join('\n  ')}`);
         if (r.timedOut) break;  // the shell is still busy: the rest cannot run
       } else {
         ++passed;
-        console.log(`ok   README.md:${step.line} (${secs} s) $ ${step.command}`);
+        console.log(`ok   ${doc}:${step.line} (${secs} s) $ ${step.command}`);
       }
     }
     shell.Close();
