@@ -113,7 +113,7 @@ add_test(NAME semnav_eval_movingai
 set_tests_properties(semnav_eval_planes_sac semnav_eval_planes_organized semnav_eval_movingai
   PROPERTIES SKIP_RETURN_CODE 77)
 
-# Pointing, Fig. 10: the object separation test. Disabled while gestures above 3 cm are still
+# Pointing, Fig. 10: the object separation test. Disabled while gestures above 4 cm are still
 # flagged ambiguous (docs/experiments.md, "Pointing"); semnav_eval_pointing_runs checks that the
 # experiment completes (exit 0 or 1 = checks evaluated) and writes its JSON.
 add_test(NAME semnav_eval_pointing
