@@ -50,6 +50,15 @@ window.semnav = Object.freeze({
   cameraFov: () => (app.lastState && app.lastState.camera && app.lastState.robot
     ? MapView.cameraFov(app.lastState.robot.pose, app.lastState.camera) : null),
   worldToScreen: (x, y) => view.toScreen(x, y),
+  // The text labels of the last frame, as placed (canvas CSS px): [{text, kind, id, anchor, home
+  // (the usual spot), box (where drawn), displaced, leader}], kind user or person (sim truth),
+  // target (the followed track) or track, landmark, sign or object.
+  get drawnLabels() { return view.drawnLabels; },
+  // What of the canvas the map tools and the legend cover, {top, bottom} CSS px: fit and centre
+  // keep the map out of them.
+  get insets() { return { ...view.insets }; },
+  // The whole occupancy grid as drawn, in viewport (client) coordinates, or null.
+  mapClientBounds: () => view.mapClientBounds(),
 });
 
 // ---- errors -----------------------------------------------------------------------------------
@@ -708,14 +717,30 @@ for (const box of document.querySelectorAll('#layers-panel input[data-layer]')) 
 $('layers').addEventListener('click', () => {
   const panel = $('layers-panel');
   const open = panel.hidden;
-  if (open) {  // just under the map tools, however many rows they wrap to
-    const pane = panel.parentElement.getBoundingClientRect(), tools = document.querySelector('.map-tools').getBoundingClientRect();
-    panel.style.top = `${Math.round(tools.bottom - pane.top + 6)}px`;
+  if (open) {  // just under the map tools, however many rows they wrap to (above the canvas on a phone)
+    const stage = panel.parentElement.getBoundingClientRect(), tools = document.querySelector('.map-tools').getBoundingClientRect();
+    panel.style.top = `${Math.round(Math.max(0, tools.bottom - stage.top) + 6)}px`;
   }
   panel.hidden = !open;
   $('layers').setAttribute('aria-expanded', String(open));
 });
 const zoomCenter = (f) => view.zoomAt(f, view.cssWidth / 2, view.cssHeight / 2);
+// What of the canvas the map tools (floating over its top on a desktop) and the legend (over its
+// bottom) cover: the view fits and centres the map in the rest, so neither hides any of it.
+function mapInsets() {
+  const c = $('map').getBoundingClientRect();
+  const overlaps = (r) => r.width > 0 && r.height > 0 && r.bottom > c.top && r.top < c.bottom && r.right > c.left && r.left < c.right;
+  let top = 0, bottom = 0;
+  for (const b of document.querySelectorAll('.map-tools button')) {
+    const r = b.getBoundingClientRect();
+    if (overlaps(r)) top = Math.max(top, r.bottom - c.top + 6);
+  }
+  const legend = document.querySelector('.legend').getBoundingClientRect();
+  if (overlaps(legend)) bottom = Math.max(bottom, c.bottom - legend.top + 4);
+  return { top: Math.round(top), bottom: Math.round(bottom) };
+}
+const insetObserver = new ResizeObserver(() => view.setInsets(mapInsets()));
+for (const el of [$('map'), document.querySelector('.map-tools'), document.querySelector('.legend')]) insetObserver.observe(el);
 $('zoom-in').addEventListener('click', () => zoomCenter(1.4));
 $('zoom-out').addEventListener('click', () => zoomCenter(1 / 1.4));
 

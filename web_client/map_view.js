@@ -52,6 +52,34 @@ const PERSON_RADIUS = 0.25; // m, drawn body radius
 const CLICK_SLOP_PX = 6;    // a press that moves less than this is a click, not a pan
 const HIT_PX = 9;           // pick tolerance around lines, walls and points (CSS px)
 
+// Text labels of a frame are placed in two batches (_drawLabels): the semantic map's (landmark
+// tags, door-sign plates, objects) right after it is drawn, so people and the robot stay on top of
+// them as before; the people's (tracked ones, the followed one first; then the simulation's, the
+// user first) after everything else, around the landmarks' labels. Each label, in that order, goes
+// to the cheapest of its candidate
+// spots: overlapping a label placed before it costs most, then going off the canvas, a leader line
+// through another label, each ring further out, covering people's or the robot's bodies and moving
+// from the spot the label had in the previous frame (so a jittering track does not make labels
+// flicker between two spots); ties go to the earlier candidate. The candidates go round the anchor
+// (above, below, right, left, the diagonals) in rings further and further out; a label off its
+// usual spot gets a leader line to its anchor. Deterministic: the same frames place the same way.
+const LABEL_STYLES = {
+  text: { font: '600 12px system-ui, sans-serif', padX: 2, h: 14 },   // people, objects
+  tag: { font: '700 13px system-ui, sans-serif', padX: 6, h: 19 },    // landmark labels
+  plate: { font: '600 11px system-ui, sans-serif', padX: 5, h: 16 },  // door-sign plates
+};
+const LABEL_DIRS = [[0, -1], [0, 1], [1, 0], [-1, 0], [1, -1], [-1, -1], [1, 1], [-1, 1]];
+const LABEL_RINGS = 5;
+const LABEL_PRIORITY = { landmark: 0, sign: 0, object: 0, target: 1, track: 2, user: 3, person: 4 };
+const LABEL_COST = { overlap: 1e6, offCanvas: 100, leaderCross: 2000, ring: 300, body: 10, move: 150 };  // per px² or each
+
+// Overlap area of two boxes {x, y, w, h}, grown by `pad` each side.
+function boxOverlap(a, b, pad = 0) {
+  const ox = Math.min(a.x + a.w, b.x + b.w) - Math.max(a.x, b.x) + 2 * pad;
+  const oy = Math.min(a.y + a.h, b.y + b.h) - Math.max(a.y, b.y) + 2 * pad;
+  return ox > 0 && oy > 0 ? ox * oy : 0;
+}
+
 // What a landmark is, for colours and words: 'surface' (horizontal plane above the floor),
 // 'floor', 'wall' (vertical plane), 'line', 'point', 'door_sign'.
 export function landmarkClass(l) {
@@ -117,6 +145,13 @@ export class MapView {
     this.pointTarget = null;  // {x, y} the simulated user was told to point at
     this.pointMode = false;   // the next click is a pointing target (no user drag)
     this.layers = Object.fromEntries(LAYERS.map((l) => [l, true]));  // what is drawn (setLayer)
+    this.insets = { top: 0, bottom: 0 };  // CSS px of the canvas covered by overlays (setInsets)
+    this.labelQueue = [];     // text labels asked for while drawing a frame (_queueLabel)
+    this.bodies = [];         // screen boxes of people and the robot this frame (labels avoid them)
+    this.drawnLabels = [];    // the labels of the last frame as placed (_drawLabels)
+    this.labelSpots = new Map();  // label key -> candidate index it had in the last frame
+    this.placedLabels = [];   // this frame's labels placed so far
+    this.frameSpots = new Map();
     this._bindInput();
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
@@ -204,30 +239,60 @@ export class MapView {
 
   setState(state) {
     this.state = state;
-    if (this.follow && state && state.robot) {
-      this.center = { x: state.robot.pose.x, y: state.robot.pose.y };
-    }
+    if (this.follow && state && state.robot) this._centerOn(state.robot.pose.x, state.robot.pose.y);
     this.invalidate();
+  }
+
+  // The parts of the canvas that overlays cover (the map tools over its top, the legend over its
+  // bottom), CSS px: fitting and centring use the rest. Refits unless the user moved the view.
+  setInsets({ top = 0, bottom = 0 } = {}) {
+    if (top === this.insets.top && bottom === this.insets.bottom) return;
+    this.insets = { top, bottom };
+    if (this.map && !this.userMoved) this.fitMap();
+    this.invalidate();
+  }
+
+  // The insets in use: none when they would leave too little of the canvas.
+  _usedInsets() {
+    const { top, bottom } = this.insets;
+    return this.cssHeight - top - bottom >= 80 ? { top, bottom } : { top: 0, bottom: 0 };
+  }
+
+  // Puts the map point (x, y) at the centre of the uncovered part of the canvas.
+  _centerOn(x, y) {
+    const { top, bottom } = this._usedInsets();
+    this.center = { x, y: y + (top - bottom) / (2 * this.scale) };
   }
 
   fitMap() {
     const m = this.map;
     if (!m) return;
     const w = m.width * m.resolution, h = m.height * m.resolution;
-    this.center = { x: m.origin.x + w / 2, y: m.origin.y + h / 2 };
+    const { top, bottom } = this._usedInsets();
     const margin = 16;
-    this.scale = Math.max(2, Math.min((this.cssWidth - margin) / w, (this.cssHeight - margin) / h));
+    this.scale = Math.max(2, Math.min((this.cssWidth - margin) / w, (this.cssHeight - top - bottom - margin) / h));
+    this._centerOn(m.origin.x + w / 2, m.origin.y + h / 2);
     this.invalidate();
   }
 
   centerOnRobot() {
     const s = this.state;
     if (!s || !s.robot) return false;
-    this.center = { x: s.robot.pose.x, y: s.robot.pose.y };
     this.scale = Math.max(this.scale, 45);
+    this._centerOn(s.robot.pose.x, s.robot.pose.y);
     this.userMoved = true;
     this.invalidate();
     return true;
+  }
+
+  // The whole occupancy grid as drawn, in viewport (client) coordinates, or null without a map.
+  mapClientBounds() {
+    const m = this.map;
+    if (!m) return null;
+    const a = this.toScreen(m.origin.x, m.origin.y + m.height * m.resolution);
+    const b = this.toScreen(m.origin.x + m.width * m.resolution, m.origin.y);
+    const r = this.canvas.getBoundingClientRect();
+    return { left: r.left + a.x, top: r.top + a.y, right: r.left + b.x, bottom: r.top + b.y };
   }
 
   zoomAt(factor, sx, sy) {
@@ -434,6 +499,20 @@ export class MapView {
     this.dirty = false;
     this.frames++;
     this.drawnState = this.state;  // what the canvas shows (tests read it, not the newest state)
+    this.labelQueue = [];
+    this.bodies = [];
+    this.placedLabels = [];
+    this.frameSpots = new Map();
+    try {
+      this._drawFrame();
+    } finally {
+      this._drawLabels();  // the people's
+      this.labelSpots = this.frameSpots;
+      this.drawnLabels = this.placedLabels.map(({ q, ...rest }) => rest);
+    }
+  }
+
+  _drawFrame() {
     const ctx = this.ctx;
     const dpr = this.canvas.width / this.cssWidth;
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
@@ -455,7 +534,10 @@ export class MapView {
       ctx.drawImage(this.costImage, tl.x, tl.y, c.width * c.resolution * this.scale,
         c.height * c.resolution * this.scale);
     }
-    if (this.semantic) this._drawSemantic(this.semantic);
+    if (this.semantic) {
+      this._drawSemantic(this.semantic);
+      this._drawLabels();  // the landmarks', under people and the robot
+    }
     if (this.labeling) this._drawLabeling(this.labeling);
     const s = this.state;
     if (!s) return;
@@ -481,6 +563,130 @@ export class MapView {
     if (show.camera && s.robot && s.camera) this._drawCameraFov(s.robot.pose, s.camera, s.people || []);
     if (s.robot) this._drawRobot(s.robot.pose, s.estop && s.estop.engaged);
     this._drawSimControls();
+  }
+
+  // --- labels ------------------------------------------------------------------------------
+  // Asks for a text label at the screen anchor (x, y) of something `r` px in radius; placed and
+  // drawn with its batch (_drawLabels). at: 'above' (the usual spot: centred above the
+  // thing, `gap` px clear of it) or 'center' (centred on the anchor).
+  _queueLabel({ text, kind, id = null, x, y, r = 0, gap = 3, at = 'above', style = 'text', color }) {
+    if (!text || !Number.isFinite(x) || !Number.isFinite(y)) return;
+    this.labelQueue.push({ text, kind, id, x, y, r, gap, at, style, color, order: this.labelQueue.length });
+  }
+
+  // A person's or the robot's body, which labels keep off when they can.
+  _addBody(x, y, r) {
+    this.bodies.push({ cx: x, cy: y, r, box: { x: x - r, y: y - r, w: 2 * r, h: 2 * r } });
+  }
+
+  // Candidate label boxes for a queued label, the usual spot first; each with its ring.
+  static labelCandidates(q, w, h) {
+    const out = [];
+    if (q.at === 'center') out.push({ x: q.x - w / 2, y: q.y - h / 2, w, h, ring: 0 });
+    const step = h + 3;
+    for (let ring = 0; ring < LABEL_RINGS; ring++) {
+      for (const [ux, uy] of LABEL_DIRS) {
+        const cx = q.x + ux * (q.r + q.gap + w / 2 + ring * step);
+        const cy = q.y + uy * (q.r + q.gap + h / 2 + ring * step);
+        out.push({ x: cx - w / 2, y: cy - h / 2, w, h, ring: q.at === 'center' ? ring + 1 : ring });
+      }
+    }
+    return out;
+  }
+
+  // The leader line of a label box off its usual spot: from the anchor's edge to the box's nearest
+  // point, or null when the box is next to the anchor.
+  static labelLeader(q, box) {
+    const px = Math.max(box.x, Math.min(q.x, box.x + box.w)), py = Math.max(box.y, Math.min(q.y, box.y + box.h));
+    const d = Math.hypot(px - q.x, py - q.y);
+    if (d - q.r < 2) return null;
+    const k = q.r / d;
+    return [q.x + (px - q.x) * k, q.y + (py - q.y) * k, px, py];
+  }
+
+  // Places the labels queued since the last call around those placed before in this frame (see
+  // LABEL_STYLES) and draws them; the frame's labels are kept in drawnLabels for tests.
+  _drawLabels() {
+    const ctx = this.ctx;
+    const W = this.cssWidth, H = this.cssHeight;
+    const queue = this.labelQueue.sort((a, b) =>
+      (LABEL_PRIORITY[a.kind] ?? 9) - (LABEL_PRIORITY[b.kind] ?? 9) || a.order - b.order);
+    this.labelQueue = [];
+    const placed = this.placedLabels, first = placed.length;
+    const spots = this.frameSpots;
+    for (const q of queue) {
+      const st = LABEL_STYLES[q.style] || LABEL_STYLES.text;
+      ctx.font = st.font;
+      const w = Math.ceil(ctx.measureText(q.text).width) + 2 * st.padX, h = st.h;
+      // Bodies other than the labelled one's own (the anchor inside it: a person's track and
+      // sim truth coincide).
+      const bodies = this.bodies.filter((b) => Math.hypot(b.cx - q.x, b.cy - q.y) > Math.max(b.r, q.r));
+      let best = null;
+      const key = `${q.kind}:${q.id}:${q.text}`, before = this.labelSpots.get(key);
+      const candidates = MapView.labelCandidates(q, w, h);
+      candidates.forEach((cand, i) => {
+        const box = { x: cand.x, y: cand.y, w, h };
+        let cost = LABEL_COST.ring * cand.ring + (before !== undefined && i !== before ? LABEL_COST.move : 0);
+        for (const p of placed) cost += LABEL_COST.overlap * boxOverlap(box, p.box, 1);
+        const inside = Math.max(0, Math.min(box.x + w, W) - Math.max(box.x, 0)) * Math.max(0, Math.min(box.y + h, H) - Math.max(box.y, 0));
+        cost += LABEL_COST.offCanvas * (w * h - inside);
+        for (const b of bodies) cost += LABEL_COST.body * boxOverlap(box, b.box);
+        const leader = i > 0 ? MapView.labelLeader(q, box) : null;
+        if (leader) {  // through another label: sampled along the line
+          for (const p of placed) {
+            for (let t = 0.1; t < 1; t += 0.1) {
+              const x = leader[0] + t * (leader[2] - leader[0]), y = leader[1] + t * (leader[3] - leader[1]);
+              if (x > p.box.x && x < p.box.x + p.box.w && y > p.box.y && y < p.box.y + p.box.h) { cost += LABEL_COST.leaderCross; break; }
+            }
+          }
+        }
+        if (!best || cost < best.cost) best = { box, cost, i, leader };
+      });
+      const { box, leader } = best, displaced = best.i > 0;
+      spots.set(key, best.i);
+      placed.push({ text: q.text, kind: q.kind, id: q.id, anchor: { x: q.x, y: q.y }, home: { x: candidates[0].x, y: candidates[0].y, w, h }, box, displaced, leader, q });
+    }
+    const batch = placed.slice(first);
+    for (const p of batch) {
+      if (!p.leader) continue;
+      ctx.strokeStyle = p.q.color;
+      ctx.lineWidth = 1.25;
+      ctx.beginPath(); ctx.moveTo(p.leader[0], p.leader[1]); ctx.lineTo(p.leader[2], p.leader[3]); ctx.stroke();
+    }
+    for (const p of batch) this._paintLabel(p.q, p.box);
+  }
+
+  _paintLabel(q, box) {
+    const ctx = this.ctx;
+    const st = LABEL_STYLES[q.style] || LABEL_STYLES.text;
+    const cx = box.x + box.w / 2, cy = box.y + box.h / 2 + 0.5;
+    ctx.font = st.font;
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    if (q.style === 'tag') {  // on a white rounded tag (readable over hulls and the grid)
+      ctx.fillStyle = 'rgba(255,255,255,0.92)';
+      ctx.strokeStyle = q.color;
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      if (ctx.roundRect) ctx.roundRect(box.x, box.y, box.w, box.h, 5); else ctx.rect(box.x, box.y, box.w, box.h);
+      ctx.fill(); ctx.stroke();
+      ctx.fillStyle = q.color;
+      ctx.fillText(q.text, cx, cy);
+    } else if (q.style === 'plate') {  // a door-sign plate
+      ctx.fillStyle = q.color;
+      ctx.strokeStyle = '#ffffff';
+      ctx.lineWidth = 1.5;
+      ctx.fillRect(box.x, box.y, box.w, box.h);
+      ctx.strokeRect(box.x, box.y, box.w, box.h);
+      ctx.fillStyle = '#ffffff';
+      ctx.fillText(q.text, cx, cy);
+    } else {  // text with a white halo
+      ctx.lineWidth = 3;
+      ctx.strokeStyle = 'rgba(255,255,255,0.9)';
+      ctx.strokeText(q.text, cx, cy);
+      ctx.fillStyle = q.color;
+      ctx.fillText(q.text, cx, cy);
+    }
   }
 
   // The camera's field of view in the map frame: optical centre, viewing direction (the mast's
@@ -626,7 +832,6 @@ export class MapView {
 
   _drawSemantic(sem) {
     const ctx = this.ctx;
-    const labels = [];
     // Floor first, then walls and surfaces, so smaller things stay on top.
     const order = { floor: 0, wall: 1, line: 1, surface: 2, point: 3, door_sign: 3 };
     const sorted = [...(sem.landmarks || [])].sort((a, b) => (order[landmarkClass(a)] ?? 5) - (order[landmarkClass(b)] ?? 5));
@@ -668,7 +873,11 @@ export class MapView {
       }
       if (l.label) {
         const c = MapView.landmarkCenter(l);
-        if (c) labels.push({ text: l.label, c: this.toScreen(c.x, c.y), cls });
+        if (c) {
+          const p = this.toScreen(c.x, c.y);
+          this._queueLabel({ text: l.label, kind: 'landmark', id: l.id, x: p.x, y: p.y, r: 2, at: 'center', style: 'tag',
+            color: cls === 'surface' ? '#a04a00' : '#a01010' });
+        }
       }
     }
     const traj = this.layers.keyframes ? sem.trajectory || [] : [];
@@ -677,25 +886,7 @@ export class MapView {
       const c = this.toScreen(p.x, p.y);
       ctx.beginPath(); ctx.arc(c.x, c.y, 2.5, 0, 2 * Math.PI); ctx.fill();
     }
-    // Labels last, above every hull.
-    for (const { text, c, cls } of labels) this._tag(text, c.x, c.y, cls === 'surface' ? '#a04a00' : '#a01010');
-  }
-
-  // A label on a white rounded tag (readable over hulls and the grid).
-  _tag(text, x, y, color) {
-    const ctx = this.ctx;
-    ctx.font = '700 13px system-ui, sans-serif';
-    const w = ctx.measureText(text).width + 12, h = 19;
-    ctx.fillStyle = 'rgba(255,255,255,0.92)';
-    ctx.strokeStyle = color;
-    ctx.lineWidth = 1.5;
-    ctx.beginPath();
-    if (ctx.roundRect) ctx.roundRect(x - w / 2, y - h / 2, w, h, 5); else ctx.rect(x - w / 2, y - h / 2, w, h);
-    ctx.fill(); ctx.stroke();
-    ctx.fillStyle = color;
-    ctx.textAlign = 'center';
-    ctx.textBaseline = 'middle';
-    ctx.fillText(text, x, y + 0.5);
+    // Their labels are drawn next, above every hull (_drawLabels).
   }
 
   // Shows or hides one of LAYERS.
@@ -802,16 +993,7 @@ export class MapView {
     ctx.moveTo(c.x, c.y - 6); ctx.lineTo(c.x + 6, c.y); ctx.lineTo(c.x, c.y + 6); ctx.lineTo(c.x - 6, c.y);
     ctx.closePath(); ctx.fill(); ctx.stroke();
     const text = l.label && l.text && l.label !== l.text ? `${l.label} (${l.text})` : l.label || l.text || 'sign';
-    ctx.font = '600 11px system-ui, sans-serif';
-    const w = ctx.measureText(text).width + 10, h = 16;
-    const x = c.x - w / 2, y = c.y - 10 - h;
-    ctx.fillStyle = COLORS.doorSign;
-    ctx.fillRect(x, y, w, h);
-    ctx.strokeRect(x, y, w, h);
-    ctx.fillStyle = '#ffffff';
-    ctx.textAlign = 'center';
-    ctx.textBaseline = 'middle';
-    ctx.fillText(text, c.x, y + h / 2 + 0.5);
+    this._queueLabel({ text, kind: 'sign', id: l.id, x: c.x, y: c.y, r: 6, gap: 4, style: 'plate', color: COLORS.doorSign });
   }
 
   // An object landmark (paper 4.3): its box footprint and a dot at the centroid, with its label.
@@ -829,19 +1011,7 @@ export class MapView {
       ctx.strokeRect(c.x - w / 2, c.y - h / 2, w, h);
     }
     ctx.beginPath(); ctx.arc(c.x, c.y, 3.5, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-    if (l.label) this._label(l.label, c.x, c.y - 8, COLORS.object);
-  }
-
-  _label(text, x, y, color) {
-    const ctx = this.ctx;
-    ctx.font = '600 12px system-ui, sans-serif';
-    ctx.textAlign = 'center';
-    ctx.textBaseline = 'bottom';
-    ctx.lineWidth = 3;
-    ctx.strokeStyle = 'rgba(255,255,255,0.9)';
-    ctx.strokeText(text, x, y);
-    ctx.fillStyle = color;
-    ctx.fillText(text, x, y);
+    if (l.label) this._queueLabel({ text: l.label, kind: 'object', id: l.id, x: c.x, y: c.y, r: 5, color: COLORS.object });
   }
 
   _drawTruth(sim) {
@@ -861,7 +1031,9 @@ export class MapView {
       ctx.beginPath(); ctx.moveTo(c.x, c.y); ctx.lineTo(f.x, f.y); ctx.stroke();
       this._arrow(p.x, p.y, p.vx, p.vy, color);
       const name = p.is_user ? `${p.name || 'user'} (user)` : (p.name || `#${p.id}`);
-      this._label(name, c.x, c.y - r - 3, p.is_user ? COLORS.user : 'rgba(90,55,150,0.9)');
+      this._addBody(c.x, c.y, r);
+      this._queueLabel({ text: name, kind: p.is_user ? 'user' : 'person', id: p.id, x: c.x, y: c.y, r,
+        color: p.is_user ? COLORS.user : 'rgba(90,55,150,0.9)' });
     }
   }
 
@@ -899,13 +1071,16 @@ export class MapView {
     ctx.lineWidth = 1.5;
     ctx.beginPath(); ctx.arc(c.x, c.y, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
     this._arrow(p.x, p.y, p.vx, p.vy, COLORS.track);
-    this._label(`T${p.track_id}`, c.x, c.y - r - 3, '#8a4f00');
+    this._addBody(c.x, c.y, isTarget ? r + 5 : r);
+    this._queueLabel({ text: `T${p.track_id}`, kind: isTarget ? 'target' : 'track', id: p.track_id, x: c.x, y: c.y,
+      r: isTarget ? r + 5 : r, color: '#8a4f00' });
   }
 
   _drawRobot(pose, estop) {
     const ctx = this.ctx;
     const c = this.toScreen(pose.x, pose.y);
     const r = Math.max(5, ROBOT_RADIUS * this.scale);
+    this._addBody(c.x, c.y, r);
     ctx.fillStyle = COLORS.robot;
     ctx.strokeStyle = estop ? '#d11' : COLORS.robotEdge;
     ctx.lineWidth = estop ? 4 : 2;

@@ -4,7 +4,7 @@
 if(TARGET semnav-server)
   find_program(NODE_EXECUTABLE node)
   if(NODE_EXECUTABLE)
-    foreach(t viewer fig3 phone_reconnect objects camera)
+    foreach(t viewer fig3 phone_reconnect phone_layout objects camera)
       add_test(NAME browser_${t}
         COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs
           --server $<TARGET_FILE:semnav-server>
@@ -28,6 +28,9 @@ if(TARGET semnav-server)
     # 12 of 12 runs after, 2 at a time.
     set_tests_properties(browser_fig3 PROPERTIES TIMEOUT 480)
     set_tests_properties(browser_phone_reconnect PROPERTIES TIMEOUT 180)
+    # The phone at 412x900: the E-STOP bar on screen and working whatever is open and however far
+    # the page scrolls, people's names on the map apart, the map tools off the map.
+    set_tests_properties(browser_phone_layout PROPERTIES TIMEOUT 240)
     # Label Object at the lab table (paper 4.3).
     set_tests_properties(browser_objects PROPERTIES TIMEOUT 180)
     # The camera mast turns toward the user while a labeling session waits (the FOV wedge).

@@ -276,7 +276,10 @@ export function layoutProblems(page) {
 // Usability of app controls at the current viewport: for each selector, whether it is visible,
 // whether any two of them overlap, and whether, scrolled into view, the control itself receives
 // a tap at its centre and at its four inner corners (nothing - a banner, the header, the map's
-// tools - covers it). Returns { boxes, problems }.
+// tools - covers it). A control in a fixed-position bar (the phone's e-stop bar) stays put while
+// the page scrolls under it: it must not overlap another fixed control, it must take the taps with
+// the page scrolled to the top and to the bottom, and every other control, scrolled into view,
+// must lie wholly clear of it. Returns { boxes, problems }.
 export function controlProblems(page, selectors) {
   return page.evaluate((sels) => {
     const problems = [];
@@ -293,22 +296,30 @@ export function controlProblems(page, selectors) {
       }
       els.push([sel, el]);
     }
-    // Overlap in document coordinates (independent of scrolling).
+    // Whether the element is in a fixed-position box (it does not scroll with the page).
+    const fixed = (el) => {
+      for (let e = el; e && e !== document.documentElement; e = e.parentElement) if (getComputedStyle(e).position === 'fixed') return true;
+      return false;
+    };
+    const isFixed = new Map(els.map(([sel, el]) => [sel, fixed(el)]));
+    // Overlap in document coordinates (independent of scrolling); of two fixed controls, in the
+    // viewport.
     const docBox = (el) => {
       const r = el.getBoundingClientRect();
-      return { l: r.left + scrollX, t: r.top + scrollY, r: r.right + scrollX, b: r.bottom + scrollY };
+      const dx = fixed(el) ? 0 : scrollX, dy = fixed(el) ? 0 : scrollY;
+      return { l: r.left + dx, t: r.top + dy, r: r.right + dx, b: r.bottom + dy };
     };
+    const overlap = (a, b) => [Math.min(a.r, b.r) - Math.max(a.l, b.l), Math.min(a.b, b.b) - Math.max(a.t, b.t)];
     for (let i = 0; i < els.length; i++) {
       const a = docBox(els[i][1]);
-      boxes[els[i][0]] = { x: a.l, y: a.t, w: a.r - a.l, h: a.b - a.t };
+      boxes[els[i][0]] = { x: a.l, y: a.t, w: a.r - a.l, h: a.b - a.t, fixed: isFixed.get(els[i][0]) };
       for (let j = i + 1; j < els.length; j++) {
-        const b = docBox(els[j][1]);
-        const ox = Math.min(a.r, b.r) - Math.max(a.l, b.l), oy = Math.min(a.b, b.b) - Math.max(a.t, b.t);
+        if (isFixed.get(els[i][0]) !== isFixed.get(els[j][0])) continue;  // checked scrolled, below
+        const [ox, oy] = overlap(a, docBox(els[j][1]));
         if (ox > 0.5 && oy > 0.5) problems.push(`${els[i][0]} overlaps ${els[j][0]} (${ox.toFixed(0)}x${oy.toFixed(0)} px)`);
       }
     }
-    for (const [sel, el] of els) {
-      el.scrollIntoView({ block: 'center', inline: 'nearest' });
+    const tapProblem = (sel, el) => {
       const r = el.getBoundingClientRect();
       const inset = Math.min(4, r.width / 4, r.height / 4);
       const pts = [[(r.left + r.right) / 2, (r.top + r.bottom) / 2], [r.left + inset, r.top + inset], [r.right - inset, r.top + inset],
@@ -317,9 +328,29 @@ export function controlProblems(page, selectors) {
         const hit = document.elementFromPoint(x, y);
         if (!(hit && (hit === el || el.contains(hit)))) {
           const what = hit ? `${hit.tagName.toLowerCase()}${hit.id ? '#' + hit.id : ''}${hit.className ? '.' + String(hit.className).split(' ')[0] : ''}` : 'nothing';
-          problems.push(`${sel}: a tap at (${x.toFixed(0)}, ${y.toFixed(0)}) hits ${what}`);
-          break;
+          return `${sel}: a tap at (${x.toFixed(0)}, ${y.toFixed(0)}) hits ${what}`;
         }
+      }
+      return null;
+    };
+    const fixedEls = els.filter(([sel]) => isFixed.get(sel));
+    for (const [sel, el] of els) {
+      if (isFixed.get(sel)) {
+        for (const [where, y] of [['top', 0], ['bottom', document.documentElement.scrollHeight]]) {
+          window.scrollTo(0, y);
+          const p = tapProblem(sel, el);
+          if (p) { problems.push(`${p} (page scrolled to the ${where})`); break; }
+        }
+        continue;
+      }
+      el.scrollIntoView({ block: 'center', inline: 'nearest' });
+      const p = tapProblem(sel, el);
+      if (p) problems.push(p);
+      const r = el.getBoundingClientRect();
+      for (const [fsel, fel] of fixedEls) {
+        const f = fel.getBoundingClientRect();
+        const [ox, oy] = overlap({ l: r.left, t: r.top, r: r.right, b: r.bottom }, { l: f.left, t: f.top, r: f.right, b: f.bottom });
+        if (ox > 0.5 && oy > 0.5) problems.push(`${sel}, scrolled into view, is under ${fsel} (${ox.toFixed(0)}x${oy.toFixed(0)} px)`);
       }
     }
     window.scrollTo(0, 0);

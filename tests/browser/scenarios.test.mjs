@@ -34,7 +34,8 @@ const lastState = (page) => page.evaluate(() => window.semnav.lastState);
 // step lines the page showed, in order).
 // In the page: the followed track, when walking faster than 0.5 m/s, and how many canvas pixels
 // show its body (track orange around its position), its velocity arrow (orange, 70 % of the way
-// to where it will be in 1 s, past the body) and its "T<id>" label (dark orange, above the body).
+// to where it will be in 1 s, past the body) and its "T<id>" label (dark orange, in the box the view
+// placed it in: above the body unless another label is there).
 function trackDrawing() {
   // The state the canvas shows (a newer one may have arrived since the last frame was drawn).
   const s = window.semnav.drawnState, t = ((s && s.tasks) || [])[0];
@@ -57,12 +58,14 @@ function trackDrawing() {
     return n;
   };
   const orange = (r8, g, b) => r8 > 200 && g > 100 && g < 180 && b < 80;
+  const tag = (window.semnav.drawnLabels || []).find((l) => l.text === `T${p.track_id}`);
   return {
     id: p.track_id,
     speed: Math.hypot(p.vx, p.vy),
     body: count(c.x, c.y, 0.6 * r, 0.6 * r, orange),
     arrow: count(tip.x, tip.y, 4, 4, orange),
-    label: count(c.x, c.y - r - 9, 14, 7, (r8, g, b) => Math.abs(r8 - 138) < 40 && Math.abs(g - 79) < 35 && b < 60),
+    label: tag ? count(tag.box.x + tag.box.w / 2, tag.box.y + tag.box.h / 2, tag.box.w / 2, tag.box.h / 2,
+      (r8, g, b) => Math.abs(r8 - 138) < 40 && Math.abs(g - 79) < 35 && b < 60) : 0,
   };
 }
 
