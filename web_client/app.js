@@ -195,7 +195,7 @@ function describeTask(t) {
   return { text, detail: detail.join(' · '), done };
 }
 
-// Motion safety (issue 9): what the command gate did to the last command.
+// Motion safety: what the command gate did to the last command.
 function renderSafety(safety) {
   const el = $('safety-status');
   if (!safety) { el.textContent = 'safety: –'; el.dataset.stopped = 'false'; return; }

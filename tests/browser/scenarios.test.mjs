@@ -153,11 +153,9 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
     await test('scenario "Go to \\"Table\\"": the robot drives to the labeled table and arrives', async () => {
       check(labeled, 'skipped: "Label the table" failed');
       // Away from the table first, so the go to has a way to drive: Follow me, walk the user to
-      // the lab's south-east corner, Stop. (Not to the lab door: a fresh-clone CI run had the
-      // robot still standing in door 214 from the labeling, and the user at (13.8, 2.2) left
-      // 0.48 m between them and the open leaf, for a 0.6 m robot: every go_to was blocked. Not
-      // to (15.6, 2.0) either: the robot stopped 1.87 m from the table's centre, already about
-      // at its goal, and a go to of 0.23 m tested little.)
+      // the lab's east end, Stop. Not to the lab door: the robot may still stand in door 214 from
+      // the labeling, and the open leaf would leave it no way out; not close to the table either,
+      // where the robot would already stand about at its goal.
       await page.click('#btn-follow');
       await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'executing', null, { timeout: WAIT_MS });
       await page.evaluate(() => fetch('/api/v1/sim/user/walk', {
