@@ -133,7 +133,30 @@ class RobotLoop final : public api::Backend {
   Result<std::unique_ptr<tasks::Task>> MakeTask(const api::TaskRequest& request) const;
   void Run();
   void Tick(std::array<double, 7>* stage_s);  // stage_s: wall s per kLoopStages entry
+  // Tick's steps, in order; the simulator's sensors and base are read and commanded in these.
+  void SenseLasers(const Odometry& odom);      // the new scans to people tracking
+  void MapCameraFrames(const Odometry& odom);  // camera frames to the mapper; map_changed
+  bool UpdateTeleop(double now);               // whether teleop is active; teleop_timeout
+  // Labeling, the semantic context and the active task; the task's velocity command.
+  Twist2 TickTasks(double now, const Odometry& odom, const Pose2& robot_pose);
+  // The camera's aim and the gated command to the base.
+  void GateCommand(double now, const Odometry& odom, const std::vector<people::Track>& odom_tracks,
+                   const Pose2& robot_pose, bool teleop, const Twist2& autonomous);
+  void StepRobot();  // the simulator steps; its camera exposure goes to the camera driver
+
   Result<api::CommandReply> Execute(const api::Command& command);
+  // Execute's commands that do more than one call.
+  Result<api::CommandReply> EngageEstop(double now);
+  Result<api::CommandReply> ReleaseEstop();
+  Result<api::CommandReply> StartTask(const api::TaskRequest& request, double now);
+  Result<api::CommandReply> TaskReply(std::uint64_t id, const Status& status) const;
+  Result<api::CommandReply> StartLabeling(const api::StartLabeling& c, double now);
+  Result<api::CommandReply> ConfirmLabeling(const api::ConfirmLabeling& c, double now);
+  Result<api::CommandReply> CancelLabeling(const api::CancelLabeling& c, double now);
+  // The simulated user's commands (this robot is always the built-in simulator).
+  Result<api::CommandReply> SimUserCommand(const api::SimUserPoint& c);
+  Result<api::CommandReply> SimUserCommand(const api::SimUserHoldDoor& c);
+  Result<api::CommandReply> SimUserCommand(const api::SimUserWalk& c);
   // Thread-safe; stamped with the latest published sim time.
   void Emit(std::string type, std::string message,
             std::optional<tasks::TaskEvent> task = std::nullopt);
@@ -145,8 +168,10 @@ class RobotLoop final : public api::Backend {
   void UpdateSemanticContext(double now, const Pose2& robot, const SkeletonFrame* frame);
   // Points the camera mast at the user while a labeling session waits for the gesture.
   void AimCamera(double now, const Pose2& robot);
-  static api::CommandReply LabelingReply(const labeling::LabelingRecord& r);
   void Publish();
+  // Publish's parts read from the simulator: the camera's pose and view, the ground truth.
+  std::optional<api::CameraView> CameraSnapshot() const;
+  std::shared_ptr<const api::SimTruth> TruthSnapshot() const;
   // Camera frames to the mapper and object labeling, with the odometry pose and front scan of
   // the tick that followed their exposure (the pose and scan inline rendering gave them).
   void DeliverCameraFrames(const Odometry& odom);
