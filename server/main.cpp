@@ -6,18 +6,24 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <expected>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
+#include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "robot_loop.h"
@@ -176,113 +182,106 @@ bool ParseNumber(std::string_view s, T* out) {
   }
 }
 
+// How a flag stores its value in Flags: nullopt when stored, else why the value is bad.
+using FlagSetter = std::function<std::optional<std::string>(std::string_view, Flags*)>;
+
+FlagSetter Text(std::string Flags::*field) {
+  return [field](std::string_view v, Flags* f) -> std::optional<std::string> {
+    f->*field = std::string(v);
+    return std::nullopt;
+  };
+}
+
+FlagSetter OptionalText(std::optional<std::string> Flags::*field) {
+  return [field](std::string_view v, Flags* f) -> std::optional<std::string> {
+    f->*field = std::string(v);
+    return std::nullopt;
+  };
+}
+
+// A number in [lo, hi]; `bad` otherwise.
+template <class T>
+FlagSetter Number(T Flags::*field, T lo, T hi, std::string bad) {
+  return [=](std::string_view v, Flags* f) -> std::optional<std::string> {
+    if (!ParseNumber(v, &(f->*field)) || f->*field < lo || f->*field > hi) return bad;
+    return std::nullopt;
+  };
+}
+
+// The flags that take a value, in --help order.
+const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
+  constexpr int kMaxInt = std::numeric_limits<int>::max();
+  constexpr double kMaxDouble = std::numeric_limits<double>::max();
+  static const std::vector<std::pair<std::string_view, FlagSetter>> flags = {
+      {"--world", OptionalText(&Flags::world)},
+      {"--host", Text(&Flags::host)},
+      {"--port", Number(&Flags::port, 0, 65535, "--port must be an integer in 0..65535")},
+      {"--db", Text(&Flags::db)},
+      {"--db-busy-timeout",
+       Number(&Flags::db_busy_timeout, 0.0, 3600.0,
+              "--db-busy-timeout must be a number of seconds in [0, 3600]")},
+      {"--map", OptionalText(&Flags::map)},
+      {"--realtime-factor", Number(&Flags::realtime_factor, 0.0, kMaxDouble,
+                                   "--realtime-factor must be a number >= 0")},
+      {"--sim-mapping-lag", Number(&Flags::sim_mapping_lag, 0.0, 60.0,
+                                   "--sim-mapping-lag must be a number of seconds in [0, 60]")},
+      {"--seed", Number(&Flags::seed, std::uint64_t{0}, std::numeric_limits<std::uint64_t>::max(),
+                        "--seed must be a non-negative integer")},
+      {"--web-root", Text(&Flags::web_root)},
+      {"--detector-params", Text(&Flags::detector_params)},
+      {"--pointing-stats", Text(&Flags::pointing_stats)},
+      {"--token-file", OptionalText(&Flags::token_file)},
+      {"--allow-origin",
+       [](std::string_view v, Flags* f) -> std::optional<std::string> {
+         f->allowed_origins.emplace_back(v);
+         return std::nullopt;
+       }},
+      {"--max-connections", Number(&Flags::max_connections, 1, kMaxInt,
+                                   "--max-connections must be a positive integer")},
+      {"--camera-frames",
+       [](std::string_view v, Flags* f) -> std::optional<std::string> {
+         f->camera_frames = std::string(v);
+         if (f->camera_frames != "auto" && f->camera_frames != "when-ready" &&
+             f->camera_frames != "next-tick" && f->camera_frames != "inline")
+           return "--camera-frames must be auto, when-ready, next-tick or inline";
+         return std::nullopt;
+       }},
+      {"--loop-priority",
+       Number(&Flags::loop_priority, 0, 99, "--loop-priority must be an integer in 0..99")},
+      {"--io-nice", Number(&Flags::io_nice, 0, 19, "--io-nice must be an integer in 0..19")},
+  };
+  return flags;
+}
+
+// The flags without a value: true if `a` is one (and set).
+bool SetSwitch(std::string_view a, Flags* f) {
+  if (a == "--no-camera") {
+    f->camera = false;
+  } else if (a == "--require-token") {
+    f->require_token = true;
+  } else if (a == "--open-reads") {
+    f->open_reads = true;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 // Returns an exit code if the program should exit now.
 std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
-    auto value = [&](std::string_view name) -> std::optional<std::string_view> {
-      if (i + 1 >= argc) {
-        Fail(std::string(name) + " needs a value (see --help)");
-        return std::nullopt;
-      }
-      return std::string_view(argv[++i]);
-    };
     if (a == "-h" || a == "--help") {
       std::cout << kHelp;
       return 0;
-    } else if (a == "--world") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->world = std::string(*v);
-    } else if (a == "--host") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->host = std::string(*v);
-    } else if (a == "--port") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->port) || f->port < 0 || f->port > 65535)
-        return Fail("--port must be an integer in 0..65535");
-    } else if (a == "--db") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->db = std::string(*v);
-    } else if (a == "--db-busy-timeout") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->db_busy_timeout) || f->db_busy_timeout < 0 ||
-          f->db_busy_timeout > 3600)
-        return Fail("--db-busy-timeout must be a number of seconds in [0, 3600]");
-    } else if (a == "--map") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->map = std::string(*v);
-    } else if (a == "--realtime-factor") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->realtime_factor) || f->realtime_factor < 0)
-        return Fail("--realtime-factor must be a number >= 0");
-    } else if (a == "--sim-mapping-lag") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->sim_mapping_lag) || f->sim_mapping_lag < 0 ||
-          f->sim_mapping_lag > 60)
-        return Fail("--sim-mapping-lag must be a number of seconds in [0, 60]");
-    } else if (a == "--seed") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->seed)) return Fail("--seed must be a non-negative integer");
-    } else if (a == "--web-root") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->web_root = std::string(*v);
-    } else if (a == "--detector-params") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->detector_params = std::string(*v);
-    } else if (a == "--pointing-stats") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->pointing_stats = std::string(*v);
-    } else if (a == "--no-camera") {
-      f->camera = false;
-    } else if (a == "--token-file") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->token_file = std::string(*v);
-    } else if (a == "--require-token") {
-      f->require_token = true;
-    } else if (a == "--open-reads") {
-      f->open_reads = true;
-    } else if (a == "--allow-origin") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->allowed_origins.emplace_back(*v);
-    } else if (a == "--max-connections") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->max_connections) || f->max_connections < 1)
-        return Fail("--max-connections must be a positive integer");
-    } else if (a == "--camera-frames") {
-      auto v = value(a);
-      if (!v) return 2;
-      f->camera_frames = std::string(*v);
-      if (f->camera_frames != "auto" && f->camera_frames != "when-ready" &&
-          f->camera_frames != "next-tick" && f->camera_frames != "inline")
-        return Fail("--camera-frames must be auto, when-ready, next-tick or inline");
-    } else if (a == "--loop-priority") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->loop_priority) || f->loop_priority < 0 || f->loop_priority > 99)
-        return Fail("--loop-priority must be an integer in 0..99");
-    } else if (a == "--io-nice") {
-      auto v = value(a);
-      if (!v) return 2;
-      if (!ParseNumber(*v, &f->io_nice) || f->io_nice < 0 || f->io_nice > 19)
-        return Fail("--io-nice must be an integer in 0..19");
-    } else {
-      return Fail("unknown option '" + std::string(a) + "' (see --help)");
     }
+    if (SetSwitch(a, f)) continue;
+    const auto& flags = ValueFlags();
+    const auto flag = std::find_if(flags.begin(), flags.end(),
+                                   [&](const auto& entry) { return entry.first == a; });
+    if (flag == flags.end()) return Fail("unknown option '" + std::string(a) + "' (see --help)");
+    if (i + 1 >= argc) return Fail(std::string(a) + " needs a value (see --help)");
+    if (auto bad = flag->second(argv[++i], f)) return Fail(*bad);
   }
   return std::nullopt;
 }
@@ -329,25 +328,30 @@ semnav::Result<std::string> LoadOrCreateToken(const std::string& path, bool* cre
   return token;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace semnav;
-  Flags flags;
-  if (auto code = ParseFlags(argc, argv, &flags)) return *code;
-
-  // Block the stop signals in every thread; the main thread waits for them with sigwait.
+// Blocks SIGINT and SIGTERM in every thread (the main thread waits for them with sigwait) and
+// ignores SIGPIPE; returns the set to wait for.
+sigset_t BlockStopSignals() {
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
+  return stop_signals;
+}
 
+// The failures of the start-up steps below: the message main prints before exiting with 2.
+template <class T>
+using OrMessage = std::expected<T, std::string>;
+
+// The simulated robot in the --world (or built-in) world; `*world_name` is the world's name.
+OrMessage<std::unique_ptr<semnav::sim::Simulator>> MakeSimulator(const Flags& flags,
+                                                                 std::string* world_name) {
+  using namespace semnav;
   auto world =
       flags.world ? sim::LoadWorldFile(*flags.world) : sim::ParseWorld(sim::DefaultWorldJson());
-  if (!world) return Fail("cannot load world: " + world.error().message);
-  const std::string world_name = world->name;
+  if (!world) return std::unexpected("cannot load world: " + world.error().message);
+  *world_name = world->name;
 
   sim::SimulatorOptions sim_options;
   sim_options.seed = flags.seed;
@@ -356,94 +360,77 @@ int main(int argc, char** argv) {
   sim_options.camera_exposures = flags.camera_frames != "inline";
   // Simulated users point with errors of their own (drawn per user), not the estimator's model.
   sim_options.per_user_pointing = true;
-  if (auto s = sim_options.Validate(); !s) return Fail(s.error().message);
+  if (auto s = sim_options.Validate(); !s) return std::unexpected(s.error().message);
   auto simulator = sim::Simulator::Create(std::move(*world), sim_options);
-  if (!simulator) return Fail("cannot start the simulator: " + simulator.error().message);
+  if (!simulator)
+    return std::unexpected("cannot start the simulator: " + simulator.error().message);
+  return std::move(*simulator);
+}
 
-  std::optional<OccupancyGrid> imported_map;
-  if (flags.map) {
-    auto grid = mapio::LoadRosMap(*flags.map);
-    if (!grid) return Fail("cannot load --map " + *flags.map + ": " + grid.error().message);
-    imported_map = std::move(*grid);
-  }
-
-  storage::DatabaseOptions db_options;
-  db_options.busy_timeout = flags.db_busy_timeout;
-  auto db = storage::Database::Open(flags.db, db_options);
-  if (!db && db.error().code == ErrorCode::kCorrupt)
-    return RefuseCorruptDatabase(flags.db, db.error());
-  if (!db) return Fail("cannot open database '" + flags.db + "': " + db.error().message);
-
-  server::RobotLoopOptions loop_options;
+OrMessage<semnav::server::RobotLoopOptions> LoopOptions(const Flags& flags,
+                                                        const std::string& world_name) {
+  semnav::server::RobotLoopOptions loop_options;
   loop_options.realtime_factor = flags.realtime_factor;
   loop_options.sim_mapping_max_lag = flags.sim_mapping_lag;
   loop_options.realtime_priority = flags.loop_priority;
   if (flags.camera_frames == "when-ready")
-    loop_options.camera_delivery = server::FrameDelivery::kWhenReady;
+    loop_options.camera_delivery = semnav::server::FrameDelivery::kWhenReady;
   else if (flags.camera_frames == "next-tick")
-    loop_options.camera_delivery = server::FrameDelivery::kNextTick;
+    loop_options.camera_delivery = semnav::server::FrameDelivery::kNextTick;
   loop_options.world_name = world_name;
   loop_options.database_path = flags.db;
-  if (auto s = loop_options.Validate(); !s) return Fail(s.error().message);
-  auto people = server::PeoplePipeline::Load(flags.detector_params);
-  if (!people) return Fail("cannot load people detectors: " + people.error().message);
-  // Semantic mapping needs the camera; landmark changes are stored as they happen.
-  std::unique_ptr<server::MappingWorker> mapper;
-  if (flags.camera) {
-    storage::Database* database = db->get();
-    // The map of a previous run of this world comes back (same map frame: the robot's start).
-    auto stored = database->LoadLandmarks(world_name);
-    if (!stored) return Fail("cannot load the stored map: " + stored.error().message);
-    if (!stored->empty())
-      std::cout << "semnav-server: restored " << stored->size() << " landmarks from " << flags.db
-                << std::endl;
-    auto worker = server::MappingWorker::Create(
-        {},
-        [database, world_name](const std::vector<slam::Landmark>& changed, double) {
-          if (auto s = database->SaveLandmarks(world_name, changed); !s)
-            std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
-        },
-        *stored,
-        [database, world_name](int id, const std::optional<std::string>& label) -> Status {
-          return label ? database->SetLandmarkLabel(world_name, id, *label)
-                       : database->ClearLandmarkLabel(world_name, id);
-        },
-        [database, world_name](const slam::Landmark& object) -> Status {
-          return database->SaveLandmarks(world_name, {object});
-        });
-    if (!worker) return Fail("cannot start semantic mapping: " + worker.error().message);
-    mapper = std::move(*worker);
-  }
-  const bool mapping = mapper != nullptr;
-  server::RobotLoop loop(std::move(*simulator), std::move(*people), std::move(mapper),
-                         loop_options);
-  // Interactive labeling needs the semantic map (camera) and the pointing statistics.
-  if (mapping) {
-    auto table = gesture::LoadPointingStats(flags.pointing_stats);
-    if (!table) return Fail("cannot load pointing statistics: " + table.error().message);
-    // The hand frame the statistics were measured in (config/pointing_stats.txt: gravity, the
-    // default; the paper's Table 2 file: sensor_z).
-    gesture::PointingEstimatorOptions estimator_options;
-    if (table->hand_frame) estimator_options.hand_frame = *table->hand_frame;
-    auto estimator = gesture::PointingEstimator::Create(std::move(*table), estimator_options);
-    if (!estimator) return Fail("bad pointing statistics: " + estimator.error().message);
-    loop.EnableLabeling(std::make_shared<const gesture::PointingEstimator>(std::move(*estimator)));
-  }
+  if (auto s = loop_options.Validate(); !s) return std::unexpected(s.error().message);
+  return loop_options;
+}
 
-  // --map: a ROS map replaces the world's occupancy as the metric map (loaded and validated
-  // before the database is opened).
-  if (imported_map) {
-    const int w = imported_map->width, h = imported_map->height;
-    const double res = imported_map->resolution;
-    if (auto s = loop.SetMetricMap(std::move(*imported_map)); !s)
-      return Fail("cannot use --map " + *flags.map + ": " + s.error().message);
-    std::cout << "semnav-server: metric map from " << *flags.map << " (" << w << " x " << h
-              << " cells, " << res << " m/cell)" << std::endl;
-  }
-  // The metric map handed to planning is kept with the semantic map.
-  if (auto s = (*db)->SaveOccupancyMap(world_name, *loop.Map()); !s)
-    return Fail("cannot store the occupancy map: " + s.error().message);
+// Semantic mapping (it needs the camera; null without): the landmarks stored for this world come
+// back, and landmark changes are stored as they happen.
+OrMessage<std::unique_ptr<semnav::server::MappingWorker>> MakeMapper(
+    const Flags& flags, semnav::storage::Database* database, const std::string& world_name) {
+  using namespace semnav;
+  if (!flags.camera) return nullptr;
+  // The map of a previous run of this world comes back (same map frame: the robot's start).
+  auto stored = database->LoadLandmarks(world_name);
+  if (!stored) return std::unexpected("cannot load the stored map: " + stored.error().message);
+  if (!stored->empty())
+    std::cout << "semnav-server: restored " << stored->size() << " landmarks from " << flags.db
+              << std::endl;
+  auto worker = server::MappingWorker::Create(
+      {},
+      [database, world_name](const std::vector<slam::Landmark>& changed, double) {
+        if (auto s = database->SaveLandmarks(world_name, changed); !s)
+          std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
+      },
+      *stored,
+      [database, world_name](int id, const std::optional<std::string>& label) -> Status {
+        return label ? database->SetLandmarkLabel(world_name, id, *label)
+                     : database->ClearLandmarkLabel(world_name, id);
+      },
+      [database, world_name](const slam::Landmark& object) -> Status {
+        return database->SaveLandmarks(world_name, {object});
+      });
+  if (!worker) return std::unexpected("cannot start semantic mapping: " + worker.error().message);
+  return std::move(*worker);
+}
 
+// Interactive labeling with the --pointing-stats statistics.
+std::optional<std::string> EnableLabeling(const Flags& flags, semnav::server::RobotLoop* loop) {
+  using namespace semnav;
+  auto table = gesture::LoadPointingStats(flags.pointing_stats);
+  if (!table) return "cannot load pointing statistics: " + table.error().message;
+  // The hand frame the statistics were measured in (config/pointing_stats.txt: gravity, the
+  // default; the paper's Table 2 file: sensor_z).
+  gesture::PointingEstimatorOptions estimator_options;
+  if (table->hand_frame) estimator_options.hand_frame = *table->hand_frame;
+  auto estimator = gesture::PointingEstimator::Create(std::move(*table), estimator_options);
+  if (!estimator) return "bad pointing statistics: " + estimator.error().message;
+  loop->EnableLabeling(std::make_shared<const gesture::PointingEstimator>(std::move(*estimator)));
+  return std::nullopt;
+}
+
+// The HTTP server's options; `*token_note` is what to print about the API token, if one is needed.
+OrMessage<semnav::api::ServerOptions> HttpOptions(const Flags& flags, std::string* token_note) {
+  using namespace semnav;
   api::ServerOptions http_options;
   http_options.host = flags.host;
   http_options.port = static_cast<std::uint16_t>(flags.port);
@@ -452,21 +439,29 @@ int main(int argc, char** argv) {
   http_options.allowed_origins = flags.allowed_origins;
   http_options.max_connections = flags.max_connections;
   http_options.io_nice = flags.io_nice;
-  std::string token_note;
   if (flags.require_token || !api::IsLoopbackHost(flags.host)) {
     const std::string token_file = flags.token_file.value_or(flags.db + ".token");
     bool created = false;
     auto token = LoadOrCreateToken(token_file, &created);
-    if (!token) return Fail(token.error().message);
+    if (!token) return std::unexpected(token.error().message);
     http_options.api_token = *token;
-    token_note = created ? "semnav-server: API token (shown once; stored in " + token_file +
-                               ", mode 0600): " + *token
-                         : "semnav-server: API token required (stored in " + token_file + ")";
+    *token_note = created ? "semnav-server: API token (shown once; stored in " + token_file +
+                                ", mode 0600): " + *token
+                          : "semnav-server: API token required (stored in " + token_file + ")";
   }
-  if (auto s = http_options.Validate(); !s) return Fail(s.error().message);
+  if (auto s = http_options.Validate(); !s) return std::unexpected(s.error().message);
+  return http_options;
+}
 
+// Runs the loop and serves the API until SIGINT or SIGTERM, then stops both and closes the
+// database. The exit code.
+int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::ServerOptions& options,
+                      const std::string& token_note, const Flags& flags,
+                      const std::string& world_name, semnav::storage::Database& db,
+                      const sigset_t& stop_signals) {
+  using namespace semnav;
   loop.Start();
-  auto http = api::HttpServer::Start(loop, http_options);
+  auto http = api::HttpServer::Start(loop, options);
   if (!http) {
     loop.Stop();
     return Fail("cannot serve on " + flags.host + ":" + std::to_string(flags.port) + ": " +
@@ -485,10 +480,70 @@ int main(int argc, char** argv) {
             << std::endl;
   (*http)->Stop();
   loop.Stop();
-  if (auto s = (*db)->Close(); !s) {
+  if (auto s = db.Close(); !s) {
     std::cerr << "semnav-server: closing the database: " << s.error().message
               << " (committed data is kept in the -wal file)\n";
   }
   std::cout << "semnav-server: stopped, database closed" << std::endl;
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace semnav;
+  Flags flags;
+  if (auto code = ParseFlags(argc, argv, &flags)) return *code;
+  const sigset_t stop_signals = BlockStopSignals();
+
+  std::string world_name;
+  auto simulator = MakeSimulator(flags, &world_name);
+  if (!simulator) return Fail(simulator.error());
+
+  std::optional<OccupancyGrid> imported_map;
+  if (flags.map) {
+    auto grid = mapio::LoadRosMap(*flags.map);
+    if (!grid) return Fail("cannot load --map " + *flags.map + ": " + grid.error().message);
+    imported_map = std::move(*grid);
+  }
+
+  storage::DatabaseOptions db_options;
+  db_options.busy_timeout = flags.db_busy_timeout;
+  auto db = storage::Database::Open(flags.db, db_options);
+  if (!db && db.error().code == ErrorCode::kCorrupt)
+    return RefuseCorruptDatabase(flags.db, db.error());
+  if (!db) return Fail("cannot open database '" + flags.db + "': " + db.error().message);
+
+  auto loop_options = LoopOptions(flags, world_name);
+  if (!loop_options) return Fail(loop_options.error());
+  auto people = server::PeoplePipeline::Load(flags.detector_params);
+  if (!people) return Fail("cannot load people detectors: " + people.error().message);
+  auto mapper = MakeMapper(flags, db->get(), world_name);
+  if (!mapper) return Fail(mapper.error());
+  const bool mapping = *mapper != nullptr;
+  server::RobotLoop loop(std::move(*simulator), std::move(*people), std::move(*mapper),
+                         *loop_options);
+  // Interactive labeling needs the semantic map (camera) and the pointing statistics.
+  if (mapping) {
+    if (auto bad = EnableLabeling(flags, &loop)) return Fail(*bad);
+  }
+
+  // --map: a ROS map replaces the world's occupancy as the metric map (loaded and validated
+  // before the database is opened).
+  if (imported_map) {
+    const int w = imported_map->width, h = imported_map->height;
+    const double res = imported_map->resolution;
+    if (auto s = loop.SetMetricMap(std::move(*imported_map)); !s)
+      return Fail("cannot use --map " + *flags.map + ": " + s.error().message);
+    std::cout << "semnav-server: metric map from " << *flags.map << " (" << w << " x " << h
+              << " cells, " << res << " m/cell)" << std::endl;
+  }
+  // The metric map handed to planning is kept with the semantic map.
+  if (auto s = (*db)->SaveOccupancyMap(world_name, *loop.Map()); !s)
+    return Fail("cannot store the occupancy map: " + s.error().message);
+
+  std::string token_note;
+  auto http_options = HttpOptions(flags, &token_note);
+  if (!http_options) return Fail(http_options.error());
+  return ServeUntilStopped(loop, *http_options, token_note, flags, world_name, **db, stop_signals);
 }
