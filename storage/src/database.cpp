@@ -61,6 +61,78 @@ Result<std::string> RunIntegrityCheck(sqlite3* db, bool quick) {
   return out;
 }
 
+// A file path: kNotFound if it is missing and may not be created (else its parent directories
+// are created), kIo if it is a directory.
+Status PrepareFilePath(const std::string& path, bool create_if_missing) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(path);
+  const bool exists = fs::exists(p, ec);
+  if (!exists) {
+    if (!create_if_missing) {
+      return MakeError(ErrorCode::kNotFound, "database " + path + " does not exist");
+    }
+    if (p.has_parent_path()) {
+      fs::create_directories(p.parent_path(), ec);
+      if (ec) {
+        return MakeError(ErrorCode::kIo, "cannot create directory " + p.parent_path().string() +
+                                             ": " + ec.message());
+      }
+    }
+  } else if (fs::is_directory(p, ec)) {
+    return MakeError(ErrorCode::kIo, "database path " + path + " is a directory");
+  }
+  return OkStatus();
+}
+
+// Extended result codes, the busy timeout (s), WAL, synchronous=FULL and foreign keys.
+Status ConfigureConnection(sqlite3* db, double busy_timeout) {
+  int rc = sqlite3_extended_result_codes(db, 1);
+  if (rc != SQLITE_OK) return SqlError(db, rc, "extended result codes");
+  rc = sqlite3_busy_timeout(db, static_cast<int>(std::lround(busy_timeout * 1000.0)));
+  if (rc != SQLITE_OK) return SqlError(db, rc, "busy timeout");
+
+  // The first statement reads the header: a non-database file fails here with SQLITE_NOTADB
+  // (kCorrupt) before anything is written to it.
+  auto mode = SingleText(db, "PRAGMA journal_mode = WAL");
+  if (!mode) return std::unexpected(mode.error());
+  if (*mode != "wal" && *mode != "memory") {
+    return MakeError(ErrorCode::kIo, "cannot enable WAL journal (mode is " + *mode + ")");
+  }
+  return Exec(db, "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;", "pragmas");
+}
+
+// kCorrupt if the startup check finds problems.
+Status RunStartupCheck(sqlite3* db, StartupCheck check) {
+  if (check == StartupCheck::kNone) return OkStatus();
+  const bool quick = check == StartupCheck::kQuick;
+  auto integrity = RunIntegrityCheck(db, quick);
+  if (!integrity) return std::unexpected(integrity.error());
+  if (*integrity != "ok") {
+    return MakeError(ErrorCode::kCorrupt, std::string(quick ? "quick_check" : "integrity_check") +
+                                              " failed: " + *integrity);
+  }
+  return OkStatus();
+}
+
+// Records the last build that opened the file (created_at is written by migration v1).
+Status RecordBuildVersion(sqlite3* db) {
+  WriteTransaction txn(db);
+  if (auto st = txn.Begin("meta"); !st) return st;
+  Stmt s;
+  if (auto r = Stmt::Prepare(db,
+                             "INSERT INTO meta (key, value) VALUES ('semnav_version', ?1) "
+                             "ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+                             s);
+      !r) {
+    return std::unexpected(r.error());
+  }
+  if (auto st = Binder(db, s.get()).Text(1, SEMNAV_VERSION).status("meta"); !st) return st;
+  const int rc = sqlite3_step(s.get());
+  if (rc != SQLITE_DONE) return SqlError(db, rc, "write meta");
+  return txn.Commit("meta");
+}
+
 Status ValidateGrid(const std::string& world_name, const OccupancyGrid& g) {
   if (world_name.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
   if (!(std::isfinite(g.resolution) && g.resolution > 0.0)) {
@@ -180,6 +252,81 @@ Status ValidateLandmark(const slam::Landmark& l) {
   return OkStatus();
 }
 
+// SaveLandmarks' checks of a batch: a world name, valid landmarks, ids >= 0 and none twice.
+Status ValidateBatch(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+                     const std::vector<int>& removed) {
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  std::vector<int> ids;
+  ids.reserve(landmarks.size() + removed.size());
+  for (const auto& l : landmarks) {
+    if (auto s = ValidateLandmark(l); !s) return s;
+    ids.push_back(l.id);
+  }
+  for (int id : removed) {
+    if (id < 0) return MakeError(ErrorCode::kInvalidArgument, "removed id " + std::to_string(id) + " is < 0");
+    ids.push_back(id);
+  }
+  std::sort(ids.begin(), ids.end());
+  if (auto it = std::adjacent_find(ids.begin(), ids.end()); it != ids.end()) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "landmark id " + std::to_string(*it) + " appears more than once in the batch");
+  }
+  return OkStatus();
+}
+
+// Binds the landmarks row of `l` (UpsertLandmarks' statement); every kind-foreign column stays
+// NULL. `hull` and `cov` are scratch buffers that must outlive the step.
+void BindLandmark(Binder& b, const std::string& world, const slam::Landmark& l, std::string& hull,
+                  std::string& cov) {
+  b.Text(1, world).Int64(2, l.id).Text(3, slam::LandmarkKindName(l.kind));
+  switch (l.kind) {
+    case slam::LandmarkKind::kPlane:
+      for (int k = 0; k < 4; ++k) b.Double(4 + k, l.plane[k]);
+      hull.clear();
+      for (const auto& v : l.hull) {
+        for (int k = 0; k < 3; ++k) AppendDouble(hull, v[k]);
+      }
+      b.Blob(8, hull);
+      break;
+    case slam::LandmarkKind::kLine:
+      b.Double(9, l.line_from.x()).Double(10, l.line_from.y());
+      b.Double(11, l.line_to.x()).Double(12, l.line_to.y());
+      b.Double(13, l.line_alpha).Double(14, l.line_range);
+      break;
+    case slam::LandmarkKind::kPoint:
+      for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
+      break;
+    case slam::LandmarkKind::kDoorSign:  // a point, and the decoded text
+      for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
+      b.Text(23, l.text);
+      break;
+    case slam::LandmarkKind::kObject:  // the centroid; the model goes to object_models
+      for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
+      break;
+  }
+  cov.clear();
+  for (Eigen::Index k = 0; k < l.covariance_diag.size(); ++k) AppendDouble(cov, l.covariance_diag[k]);
+  b.Blob(18, cov).Text(19, l.label).Double(20, l.first_seen).Double(21, l.last_seen);
+  b.Int64(22, l.observations);
+}
+
+// Deletes the landmarks `removed` of `world` (absent ids are ignored).
+Status DeleteLandmarks(sqlite3* db, const std::string& world, const std::vector<int>& removed) {
+  Stmt s;
+  if (auto r = Stmt::Prepare(db, "DELETE FROM landmarks WHERE world = ?1 AND id = ?2", s); !r) {
+    return std::unexpected(r.error());
+  }
+  for (int id : removed) {
+    if (auto r = internal::ResetForNextRow(db, s.get()); !r) return r;
+    if (auto b = Binder(db, s.get()).Text(1, world).Int64(2, id).status("remove"); !b) return b;
+    const int rc = sqlite3_step(s.get());
+    if (rc != SQLITE_DONE) {
+      return SqlError(db, rc, "remove landmark " + std::to_string(id) + " of '" + world + "'");
+    }
+  }
+  return OkStatus();
+}
+
 // Column helpers for LoadLandmarks: nullopt when the value is missing or has the wrong type.
 std::optional<double> ColumnReal(sqlite3_stmt* s, int i) {
   const int t = sqlite3_column_type(s, i);
@@ -202,6 +349,97 @@ std::optional<std::vector<double>> ColumnDoubles(sqlite3_stmt* s, int i, std::si
     if (!std::isfinite(out[k])) return std::nullopt;
   }
   return out;
+}
+
+// Reads `n` consecutive REAL columns starting at `first`; false if one is missing.
+bool ColumnReals(sqlite3_stmt* st, int first, int n, double* dst) {
+  for (int k = 0; k < n; ++k) {
+    auto v = ColumnReal(st, first + k);
+    if (!v) return false;
+    dst[k] = *v;
+  }
+  return true;
+}
+
+// The columns of `l.kind` of a landmarks row (LoadLandmarks' query) into `l`; what is corrupt
+// about them, if anything.
+std::optional<std::string> ReadKindColumns(sqlite3_stmt* st, slam::Landmark& l) {
+  switch (l.kind) {
+    case slam::LandmarkKind::kPlane: {
+      if (!ColumnReals(st, 2, 4, l.plane.data())) return "missing or non-finite plane";
+      auto hull = ColumnDoubles(st, 6, 3);
+      if (!hull) return "hull blob is not a whole number of finite xyz float64 triples";
+      l.hull.resize(hull->size() / 3);
+      for (std::size_t k = 0; k < l.hull.size(); ++k) {
+        l.hull[k] = Eigen::Vector3d((*hull)[3 * k], (*hull)[3 * k + 1], (*hull)[3 * k + 2]);
+      }
+      break;
+    }
+    case slam::LandmarkKind::kLine: {
+      double v[6];
+      if (!ColumnReals(st, 7, 6, v)) return "missing or non-finite line";
+      l.line_from = Eigen::Vector2d(v[0], v[1]);
+      l.line_to = Eigen::Vector2d(v[2], v[3]);
+      l.line_alpha = v[4];
+      l.line_range = v[5];
+      break;
+    }
+    case slam::LandmarkKind::kPoint:
+    case slam::LandmarkKind::kObject:  // the centroid; LoadLandmarks reads the model
+      if (!ColumnReals(st, 13, 3, l.point.data())) return "missing or non-finite point";
+      break;
+    case slam::LandmarkKind::kDoorSign: {
+      if (!ColumnReals(st, 13, 3, l.point.data())) return "missing or non-finite door-sign point";
+      const unsigned char* text = sqlite3_column_text(st, 21);
+      if (text != nullptr)
+        l.text.assign(reinterpret_cast<const char*>(text),
+                      static_cast<std::size_t>(sqlite3_column_bytes(st, 21)));
+      break;
+    }
+  }
+  return std::nullopt;
+}
+
+// One row of LoadLandmarks' query (without the object model); kCorrupt if it is inconsistent.
+Result<slam::Landmark> ReadLandmark(sqlite3_stmt* st, const std::string& world) {
+  const sqlite3_int64 id = sqlite3_column_int64(st, 0);
+  const auto corrupt = [&](const std::string& why) {
+    return MakeError(ErrorCode::kCorrupt,
+                     "stored landmark " + std::to_string(id) + " of '" + world + "' is corrupt: " + why);
+  };
+  if (sqlite3_column_type(st, 0) != SQLITE_INTEGER || id < 0 || id > std::numeric_limits<int>::max()) {
+    return corrupt("bad id");
+  }
+  slam::Landmark l;
+  l.id = static_cast<int>(id);
+  const unsigned char* kind_text = sqlite3_column_text(st, 1);
+  const std::string kind_name = kind_text == nullptr ? "" : reinterpret_cast<const char*>(kind_text);
+  const auto kind = KindFromName(kind_name);
+  if (!kind) return corrupt("unknown kind '" + kind_name + "'");
+  l.kind = *kind;
+  if (auto why = ReadKindColumns(st, l)) return corrupt(*why);
+  auto cov = ColumnDoubles(st, 16, 1);
+  if (!cov) return corrupt("covariance_diag blob is not a whole number of finite float64 values");
+  const int dim = ParamCount(l.kind);
+  if (!cov->empty() && static_cast<int>(cov->size()) != dim) {
+    return corrupt("covariance_diag has " + std::to_string(cov->size()) + " values, expected 0 or " +
+                   std::to_string(dim));
+  }
+  l.covariance_diag = Eigen::Map<const Eigen::VectorXd>(cov->data(), static_cast<Eigen::Index>(cov->size()));
+  const unsigned char* label = sqlite3_column_text(st, 17);
+  l.label = label == nullptr ? "" : std::string(reinterpret_cast<const char*>(label),
+                                                static_cast<std::size_t>(sqlite3_column_bytes(st, 17)));
+  auto first = ColumnReal(st, 18);
+  auto last = ColumnReal(st, 19);
+  if (!first || !last) return corrupt("missing or non-finite first_seen/last_seen");
+  l.first_seen = *first;
+  l.last_seen = *last;
+  const sqlite3_int64 obs = sqlite3_column_int64(st, 20);
+  if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || obs < 0 || obs > std::numeric_limits<int>::max()) {
+    return corrupt("bad observations");
+  }
+  l.observations = static_cast<int>(obs);
+  return l;
 }
 
 std::unexpected<Error> Closed() { return MakeError(ErrorCode::kFailedPrecondition, "database is closed"); }
@@ -227,32 +465,15 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
   if (path.find('\0') != std::string::npos) {
     return MakeError(ErrorCode::kInvalidArgument, "database path contains NUL");
   }
-
   if (!IsSpecialPath(path)) {
-    namespace fs = std::filesystem;
-    std::error_code ec;
-    const fs::path p(path);
-    const bool exists = fs::exists(p, ec);
-    if (!exists) {
-      if (!options.create_if_missing) {
-        return MakeError(ErrorCode::kNotFound, "database " + path + " does not exist");
-      }
-      if (p.has_parent_path()) {
-        fs::create_directories(p.parent_path(), ec);
-        if (ec) {
-          return MakeError(ErrorCode::kIo, "cannot create directory " + p.parent_path().string() +
-                                               ": " + ec.message());
-        }
-      }
-    } else if (fs::is_directory(p, ec)) {
-      return MakeError(ErrorCode::kIo, "database path " + path + " is a directory");
-    }
+    if (auto s = PrepareFilePath(path, options.create_if_missing); !s)
+      return std::unexpected(s.error());
   }
 
   sqlite3* raw = nullptr;
   int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_URI;
   if (options.create_if_missing) flags |= SQLITE_OPEN_CREATE;
-  int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
+  const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = "cannot open database " + path + ": " +
                       (raw != nullptr ? sqlite3_errmsg(raw) : sqlite3_errstr(rc));
@@ -265,55 +486,11 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
     e.message = path + ": " + e.message;
     return std::unexpected(std::move(e));
   };
-  rc = sqlite3_extended_result_codes(db.get(), 1);
-  if (rc != SQLITE_OK) return prefix(SqlError(db.get(), rc, "extended result codes").error());
-  rc = sqlite3_busy_timeout(db.get(), static_cast<int>(std::lround(options.busy_timeout * 1000.0)));
-  if (rc != SQLITE_OK) return prefix(SqlError(db.get(), rc, "busy timeout").error());
-
-  // The first statement reads the header: a non-database file fails here with SQLITE_NOTADB
-  // (kCorrupt) before anything is written to it.
-  auto mode = SingleText(db.get(), "PRAGMA journal_mode = WAL");
-  if (!mode) return prefix(mode.error());
-  if (*mode != "wal" && *mode != "memory") {
-    return MakeError(ErrorCode::kIo, path + ": cannot enable WAL journal (mode is " + *mode + ")");
-  }
-  if (auto s = Exec(db.get(), "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON;", "pragmas"); !s) {
-    return prefix(s.error());
-  }
-
-  if (options.startup_check != StartupCheck::kNone) {
-    const bool quick = options.startup_check == StartupCheck::kQuick;
-    auto integrity = RunIntegrityCheck(db.get(), quick);
-    if (!integrity) return prefix(integrity.error());
-    if (*integrity != "ok") {
-      return MakeError(
-          ErrorCode::kCorrupt,
-          path + ": " + (quick ? "quick_check" : "integrity_check") + " failed: " + *integrity);
-    }
-  }
-
+  if (auto s = ConfigureConnection(db.get(), options.busy_timeout); !s) return prefix(s.error());
+  if (auto s = RunStartupCheck(db.get(), options.startup_check); !s) return prefix(s.error());
   auto version = internal::ApplyMigrations(db.get(), Migrations());
   if (!version) return prefix(version.error());
-
-  // Record the last build that opened the file (created_at is written by migration v1).
-  {
-    WriteTransaction txn(db.get());
-    if (auto st = txn.Begin("meta"); !st) return prefix(st.error());
-    Stmt s;
-    if (auto r = Stmt::Prepare(db.get(),
-                               "INSERT INTO meta (key, value) VALUES ('semnav_version', ?1) "
-                               "ON CONFLICT(key) DO UPDATE SET value = excluded.value",
-                               s);
-        !r) {
-      return prefix(r.error());
-    }
-    if (auto st = Binder(db.get(), s.get()).Text(1, SEMNAV_VERSION).status("meta"); !st)
-      return prefix(st.error());
-    rc = sqlite3_step(s.get());
-    if (rc != SQLITE_DONE) return prefix(SqlError(db.get(), rc, "write meta").error());
-    if (auto st = txn.Commit("meta"); !st) return prefix(st.error());
-  }
-
+  if (auto s = RecordBuildVersion(db.get()); !s) return prefix(s.error());
   return std::unique_ptr<Database>(new Database(path, db.release(), *version));
 }
 
@@ -425,122 +602,66 @@ Result<std::optional<std::string>> Database::MapUpdatedAt(const std::string& wor
 Status Database::SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
                                const std::vector<int>& removed) {
   // Validate the whole batch before touching the database.
-  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
-  {
-    std::vector<int> ids;
-    ids.reserve(landmarks.size() + removed.size());
-    for (const auto& l : landmarks) {
-      if (auto s = ValidateLandmark(l); !s) return s;
-      ids.push_back(l.id);
-    }
-    for (int id : removed) {
-      if (id < 0) return MakeError(ErrorCode::kInvalidArgument, "removed id " + std::to_string(id) + " is < 0");
-      ids.push_back(id);
-    }
-    std::sort(ids.begin(), ids.end());
-    if (auto it = std::adjacent_find(ids.begin(), ids.end()); it != ids.end()) {
-      return MakeError(ErrorCode::kInvalidArgument,
-                       "landmark id " + std::to_string(*it) + " appears more than once in the batch");
-    }
-  }
+  if (auto s = ValidateBatch(world, landmarks, removed); !s) return s;
 
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
-  WriteTransaction txn(db_);
+  WriteTransaction txn(db_);  // rolls back unless committed
   if (auto s = txn.Begin("save landmarks"); !s) return s;
-  auto fail = [&](Error e) -> Status { return std::unexpected(std::move(e)); };  // txn rolls back
-
   if (!landmarks.empty()) {
-    Stmt s;
-    if (auto r = Stmt::Prepare(
-            db_,
-            "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "
-            "line_from_x, line_from_y, line_to_x, line_to_y, line_alpha, line_range, "
-            "point_x, point_y, point_z, covariance_diag, label, first_seen, last_seen, "
-            "observations, "
-            "updated_at, text) "
-            "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, "
-            "?18, "
-            "?19, ?20, ?21, ?22, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?23) "
-            "ON CONFLICT(world, id) DO UPDATE SET kind = excluded.kind, "
-            "plane_a = excluded.plane_a, plane_b = excluded.plane_b, plane_c = excluded.plane_c, "
-            "plane_d = excluded.plane_d, hull = excluded.hull, "
-            "line_from_x = excluded.line_from_x, line_from_y = excluded.line_from_y, "
-            "line_to_x = excluded.line_to_x, line_to_y = excluded.line_to_y, "
-            "line_alpha = excluded.line_alpha, line_range = excluded.line_range, "
-            "point_x = excluded.point_x, point_y = excluded.point_y, point_z = excluded.point_z, "
-            "covariance_diag = excluded.covariance_diag, "
-            "label = CASE WHEN excluded.label <> '' THEN excluded.label ELSE landmarks.label END, "
-            "first_seen = excluded.first_seen, last_seen = excluded.last_seen, "
-            "observations = excluded.observations, updated_at = excluded.updated_at, "
-            "text = excluded.text",
-            s);
-        !r) {
-      return fail(r.error());
-    }
-    sqlite3_stmt* st = s.get();
-    std::string hull, cov;
-    for (const auto& l : landmarks) {
-      // Every kind-foreign column stays NULL.
-      if (auto r = internal::ResetForNextRow(db_, st); !r) return fail(r.error());
-      Binder b(db_, st);
-      b.Text(1, world).Int64(2, l.id).Text(3, slam::LandmarkKindName(l.kind));
-      switch (l.kind) {
-        case slam::LandmarkKind::kPlane:
-          for (int k = 0; k < 4; ++k) b.Double(4 + k, l.plane[k]);
-          hull.clear();
-          for (const auto& v : l.hull) {
-            for (int k = 0; k < 3; ++k) AppendDouble(hull, v[k]);
-          }
-          b.Blob(8, hull);
-          break;
-        case slam::LandmarkKind::kLine:
-          b.Double(9, l.line_from.x()).Double(10, l.line_from.y());
-          b.Double(11, l.line_to.x()).Double(12, l.line_to.y());
-          b.Double(13, l.line_alpha).Double(14, l.line_range);
-          break;
-        case slam::LandmarkKind::kPoint:
-          for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
-          break;
-        case slam::LandmarkKind::kDoorSign:  // a point, and the decoded text
-          for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
-          b.Text(23, l.text);
-          break;
-        case slam::LandmarkKind::kObject:  // the centroid; the model goes to object_models
-          for (int k = 0; k < 3; ++k) b.Double(15 + k, l.point[k]);
-          break;
-      }
-      cov.clear();
-      for (Eigen::Index k = 0; k < l.covariance_diag.size(); ++k) AppendDouble(cov, l.covariance_diag[k]);
-      b.Blob(18, cov).Text(19, l.label).Double(20, l.first_seen).Double(21, l.last_seen);
-      b.Int64(22, l.observations);
-      if (auto bound = b.status("landmark " + std::to_string(l.id)); !bound)
-        return fail(bound.error());
-      const int rc = sqlite3_step(st);
-      if (rc != SQLITE_DONE) {
-        return fail(SqlError(db_, rc, "save landmark " + std::to_string(l.id) + " of '" + world + "'").error());
-      }
-      if (l.kind == slam::LandmarkKind::kObject) {
-        if (auto so = SaveObjectModel(world, l.id, *l.object); !so) return fail(so.error());
-      }
-    }
+    if (auto s = UpsertLandmarks(world, landmarks); !s) return s;
   }
   if (!removed.empty()) {
-    Stmt s;
-    if (auto r = Stmt::Prepare(db_, "DELETE FROM landmarks WHERE world = ?1 AND id = ?2", s); !r) {
-      return fail(r.error());
-    }
-    for (int id : removed) {
-      if (auto r = internal::ResetForNextRow(db_, s.get()); !r) return fail(r.error());
-      if (auto b = Binder(db_, s.get()).Text(1, world).Int64(2, id).status("remove"); !b)
-        return fail(b.error());
-      const int rc = sqlite3_step(s.get());
-      if (rc != SQLITE_DONE) {
-        return fail(SqlError(db_, rc, "remove landmark " + std::to_string(id) + " of '" + world + "'").error());
-      }
-    }
+    if (auto s = DeleteLandmarks(db_, world, removed); !s) return s;
   }
   return txn.Commit("save landmarks");
+}
+
+Status Database::UpsertLandmarks(const std::string& world,
+                                 const std::vector<slam::Landmark>& landmarks) {
+  Stmt s;
+  if (auto r = Stmt::Prepare(
+          db_,
+          "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "
+          "line_from_x, line_from_y, line_to_x, line_to_y, line_alpha, line_range, "
+          "point_x, point_y, point_z, covariance_diag, label, first_seen, last_seen, "
+          "observations, "
+          "updated_at, text) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, "
+          "?18, "
+          "?19, ?20, ?21, ?22, strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?23) "
+          "ON CONFLICT(world, id) DO UPDATE SET kind = excluded.kind, "
+          "plane_a = excluded.plane_a, plane_b = excluded.plane_b, plane_c = excluded.plane_c, "
+          "plane_d = excluded.plane_d, hull = excluded.hull, "
+          "line_from_x = excluded.line_from_x, line_from_y = excluded.line_from_y, "
+          "line_to_x = excluded.line_to_x, line_to_y = excluded.line_to_y, "
+          "line_alpha = excluded.line_alpha, line_range = excluded.line_range, "
+          "point_x = excluded.point_x, point_y = excluded.point_y, point_z = excluded.point_z, "
+          "covariance_diag = excluded.covariance_diag, "
+          "label = CASE WHEN excluded.label <> '' THEN excluded.label ELSE landmarks.label END, "
+          "first_seen = excluded.first_seen, last_seen = excluded.last_seen, "
+          "observations = excluded.observations, updated_at = excluded.updated_at, "
+          "text = excluded.text",
+          s);
+      !r) {
+    return std::unexpected(r.error());
+  }
+  sqlite3_stmt* st = s.get();
+  std::string hull, cov;
+  for (const auto& l : landmarks) {
+    if (auto r = internal::ResetForNextRow(db_, st); !r) return r;
+    Binder b(db_, st);
+    BindLandmark(b, world, l, hull, cov);
+    if (auto bound = b.status("landmark " + std::to_string(l.id)); !bound) return bound;
+    const int rc = sqlite3_step(st);
+    if (rc != SQLITE_DONE) {
+      return SqlError(db_, rc, "save landmark " + std::to_string(l.id) + " of '" + world + "'");
+    }
+    if (l.kind == slam::LandmarkKind::kObject) {
+      if (auto so = SaveObjectModel(world, l.id, *l.object); !so) return so;
+    }
+  }
+  return OkStatus();
 }
 
 Status Database::SaveObjectModel(const std::string& world, int id,
@@ -659,85 +780,9 @@ Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& w
   std::vector<slam::Landmark> out;
   int rc;
   while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
-    const sqlite3_int64 id = sqlite3_column_int64(st, 0);
-    const auto corrupt = [&](const std::string& why) {
-      return MakeError(ErrorCode::kCorrupt,
-                       "stored landmark " + std::to_string(id) + " of '" + world + "' is corrupt: " + why);
-    };
-    if (sqlite3_column_type(st, 0) != SQLITE_INTEGER || id < 0 || id > std::numeric_limits<int>::max()) {
-      return corrupt("bad id");
-    }
-    slam::Landmark l;
-    l.id = static_cast<int>(id);
-    const unsigned char* kind_text = sqlite3_column_text(st, 1);
-    const std::string kind_name = kind_text == nullptr ? "" : reinterpret_cast<const char*>(kind_text);
-    const auto kind = KindFromName(kind_name);
-    if (!kind) return corrupt("unknown kind '" + kind_name + "'");
-    l.kind = *kind;
-    // Reads `n` consecutive REAL columns starting at `first`; false if one is missing.
-    const auto reals = [&](int first, int n, double* dst) {
-      for (int k = 0; k < n; ++k) {
-        auto v = ColumnReal(st, first + k);
-        if (!v) return false;
-        dst[k] = *v;
-      }
-      return true;
-    };
-    switch (l.kind) {
-      case slam::LandmarkKind::kPlane: {
-        if (!reals(2, 4, l.plane.data())) return corrupt("missing or non-finite plane");
-        auto hull = ColumnDoubles(st, 6, 3);
-        if (!hull) return corrupt("hull blob is not a whole number of finite xyz float64 triples");
-        l.hull.resize(hull->size() / 3);
-        for (std::size_t k = 0; k < l.hull.size(); ++k) {
-          l.hull[k] = Eigen::Vector3d((*hull)[3 * k], (*hull)[3 * k + 1], (*hull)[3 * k + 2]);
-        }
-        break;
-      }
-      case slam::LandmarkKind::kLine: {
-        double v[6];
-        if (!reals(7, 6, v)) return corrupt("missing or non-finite line");
-        l.line_from = Eigen::Vector2d(v[0], v[1]);
-        l.line_to = Eigen::Vector2d(v[2], v[3]);
-        l.line_alpha = v[4];
-        l.line_range = v[5];
-        break;
-      }
-      case slam::LandmarkKind::kPoint:
-      case slam::LandmarkKind::kObject:  // the centroid; the model is read below
-        if (!reals(13, 3, l.point.data())) return corrupt("missing or non-finite point");
-        break;
-      case slam::LandmarkKind::kDoorSign: {
-        if (!reals(13, 3, l.point.data())) return corrupt("missing or non-finite door-sign point");
-        const unsigned char* text = sqlite3_column_text(st, 21);
-        if (text != nullptr)
-          l.text.assign(reinterpret_cast<const char*>(text),
-                        static_cast<std::size_t>(sqlite3_column_bytes(st, 21)));
-        break;
-      }
-    }
-    auto cov = ColumnDoubles(st, 16, 1);
-    if (!cov) return corrupt("covariance_diag blob is not a whole number of finite float64 values");
-    const int dim = ParamCount(l.kind);
-    if (!cov->empty() && static_cast<int>(cov->size()) != dim) {
-      return corrupt("covariance_diag has " + std::to_string(cov->size()) + " values, expected 0 or " +
-                     std::to_string(dim));
-    }
-    l.covariance_diag = Eigen::Map<const Eigen::VectorXd>(cov->data(), static_cast<Eigen::Index>(cov->size()));
-    const unsigned char* label = sqlite3_column_text(st, 17);
-    l.label = label == nullptr ? "" : std::string(reinterpret_cast<const char*>(label),
-                                                  static_cast<std::size_t>(sqlite3_column_bytes(st, 17)));
-    auto first = ColumnReal(st, 18);
-    auto last = ColumnReal(st, 19);
-    if (!first || !last) return corrupt("missing or non-finite first_seen/last_seen");
-    l.first_seen = *first;
-    l.last_seen = *last;
-    const sqlite3_int64 obs = sqlite3_column_int64(st, 20);
-    if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || obs < 0 || obs > std::numeric_limits<int>::max()) {
-      return corrupt("bad observations");
-    }
-    l.observations = static_cast<int>(obs);
-    out.push_back(std::move(l));
+    auto l = ReadLandmark(st, world);
+    if (!l) return std::unexpected(l.error());
+    out.push_back(std::move(*l));
   }
   if (rc != SQLITE_DONE) return SqlError(db_, rc, "load landmarks of '" + world + "'");
   for (auto& l : out) {

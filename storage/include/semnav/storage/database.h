@@ -107,6 +107,8 @@ class Database {
   Database(std::string path, sqlite3* db, int schema_version);
   Status WriteLandmarkLabel(const std::string& world, int id,
                             const std::optional<std::string>& label);
+  // SaveLandmarks' upsert of the landmarks rows (and object models), inside its transaction.
+  Status UpsertLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks);
   // object_models rows (schema v3), inside the caller's transaction / lock.
   Status SaveObjectModel(const std::string& world, int id, const semantic_map::ObjectModel& m);
   Status LoadObjectModel(const std::string& world, slam::Landmark& l) const;
