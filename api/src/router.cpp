@@ -143,6 +143,26 @@ HttpResponse FromError(const Error& e) {
   return ErrorResponse(HttpStatusFor(e.code), ErrorCodeName(e.code), e.message);
 }
 
+// 400 for a query parameter an /api endpoint does not know; nullopt otherwise.
+std::optional<HttpResponse> CheckApiQuery(std::string_view path, std::string_view query) {
+  if (path != "/api" && !path.starts_with("/api/")) return std::nullopt;
+  const auto unknown = path == "/api/v1/state"       ? UnknownQueryParameter(query, {"scan"})
+                       : path == "/api/v1/landmarks" ? UnknownQueryParameter(query, {"kind", "label"})
+                       : path == "/api/v1/stream"    ? UnknownQueryParameter(query, {"ticket"})
+                                                     : UnknownQueryParameter(query, {});
+  if (!unknown) return std::nullopt;
+  return ErrorResponse(400, "invalid_argument",
+                       "unknown query parameter '" + *unknown + "' for " + std::string(path));
+}
+
+// GET /api/v1/stream without a WebSocket upgrade.
+HttpResponse StreamWithoutUpgrade() {
+  HttpResponse r = ErrorResponse(426, "upgrade_required",
+                                 "this endpoint is a WebSocket; send an Upgrade request");
+  r.headers.emplace_back("Upgrade", "websocket");
+  return r;
+}
+
 }  // namespace
 
 int HttpStatusFor(ErrorCode code) {
@@ -224,91 +244,66 @@ Routed Router::Dispatch(const HttpRequest& req) {
     const std::string_view path = target.substr(0, q);
     const std::string_view query =
         q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
-    const bool get = req.method == "GET" || req.method == "HEAD";
-
-    if (path == "/api" || path.starts_with("/api/")) {
-      const auto unknown =
-          path == "/api/v1/state"       ? UnknownQueryParameter(query, {"scan"})
-          : path == "/api/v1/landmarks" ? UnknownQueryParameter(query, {"kind", "label"})
-          : path == "/api/v1/stream"    ? UnknownQueryParameter(query, {"ticket"})
-                                        : UnknownQueryParameter(query, {});
-      if (unknown) {
-        return ErrorResponse(400, "invalid_argument",
-                             "unknown query parameter '" + *unknown + "' for " + std::string(path));
-      }
-    }
-    if (path == "/api/v1/health") return get ? Health() : MethodNotAllowed("GET, HEAD");
-    if (path == "/api/v1/state") return get ? State(query) : MethodNotAllowed("GET, HEAD");
-    if (path == "/api/v1/map") return get ? Map() : MethodNotAllowed("GET, HEAD");
-    if (path == "/api/v1/map/export") return get ? MapExport() : MethodNotAllowed("GET, HEAD");
-    if (path == "/api/v1/map/grid.pgm" || path == "/api/v1/map/grid.yaml")
-      return get ? GridFile(path.ends_with(".pgm")) : MethodNotAllowed("GET, HEAD");
-    if (path == "/api/v1/stream") {
-      if (!get) return MethodNotAllowed("GET, HEAD");
-      HttpResponse r = ErrorResponse(426, "upgrade_required",
-                                     "this endpoint is a WebSocket; send an Upgrade request");
-      r.headers.emplace_back("Upgrade", "websocket");
-      return r;
-    }
-    if (path == "/api/v1/cmd_vel") {
-      if (req.method != "POST") return MethodNotAllowed("POST");
-      auto json = ParseJsonBody(req.body);
-      if (!json) return ErrorResponse(400, "invalid_json", json.error().message);
-      auto cmd = CmdVelFromJson(*json);
-      if (!cmd) return FromError(cmd.error());
-      return RunCommand(*cmd, R"({"ok":true})");
-    }
-    if (path == "/api/v1/estop") {
-      if (req.method == "POST") return RunCommand(EngageEstop{}, R"({"engaged":true})");
-      if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
-      return MethodNotAllowed("POST, DELETE");
-    }
-    if (path == "/api/v1/landmarks") return get ? Landmarks(query) : MethodNotAllowed("GET, HEAD");
-    if (path.starts_with("/api/v1/landmarks/")) return LandmarkById(req, path.substr(18));
-    if (path == "/api/v1/nav/costs") {
-      if (!get) return MethodNotAllowed("GET, HEAD");
-      auto layer = backend_.SocialCosts();
-      if (!layer) return FromError(layer.error());
-      nlohmann::json j = ToJson(layer->grid);
-      j["max_cost"] = layer->max_cost;
-      return Json(200, j);
-    }
-    if (path == "/api/v1/labeling") return Labeling(req);
-    if (path.starts_with("/api/v1/labeling/")) return LabelingById(req, path.substr(17));
-    if (path == "/api/v1/sim/user/point" || path == "/api/v1/sim/user/walk" ||
-        path == "/api/v1/sim/user/hold_door") {
-      if (req.method != "POST") return MethodNotAllowed("POST");
-      auto json = ParseJsonBody(req.body);
-      if (!json) return ErrorResponse(400, "invalid_json", json.error().message);
-      if (path.ends_with("hold_door")) {
-        auto cmd = SimUserHoldDoorFromJson(*json);
-        if (!cmd) return FromError(cmd.error());
-        return RunCommand(*cmd, R"({"ok":true})");
-      }
-      if (path.ends_with("point")) {
-        auto cmd = SimUserPointFromJson(*json);
-        if (!cmd) return FromError(cmd.error());
-        return RunCommand(*cmd, R"({"ok":true})");
-      }
-      auto cmd = SimUserWalkFromJson(*json);
-      if (!cmd) return FromError(cmd.error());
-      return RunCommand(*cmd, R"({"ok":true})");
-    }
-    if (path == "/api/v1/auth/ticket") {
-      if (req.method != "POST") return MethodNotAllowed("POST");
-      nlohmann::json j = {{"ticket", tickets_.Issue(std::chrono::steady_clock::now())},
-                          {"expires_in", options_.ticket_ttl}};
-      return Json(200, j);
-    }
-    if (path == "/api/v1/tasks") return Tasks(req);
-    if (path.starts_with("/api/v1/tasks/")) return TaskById(req, path.substr(14));
-    if (path == "/api" || path.starts_with("/api/")) {
-      return ErrorResponse(404, "not_found", "no such endpoint: " + std::string(path));
-    }
-    return Static(req, path);
+    if (auto bad = CheckApiQuery(path, query)) return std::move(*bad);
+    return Route(req, path, query);
   } catch (const std::exception& e) {
     return ErrorResponse(500, "internal", std::string("unexpected failure: ") + e.what());
   }
+}
+
+Routed Router::Route(const HttpRequest& req, std::string_view path, std::string_view query) {
+  const bool get = req.method == "GET" || req.method == "HEAD";
+  if (path == "/api/v1/health") return get ? Health() : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/state") return get ? State(query) : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/map") return get ? Map() : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/map/export") return get ? MapExport() : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/map/grid.pgm" || path == "/api/v1/map/grid.yaml")
+    return get ? GridFile(path.ends_with(".pgm")) : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/stream") return get ? StreamWithoutUpgrade() : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/cmd_vel") return PostJsonCommand(req, CmdVelFromJson);
+  if (path == "/api/v1/estop") {
+    if (req.method == "POST") return RunCommand(EngageEstop{}, R"({"engaged":true})");
+    if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
+    return MethodNotAllowed("POST, DELETE");
+  }
+  if (path == "/api/v1/landmarks") return get ? Landmarks(query) : MethodNotAllowed("GET, HEAD");
+  if (path.starts_with("/api/v1/landmarks/")) return LandmarkById(req, path.substr(18));
+  if (path == "/api/v1/nav/costs") return get ? SocialCosts() : MethodNotAllowed("GET, HEAD");
+  if (path == "/api/v1/labeling") return Labeling(req);
+  if (path.starts_with("/api/v1/labeling/")) return LabelingById(req, path.substr(17));
+  if (path == "/api/v1/sim/user/point") return PostJsonCommand(req, SimUserPointFromJson);
+  if (path == "/api/v1/sim/user/walk") return PostJsonCommand(req, SimUserWalkFromJson);
+  if (path == "/api/v1/sim/user/hold_door") return PostJsonCommand(req, SimUserHoldDoorFromJson);
+  if (path == "/api/v1/auth/ticket") {
+    if (req.method != "POST") return MethodNotAllowed("POST");
+    nlohmann::json j = {{"ticket", tickets_.Issue(std::chrono::steady_clock::now())},
+                        {"expires_in", options_.ticket_ttl}};
+    return Json(200, j);
+  }
+  if (path == "/api/v1/tasks") return Tasks(req);
+  if (path.starts_with("/api/v1/tasks/")) return TaskById(req, path.substr(14));
+  if (path == "/api" || path.starts_with("/api/")) {
+    return ErrorResponse(404, "not_found", "no such endpoint: " + std::string(path));
+  }
+  return Static(req, path);
+}
+
+template <class Parse>
+Routed Router::PostJsonCommand(const HttpRequest& req, Parse parse) {
+  if (req.method != "POST") return MethodNotAllowed("POST");
+  auto json = ParseJsonBody(req.body);
+  if (!json) return ErrorResponse(400, "invalid_json", json.error().message);
+  auto cmd = parse(*json);
+  if (!cmd) return FromError(cmd.error());
+  return RunCommand(*cmd, R"({"ok":true})");
+}
+
+HttpResponse Router::SocialCosts() {
+  auto layer = backend_.SocialCosts();
+  if (!layer) return FromError(layer.error());
+  nlohmann::json j = ToJson(layer->grid);
+  j["max_cost"] = layer->max_cost;
+  return Json(200, j);
 }
 
 HttpResponse Router::Health() {

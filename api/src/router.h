@@ -87,6 +87,12 @@ class Router {
   StreamStats& stream_stats() { return stream_stats_; }
 
  private:
+  // Dispatch after the access policy and the query check: the endpoint's handler.
+  Routed Route(const HttpRequest& request, std::string_view path, std::string_view query);
+  // A POST whose JSON body is one command (`parse`: the body to the command, or its error).
+  template <class Parse>
+  Routed PostJsonCommand(const HttpRequest& request, Parse parse);
+  HttpResponse SocialCosts();  // the social cost layer for the viewer
   HttpResponse Health();
   HttpResponse State(std::string_view query);
   HttpResponse Map();
