@@ -518,18 +518,39 @@ void Simulator::UpdatePointingArm(size_t i) {
 void Simulator::StepPersonScript(size_t i) {
   PersonState& p = people_[i];
   const Person& spec = world_.people[i];
-  const double dt = options_.dt;
   p.holding_door = -1;
+  if (StepUserOverride(i)) return;
+  if (p.action >= spec.script.size()) {
+    if (spec.loop && !spec.script.empty()) {
+      p.action = 0;
+      p.action_time = 0;
+    } else {
+      FaceGroup(i);
+      return;
+    }
+  }
+  const ScriptAction& a = spec.script[p.action];
+  const bool first_tick = p.action_time == 0.0;
+  p.action_time += options_.dt;
+  if (StepScriptAction(i, a, first_tick)) {
+    ++p.action;
+    p.action_time = 0.0;
+  }
+}
+
+bool Simulator::StepUserOverride(size_t i) {
+  PersonState& p = people_[i];
+  const double dt = options_.dt;
   if (p.goal) {
     if (WalkToward(i, *p.goal, options_.people.user_walk_speed, /*stop_at_end=*/true))
       p.goal.reset();
-    return;
+    return true;
   }
   if (p.override_point_time > 0) {
     p.override_point_time -= dt;
     TurnToward(i, std::atan2(p.point_target.y() - p.pose.y, p.point_target.x() - p.pose.x));
     if (p.override_point_time <= 0) p.pointing = false;
-    return;
+    return true;
   }
   if (p.override_hold_time > 0) {
     p.override_hold_time -= dt;
@@ -540,39 +561,36 @@ void Simulator::StepPersonScript(size_t i) {
       if (p.override_hold_point_time <= 0) p.pointing = false;
     }
     if (p.override_hold_time <= 0) p.pointing = false;
+    return true;
+  }
+  return false;
+}
+
+void Simulator::FaceGroup(size_t i) {
+  PersonState& p = people_[i];
+  const Person& spec = world_.people[i];
+  for (const Group& g : world_.groups) {
+    if (std::find(g.members.begin(), g.members.end(), spec.id) == g.members.end()) continue;
+    Eigen::Vector2d c(0, 0);
+    int n = 0;
+    for (size_t k = 0; k < world_.people.size(); ++k) {
+      if (k == i) continue;
+      if (std::find(g.members.begin(), g.members.end(), world_.people[k].id) == g.members.end())
+        continue;
+      c += Eigen::Vector2d(people_[k].pose.x, people_[k].pose.y);
+      ++n;
+    }
+    if (n > 0) {
+      c /= n;
+      TurnToward(i, std::atan2(c.y() - p.pose.y, c.x() - p.pose.x));
+    }
     return;
   }
-  auto face_group = [&] {
-    for (const Group& g : world_.groups) {
-      if (std::find(g.members.begin(), g.members.end(), spec.id) == g.members.end()) continue;
-      Eigen::Vector2d c(0, 0);
-      int n = 0;
-      for (size_t k = 0; k < world_.people.size(); ++k) {
-        if (k == i) continue;
-        if (std::find(g.members.begin(), g.members.end(), world_.people[k].id) == g.members.end())
-          continue;
-        c += Eigen::Vector2d(people_[k].pose.x, people_[k].pose.y);
-        ++n;
-      }
-      if (n > 0) {
-        c /= n;
-        TurnToward(i, std::atan2(c.y() - p.pose.y, c.x() - p.pose.x));
-      }
-      return;
-    }
-  };
-  if (p.action >= spec.script.size()) {
-    if (spec.loop && !spec.script.empty()) {
-      p.action = 0;
-      p.action_time = 0;
-    } else {
-      face_group();
-      return;
-    }
-  }
-  const ScriptAction& a = spec.script[p.action];
-  const bool first_tick = p.action_time == 0.0;
-  p.action_time += dt;
+}
+
+bool Simulator::StepScriptAction(size_t i, const ScriptAction& a, bool first_tick) {
+  PersonState& p = people_[i];
+  const Person& spec = world_.people[i];
   bool done = false;
   switch (a.type) {
     case ScriptAction::Type::kWalk: {
@@ -586,7 +604,7 @@ void Simulator::StepPersonScript(size_t i) {
       break;
     }
     case ScriptAction::Type::kWait:
-      face_group();
+      FaceGroup(i);
       done = p.action_time >= a.duration - 1e-9;
       break;
     case ScriptAction::Type::kFace: {
@@ -617,10 +635,7 @@ void Simulator::StepPersonScript(size_t i) {
       }
       break;
   }
-  if (done) {
-    ++p.action;
-    p.action_time = 0.0;
-  }
+  return done;
 }
 
 void Simulator::UpdatePeople() {
@@ -874,49 +889,18 @@ CameraIntrinsics Simulator::Intrinsics() const {
   return k;
 }
 
-RgbdFrame RgbdExposure::Render() const {
-  assert(fixed_);
-  const CameraOptions& c = fixed_->camera;
-  RgbdFrame f;
-  f.stamp = stamp_;
-  f.camera_in_base = camera_in_base_;
-  f.intrinsics = fixed_->intrinsics;
-  const CameraIntrinsics& k = f.intrinsics;
-  const Eigen::Isometry3d cam = base_in_map_ * f.camera_in_base;
-  const Eigen::Matrix3d r = cam.linear();
-  const Eigen::Vector3d o = cam.translation();
-  const size_t n = static_cast<size_t>(k.width) * k.height;
-  f.points.assign(n, Eigen::Vector3f(kNaN, kNaN, kNaN));
-  f.gray.assign(n, 0);
-  // Gray image formation: albedo (sign plates painted in), shading, blur, then the noise drawn
-  // here in the ray loop (same stream order as the depth noise). Per-thread scratch buffers,
-  // every pixel written in the loop (fresh 5 MB per frame cost ~20% in page faults).
-  thread_local std::vector<float> albedo, hit_z, gray_noise;
-  thread_local std::vector<int> sign_owner;
-  albedo.resize(n);
-  hit_z.resize(n);
-  gray_noise.resize(n);
-  sign_owner.resize(n);
-  const bool depth_noise = c.depth_sigma0 > 0 || c.depth_sigma2 > 0;
-  // Per-pixel standard normal samples: a seeded table indexed by a xorshift stream seeded from
-  // the camera RNG each frame (a 300k-sample Gaussian draw per frame would cost ~10 ms).
-  std::uint64_t xs = noise_seed_;
-  const std::vector<float>& table = fixed_->normal_table;
-  const int table_shift = 64 - fixed_->normal_table_bits;
-  auto unit = [&]() {
-    xs ^= xs << 13;
-    xs ^= xs >> 7;
-    xs ^= xs << 17;
-    return table[xs >> table_shift];
-  };
-  // Image-space bounds of each dynamic group (its bounding box's corners projected), so a pixel
-  // only tests the people/doors that can cover it.
-  struct Rect {
-    int u0, u1, v0, v1;
-  };
-  const auto& groups = scene_.groups();
-  std::vector<Rect> rects(groups.size());
-  const Eigen::Isometry3d map_to_cam = cam.inverse();
+namespace {
+
+// The image-space bounds of a dynamic group (its bounding box's corners projected), clamped to
+// one pixel outside the image; the whole image when a corner is behind the camera.
+struct ImageRect {
+  int u0, u1, v0, v1;
+};
+
+std::vector<ImageRect> GroupImageRects(const std::vector<Scene::GroupBound>& groups,
+                                       const Eigen::Isometry3d& map_to_cam,
+                                       const CameraIntrinsics& k) {
+  std::vector<ImageRect> rects(groups.size());
   for (size_t g = 0; g < groups.size(); ++g) {
     double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
     bool behind = false;
@@ -942,7 +926,45 @@ RgbdFrame RgbdExposure::Render() const {
                   clampi(std::floor(v0) - 1, k.height), clampi(std::ceil(v1) + 1, k.height)};
     }
   }
-  std::vector<int> row_groups, pixel_groups(groups.size());
+  return rects;
+}
+
+// Per-pixel standard normal samples: a seeded table indexed by a xorshift stream seeded from
+// the camera RNG each frame (a 300k-sample Gaussian draw per frame would cost ~10 ms).
+class NormalStream {
+ public:
+  NormalStream(std::uint64_t seed, const std::vector<float>& table, int table_bits)
+      : xs_(seed), table_(table), shift_(64 - table_bits) {}
+  float operator()() {
+    xs_ ^= xs_ << 13;
+    xs_ ^= xs_ >> 7;
+    xs_ ^= xs_ << 17;
+    return table_[xs_ >> shift_];
+  }
+
+ private:
+  std::uint64_t xs_;
+  const std::vector<float>& table_;
+  int shift_;
+};
+
+// What the ray loop leaves per pixel for the gray image besides the depth points.
+struct GrayInputs {
+  std::vector<float>& albedo;
+  std::vector<float>& hit_z;       // optical depth of the hit, NaN for none
+  std::vector<float>& gray_noise;  // drawn in the ray loop (same stream order as depth noise)
+  std::vector<int>& sign_owner;    // the door sign hit, -1 for none
+};
+
+// Casts every pixel's ray from the camera pose `cam` (map frame): depth points in the optical
+// frame with depth noise into `points`, and the gray image's inputs. Noise draws in pixel order.
+void CastPixels(const Scene& scene, const CameraOptions& c, const CameraIntrinsics& k,
+                const Eigen::Isometry3d& cam, const std::vector<ImageRect>& rects,
+                NormalStream& unit, GrayInputs& gray, std::vector<Eigen::Vector3f>* points) {
+  const Eigen::Matrix3d r = cam.linear();
+  const Eigen::Vector3d o = cam.translation();
+  const bool depth_noise = c.depth_sigma0 > 0 || c.depth_sigma2 > 0;
+  std::vector<int> row_groups, pixel_groups(rects.size());
   for (int v = 0; v < k.height; ++v) {
     const double y = (v - k.cy) / k.fy;
     row_groups.clear();
@@ -955,28 +977,59 @@ RgbdFrame RgbdExposure::Render() const {
       const Eigen::Vector3d ray_opt((u - k.cx) / k.fx, y, 1.0);
       // With d = R * ray_opt (ray_opt.z = 1) the ray parameter is the optical depth z.
       const Eigen::Vector3d d = r * ray_opt;
-      const Hit hit = scene_.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true,
-                                  pixel_groups.data(), n_groups);
+      const Hit hit =
+          scene.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true, pixel_groups.data(), n_groups);
       const size_t idx = static_cast<size_t>(v) * k.width + u;
-      sign_owner[idx] = hit.kind == SurfaceKind::kDoorSign ? hit.owner : -1;
+      gray.sign_owner[idx] = hit.kind == SurfaceKind::kDoorSign ? hit.owner : -1;
       if (!hit.hit()) {
-        albedo[idx] = 0.0f;
-        hit_z[idx] = kNaN;
-        gray_noise[idx] = 0.0f;
+        gray.albedo[idx] = 0.0f;
+        gray.hit_z[idx] = kNaN;
+        gray.gray_noise[idx] = 0.0f;
         continue;
       }
-      albedo[idx] = hit.albedo;
-      hit_z[idx] = static_cast<float>(hit.t);
-      gray_noise[idx] = c.gray_sigma > 0 ? static_cast<float>(c.gray_sigma * unit()) : 0.0f;
+      gray.albedo[idx] = hit.albedo;
+      gray.hit_z[idx] = static_cast<float>(hit.t);
+      gray.gray_noise[idx] = c.gray_sigma > 0 ? static_cast<float>(c.gray_sigma * unit()) : 0.0f;
       double z = hit.t;
       if (z < c.min_depth || z > c.max_depth) continue;
       if (depth_noise) {
         const double dz = z - 0.4;
         z += (c.depth_sigma0 + c.depth_sigma2 * dz * dz) * unit();
       }
-      f.points[idx] = (ray_opt * z).cast<float>();
+      (*points)[idx] = (ray_opt * z).cast<float>();
     }
   }
+}
+
+}  // namespace
+
+RgbdFrame RgbdExposure::Render() const {
+  assert(fixed_);
+  const CameraOptions& c = fixed_->camera;
+  RgbdFrame f;
+  f.stamp = stamp_;
+  f.camera_in_base = camera_in_base_;
+  f.intrinsics = fixed_->intrinsics;
+  const CameraIntrinsics& k = f.intrinsics;
+  const Eigen::Isometry3d cam = base_in_map_ * f.camera_in_base;
+  const size_t n = static_cast<size_t>(k.width) * k.height;
+  f.points.assign(n, Eigen::Vector3f(kNaN, kNaN, kNaN));
+  f.gray.assign(n, 0);
+  // Gray image formation: albedo (sign plates painted in), shading, blur, then the noise drawn
+  // in the ray loop (same stream order as the depth noise). Per-thread scratch buffers, every
+  // pixel written in the loop (fresh 5 MB per frame cost ~20% in page faults).
+  thread_local std::vector<float> albedo, hit_z, gray_noise;
+  thread_local std::vector<int> sign_owner;
+  albedo.resize(n);
+  hit_z.resize(n);
+  gray_noise.resize(n);
+  sign_owner.resize(n);
+  NormalStream unit(noise_seed_, fixed_->normal_table, fixed_->normal_table_bits);
+  // Each pixel only tests the people/doors whose image bounds cover it.
+  const Eigen::Isometry3d map_to_cam = cam.inverse();
+  const std::vector<ImageRect> rects = GroupImageRects(scene_.groups(), map_to_cam, k);
+  GrayInputs gray{albedo, hit_z, gray_noise, sign_owner};
+  CastPixels(scene_, c, k, cam, rects, unit, gray, &f.points);
   internal::PaintSigns(fixed_->world, map_to_cam, k, sign_owner, &albedo);
   internal::ShadeByIncidence(k, hit_z, c.shading, &albedo);
   internal::BlurImage(k.width, k.height, c.blur_sigma, &albedo);

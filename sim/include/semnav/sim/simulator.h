@@ -318,6 +318,11 @@ class Simulator {
   bool InOutage(const std::vector<SensorOutage>& outages, double t) const;
   bool InOutage(const std::vector<SensorOutage>& outages) const;  // at time()
   void StepPersonScript(size_t i);
+  // StepPersonScript's parts: a user override (goal, UserPoint, UserHoldDoor) if one runs (true);
+  // turning to the person's group; one step of script action `a` (true when it is done).
+  bool StepUserOverride(size_t i);
+  void FaceGroup(size_t i);
+  bool StepScriptAction(size_t i, const ScriptAction& a, bool first_tick);
   // `stop_at_end`: the walker slows down at walk_decel to stand at `target`.
   bool WalkToward(size_t i, const Eigen::Vector2d& target, double speed, bool stop_at_end);
   void TurnToward(size_t i, double yaw);
