@@ -217,12 +217,11 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
       {"--host", Text(&Flags::host)},
       {"--port", Number(&Flags::port, 0, 65535, "--port must be an integer in 0..65535")},
       {"--db", Text(&Flags::db)},
-      {"--db-busy-timeout",
-       Number(&Flags::db_busy_timeout, 0.0, 3600.0,
-              "--db-busy-timeout must be a number of seconds in [0, 3600]")},
+      {"--db-busy-timeout", Number(&Flags::db_busy_timeout, 0.0, 3600.0,
+                                   "--db-busy-timeout must be a number of seconds in [0, 3600]")},
       {"--map", OptionalText(&Flags::map)},
-      {"--realtime-factor", Number(&Flags::realtime_factor, 0.0, kMaxDouble,
-                                   "--realtime-factor must be a number >= 0")},
+      {"--realtime-factor",
+       Number(&Flags::realtime_factor, 0.0, kMaxDouble, "--realtime-factor must be a number >= 0")},
       {"--sim-mapping-lag", Number(&Flags::sim_mapping_lag, 0.0, 60.0,
                                    "--sim-mapping-lag must be a number of seconds in [0, 60]")},
       {"--seed", Number(&Flags::seed, std::uint64_t{0}, std::numeric_limits<std::uint64_t>::max(),
@@ -236,8 +235,8 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
          f->allowed_origins.emplace_back(v);
          return std::nullopt;
        }},
-      {"--max-connections", Number(&Flags::max_connections, 1, kMaxInt,
-                                   "--max-connections must be a positive integer")},
+      {"--max-connections",
+       Number(&Flags::max_connections, 1, kMaxInt, "--max-connections must be a positive integer")},
       {"--camera-frames",
        [](std::string_view v, Flags* f) -> std::optional<std::string> {
          f->camera_frames = std::string(v);

@@ -204,7 +204,6 @@ std::future<Result<api::CommandReply>> RobotLoop::SetLandmarkLabel(
       });
 }
 
-
 void RobotLoop::Emit(std::string type, std::string message, std::optional<tasks::TaskEvent> task) {
   std::lock_guard lock(events_mutex_);
   events_.push_back({next_event_seq_++, sim_time_.load(), std::move(type), std::move(message),
@@ -212,13 +211,11 @@ void RobotLoop::Emit(std::string type, std::string message, std::optional<tasks:
   while (events_.size() > options_.event_history) events_.pop_front();
 }
 
-
 void RobotLoop::EnableLabeling(std::shared_ptr<const gesture::PointingEstimator> estimator,
                                const labeling::LabelingOptions& options) {
   auto m = labeling::LabelingManager::Create(std::move(estimator), options);
   if (m) labeling_.emplace(std::move(*m));
 }
-
 
 void RobotLoop::EmitTaskEvents() {
   for (auto& e : tasks_.TakeEvents()) {
@@ -318,8 +315,7 @@ void RobotLoop::MapCameraFrames(const Odometry& odom) {
     DeliverCameraFrames(odom);
   } else if (auto frame = sim_->TakeRgbd()) {
     // Rendered in the last step: the odometry and scan of this tick are the frame's.
-    DeliverFrame(std::make_shared<const RgbdFrame>(std::move(*frame)), odom.pose,
-                 last_front_scan_);
+    DeliverFrame(std::make_shared<const RgbdFrame>(std::move(*frame)), odom.pose, last_front_scan_);
   }
   const auto map = mapper_->Snapshot();
   if (map->version != map_version_) {
@@ -357,8 +353,8 @@ Twist2 RobotLoop::TickTasks(double now, const Odometry& odom, const Pose2& robot
 }
 
 void RobotLoop::GateCommand(double now, const Odometry& odom,
-                            const std::vector<people::Track>& odom_tracks,
-                            const Pose2& robot_pose, bool teleop, const Twist2& autonomous) {
+                            const std::vector<people::Track>& odom_tracks, const Pose2& robot_pose,
+                            bool teleop, const Twist2& autonomous) {
   // Limits, e-stop, stale sensors, and the collision check of the command against the newest
   // scans (moved into the current base frame by odometry).
   GateSensors sensors;
@@ -444,7 +440,6 @@ void RobotLoop::EmitSafetyEvents(double now, const Twist2& requested) {
                   st.odometry_age);
   Emit("safety_stop", "the robot stopped: " + st.reason + detail);
 }
-
 
 void RobotLoop::Run() {
   using Clock = std::chrono::steady_clock;

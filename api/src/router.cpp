@@ -146,10 +146,11 @@ HttpResponse FromError(const Error& e) {
 // 400 for a query parameter an /api endpoint does not know; nullopt otherwise.
 std::optional<HttpResponse> CheckApiQuery(std::string_view path, std::string_view query) {
   if (path != "/api" && !path.starts_with("/api/")) return std::nullopt;
-  const auto unknown = path == "/api/v1/state"       ? UnknownQueryParameter(query, {"scan"})
-                       : path == "/api/v1/landmarks" ? UnknownQueryParameter(query, {"kind", "label"})
-                       : path == "/api/v1/stream"    ? UnknownQueryParameter(query, {"ticket"})
-                                                     : UnknownQueryParameter(query, {});
+  const auto unknown = path == "/api/v1/state" ? UnknownQueryParameter(query, {"scan"})
+                       : path == "/api/v1/landmarks"
+                           ? UnknownQueryParameter(query, {"kind", "label"})
+                       : path == "/api/v1/stream" ? UnknownQueryParameter(query, {"ticket"})
+                                                  : UnknownQueryParameter(query, {});
   if (!unknown) return std::nullopt;
   return ErrorResponse(400, "invalid_argument",
                        "unknown query parameter '" + *unknown + "' for " + std::string(path));

@@ -263,7 +263,8 @@ Status ValidateBatch(const std::string& world, const std::vector<slam::Landmark>
     ids.push_back(l.id);
   }
   for (int id : removed) {
-    if (id < 0) return MakeError(ErrorCode::kInvalidArgument, "removed id " + std::to_string(id) + " is < 0");
+    if (id < 0)
+      return MakeError(ErrorCode::kInvalidArgument, "removed id " + std::to_string(id) + " is < 0");
     ids.push_back(id);
   }
   std::sort(ids.begin(), ids.end());
@@ -305,7 +306,8 @@ void BindLandmark(Binder& b, const std::string& world, const slam::Landmark& l, 
       break;
   }
   cov.clear();
-  for (Eigen::Index k = 0; k < l.covariance_diag.size(); ++k) AppendDouble(cov, l.covariance_diag[k]);
+  for (Eigen::Index k = 0; k < l.covariance_diag.size(); ++k)
+    AppendDouble(cov, l.covariance_diag[k]);
   b.Blob(18, cov).Text(19, l.label).Double(20, l.first_seen).Double(21, l.last_seen);
   b.Int64(22, l.observations);
 }
@@ -404,16 +406,18 @@ std::optional<std::string> ReadKindColumns(sqlite3_stmt* st, slam::Landmark& l) 
 Result<slam::Landmark> ReadLandmark(sqlite3_stmt* st, const std::string& world) {
   const sqlite3_int64 id = sqlite3_column_int64(st, 0);
   const auto corrupt = [&](const std::string& why) {
-    return MakeError(ErrorCode::kCorrupt,
-                     "stored landmark " + std::to_string(id) + " of '" + world + "' is corrupt: " + why);
+    return MakeError(ErrorCode::kCorrupt, "stored landmark " + std::to_string(id) + " of '" +
+                                              world + "' is corrupt: " + why);
   };
-  if (sqlite3_column_type(st, 0) != SQLITE_INTEGER || id < 0 || id > std::numeric_limits<int>::max()) {
+  if (sqlite3_column_type(st, 0) != SQLITE_INTEGER || id < 0 ||
+      id > std::numeric_limits<int>::max()) {
     return corrupt("bad id");
   }
   slam::Landmark l;
   l.id = static_cast<int>(id);
   const unsigned char* kind_text = sqlite3_column_text(st, 1);
-  const std::string kind_name = kind_text == nullptr ? "" : reinterpret_cast<const char*>(kind_text);
+  const std::string kind_name =
+      kind_text == nullptr ? "" : reinterpret_cast<const char*>(kind_text);
   const auto kind = KindFromName(kind_name);
   if (!kind) return corrupt("unknown kind '" + kind_name + "'");
   l.kind = *kind;
@@ -422,20 +426,23 @@ Result<slam::Landmark> ReadLandmark(sqlite3_stmt* st, const std::string& world) 
   if (!cov) return corrupt("covariance_diag blob is not a whole number of finite float64 values");
   const int dim = ParamCount(l.kind);
   if (!cov->empty() && static_cast<int>(cov->size()) != dim) {
-    return corrupt("covariance_diag has " + std::to_string(cov->size()) + " values, expected 0 or " +
-                   std::to_string(dim));
+    return corrupt("covariance_diag has " + std::to_string(cov->size()) +
+                   " values, expected 0 or " + std::to_string(dim));
   }
-  l.covariance_diag = Eigen::Map<const Eigen::VectorXd>(cov->data(), static_cast<Eigen::Index>(cov->size()));
+  l.covariance_diag =
+      Eigen::Map<const Eigen::VectorXd>(cov->data(), static_cast<Eigen::Index>(cov->size()));
   const unsigned char* label = sqlite3_column_text(st, 17);
-  l.label = label == nullptr ? "" : std::string(reinterpret_cast<const char*>(label),
-                                                static_cast<std::size_t>(sqlite3_column_bytes(st, 17)));
+  l.label = label == nullptr ? ""
+                             : std::string(reinterpret_cast<const char*>(label),
+                                           static_cast<std::size_t>(sqlite3_column_bytes(st, 17)));
   auto first = ColumnReal(st, 18);
   auto last = ColumnReal(st, 19);
   if (!first || !last) return corrupt("missing or non-finite first_seen/last_seen");
   l.first_seen = *first;
   l.last_seen = *last;
   const sqlite3_int64 obs = sqlite3_column_int64(st, 20);
-  if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || obs < 0 || obs > std::numeric_limits<int>::max()) {
+  if (sqlite3_column_type(st, 20) != SQLITE_INTEGER || obs < 0 ||
+      obs > std::numeric_limits<int>::max()) {
     return corrupt("bad observations");
   }
   l.observations = static_cast<int>(obs);
