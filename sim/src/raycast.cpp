@@ -37,6 +37,15 @@ inline bool UnitCircle(double px, double py, double qx, double qy, double* lo, d
   return *lo <= *hi;
 }
 
+// A hit at ray parameter t on `p` replaces `best` when it is nearer.
+inline void TakeIfNearer(const Prim& p, double t, Hit* best) {
+  if (t < best->t) {
+    best->t = t;
+    best->kind = p.kind;
+    best->albedo = p.albedo;
+    best->owner = p.owner;
+  }
+}
 }  // namespace
 
 Prim Prim::Box(const Eigen::Vector2d& c, double half_len, double half_wid, double yaw, double z0,
@@ -323,16 +332,25 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
                 std::uint8_t mask, bool floor, const int* group_subset, int n_subset) const {
   Hit best;
   best.t = t_max;
+  const double t_end = CastFloor(o, d, t_min, floor, &best);
+  CastDynamic(o, d, t_min, t_end, mask, group_subset, n_subset, &best);
+  if (!CastStatic(o, d, t_min, t_end, mask, &best)) return best;
+  if (best.kind == SurfaceKind::kNone) best.t = kInf;
+  return best;
+}
+
+double Scene::CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                        bool floor, Hit* best) const {
   // Analytic floor, and the world's top: nothing is hit above z_top.
   if (d.z() < 0 && o.z() > 0) {
     const double tf = -o.z() / d.z();
-    if (floor && tf >= t_min && tf < best.t) {
-      best.t = tf;
-      best.kind = SurfaceKind::kFloor;
-      best.albedo = static_cast<std::uint8_t>(floor_albedo);
+    if (floor && tf >= t_min && tf < best->t) {
+      best->t = tf;
+      best->kind = SurfaceKind::kFloor;
+      best->albedo = static_cast<std::uint8_t>(floor_albedo);
     }
   }
-  double t_end = best.t;
+  double t_end = best->t;
   if (d.z() > 0) {
     const double z_top = z_top_all_;
     if (o.z() >= z_top)
@@ -340,8 +358,12 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
     else
       t_end = std::min(t_end, (z_top - o.z()) / d.z());
   }
+  return t_end;
+}
 
-  // Dynamic groups.
+void Scene::CastDynamic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                        double t_end, std::uint8_t mask, const int* group_subset, int n_subset,
+                        Hit* best) const {
   const int n_groups = group_subset ? n_subset : static_cast<int>(groups_.size());
   for (int gi = 0; gi < n_groups; ++gi) {
     const GroupBound& g = groups_[group_subset ? group_subset[gi] : gi];
@@ -355,24 +377,20 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
     const double ir = 1.0 / g.radius;
     if (!UnitCircle(px * ir, py * ir, d.x() * ir, d.y() * ir, &lo, &hi)) continue;
     if (!Slab(o.z(), d.z(), g.z0, g.z1, &lo, &hi)) continue;
-    if (lo > best.t) continue;
+    if (lo > best->t) continue;
     for (int k = g.begin; k < g.end; ++k) {
       const Prim& p = dynamic_[k];
       if (!(p.visibility & mask)) continue;
-      const double t = p.Intersect(o, d, t_min);
-      if (t < best.t) {
-        best.t = t;
-        best.kind = p.kind;
-        best.albedo = p.albedo;
-        best.owner = p.owner;
-      }
+      TakeIfNearer(p, p.Intersect(o, d, t_min), best);
     }
   }
+}
 
-  // Static grid traversal along the xy projection.
-  double t0 = t_min, t1 = std::min(t_end, best.t);
-  if (!Slab(o.x(), d.x(), lo_.x(), hi_.x() - 1e-9, &t0, &t1)) return best;
-  if (!Slab(o.y(), d.y(), lo_.y(), hi_.y() - 1e-9, &t0, &t1)) return best;
+bool Scene::CastStatic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                       double t_end, std::uint8_t mask, Hit* best) const {
+  double t0 = t_min, t1 = std::min(t_end, best->t);
+  if (!Slab(o.x(), d.x(), lo_.x(), hi_.x() - 1e-9, &t0, &t1)) return false;
+  if (!Slab(o.y(), d.y(), lo_.y(), hi_.y() - 1e-9, &t0, &t1)) return false;
   const double sx = o.x() + t0 * d.x(), sy = o.y() + t0 * d.y();
   int i = std::clamp(static_cast<int>((sx - lo_.x()) / cell_), 0, nx_ - 1);
   int j = std::clamp(static_cast<int>((sy - lo_.y()) / cell_), 0, ny_ - 1);
@@ -388,7 +406,6 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   double t_next_y = next_boundary(j, step_j, lo_.y(), o.y(), inv_y);
   const double dt_x = std::isinf(inv_x) ? kInf : cell_ * std::abs(inv_x);
   const double dt_y = std::isinf(inv_y) ? kInf : cell_ * std::abs(inv_y);
-  double t_cell_start = t0;
   // Mailbox: prims spanning several cells (walls) are tested once per ray.
   constexpr int kMailbox = 8;
   int tested[kMailbox];
@@ -403,17 +420,10 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
       for (int m = 0; m < std::min(n_tested, kMailbox); ++m) seen |= tested[m] == id;
       if (seen) continue;
       tested[n_tested++ % kMailbox] = id;
-      const double t = p.Intersect(o, d, t_min);
-      if (t < best.t) {
-        best.t = t;
-        best.kind = p.kind;
-        best.albedo = p.albedo;
-        best.owner = p.owner;
-      }
+      TakeIfNearer(p, p.Intersect(o, d, t_min), best);
     }
     const double t_cell_end = std::min(t_next_x, t_next_y);
-    if (best.t <= t_cell_end || t_cell_end >= t1) break;
-    t_cell_start = t_cell_end;
+    if (best->t <= t_cell_end || t_cell_end >= t1) break;
     if (t_next_x < t_next_y) {
       i += step_i;
       t_next_x += dt_x;
@@ -424,9 +434,7 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
       if (j < 0 || j >= ny_) break;
     }
   }
-  (void)t_cell_start;
-  if (best.kind == SurfaceKind::kNone) best.t = kInf;
-  return best;
+  return true;
 }
 
 }  // namespace semnav::sim

@@ -118,6 +118,16 @@ class Scene {
   int floor_albedo = 90;
 
  private:
+  // Cast's steps, each lowering best->t to a nearer hit: the floor (returns how far the ray
+  // stays below the world's top, capped at best->t), the dynamic groups, and the static grid
+  // traversal (false when the ray misses the grid's bounds).
+  double CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, bool floor,
+                   Hit* best) const;
+  void CastDynamic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_end,
+                   std::uint8_t mask, const int* group_subset, int n_subset, Hit* best) const;
+  bool CastStatic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_end,
+                  std::uint8_t mask, Hit* best) const;
+
   std::vector<Prim> static_;
   std::vector<Prim> dynamic_;
   std::vector<GroupBound> groups_;
