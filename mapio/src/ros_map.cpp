@@ -107,6 +107,70 @@ Result<std::string> ReadFileLimited(const std::filesystem::path& p, std::uintmax
   return std::move(ss).str();
 }
 
+// The keys of a map YAML: all known, the required ones present. The keys it has.
+Result<std::set<std::string>> CheckMapKeys(const YAML::Node& root) {
+  const std::set<std::string> known = {"image", "resolution",      "origin",     "negate",
+                                       "mode",  "occupied_thresh", "free_thresh"};
+  std::set<std::string> seen;
+  for (const auto& kv : root) {
+    if (!kv.first.IsScalar()) return Invalid("map YAML keys must be plain names");
+    const std::string key = kv.first.Scalar();
+    if (!known.count(key)) return Invalid("unknown key '" + key + "' in map YAML");
+    seen.insert(key);
+  }
+  for (const char* k :
+       {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"})
+    if (!seen.count(k)) return Invalid(std::string("map YAML lacks '") + k + "'");
+  return seen;
+}
+
+// `origin: [x, y, yaw]`, finite, within 1e6, yaw 0.
+Status ReadOrigin(const YAML::Node& origin, RosMapYaml* y) {
+  if (!origin.IsSequence() || origin.size() != 3) return Invalid("'origin' must be [x, y, yaw]");
+  double o[3];
+  for (std::size_t i = 0; i < 3; ++i) {
+    auto v = FiniteNumber(origin[i], "origin[" + std::to_string(i) + "]");
+    if (!v) return std::unexpected(v.error());
+    if (std::abs(*v) > 1e6) return Invalid("'origin' values must be within 1e6");
+    o[i] = *v;
+  }
+  y->origin_x = o[0];
+  y->origin_y = o[1];
+  y->origin_yaw = o[2];
+  if (y->origin_yaw != 0.0)
+    return Invalid("'origin' yaw must be 0: rotated maps are not supported");
+  return OkStatus();
+}
+
+// `negate`: 0 or 1 (or a YAML boolean).
+Status ReadNegate(const YAML::Node& negate, RosMapYaml* y) {
+  bool b = false;
+  if (!negate.IsScalar()) return Invalid("'negate' must be 0 or 1");
+  if (negate.Scalar() == "0" || negate.Scalar() == "1") {
+    y->negate = negate.Scalar() == "1";
+  } else if (YAML::convert<bool>::decode(negate, b)) {
+    y->negate = b;
+  } else {
+    return Invalid("'negate' must be 0 or 1 (got '" + negate.Scalar() + "')");
+  }
+  return OkStatus();
+}
+
+// `mode`: trinary, scale or raw.
+Status ReadMode(const YAML::Node& mode, RosMapYaml* y) {
+  const std::string m = mode.IsScalar() ? mode.Scalar() : "";
+  if (m == "trinary") {
+    y->mode = RosMapYaml::Mode::kTrinary;
+  } else if (m == "scale") {
+    y->mode = RosMapYaml::Mode::kScale;
+  } else if (m == "raw") {
+    y->mode = RosMapYaml::Mode::kRaw;
+  } else {
+    return Invalid("'mode' must be trinary, scale or raw");
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 Status RosMapOptions::Validate() const {
@@ -163,18 +227,8 @@ Result<RosMapYaml> ParseRosMapYaml(std::string_view text, const RosMapOptions& o
   }
   if (!root.IsMap())
     return Invalid("map YAML must be a mapping of keys (image, resolution, origin, ...)");
-  const std::set<std::string> known = {"image", "resolution",      "origin",     "negate",
-                                       "mode",  "occupied_thresh", "free_thresh"};
-  std::set<std::string> seen;
-  for (const auto& kv : root) {
-    if (!kv.first.IsScalar()) return Invalid("map YAML keys must be plain names");
-    const std::string key = kv.first.Scalar();
-    if (!known.count(key)) return Invalid("unknown key '" + key + "' in map YAML");
-    seen.insert(key);
-  }
-  for (const char* k :
-       {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"})
-    if (!seen.count(k)) return Invalid(std::string("map YAML lacks '") + k + "'");
+  auto seen = CheckMapKeys(root);
+  if (!seen) return std::unexpected(seen.error());
 
   RosMapYaml y;
   const YAML::Node image = root["image"];
@@ -188,30 +242,8 @@ Result<RosMapYaml> ParseRosMapYaml(std::string_view text, const RosMapOptions& o
     return Invalid("'resolution' must be in (0, 100] m/pixel");
   y.resolution = *resolution;
 
-  const YAML::Node origin = root["origin"];
-  if (!origin.IsSequence() || origin.size() != 3) return Invalid("'origin' must be [x, y, yaw]");
-  double o[3];
-  for (std::size_t i = 0; i < 3; ++i) {
-    auto v = FiniteNumber(origin[i], "origin[" + std::to_string(i) + "]");
-    if (!v) return std::unexpected(v.error());
-    if (std::abs(*v) > 1e6) return Invalid("'origin' values must be within 1e6");
-    o[i] = *v;
-  }
-  y.origin_x = o[0];
-  y.origin_y = o[1];
-  y.origin_yaw = o[2];
-  if (y.origin_yaw != 0.0) return Invalid("'origin' yaw must be 0: rotated maps are not supported");
-
-  const YAML::Node negate = root["negate"];
-  bool b = false;
-  if (!negate.IsScalar()) return Invalid("'negate' must be 0 or 1");
-  if (negate.Scalar() == "0" || negate.Scalar() == "1") {
-    y.negate = negate.Scalar() == "1";
-  } else if (YAML::convert<bool>::decode(negate, b)) {
-    y.negate = b;
-  } else {
-    return Invalid("'negate' must be 0 or 1 (got '" + negate.Scalar() + "')");
-  }
+  if (auto s = ReadOrigin(root["origin"], &y); !s) return std::unexpected(s.error());
+  if (auto s = ReadNegate(root["negate"], &y); !s) return std::unexpected(s.error());
 
   auto occ = FiniteNumber(root["occupied_thresh"], "occupied_thresh");
   if (!occ) return std::unexpected(occ.error());
@@ -222,18 +254,8 @@ Result<RosMapYaml> ParseRosMapYaml(std::string_view text, const RosMapOptions& o
   y.occupied_thresh = *occ;
   y.free_thresh = *free;
 
-  if (seen.count("mode")) {
-    const YAML::Node mode = root["mode"];
-    const std::string m = mode.IsScalar() ? mode.Scalar() : "";
-    if (m == "trinary") {
-      y.mode = RosMapYaml::Mode::kTrinary;
-    } else if (m == "scale") {
-      y.mode = RosMapYaml::Mode::kScale;
-    } else if (m == "raw") {
-      y.mode = RosMapYaml::Mode::kRaw;
-    } else {
-      return Invalid("'mode' must be trinary, scale or raw");
-    }
+  if (seen->count("mode")) {
+    if (auto s = ReadMode(root["mode"], &y); !s) return std::unexpected(s.error());
   }
   return y;
 }
