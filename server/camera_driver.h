@@ -1,4 +1,4 @@
-// The simulated RGB-D camera's driver (issue 9, "Load"): renders the simulator's camera exposures
+// The simulated RGB-D camera's driver: renders the simulator's camera exposures
 // (sim::RgbdExposure, captured by Simulator::Step at the frame's stamp) on a thread of its own,
 // "semnav-camera", and hands the finished frames to the robot loop, so the loop never waits for a
 // render -- a real camera driver delivers frames asynchronously too. A frame keeps the sim stamp

@@ -1,5 +1,5 @@
 // Scenario: the robot follows its user from the office corridor through an open door into a room
-// (the browser Fig. 3 flow without the browser, issue 3/10). The robot perceives with the server's
+// (the browser Fig. 3 flow without the browser). The robot perceives with the server's
 // own people pipeline (front leg + back torso lasers -> Kalman tracker, pose = noisy wheel
 // odometry), the FollowTask (context-aware, as the server creates it) drives it through the
 // command gate with its collision check on the newest scans and tracks (as the robot loop does;

@@ -50,7 +50,7 @@ struct RobotLoopOptions {
   // the slow-down.
   double sim_mapping_max_lag = 0.0;
   std::size_t event_history = 256;  // events kept for stream subscribers
-  CommandGateOptions gate;          // deadman, limits, sensor age, collision check (issue 9)
+  CommandGateOptions gate;          // deadman, limits, sensor age, collision check
   tasks::TaskManagerOptions tasks;
   nav::GoToTaskOptions go_to;  // the go_to task's planners (paper §6.1)
   // Metric goal from a landmark (§6.1.1). The footprint it must keep clear is 0.15 m wider than

@@ -460,7 +460,7 @@ TEST(RobotLoop, GoToPastTheStandingUserIsNotHeldByTheGate) {
   EXPECT_EQ(snap->sim->contacts, 0);
 }
 
-// ---- Motion safety (issue 9): each stop rule through the robot loop. ----------------------------
+// ---- Motion safety: each stop rule through the robot loop. -------------------------------------
 
 std::optional<tasks::TaskRecord> FindTask(const api::StateSnapshot& s, std::uint64_t id) {
   for (const auto& t : s.tasks)
@@ -481,10 +481,9 @@ TEST(RobotLoopSafety, StaleLaserStopsTheRobot) {
   sim::SimulatorOptions so;
   so.front_laser.outages = {{2.0, 6.0}};
   RobotLoopOptions opt;
-  // Paced (2 sim s per wall s), not as fast as possible: on a loaded machine the unpaced loop ran
-  // past the end of a 2 s outage between the test's commands and its snapshot (fresh-clone CI:
-  // reason "" and the robot turning at 3.8 s). The outage ends 2.2 s sim (1.1 s wall) after the
-  // last check inside it.
+  // Paced (2 sim s per wall s), not as fast as possible: on a loaded machine an unpaced loop can
+  // run past the end of a 2 s outage between the test's commands and its snapshot. The outage
+  // ends 2.2 s sim (1.1 s wall) after the last check inside it.
   opt.realtime_factor = 2.0;
   RobotLoop loop(MakeSim(so), MakePeople(), nullptr, opt);
   loop.Start();
@@ -521,8 +520,7 @@ TEST(RobotLoopSafety, StaleLaserStopsTheRobot) {
 TEST(RobotLoopSafety, StaleOdometryStopsTheRobot) {
   sim::SimulatorOptions so;
   // An outage that outlasts the test: the loop runs as fast as it can (realtime factor 0), so a
-  // short one could end between the commands and the snapshot (the first fresh-clone CI: the
-  // robot was turning again, reason "").
+  // short one could end between the commands and the snapshot.
   so.odometry_outages = {{1.0, 1.0e4}};
   RobotLoopOptions opt;
   opt.realtime_factor = 0.0;

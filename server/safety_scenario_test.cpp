@@ -1,11 +1,10 @@
-// Motion safety, randomized (issue 9): many seeds of people walking across the corridor and of
+// Motion safety, randomized: many seeds of people walking across the corridor and of
 // goals, go_to and follow tasks, the whole robot loop on the simulator faster than real time.
 // Counts the base's contacts with the simulator's own contact truth (walls, tables, door leaves,
 // people): zero allowed. Reports per seed the distance driven, the smallest sampled gap between
 // the base and a person (centre distance - 0.3 m base - 0.25 m person collision radius) and the
 // smallest clearance the command gate saw (footprint rim to a laser return or a tracked body).
-// CTest runs seeds 1-12 (~1 min of CPU); seeds 1-80 were run for the issue 9 report (0 contacts,
-// 485 m driven, half of them beside the API and browser suites).
+// CTest runs seeds 1-12 (~1 min of CPU).
 // Horizons: go_to until it ends or 12 s, follow 8 s (the user walks off down the corridor).
 // SEMNAV_SAFETY_SEEDS=N runs N seeds (default 12), from SEMNAV_SAFETY_FIRST_SEED (1);
 // SEMNAV_SAFETY_TRACE=1 prints every sample with a person closer than 0.12 m to the base.

@@ -53,7 +53,7 @@ using Routed = std::variant<HttpResponse, PendingCommand>;
 int HttpStatusFor(ErrorCode code);
 HttpResponse ErrorResponse(int status, std::string_view code, std::string_view message);
 
-// WebSocket stream counters since the start, reported by GET /api/v1/health (issue 9, load).
+// WebSocket stream counters since the start, reported by GET /api/v1/health.
 struct StreamStats {
   std::atomic<std::int64_t> subscribers{0};            // open stream sessions
   std::atomic<std::uint64_t> state_frames_sent{0};     // state messages written

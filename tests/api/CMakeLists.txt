@@ -15,13 +15,13 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
   target_compile_definitions(semnav_api_live_test PRIVATE
     SEMNAV_OFFICE_WORLD="${PROJECT_SOURCE_DIR}/sim/worlds/office.json")
   add_dependencies(semnav_api_live_test semnav-server)
-  # Hostile input (issue 9): NaN/inf/huge/wrong-typed/unknown/deep/10 MB/invalid-UTF-8 bodies
+  # Hostile input: NaN/inf/huge/wrong-typed/unknown/deep/10 MB/invalid-UTF-8 bodies
   # and parameters on every endpoint; 4xx JSON errors, the server stays up, a label survives.
   semnav_add_test(semnav_hostile_input_test
     SOURCES hostile_input_test.cpp
     LIBS semnav_test_server_process semnav_api_test_client nlohmann_json::nlohmann_json)
   add_dependencies(semnav_hostile_input_test semnav-server)
-  # Durability (issue 9): corrupt-file refusal and the SIGKILL crash test (~40 s).
+  # Durability: corrupt-file refusal and the SIGKILL crash test (~40 s).
   semnav_add_test(semnav_durability_test
     SOURCES durability_test.cpp
     LIBS semnav_test_server_process semnav_api_test_client semnav_storage SQLite::SQLite3

@@ -502,7 +502,7 @@ TEST_F(ApiLiveTest, ServesTheViewer) {
 
 TEST_F(ApiLiveTest, CmdVelMovesTheRobot) {
   // Driven for 1.2 s of sim time (wall time only bounds it): a loaded machine runs the
-  // simulation slower than real time (the first fresh-clone CI: 1.2 s wall moved 0.013 m).
+  // simulation slower than real time (1.2 s of wall time can move the robot only millimetres).
   const json s0 = GetJson("/api/v1/state");
   const json before = s0["robot"]["pose"];
   const double t0 = s0["sim_time"].get<double>();
@@ -1071,7 +1071,7 @@ json AwaitSession(ApiLiveTest* t, HttpClient& c, const std::string& id) {
   return s;
 }
 
-// The labeling scenario through the API (paper §4.3, Fig. 3, Fig. 5): at the lab table the
+// The labeling scenario through the API (paper §4.3, Fig. 3, Fig. 5): at the lab table the
 // user labels the table top "Table" by pointing (a horizontal plane, not a wall) and then the can
 // can_1 "Can" with "Label Object": the table plane is removed, the cans clustered, the pointed one
 // chosen by D_mah (an ambiguous gesture is answered like the app's dialog, with the candidate

@@ -1,4 +1,4 @@
-// Durability of the live server's SQLite store (issue 9), against the real semnav-server:
+// Durability of the live server's SQLite store, against the real semnav-server:
 // - a damaged --db file makes the server refuse to start (exit 3) with a message naming the file
 //   and the recovery path, and the file is left untouched;
 // - a stream of 1,000 label writes and deletes with SIGKILL at >= 20 random moments: after each
@@ -376,7 +376,7 @@ TEST(DurabilityTest, AcknowledgedLabelWritesSurviveSigkill) {
   ::testing::Test::RecordProperty("seconds", static_cast<int>(seconds));
 }
 
-// Export / import (issue 9): the semantic map as GeoJSON, the metric map as a ROS map_server
+// Export / import: the semantic map as GeoJSON, the metric map as a ROS map_server
 // PGM + YAML pair; a server restarted on the same --db with --map grid.yaml serves that grid
 // and keeps every label. Bad --map files stop the start with a message naming the file.
 TEST(DurabilityTest, ExportImportRoundTripKeepsEveryLabel) {

@@ -1,4 +1,4 @@
-// Hostile input against the live server (issue 9, "Hostile input"): every endpoint of
+// Hostile input against the live server: every endpoint of
 // openapi.yaml that takes a body or parameters gets NaN / Infinity literals, +-1e308, wrong
 // types, missing and unknown fields, 10,000-deep nesting, a 10 MB body, invalid UTF-8 and huge
 // ids. Every answer must be a 4xx {"error": {"code", "message"}} JSON error, the server must keep

@@ -1,4 +1,4 @@
-# Load test (issue 9): a bounded Beast load client against the live server. semnav_load is the
+# Load test: a bounded Beast load client against the live server. semnav_load is the
 # 60 s measurement (README "Load test"); semnav_load_smoke is the ~10 s CTest variant.
 if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_api_test_client
    AND SEMNAV_BUILD_TESTS)

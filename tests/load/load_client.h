@@ -1,4 +1,4 @@
-// A small bounded load generator for a live semnav-server (issue 9, "Load"): WebSocket stream
+// A small bounded load generator for a live semnav-server: WebSocket stream
 // subscribers (well-behaved, slow and stalled readers) plus keep-alive REST connections, for a
 // fixed wall-clock duration. Boost.Beast stays inside load_client.cpp.
 //

@@ -1,4 +1,4 @@
-// semnav_load: the issue-9 load test as a program. Starts semnav-server (office simulation,
+// semnav_load: the load test as a program. Starts semnav-server (office simulation,
 // realtime), has the robot follow the simulated user, and runs 50 stream subscribers (3 slow,
 // 2 stalled) plus keep-alive REST traffic for 60 s; prints the figures (and --json FILE).
 //
@@ -19,7 +19,7 @@
 
 namespace {
 
-constexpr const char* kHelp = R"(semnav_load: load test of a live semnav-server (issue 9)
+constexpr const char* kHelp = R"(semnav_load: load test of a live semnav-server
   --duration S          seconds under load (60)
   --subscribers N       WebSocket stream subscribers in total (50)
   --slow N              of them: read one message per --slow-pause seconds (3)

@@ -1,4 +1,4 @@
-// semnav_load_smoke: the issue-9 load test, short (10 s), against a live server while the robot
+// semnav_load_smoke: the load test, short (10 s), against a live server while the robot
 // follows the simulated user. Checks what must hold on any machine: no error on a well-behaved
 // client, the follow task still executing, memory bounded, slow subscribers throttled (states
 // dropped) rather than buffered, and the robot loop alive. Speeds are printed, not asserted;
@@ -100,7 +100,7 @@ TEST(LoadSmoke, FiftySubscribersAndRestWhileFollowing) {
   EXPECT_LT(Number(r.health_end, "loop_period_max_ms"), 2000.0);
 }
 
-// Issue 9: "the robot loop keeps its rate" under the load: the longest period below 10x the
+// "The robot loop keeps its rate" under the load: the longest period below 10x the
 // nominal 25 ms and the p99 below 2x, with the loop as a robot runs it: camera frames rendered
 // on the camera-driver thread (the default) and real-time scheduling of the control loop
 // (--loop-priority 20). Where SCHED_FIFO is refused (no CAP_SYS_NICE) the check is skipped, not

@@ -1,4 +1,4 @@
-// The load scenario of issue 9 against a running semnav-server with the office simulation: the
+// The load scenario against a running semnav-server with the office simulation: the
 // robot follows the simulated user (POST /api/v1/tasks {"type":"follow"}) who walks a route,
 // while RunLoad drives the stream subscribers and REST connections. Samples the server's health
 // (loop period, stream counters) and resident memory (/proc/<pid>/status VmRSS) around the run.
