@@ -13,6 +13,66 @@
 
 namespace semnav::eval {
 
+namespace {
+
+// What the drive recorded: truth and odometry sampled every 8 steps (and at the end), sensor
+// frames taken, distance driven (m) and wall time (s).
+struct SmokeDrive {
+  std::vector<Pose2> truth, odom;
+  std::size_t front = 0, back = 0, rgbd = 0, skel = 0;
+  double distance = 0.0;
+  double wall = 0.0;
+};
+
+// Drives `sim` with `driver` for `duration` s of sim time, taking every sensor's output.
+SmokeDrive Drive(sim::Simulator& sim, ScriptedDriver& driver, double duration, double dt) {
+  SmokeDrive d;
+  d.truth = {sim.true_pose()};
+  d.odom = {sim.odometry().pose};
+  Pose2 last = sim.true_pose();
+  const auto wall_start = std::chrono::steady_clock::now();
+  while (sim.time() < duration - 1e-9) {
+    sim.SetCommand(driver.Command(sim.true_pose(), sim.true_velocity(), dt));
+    sim.Step();
+    d.front += sim.TakeFrontScan().has_value();
+    d.back += sim.TakeBackScan().has_value();
+    d.rgbd += sim.TakeRgbd().has_value();
+    d.skel += sim.TakeSkeletons().has_value();
+    const Pose2 p = sim.true_pose();
+    d.distance += std::hypot(p.x - last.x, p.y - last.y);
+    last = p;
+    if (sim.step_count() % 8 == 0) {
+      d.truth.push_back(p);
+      d.odom.push_back(sim.odometry().pose);
+    }
+  }
+  d.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  d.truth.push_back(sim.true_pose());
+  d.odom.push_back(sim.odometry().pose);
+  return d;
+}
+
+std::string fmt(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return std::string(buf);
+}
+
+// The truth and odometry paths on the world's grid (DIR/smoke_paths.png); the file written.
+Result<std::string> PlotPaths(const EvalContext& ctx, const OccupancyGrid& grid,
+                              const SmokeDrive& drive, double duration) {
+  std::filesystem::create_directories(ctx.out_dir);
+  const std::string plot = (std::filesystem::path(ctx.out_dir) / "smoke_paths.png").string();
+  if (auto s = PlotPathsOnGrid(
+          grid, {{"truth", drive.truth, 40, 160, 40}, {"odometry", drive.odom, 40, 40, 220}},
+          "smoke: ground truth vs wheel odometry, " + fmt(duration, 0) + " s of sim time", plot);
+      !s)
+    return std::unexpected(s.error());
+  return plot;
+}
+
+}  // namespace
+
 Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   auto world = sim::ParseWorld(sim::DefaultWorldJson());
   if (!world) return std::unexpected(world.error());
@@ -28,33 +88,11 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   if (!driver) return std::unexpected(driver.error());
 
   const double duration = ctx.quick ? 15.0 : 60.0;
-  std::vector<Pose2> truth{sim.true_pose()}, odom{sim.odometry().pose};
-  std::size_t front = 0, back = 0, rgbd = 0, skel = 0;
-  double distance = 0.0;
-  Pose2 last = sim.true_pose();
-
-  const auto wall_start = std::chrono::steady_clock::now();
-  while (sim.time() < duration - 1e-9) {
-    sim.SetCommand(driver->Command(sim.true_pose(), sim.true_velocity(), options.dt));
-    sim.Step();
-    front += sim.TakeFrontScan().has_value();
-    back += sim.TakeBackScan().has_value();
-    rgbd += sim.TakeRgbd().has_value();
-    skel += sim.TakeSkeletons().has_value();
-    const Pose2 p = sim.true_pose();
-    distance += std::hypot(p.x - last.x, p.y - last.y);
-    last = p;
-    if (sim.step_count() % 8 == 0) {
-      truth.push_back(p);
-      odom.push_back(sim.odometry().pose);
-    }
-  }
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start)
-                          .count();
+  const SmokeDrive drive = Drive(sim, *driver, duration, options.dt);
+  const std::size_t front = drive.front, back = drive.back, rgbd = drive.rgbd, skel = drive.skel;
+  const double distance = drive.distance, wall = drive.wall;
   const Pose2 t = sim.true_pose();
   const Pose2 o = sim.odometry().pose;
-  truth.push_back(t);
-  odom.push_back(o);
   const double pos_err = std::hypot(t.x - o.x, t.y - o.y);
   const double yaw_err = std::abs(WrapAngle(t.theta - o.theta));
   const double rtf = duration / std::max(wall, 1e-9);
@@ -74,20 +112,9 @@ Result<ExperimentResult> RunSmoke(const EvalContext& ctx) {
   r.checks.push_back({"odometry_noisy_but_bounded", pos_err > 1e-4 && pos_err < 0.05 * distance,
                       std::to_string(pos_err) + " m after " + std::to_string(distance) + " m"});
 
-  auto fmt = [](double v, int prec) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-    return std::string(buf);
-  };
-  std::filesystem::create_directories(ctx.out_dir);
-  const std::string plot = (std::filesystem::path(ctx.out_dir) / "smoke_paths.png").string();
-  if (auto s = PlotPathsOnGrid(grid,
-                               {{"truth", truth, 40, 160, 40}, {"odometry", odom, 40, 40, 220}},
-                               "smoke: ground truth vs wheel odometry, " + fmt(duration, 0) + " s of sim time",
-                               plot);
-      !s)
-    return std::unexpected(s.error());
-  r.plots.push_back(plot);
+  auto plot = PlotPaths(ctx, grid, drive, duration);
+  if (!plot) return std::unexpected(plot.error());
+  r.plots.push_back(*plot);
 
   r.json = {
       {"experiment", "smoke"},
