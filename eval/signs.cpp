@@ -46,6 +46,277 @@ Eigen::Vector3d PlateCentre(const sim::DoorSign& s) {
   return {c.x(), c.y(), s.height};
 }
 
+// Part 1: the detector and the reader on the held-out hall frames.
+struct HeldOut {
+  SignTourOptions tour;
+  DetectionCounts pr;
+  long frames = 0, reads = 0, exact = 0, unread = 0;
+  double observe_ms = 0;
+  nlohmann::json misreads = nlohmann::json::array();
+  double ocr_rate() const { return reads ? static_cast<double>(exact) / reads : 0.0; }
+};
+
+Result<HeldOut> ScoreHeldOut(const EvalContext& ctx, signs::SignObserver& observer,
+                             const sim::World& hall, double min_h) {
+  HeldOut h;
+  h.tour.seed = ctx.seed + 1000;
+  h.tour.frame_stride = 2;
+  h.tour.duration = ctx.quick ? 50.0 : 95.0;
+  auto st = RunSignTour(
+      hall, HallSignLoop(), h.tour, nullptr,
+      [&](const sim::Simulator& sim, const RgbdFrame& f,
+          const std::optional<LaserScan>& scan) -> Status {
+        ++h.frames;
+        const auto t0 = std::chrono::steady_clock::now();
+        auto rep = observer.Observe(f, scan ? &*scan : nullptr);
+        h.observe_ms += Ms(t0);
+        if (!rep) return std::unexpected(rep.error());
+        const auto truth = sim.SignsInView();
+        const auto match = ScoreDetections(rep->detections, truth, f.intrinsics, min_h, &h.pr);
+        for (size_t d = 0; d < match.size(); ++d) {
+          if (match[d] < 0) continue;
+          ++h.reads;
+          const std::string want = TruthText(truth[match[d]]);
+          const auto& r = rep->readings[d];
+          if (!r) {
+            ++h.unread;
+          } else if (r->text == want) {
+            ++h.exact;
+          } else if (h.misreads.size() < 20) {
+            h.misreads.push_back(
+                {{"truth", want}, {"read", r->text}, {"confidence", r->confidence}});
+          }
+        }
+        return OkStatus();
+      });
+  if (!st) return std::unexpected(st.error());
+  return h;
+}
+
+// Part 2: the office tour through SemanticSlam, solved.
+struct OfficeTour {
+  SignTourOptions tour;
+  std::vector<slam::Landmark> landmarks;
+  std::vector<Pose2> traj, truth_kf;    // keyframes: SLAM and true poses
+  std::map<int, long> seen_detectable;  // door index -> frames where it was detectable
+  long frames = 0, sign_measurements = 0, laser_ranged = 0;
+  double observe_ms = 0;
+  int contacts = 0;
+  Eigen::Matrix<double, 6, 1> calib;
+};
+
+Result<OfficeTour> MapOfficeTour(const EvalContext& ctx, signs::SignObserver& observer,
+                                 const sim::World& office, double min_h) {
+  OfficeTour o;
+  o.tour.seed = ctx.seed;
+  o.tour.frame_stride = 2;
+  o.tour.duration = ctx.quick ? 90.0 : 215.0;
+  auto slam_or = slam::SemanticSlam::Create({});
+  if (!slam_or) return std::unexpected(slam_or.error());
+  slam::SemanticSlam& slam = *slam_or;
+  mapping::LineExtractionOptions lopt;
+  lopt.max_range = 8.0;
+  std::uint64_t line_seed = 1;
+  auto st = RunSignTour(
+      office, OfficeSignLoop(ctx.quick), o.tour,
+      [&](const sim::Simulator& sim) -> Status {
+        slam.AddOdometry(sim.odometry());
+        return OkStatus();
+      },
+      [&](const sim::Simulator& sim, const RgbdFrame& f,
+          const std::optional<LaserScan>& scan) -> Status {
+        ++o.frames;
+        for (const auto& s : sim.SignsInView())
+          if (Detectable(s, f.intrinsics, min_h)) o.seen_detectable[s.door]++;
+        if (scan && slam.KeyframeDue()) {
+          const auto lines = mapping::ExtractLines(*scan, lopt, line_seed++);
+          if (auto s = slam.AddKeyframeMeasurements(f.stamp, {}, lines); !s) return s;
+          o.truth_kf.push_back(sim.true_pose());
+        }
+        if (o.truth_kf.empty()) return OkStatus();
+        const auto t0 = std::chrono::steady_clock::now();
+        auto rep = observer.Observe(f, scan ? &*scan : nullptr);
+        o.observe_ms += Ms(t0);
+        if (!rep) return std::unexpected(rep.error());
+        std::vector<slam::DoorSignObservation> obs;
+        for (const auto& m : rep->measurements) {
+          obs.push_back(m.ToObservation());
+          o.laser_ranged += m.range_from_laser;
+        }
+        o.sign_measurements += static_cast<long>(obs.size());
+        if (!obs.empty())
+          if (auto r = slam.AddDoorSigns(obs); !r) return std::unexpected(r.error());
+        return OkStatus();
+      },
+      &o.contacts);
+  if (!st) return std::unexpected(st.error());
+  if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
+  o.landmarks = slam.Landmarks();
+  o.traj = slam.Trajectory();
+  o.calib = slam.CameraCalibration();
+  return o;
+}
+
+// The mapped door signs against the world's signs.
+struct SignScores {
+  std::vector<const slam::Landmark*> mapped;  // the door-sign landmarks
+  nlohmann::json per_sign = nlohmann::json::array();
+  nlohmann::json extra = nlohmann::json::array();  // mapped farther than 1.5 m from every sign
+  bool all_ok = true;
+  int expected = 0, correct = 0;
+  double max_err = 0;
+  std::vector<PlotPolygon> polys;  // truth diamonds and mapped squares
+};
+
+// The squares and diamonds of the map plot around `c`: half size `h`, colour b, g, r.
+PlotPolygon Marker(const Eigen::Vector2d& c, bool diamond, double h, int b, int g, int r) {
+  PlotPolygon p;
+  if (diamond)
+    p.points = {c + Eigen::Vector2d(-h, 0), c + Eigen::Vector2d(0, h), c + Eigen::Vector2d(h, 0),
+                c + Eigen::Vector2d(0, -h)};
+  else
+    p.points = {c + Eigen::Vector2d(-h, -h), c + Eigen::Vector2d(h, -h), c + Eigen::Vector2d(h, h),
+                c + Eigen::Vector2d(-h, h)};
+  p.b = b, p.g = g, p.r = r;
+  return p;
+}
+
+SignScores CompareSigns(const sim::World& office, const OfficeTour& o) {
+  SignScores sc;
+  for (const auto& l : o.landmarks)
+    if (l.kind == slam::LandmarkKind::kDoorSign) sc.mapped.push_back(&l);
+  std::vector<bool> claimed(sc.mapped.size(), false);
+  for (size_t d = 0; d < office.doors.size(); ++d) {
+    if (!office.doors[d].sign) continue;
+    const sim::DoorSign& s = *office.doors[d].sign;
+    const Eigen::Vector3d truth = PlateCentre(s);
+    const std::string want = TruthText(s);
+    const auto seen = o.seen_detectable.find(static_cast<int>(d));
+    const bool in_tour = seen != o.seen_detectable.end();
+    std::vector<int> near;
+    for (size_t i = 0; i < sc.mapped.size(); ++i)
+      if ((sc.mapped[i]->point - truth).head<2>().norm() < 1.5) {
+        near.push_back(static_cast<int>(i));
+        claimed[i] = true;
+      }
+    nlohmann::json j = {{"door", office.doors[d].name},
+                        {"truth_text", want},
+                        {"truth_position", {truth.x(), truth.y(), truth.z()}},
+                        {"frames_detectable", in_tour ? seen->second : 0},
+                        {"landmarks_within_1.5m", near.size()}};
+    // Truth: a green diamond, under the mapped sign's square.
+    sc.polys.push_back(Marker(truth.head<2>(), true, 0.25, 0, 160, 0));
+    bool ok = false;
+    if (!near.empty()) {
+      const slam::Landmark& l = *sc.mapped[near.front()];
+      const double err = (l.point - truth).norm();
+      ok = near.size() == 1 && l.text == want && err < 0.3;
+      j["landmark_id"] = l.id;
+      j["text"] = l.text;
+      j["position"] = {l.point.x(), l.point.y(), l.point.z()};
+      j["error_m"] = err;
+      j["observations"] = l.observations;
+      sc.max_err = std::max(sc.max_err, err);
+      sc.polys.push_back(Marker(l.point.head<2>(), false, 0.12, 200, 60, 20));
+    }
+    j["expected_in_tour"] = in_tour;
+    j["mapped_once_right_text_within_0.3m"] = ok;
+    if (in_tour) {
+      ++sc.expected;
+      sc.correct += ok;
+      sc.all_ok = sc.all_ok && ok;
+    }
+    sc.per_sign.push_back(j);
+  }
+  for (size_t i = 0; i < sc.mapped.size(); ++i)
+    if (!claimed[i])
+      sc.extra.push_back(
+          {{"id", sc.mapped[i]->id},
+           {"text", sc.mapped[i]->text},
+           {"position",
+            {sc.mapped[i]->point.x(), sc.mapped[i]->point.y(), sc.mapped[i]->point.z()}}});
+  return sc;
+}
+
+nlohmann::json HeldOutJson(const HeldOut& h) {
+  const DetectionCounts& pr = h.pr;
+  return {{"world", "sim/worlds/signs_hall.json"},
+          {"seed", h.tour.seed},
+          {"frames", h.frames},
+          {"detection",
+           {{"true_positives", pr.tp},
+            {"false_positives", pr.fp},
+            {"detectable_signs", pr.truth},
+            {"ignored", pr.ignored},
+            {"precision", pr.precision()},
+            {"recall", pr.recall()}}},
+          {"ocr",
+           {{"detected_signs", h.reads},
+            {"exact_match", h.exact},
+            {"unread", h.unread},
+            {"exact_match_rate", h.ocr_rate()},
+            {"misreads", h.misreads}}},
+          {"observe_ms_per_frame", h.frames ? h.observe_ms / h.frames : 0.0}};
+}
+
+nlohmann::json OfficeTourJson(const EvalContext& ctx, const OfficeTour& o, const SignScores& sc,
+                              double ate) {
+  const auto& calib = o.calib;
+  return {{"seed", o.tour.seed},
+          {"duration_s", o.tour.duration},
+          {"quick_loop", ctx.quick},
+          {"frames_observed", o.frames},
+          {"keyframes", o.traj.size()},
+          {"contacts", o.contacts},
+          {"sign_measurements", o.sign_measurements},
+          {"laser_ranged_measurements", o.laser_ranged},
+          {"door_sign_landmarks", sc.mapped.size()},
+          {"signs", sc.per_sign},
+          {"extra_landmarks", sc.extra},
+          {"signs_expected", sc.expected},
+          {"signs_correct", sc.correct},
+          {"max_error_m", sc.max_err},
+          {"ate_rmse_m", ate},
+          {"camera_calibration", {calib(0), calib(1), calib(2), calib(3), calib(4), calib(5)}},
+          {"observe_ms_per_frame", o.frames ? o.observe_ms / o.frames : 0.0}};
+}
+
+void AddTableAndChecks(const HeldOut& h, const OfficeTour& o, const SignScores& sc, double ate,
+                       ExperimentResult* res) {
+  const DetectionCounts& pr = h.pr;
+  const double ocr_rate = h.ocr_rate();
+  res->table = {
+      {"held-out detection precision / recall", FixedPoint(pr.precision()) + " / " +
+                                                    FixedPoint(pr.recall()) + " (" +
+                                                    std::to_string(pr.truth) + " detectable)"},
+      {"held-out OCR exact match on detected signs",
+       FixedPoint(ocr_rate) + " (" + std::to_string(h.exact) + "/" + std::to_string(h.reads) + ")"},
+      {"office: signs mapped once, right text, < 0.3 m",
+       std::to_string(sc.correct) + " / " + std::to_string(sc.expected)},
+      {"office: door-sign landmarks (extra)",
+       std::to_string(sc.mapped.size()) + " (" + std::to_string(sc.extra.size()) + ")"},
+      {"office: max sign error (m)", FixedPoint(sc.max_err)},
+      {"office: keyframe ATE (m)", FixedPoint(ate)},
+      {"observe ms per frame (hall / office)",
+       FixedPoint(h.frames ? h.observe_ms / h.frames : 0.0, 1) + " / " +
+           FixedPoint(o.frames ? o.observe_ms / o.frames : 0.0, 1)}};
+  for (const auto& j : sc.per_sign)
+    if (j.contains("error_m"))
+      res->table.push_back({"  " + j["truth_text"].get<std::string>(),
+                            "'" + j["text"].get<std::string>() + "' " +
+                                FixedPoint(j["error_m"].get<double>()) + " m"});
+  res->checks.push_back({"every office sign of the tour mapped once, right text, < 0.3 m",
+                         sc.all_ok && sc.expected > 0,
+                         std::to_string(sc.correct) + "/" + std::to_string(sc.expected)});
+  res->checks.push_back(
+      {"no extra door-sign landmarks", sc.extra.empty(), std::to_string(sc.extra.size())});
+  res->checks.push_back(
+      {"held-out detector precision >= 0.9", pr.precision() >= 0.9, FixedPoint(pr.precision())});
+  res->checks.push_back(
+      {"held-out detector recall >= 0.8", pr.recall() >= 0.8, FixedPoint(pr.recall())});
+  res->checks.push_back({"held-out OCR exact match >= 0.6", ocr_rate >= 0.6, FixedPoint(ocr_rate)});
+}
+
 }  // namespace
 
 Result<ExperimentResult> RunSigns(const EvalContext& ctx) {
@@ -60,169 +331,19 @@ Result<ExperimentResult> RunSigns(const EvalContext& ctx) {
   if (!hall) return std::unexpected(hall.error());
 
   // 1. Held-out detection and reading.
-  SignTourOptions held;
-  held.seed = ctx.seed + 1000;
-  held.frame_stride = 2;
-  held.duration = ctx.quick ? 50.0 : 95.0;
-  DetectionCounts pr;
-  long held_frames = 0, reads = 0, exact = 0, unread = 0;
-  double observe_ms = 0;
-  nlohmann::json misreads = nlohmann::json::array();
-  auto st = RunSignTour(
-      *hall, HallSignLoop(), held, nullptr,
-      [&](const sim::Simulator& sim, const RgbdFrame& f,
-          const std::optional<LaserScan>& scan) -> Status {
-        ++held_frames;
-        const auto t0 = std::chrono::steady_clock::now();
-        auto rep = observer->Observe(f, scan ? &*scan : nullptr);
-        observe_ms += Ms(t0);
-        if (!rep) return std::unexpected(rep.error());
-        const auto truth = sim.SignsInView();
-        const auto match = ScoreDetections(rep->detections, truth, f.intrinsics, min_h, &pr);
-        for (size_t d = 0; d < match.size(); ++d) {
-          if (match[d] < 0) continue;
-          ++reads;
-          const std::string want = TruthText(truth[match[d]]);
-          const auto& r = rep->readings[d];
-          if (!r) {
-            ++unread;
-          } else if (r->text == want) {
-            ++exact;
-          } else if (misreads.size() < 20) {
-            misreads.push_back({{"truth", want}, {"read", r->text}, {"confidence", r->confidence}});
-          }
-        }
-        return OkStatus();
-      });
-  if (!st) return std::unexpected(st.error());
-  const double ocr_rate = reads ? static_cast<double>(exact) / reads : 0.0;
-
+  auto held = ScoreHeldOut(ctx, *observer, *hall, min_h);
+  if (!held) return std::unexpected(held.error());
   // 2. The office tour, mapped.
-  SignTourOptions tour;
-  tour.seed = ctx.seed;
-  tour.frame_stride = 2;
-  tour.duration = ctx.quick ? 90.0 : 215.0;
-  auto slam_or = slam::SemanticSlam::Create({});
-  if (!slam_or) return std::unexpected(slam_or.error());
-  slam::SemanticSlam& slam = *slam_or;
-  mapping::LineExtractionOptions lopt;
-  lopt.max_range = 8.0;
-  std::uint64_t line_seed = 1;
-  std::vector<Pose2> truth_kf;
-  std::map<int, long> seen_detectable;  // door index -> frames where it was detectable
-  long tour_frames = 0, sign_measurements = 0, laser_ranged = 0;
-  double tour_observe_ms = 0;
-  int contacts = 0;
-  st = RunSignTour(
-      *office, OfficeSignLoop(ctx.quick), tour,
-      [&](const sim::Simulator& sim) -> Status {
-        slam.AddOdometry(sim.odometry());
-        return OkStatus();
-      },
-      [&](const sim::Simulator& sim, const RgbdFrame& f,
-          const std::optional<LaserScan>& scan) -> Status {
-        ++tour_frames;
-        for (const auto& s : sim.SignsInView())
-          if (Detectable(s, f.intrinsics, min_h)) seen_detectable[s.door]++;
-        if (scan && slam.KeyframeDue()) {
-          const auto lines = mapping::ExtractLines(*scan, lopt, line_seed++);
-          if (auto s = slam.AddKeyframeMeasurements(f.stamp, {}, lines); !s) return s;
-          truth_kf.push_back(sim.true_pose());
-        }
-        if (truth_kf.empty()) return OkStatus();
-        const auto t0 = std::chrono::steady_clock::now();
-        auto rep = observer->Observe(f, scan ? &*scan : nullptr);
-        tour_observe_ms += Ms(t0);
-        if (!rep) return std::unexpected(rep.error());
-        std::vector<slam::DoorSignObservation> obs;
-        for (const auto& m : rep->measurements) {
-          obs.push_back(m.ToObservation());
-          laser_ranged += m.range_from_laser;
-        }
-        sign_measurements += static_cast<long>(obs.size());
-        if (!obs.empty())
-          if (auto r = slam.AddDoorSigns(obs); !r) return std::unexpected(r.error());
-        return OkStatus();
-      },
-      &contacts);
-  if (!st) return std::unexpected(st.error());
-  if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
+  auto tour = MapOfficeTour(ctx, *observer, *office, min_h);
+  if (!tour) return std::unexpected(tour.error());
+  const SignScores sc = CompareSigns(*office, *tour);
 
-  // Mapped door signs against the world's signs.
-  const auto landmarks = slam.Landmarks();
-  std::vector<const slam::Landmark*> mapped;
-  for (const auto& l : landmarks)
-    if (l.kind == slam::LandmarkKind::kDoorSign) mapped.push_back(&l);
-  std::vector<bool> claimed(mapped.size(), false);
-  nlohmann::json per_sign = nlohmann::json::array();
-  bool all_ok = true;
-  int expected = 0, correct = 0;
-  double max_err = 0;
-  std::vector<PlotPolygon> polys;
-  for (size_t d = 0; d < office->doors.size(); ++d) {
-    if (!office->doors[d].sign) continue;
-    const sim::DoorSign& s = *office->doors[d].sign;
-    const Eigen::Vector3d truth = PlateCentre(s);
-    const std::string want = TruthText(s);
-    const bool in_tour = seen_detectable.count(static_cast<int>(d)) > 0;
-    std::vector<int> near;
-    for (size_t i = 0; i < mapped.size(); ++i)
-      if ((mapped[i]->point - truth).head<2>().norm() < 1.5) {
-        near.push_back(static_cast<int>(i));
-        claimed[i] = true;
-      }
-    nlohmann::json j = {{"door", office->doors[d].name},
-                        {"truth_text", want},
-                        {"truth_position", {truth.x(), truth.y(), truth.z()}},
-                        {"frames_detectable", in_tour ? seen_detectable[static_cast<int>(d)] : 0},
-                        {"landmarks_within_1.5m", near.size()}};
-    PlotPolygon t;  // truth: a green diamond, under the mapped sign's square
-    const Eigen::Vector2d tc = truth.head<2>();
-    t.points = {tc + Eigen::Vector2d(-0.25, 0), tc + Eigen::Vector2d(0, 0.25),
-                tc + Eigen::Vector2d(0.25, 0), tc + Eigen::Vector2d(0, -0.25)};
-    t.b = 0, t.g = 160, t.r = 0;
-    polys.push_back(t);
-    bool ok = false;
-    if (!near.empty()) {
-      const slam::Landmark& l = *mapped[near.front()];
-      const double err = (l.point - truth).norm();
-      ok = near.size() == 1 && l.text == want && err < 0.3;
-      j["landmark_id"] = l.id;
-      j["text"] = l.text;
-      j["position"] = {l.point.x(), l.point.y(), l.point.z()};
-      j["error_m"] = err;
-      j["observations"] = l.observations;
-      max_err = std::max(max_err, err);
-      PlotPolygon p;
-      const Eigen::Vector2d c = l.point.head<2>();
-      p.points = {c + Eigen::Vector2d(-0.12, -0.12), c + Eigen::Vector2d(0.12, -0.12),
-                  c + Eigen::Vector2d(0.12, 0.12), c + Eigen::Vector2d(-0.12, 0.12)};
-      p.b = 200, p.g = 60, p.r = 20;
-      polys.push_back(p);
-    }
-    j["expected_in_tour"] = in_tour;
-    j["mapped_once_right_text_within_0.3m"] = ok;
-    if (in_tour) {
-      ++expected;
-      correct += ok;
-      all_ok = all_ok && ok;
-    }
-    per_sign.push_back(j);
-  }
-  nlohmann::json extra = nlohmann::json::array();
-  for (size_t i = 0; i < mapped.size(); ++i)
-    if (!claimed[i])
-      extra.push_back(
-          {{"id", mapped[i]->id},
-           {"text", mapped[i]->text},
-           {"position", {mapped[i]->point.x(), mapped[i]->point.y(), mapped[i]->point.z()}}});
-
-  const auto traj = slam.Trajectory();
+  const std::vector<Pose2>& traj = tour->traj;
+  const std::vector<Pose2>& truth_kf = tour->truth_kf;
   double se = 0;
   for (size_t k = 0; k < traj.size() && k < truth_kf.size(); ++k)
     se += std::pow(traj[k].x - truth_kf[k].x, 2) + std::pow(traj[k].y - truth_kf[k].y, 2);
   const double ate = std::sqrt(se / std::max<size_t>(1, traj.size()));
-  const auto calib = slam.CameraCalibration();
 
   std::filesystem::create_directories(ctx.out_dir);
   ExperimentResult res;
@@ -233,85 +354,21 @@ Result<ExperimentResult> RunSigns(const EvalContext& ctx) {
   if (auto s = PlotPathsOnGrid(
           (*plot_sim)->StaticOccupancy(),
           {{"truth", truth_kf, 40, 160, 40}, {"SLAM", traj, 200, 60, 0}},
-          "signs: office tour, mapped door signs (blue squares) vs truth (green)", plot, polys);
+          "signs: office tour, mapped door signs (blue squares) vs truth (green)", plot, sc.polys);
       !s)
     return std::unexpected(s.error());
   res.plots.push_back(plot);
 
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  res.json = {
-      {"experiment", "signs"},
-      {"seed", ctx.seed},
-      {"quick", ctx.quick},
-      {"model_file", model},
-      {"held_out",
-       {{"world", "sim/worlds/signs_hall.json"},
-        {"seed", held.seed},
-        {"frames", held_frames},
-        {"detection",
-         {{"true_positives", pr.tp},
-          {"false_positives", pr.fp},
-          {"detectable_signs", pr.truth},
-          {"ignored", pr.ignored},
-          {"precision", pr.precision()},
-          {"recall", pr.recall()}}},
-        {"ocr",
-         {{"detected_signs", reads},
-          {"exact_match", exact},
-          {"unread", unread},
-          {"exact_match_rate", ocr_rate},
-          {"misreads", misreads}}},
-        {"observe_ms_per_frame", held_frames ? observe_ms / held_frames : 0.0}}},
-      {"office_tour",
-       {{"seed", tour.seed},
-        {"duration_s", tour.duration},
-        {"quick_loop", ctx.quick},
-        {"frames_observed", tour_frames},
-        {"keyframes", traj.size()},
-        {"contacts", contacts},
-        {"sign_measurements", sign_measurements},
-        {"laser_ranged_measurements", laser_ranged},
-        {"door_sign_landmarks", mapped.size()},
-        {"signs", per_sign},
-        {"extra_landmarks", extra},
-        {"signs_expected", expected},
-        {"signs_correct", correct},
-        {"max_error_m", max_err},
-        {"ate_rmse_m", ate},
-        {"camera_calibration", {calib(0), calib(1), calib(2), calib(3), calib(4), calib(5)}},
-        {"observe_ms_per_frame", tour_frames ? tour_observe_ms / tour_frames : 0.0}}},
-      {"wall_time_s", wall}};
-  res.table = {
-      {"held-out detection precision / recall", FixedPoint(pr.precision()) + " / " +
-                                                    FixedPoint(pr.recall()) + " (" +
-                                                    std::to_string(pr.truth) + " detectable)"},
-      {"held-out OCR exact match on detected signs",
-       FixedPoint(ocr_rate) + " (" + std::to_string(exact) + "/" + std::to_string(reads) + ")"},
-      {"office: signs mapped once, right text, < 0.3 m",
-       std::to_string(correct) + " / " + std::to_string(expected)},
-      {"office: door-sign landmarks (extra)",
-       std::to_string(mapped.size()) + " (" + std::to_string(extra.size()) + ")"},
-      {"office: max sign error (m)", FixedPoint(max_err)},
-      {"office: keyframe ATE (m)", FixedPoint(ate)},
-      {"observe ms per frame (hall / office)",
-       FixedPoint(held_frames ? observe_ms / held_frames : 0.0, 1) + " / " +
-           FixedPoint(tour_frames ? tour_observe_ms / tour_frames : 0.0, 1)}};
-  for (const auto& j : per_sign)
-    if (j.contains("error_m"))
-      res.table.push_back({"  " + j["truth_text"].get<std::string>(),
-                           "'" + j["text"].get<std::string>() + "' " +
-                               FixedPoint(j["error_m"].get<double>()) + " m"});
-  res.checks.push_back({"every office sign of the tour mapped once, right text, < 0.3 m",
-                        all_ok && expected > 0,
-                        std::to_string(correct) + "/" + std::to_string(expected)});
-  res.checks.push_back(
-      {"no extra door-sign landmarks", extra.empty(), std::to_string(extra.size())});
-  res.checks.push_back(
-      {"held-out detector precision >= 0.9", pr.precision() >= 0.9, FixedPoint(pr.precision())});
-  res.checks.push_back(
-      {"held-out detector recall >= 0.8", pr.recall() >= 0.8, FixedPoint(pr.recall())});
-  res.checks.push_back({"held-out OCR exact match >= 0.6", ocr_rate >= 0.6, FixedPoint(ocr_rate)});
+  res.json = {{"experiment", "signs"},
+              {"seed", ctx.seed},
+              {"quick", ctx.quick},
+              {"model_file", model},
+              {"held_out", HeldOutJson(*held)},
+              {"office_tour", OfficeTourJson(ctx, *tour, sc, ate)},
+              {"wall_time_s", wall}};
+  AddTableAndChecks(*held, *tour, sc, ate, &res);
   return res;
 }
 
