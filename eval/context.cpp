@@ -223,6 +223,107 @@ struct Run {
   double sim_time = 0;
 };
 
+// The skeleton frame of this step, if any: the armed detector's gestures go to the follow
+// task's context (odometry frame = map frame here), and `labeling` (labeling scenario) ticks.
+void ObserveSkeletons(sim::Simulator& sim, double now, const Odometry& odom,
+                      labeling::LabelingManager* labeling,
+                      const std::vector<slam::Landmark>& planes,
+                      gesture::PointingDetector& detector, tasks::SemanticContext* semantic) {
+  if (auto frame = sim.TakeSkeletons()) {
+    auto g = detector.Feed(*frame);
+    if (g && *g) {
+      Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+      base.linear() =
+          Eigen::AngleAxisd(odom.pose.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      base.translation() = Eigen::Vector3d(odom.pose.x, odom.pose.y, 0.0);
+      const gesture::PointingGesture m = (*g)->Transformed(base);
+      semantic->pointing.push_back({m.stamp, m.head_hand.origin, m.head_hand.direction});
+    }
+    if (labeling) labeling->Tick(now, &*frame, odom.pose, planes);
+  } else if (labeling) {
+    labeling->Tick(now, nullptr, odom.pose, planes);
+  }
+  while (!semantic->pointing.empty() && semantic->pointing.front().stamp < now - 10.0)
+    semantic->pointing.erase(semantic->pointing.begin());
+}
+
+// The labeling session's state; when it is first labeled, the time, landmark and robot pose.
+void RecordLabeling(const labeling::LabelingManager& labeling, std::uint64_t session, double now,
+                    const Pose2& robot, Run* r) {
+  const auto rec = labeling.Get(session);
+  if (!rec) return;
+  r->label_state = labeling::LabelingStateName(rec->state);
+  if (rec->state == labeling::LabelingState::kLabeled && r->t_label < 0) {
+    r->t_label = now;
+    r->label_landmark = rec->landmark_id.value_or(-1);
+    r->pose_at_label = robot;
+  }
+}
+
+// The follow task's phase changes and end, and its first scored approach poses.
+void RecordTask(tasks::TaskManager& manager, double now, Run* r) {
+  for (const auto& e : manager.TakeEvents()) {
+    if (e.notice && e.notice->kind == "phase") {
+      r->phases.push_back({{"t", now},
+                           {"behavior", e.notice->fields.at("behavior")},
+                           {"from", e.notice->fields.at("from")},
+                           {"to", e.notice->fields.at("to")},
+                           {"reason", e.notice->fields.at("reason")}});
+    } else if (tasks::IsTerminal(e.state)) {
+      r->task_state = tasks::TaskStateName(e.state);
+      r->task_reason = e.reason;
+      r->task_end = now;
+    }
+  }
+  if (const auto a = manager.Active()) {
+    if (!a->feedback.scored_poses.empty() && r->approach_samples.empty()) {
+      for (const auto& s : a->feedback.scored_poses)
+        r->approach_samples.push_back({{"x", s.pose.x},
+                                       {"y", s.pose.y},
+                                       {"theta", s.pose.theta},
+                                       {"score", s.score},
+                                       {"valid", s.valid}});
+      if (auto it = a->feedback.paths.find("approach_goal");
+          it != a->feedback.paths.end() && !it->second.empty())
+        r->approach_goal = it->second.front();
+    }
+  }
+}
+
+// The user's pointing arm (elbow and hand) and the table top both in the camera's view.
+bool ArmAndTableVisible(const sim::Simulator& sim, const sim::PersonTruth& user, int user_index,
+                        const sim::Table& table) {
+  const bool arm = Visible(sim, user.joints[static_cast<int>(Joint::kRightElbow)],
+                           sim::SurfaceKind::kPersonArm, user_index) &&
+                   Visible(sim, user.joints[static_cast<int>(Joint::kRightHand)],
+                           sim::SurfaceKind::kPersonArm, user_index);
+  bool top = false;
+  for (const auto& c : TableHull(table)) {
+    const Eigen::Vector2d in = c + 0.6 * (table.center - c);  // inset towards the centre
+    top = top || Visible(sim, {in.x(), in.y(), table.height}, sim::SurfaceKind::kTableTop, -1);
+  }
+  top = top || Visible(sim, {table.center.x(), table.center.y(), table.height},
+                       sim::SurfaceKind::kTableTop, -1);
+  return arm && top;
+}
+
+// Door scenario, robot at true pose `p`: when the robot and the user passed the door, the time
+// standing in the doorway after the user passed, and when the door closed.
+void ScoreDoor(const sim::Simulator& sim, const Pose2& p, const sim::PersonTruth& user, double now,
+               double dt, Run* r) {
+  const double behind = kWallY - p.y;  // > 0: robot in the room
+  if (r->t_pass < 0 && behind >= 0.4) r->t_pass = now;
+  if (r->t_user_passed < 0 && kWallY - user.pose.y >= 0.3) r->t_user_passed = now;
+  if (r->t_user_passed < 0) return;
+  // The doorway: the 0.9 m opening from 0.6 m before to 0.6 m beyond the wall.
+  const bool in_doorway =
+      p.x > 9.0 - 0.3 && p.x < 9.9 + 0.3 && p.y > kWallY - 0.6 - 0.3 && p.y < kWallY + 0.6 + 0.3;
+  if (in_doorway && std::abs(sim.true_velocity().linear) < 0.05) r->doorway_stand_s += dt;
+  if (r->door_closed_at < 0)
+    for (const auto& d : sim.doors())
+      if (d.name == "door_211" && d.closed) r->door_closed_at = now;
+}
+
 // Option overrides from the command line: NAME=VALUE (for parameter studies).
 Status ApplyOverrides(const std::vector<std::string>& args, follow::ContextOptions* o) {
   auto parsed = ParseNumericOverrides(args);
@@ -307,22 +408,8 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
     const std::vector<sim::PersonTruth> truth = sim.people();
     const sim::PersonTruth& user = truth[user_index];
 
-    if (auto frame = sim.TakeSkeletons()) {
-      auto g = detector->Feed(*frame);
-      if (g && *g) {
-        Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
-        base.linear() =
-            Eigen::AngleAxisd(odom.pose.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-        base.translation() = Eigen::Vector3d(odom.pose.x, odom.pose.y, 0.0);
-        const gesture::PointingGesture m = (*g)->Transformed(base);
-        semantic.pointing.push_back({m.stamp, m.head_hand.origin, m.head_hand.direction});
-      }
-      if (kind == Kind::kLabeling) labeling->Tick(now, &*frame, odom.pose, planes);
-    } else if (kind == Kind::kLabeling) {
-      labeling->Tick(now, nullptr, odom.pose, planes);
-    }
-    while (!semantic.pointing.empty() && semantic.pointing.front().stamp < now - 10.0)
-      semantic.pointing.erase(semantic.pointing.begin());
+    ObserveSkeletons(sim, now, odom, kind == Kind::kLabeling ? &*labeling : nullptr, planes,
+                     *detector, &semantic);
 
     // The user's app: a labeling request one second after stopping at the table.
     if (kind == Kind::kLabeling && r.t_stop >= 0 && !session && now >= r.t_stop + 1.0) {
@@ -336,47 +423,12 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
         for (auto& l : semantic.landmarks)
           if (l.id == *pending->landmark_id) l.labeled = true;
     }
-    if (session) {
-      const auto rec = labeling->Get(*session);
-      if (rec) {
-        r.label_state = labeling::LabelingStateName(rec->state);
-        if (rec->state == labeling::LabelingState::kLabeled && r.t_label < 0) {
-          r.t_label = now;
-          r.label_landmark = rec->landmark_id.value_or(-1);
-          r.pose_at_label = sim.true_pose();
-        }
-      }
-    }
+    if (session) RecordLabeling(*labeling, *session, now, sim.true_pose(), &r);
 
     if (!task_id && now >= 1.0 && !tracks.empty())
       task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
     sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
-    for (const auto& e : manager.TakeEvents()) {
-      if (e.notice && e.notice->kind == "phase") {
-        r.phases.push_back({{"t", now},
-                            {"behavior", e.notice->fields.at("behavior")},
-                            {"from", e.notice->fields.at("from")},
-                            {"to", e.notice->fields.at("to")},
-                            {"reason", e.notice->fields.at("reason")}});
-      } else if (tasks::IsTerminal(e.state)) {
-        r.task_state = tasks::TaskStateName(e.state);
-        r.task_reason = e.reason;
-        r.task_end = now;
-      }
-    }
-    if (const auto a = manager.Active()) {
-      if (!a->feedback.scored_poses.empty() && r.approach_samples.empty()) {
-        for (const auto& s : a->feedback.scored_poses)
-          r.approach_samples.push_back({{"x", s.pose.x},
-                                        {"y", s.pose.y},
-                                        {"theta", s.pose.theta},
-                                        {"score", s.score},
-                                        {"valid", s.valid}});
-        if (auto it = a->feedback.paths.find("approach_goal");
-            it != a->feedback.paths.end() && !it->second.empty())
-          r.approach_goal = it->second.front();
-      }
-    }
+    RecordTask(manager, now, &r);
 
     // Scoring from ground truth.
     const Pose2 p = sim.true_pose();
@@ -396,36 +448,11 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
         if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
           phase = it->second;
       r.trace.push_back({now, p, user.pose, phase});
-      if (kind == Kind::kLabeling && r.t_stop >= 0 && r.t_both < 0 && user.pointing) {
-        const bool arm = Visible(sim, user.joints[static_cast<int>(Joint::kRightElbow)],
-                                 sim::SurfaceKind::kPersonArm, user_index) &&
-                         Visible(sim, user.joints[static_cast<int>(Joint::kRightHand)],
-                                 sim::SurfaceKind::kPersonArm, user_index);
-        bool top = false;
-        for (const auto& c : TableHull(*table)) {
-          const Eigen::Vector2d in = c + 0.6 * (table->center - c);  // inset towards the centre
-          top =
-              top || Visible(sim, {in.x(), in.y(), table->height}, sim::SurfaceKind::kTableTop, -1);
-        }
-        top = top || Visible(sim, {table->center.x(), table->center.y(), table->height},
-                             sim::SurfaceKind::kTableTop, -1);
-        if (arm && top) r.t_both = now;
-      }
+      if (kind == Kind::kLabeling && r.t_stop >= 0 && r.t_both < 0 && user.pointing &&
+          ArmAndTableVisible(sim, user, user_index, *table))
+        r.t_both = now;
     }
-    if (kind == Kind::kDoor) {
-      const double behind = kWallY - p.y;  // > 0: robot in the room
-      if (r.t_pass < 0 && behind >= 0.4) r.t_pass = now;
-      if (r.t_user_passed < 0 && kWallY - user.pose.y >= 0.3) r.t_user_passed = now;
-      if (r.t_user_passed >= 0) {
-        // The doorway: the 0.9 m opening from 0.6 m before to 0.6 m beyond the wall.
-        const bool in_doorway = p.x > 9.0 - 0.3 && p.x < 9.9 + 0.3 && p.y > kWallY - 0.6 - 0.3 &&
-                                p.y < kWallY + 0.6 + 0.3;
-        if (in_doorway && std::abs(sim.true_velocity().linear) < 0.05) r.doorway_stand_s += so.dt;
-        if (r.door_closed_at < 0)
-          for (const auto& d : sim.doors())
-            if (d.name == "door_211" && d.closed) r.door_closed_at = now;
-      }
-    }
+    if (kind == Kind::kDoor) ScoreDoor(sim, p, user, now, so.dt, &r);
     if (user.action_index >= n_actions && done_at < 0) done_at = now;
     if (done_at >= 0 && now > done_at + 3.0) break;
   }
