@@ -185,14 +185,9 @@ bool ParseNumber(std::string_view s, T* out) {
 // How a flag stores its value in Flags: nullopt when stored, else why the value is bad.
 using FlagSetter = std::function<std::optional<std::string>(std::string_view, Flags*)>;
 
-FlagSetter Text(std::string Flags::*field) {
-  return [field](std::string_view v, Flags* f) -> std::optional<std::string> {
-    f->*field = std::string(v);
-    return std::nullopt;
-  };
-}
-
-FlagSetter OptionalText(std::optional<std::string> Flags::*field) {
+// A text value, for std::string and std::optional<std::string> fields.
+template <class T>
+FlagSetter Text(T Flags::*field) {
   return [field](std::string_view v, Flags* f) -> std::optional<std::string> {
     f->*field = std::string(v);
     return std::nullopt;
@@ -213,13 +208,13 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
   constexpr int kMaxInt = std::numeric_limits<int>::max();
   constexpr double kMaxDouble = std::numeric_limits<double>::max();
   static const std::vector<std::pair<std::string_view, FlagSetter>> flags = {
-      {"--world", OptionalText(&Flags::world)},
+      {"--world", Text(&Flags::world)},
       {"--host", Text(&Flags::host)},
       {"--port", Number(&Flags::port, 0, 65535, "--port must be an integer in 0..65535")},
       {"--db", Text(&Flags::db)},
       {"--db-busy-timeout", Number(&Flags::db_busy_timeout, 0.0, 3600.0,
                                    "--db-busy-timeout must be a number of seconds in [0, 3600]")},
-      {"--map", OptionalText(&Flags::map)},
+      {"--map", Text(&Flags::map)},
       {"--realtime-factor",
        Number(&Flags::realtime_factor, 0.0, kMaxDouble, "--realtime-factor must be a number >= 0")},
       {"--sim-mapping-lag", Number(&Flags::sim_mapping_lag, 0.0, 60.0,
@@ -229,7 +224,7 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
       {"--web-root", Text(&Flags::web_root)},
       {"--detector-params", Text(&Flags::detector_params)},
       {"--pointing-stats", Text(&Flags::pointing_stats)},
-      {"--token-file", OptionalText(&Flags::token_file)},
+      {"--token-file", Text(&Flags::token_file)},
       {"--allow-origin",
        [](std::string_view v, Flags* f) -> std::optional<std::string> {
          f->allowed_origins.emplace_back(v);
