@@ -219,6 +219,321 @@ struct SemanticSlam::Impl {
     return idx;
   }
 
+  // A plane or line measurement of the new keyframe, with what pairing it needs.
+  struct KeyframeMeas {
+    bool plane = true;
+    int input = -1;
+    Obs obs;
+    Eigen::MatrixXd R;              // minimal covariance
+    Eigen::Matrix<double, 3, 4> P;  // plane tangent projection
+    std::vector<Eigen::Vector3d> hull_map;
+  };
+
+  // Appends the keyframe at `stamp` predicted from the odometry pose `o`.
+  void AddPredictedKeyframe(double stamp, const Pose2& o) {
+    Keyframe kf;
+    kf.stamp = stamp;
+    kf.odom = o;
+    if (kfs.empty()) {
+      kf.x = {o.x, o.y, o.theta};
+      pose_cov = Eigen::Vector3d(opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                 opt.prior_sigma_xy * opt.prior_sigma_xy,
+                                 opt.prior_sigma_theta * opt.prior_sigma_theta)
+                     .asDiagonal();
+    } else {
+      PredictFromLastKeyframe(o, &kf);
+    }
+    kfs.push_back(kf);
+  }
+
+  // The odometry step from the last keyframe into `kf`, its noise and the predicted pose; the
+  // pose covariance and the pose-landmark cross covariances are propagated through it.
+  void PredictFromLastKeyframe(const Pose2& o, Keyframe* kf) {
+    const Keyframe& prev = kfs.back();
+    const Pose2 u = Compose(Inverse(prev.odom), o);
+    const double ds = std::hypot(u.x, u.y), dth = std::abs(WrapAngle(u.theta));
+    const double st =
+        std::max(opt.odom_trans_per_m * ds + opt.odom_trans_per_rad * dth, opt.odom_min_trans);
+    const double sr =
+        std::max(opt.odom_rot_per_rad * dth + opt.odom_rot_per_m * ds, opt.odom_min_rot);
+    kf->q_xy = st * st;
+    kf->q_th = sr * sr;
+    kf->dist = prev.dist + ds;
+    kf->odo_z = ToVector(u);
+    kf->odo_cov = Eigen::Vector3d(kf->q_xy, kf->q_xy, kf->q_th).asDiagonal();
+    const Eigen::Vector3d xp = X(static_cast<int>(kfs.size()) - 1);
+    const Pose2 xn = Compose(ToPose(xp), u);
+    kf->x = {xn.x, xn.y, xn.theta};
+    // Covariance propagation: x' = x (+) u.
+    const double c = std::cos(xp.z()), s = std::sin(xp.z());
+    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+    F(0, 2) = -s * u.x - c * u.y;
+    F(1, 2) = c * u.x - s * u.y;
+    Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
+    G.topLeftCorner<2, 2>() << c, -s, s, c;
+    pose_cov = F * pose_cov * F.transpose() + G * kf->odo_cov * G.transpose();
+    const int prev_k = static_cast<int>(kfs.size()) - 1;
+    for (auto& l : lms)
+      if (l.cov_pose_kf == prev_k) {
+        l.cov_pose = F * l.cov_pose;
+        l.cov_pose_kf = prev_k + 1;
+      }
+  }
+
+  // The valid plane and line measurements of keyframe K at pose x (planes first); the invalid
+  // ones count as dropped.
+  std::vector<KeyframeMeas> ValidMeasurements(int K, const Eigen::Vector3d& x,
+                                              const std::vector<mapping::PlaneMeasurement>& planes,
+                                              const std::vector<mapping::LineMeasurement>& lines) {
+    std::vector<KeyframeMeas> meas;
+    report.plane_landmarks.assign(planes.size(), -1);
+    report.line_landmarks.assign(lines.size(), -1);
+    for (size_t i = 0; i < planes.size(); ++i) {
+      if (auto mm = PlaneMeas(planes[i], static_cast<int>(i), K, x))
+        meas.push_back(std::move(*mm));
+      else
+        ++report.dropped;
+    }
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (auto mm = LineMeas(lines[i], static_cast<int>(i), K))
+        meas.push_back(std::move(*mm));
+      else
+        ++report.dropped;
+    }
+    return meas;
+  }
+
+  // A plane measurement with a unit normal and the sigma floors; none when not finite or its
+  // hull is too small.
+  std::optional<KeyframeMeas> PlaneMeas(const mapping::PlaneMeasurement& pm, int input, int K,
+                                        const Eigen::Vector3d& x) const {
+    Eigen::Vector4d z = pm.coefficients;
+    const double nn = z.head<3>().norm();
+    bool ok = z.allFinite() && pm.covariance.allFinite() && nn > 1e-6 &&
+              static_cast<int>(pm.hull.size()) >= opt.min_plane_hull_vertices;
+    for (const auto& v : pm.hull) ok = ok && v.allFinite();
+    if (!ok) return std::nullopt;
+    z /= nn;
+    KeyframeMeas mm;
+    mm.plane = true;
+    mm.input = input;
+    mm.obs.kf = K;
+    mm.obs.z = z;
+    const double sn = opt.plane_normal_sigma, sd = opt.plane_offset_sigma;
+    mm.obs.cov = pm.covariance +
+                 Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
+    mm.obs.hull = pm.hull;
+    mm.P = PlaneTangentProjection(z.head<3>());
+    mm.R = mm.P * mm.obs.cov * mm.P.transpose();
+    mm.hull_map = HullToMap(x, pm.hull);
+    return mm;
+  }
+
+  // A line measurement with the sigma floors; none when not finite.
+  std::optional<KeyframeMeas> LineMeas(const mapping::LineMeasurement& lm, int input, int K) const {
+    const bool ok = Finite(lm.alpha) && Finite(lm.range) && lm.covariance.allFinite() &&
+                    lm.from.allFinite() && lm.to.allFinite();
+    if (!ok) return std::nullopt;
+    KeyframeMeas mm;
+    mm.plane = false;
+    mm.input = input;
+    mm.obs.kf = K;
+    mm.obs.z = Eigen::Vector4d(WrapAngle(lm.alpha), lm.range, 0, 0);
+    mm.obs.cov.setIdentity();
+    mm.obs.cov.topLeftCorner<2, 2>() =
+        lm.covariance + Eigen::Vector2d(opt.line_alpha_sigma * opt.line_alpha_sigma,
+                                        opt.line_range_sigma * opt.line_range_sigma)
+                            .asDiagonal()
+                            .toDenseMatrix();
+    mm.obs.from = lm.from;
+    mm.obs.to = lm.to;
+    mm.R = mm.obs.cov.topLeftCorner<2, 2>();
+    return mm;
+  }
+
+  // Pairs the measurements of keyframe K jointly (JCBB) with the landmarks: per measurement the
+  // landmark's internal index, or -1 for a new one.
+  Result<std::vector<int>> AssociateJointly(const std::vector<KeyframeMeas>& meas, int K,
+                                            const Eigen::Vector3d& x) {
+    const std::vector<JcbbMeasurement> jm = JcbbInputs(meas, K, x);
+    std::vector<int> assign(meas.size(), -1);
+    if (meas.empty()) return assign;
+    auto res = RunJcbb(jm, JcbbCovariances(K), opt.jcbb);
+    if (!res) return std::unexpected(res.error());
+    report.jcbb_nodes = res->nodes;
+    report.jcbb_truncated = res->truncated;
+    for (size_t i = 0; i < meas.size(); ++i)
+      if (res->assignment[i] >= 0) assign[i] = jm[i].candidates[res->assignment[i]].landmark;
+    return assign;
+  }
+
+  // Per measurement, every landmark of its kind that passes the pre-gates, as a JCBB candidate.
+  std::vector<JcbbMeasurement> JcbbInputs(const std::vector<KeyframeMeas>& meas, int K,
+                                          const Eigen::Vector3d& x) const {
+    std::vector<JcbbMeasurement> jm(meas.size());
+    for (size_t i = 0; i < meas.size(); ++i) {
+      const KeyframeMeas& mm = meas[i];
+      jm[i].R = mm.R;
+      jm[i].dof = mm.plane ? 3 : 2;
+      for (int li = 0; li < static_cast<int>(lms.size()); ++li) {
+        const Lm& l = lms[li];
+        JcbbCandidate c;
+        c.landmark = li;  // internal index (== id unless landmarks were restored)
+        const bool gated = mm.plane
+                               ? l.pub.kind == LandmarkKind::kPlane && PlaneCandidate(l, mm, x, &c)
+                               : l.pub.kind == LandmarkKind::kLine && LineCandidate(l, mm, x, &c);
+        if (!gated) continue;
+        if (l.cov_pose_kf != K)
+          c.extra_cov = c.H_pose * DriftSince(std::max(l.cov_kf, l.last_kf)) * c.H_pose.transpose();
+        jm[i].candidates.push_back(std::move(c));
+      }
+    }
+    return jm;
+  }
+
+  // Plane landmark l as a candidate for mm: false when the normals, offsets or hulls disagree.
+  bool PlaneCandidate(const Lm& l, const KeyframeMeas& mm, const Eigen::Vector3d& x,
+                      JcbbCandidate* c) const {
+    const PlanePrediction pr = PredictPlane(x, Eigen::Vector4d(l.p[0], l.p[1], l.p[2], l.p[3]));
+    const double cosang = pr.h.head<3>().dot(mm.obs.z.head<3>());
+    if (cosang < std::cos(opt.max_normal_angle)) return false;
+    if (std::abs(pr.h(3) - mm.obs.z(3)) > opt.max_offset_difference) return false;
+    const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
+    if (!l.pub.hull.empty() &&
+        !mapping::HullsOverlap(l.pub.hull, mm.hull_map, plane, opt.hull_margin))
+      return false;
+    c->innovation = mm.P * (pr.h - mm.obs.z);
+    c->H_pose = mm.P * pr.J_pose;
+    c->H_landmark = mm.P * pr.J_landmark;
+    return true;
+  }
+
+  // Line landmark l as a candidate for mm: false for the other face of a wall, disagreeing
+  // angle or range, or segments too far apart along the line.
+  bool LineCandidate(const Lm& l, const KeyframeMeas& mm, const Eigen::Vector3d& x,
+                     JcbbCandidate* c) const {
+    if (l.side != 0.0 && LineSide(x, l.p[0], l.p[1]) != l.side) return false;  // the other face
+    const LinePrediction pr = PredictLine(x, Eigen::Vector2d(l.p[0], l.p[1]), mm.obs.z(0));
+    const Eigen::Vector2d e = pr.h - mm.obs.z.head<2>();
+    if (std::abs(e(0)) > opt.max_normal_angle || std::abs(e(1)) > opt.max_offset_difference)
+      return false;
+    // Segment overlap along the landmark line.
+    const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
+    const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
+    const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
+    const double gap = std::max(std::min(s0, s1) - l.s_max, l.s_min - std::max(s0, s1));
+    if (gap > opt.line_gap) return false;
+    c->innovation = e;
+    c->H_pose = pr.J_pose;
+    c->H_landmark = pr.J_landmark;
+    return true;
+  }
+
+  // The joint covariance JCBB sees at keyframe K (cross terms only where computed at K).
+  JcbbCovariance JcbbCovariances(int K) const {
+    JcbbCovariance jc;
+    jc.pose = pose_cov;
+    jc.landmark = [this](int id) { return LandmarkCov(lms[id]); };
+    jc.pose_landmark = [this, K](int id) -> Eigen::MatrixXd {
+      const auto& l = lms[id];
+      if (l.cov_pose_kf == K && l.cov_pose.rows() == 3) return l.cov_pose;
+      return {};
+    };
+    jc.landmark_landmark = [this, K](int a, int b) -> Eigen::MatrixXd {
+      if (lms[a].cov_pose_kf != K || lms[b].cov_pose_kf != K) return {};
+      auto it = ll_cov.find({std::min(a, b), std::max(a, b)});
+      if (it == ll_cov.end()) return {};
+      return a < b ? it->second : Eigen::MatrixXd(it->second.transpose());
+    };
+    return jc;
+  }
+
+  // Adds each measurement's observation to its paired landmark, or to a new one created from
+  // it; returns the observations' indices (per measurement).
+  std::vector<int> AddKeyframeObservations(std::vector<KeyframeMeas>& meas,
+                                           const std::vector<int>& assign, int K, int wfirst,
+                                           double stamp, const Eigen::Vector3d& x) {
+    std::vector<int> obs_idx(meas.size());
+    for (size_t i = 0; i < meas.size(); ++i) {
+      KeyframeMeas& mm = meas[i];
+      int id = assign[i];
+      if (id >= 0) {
+        ++report.matched;
+        if (lms[id].last_kf < wfirst) report.loop_closure = true;
+      } else {
+        ++report.new_landmarks;
+        id = NewLandmarkFrom(mm, stamp, K, x);
+      }
+      mm.obs.lm = id;
+      Lm& l = lms[id];
+      (mm.plane ? report.plane_landmarks : report.line_landmarks)[mm.input] = l.pub.id;
+      if (l.pub.kind == LandmarkKind::kLine && l.side == 0.0) l.side = LineSide(x, l.p[0], l.p[1]);
+      l.last_kf = K;
+      l.pub.last_seen = std::max(l.pub.last_seen, stamp);
+      l.pub.first_seen = std::min(l.pub.first_seen, stamp);
+      ++l.pub.observations;
+      obs_idx[i] = AddObs(mm.obs);
+    }
+    return obs_idx;
+  }
+
+  // A plane or line landmark initialized from mm seen at pose x; returns its internal index.
+  int NewLandmarkFrom(const KeyframeMeas& mm, double stamp, int K, const Eigen::Vector3d& x) {
+    const int id = NewLandmark(mm.plane ? LandmarkKind::kPlane : LandmarkKind::kLine, stamp, K);
+    Lm& l = lms[id];
+    if (mm.plane) {
+      const Eigen::Vector4d pl = PlaneToMap(x, mm.obs.z);
+      for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
+    } else {
+      const Eigen::Vector2d ln = LineToMap(x, mm.obs.z.head<2>());
+      l.p[0] = ln(0);
+      l.p[1] = ln(1);
+      const Eigen::Vector2d dir(-std::sin(ln(0)), std::cos(ln(0)));
+      const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
+      const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
+      l.s_min = std::min(s0, s1);
+      l.s_max = std::max(s0, s1);
+      l.side = LineSide(x, l.p[0], l.p[1]);
+    }
+    AddChange(MapChange::Type::kAdded, lms[id].pub.id, stamp);
+    return id;
+  }
+
+  // Solves after keyframe K: the sliding window from wfirst, or the full graph periodically and
+  // on loop closure.
+  Status SolveAtKeyframe(int K, int wfirst) {
+    const int since_full = K - last_full;
+    const bool full = (opt.full_solve_every > 0 && since_full >= opt.full_solve_every) ||
+                      (opt.full_solve_on_loop_closure && report.loop_closure &&
+                       since_full >= opt.min_keyframes_between_full);
+    report.full_solve = full;
+    if (full) last_full = K;
+    return Solve(full ? 0 : wfirst, full ? opt.full_max_iterations : opt.window_max_iterations,
+                 true);
+  }
+
+  // Grows the observed landmarks' extents (plane hulls, line segments) with the optimized
+  // keyframe K pose and landmarks.
+  void GrowExtents(const std::vector<int>& obs_idx, int K) {
+    const Eigen::Vector3d xs = X(K);
+    for (const int oi : obs_idx) {
+      const Obs& ob = obs[oi];
+      Lm& l = lms[ob.lm];
+      if (l.pub.kind == LandmarkKind::kPlane) {
+        const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
+        const auto old = mapping::ProjectOntoPlane(l.pub.hull, plane);
+        l.pub.hull = mapping::GrowHull(plane, old, HullToMap(xs, ob.hull));
+      } else if (l.pub.kind == LandmarkKind::kLine) {
+        const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
+        for (const auto& e : {ob.from, ob.to}) {
+          const double s = dir.dot(TransformPoint(ToPose(xs), e));
+          l.s_min = std::min(l.s_min, s);
+          l.s_max = std::max(l.s_max, s);
+        }
+      }
+    }
+  }
+
   // Builds the problem with keyframes [first_free, end) free; solves it; optionally computes the
   // covariances of the newest pose and the problem's landmarks.
   Status Solve(int first_free, int max_iterations, bool covariance) {
@@ -429,252 +744,19 @@ Status SemanticSlam::AddKeyframeMeasurements(double stamp,
   m.report = UpdateReport{};
   UpdateReport& rep = m.report;
 
-  // 1. The new keyframe, predicted from odometry.
-  Impl::Keyframe kf;
-  kf.stamp = stamp;
-  kf.odom = *o;
-  if (m.kfs.empty()) {
-    kf.x = {o->x, o->y, o->theta};
-    m.pose_cov = Eigen::Vector3d(opt.prior_sigma_xy * opt.prior_sigma_xy,
-                                 opt.prior_sigma_xy * opt.prior_sigma_xy,
-                                 opt.prior_sigma_theta * opt.prior_sigma_theta)
-                     .asDiagonal();
-  } else {
-    const Impl::Keyframe& prev = m.kfs.back();
-    const Pose2 u = Compose(Inverse(prev.odom), *o);
-    const double ds = std::hypot(u.x, u.y), dth = std::abs(WrapAngle(u.theta));
-    const double st = std::max(opt.odom_trans_per_m * ds + opt.odom_trans_per_rad * dth, opt.odom_min_trans);
-    const double sr = std::max(opt.odom_rot_per_rad * dth + opt.odom_rot_per_m * ds, opt.odom_min_rot);
-    kf.q_xy = st * st;
-    kf.q_th = sr * sr;
-    kf.dist = prev.dist + ds;
-    kf.odo_z = ToVector(u);
-    kf.odo_cov = Eigen::Vector3d(kf.q_xy, kf.q_xy, kf.q_th).asDiagonal();
-    const Eigen::Vector3d xp = m.X(static_cast<int>(m.kfs.size()) - 1);
-    const Pose2 xn = Compose(ToPose(xp), u);
-    kf.x = {xn.x, xn.y, xn.theta};
-    // Covariance propagation: x' = x (+) u.
-    const double c = std::cos(xp.z()), s = std::sin(xp.z());
-    Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
-    F(0, 2) = -s * u.x - c * u.y;
-    F(1, 2) = c * u.x - s * u.y;
-    Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
-    G.topLeftCorner<2, 2>() << c, -s, s, c;
-    m.pose_cov = F * m.pose_cov * F.transpose() + G * kf.odo_cov * G.transpose();
-    const int prev_k = static_cast<int>(m.kfs.size()) - 1;
-    for (auto& l : m.lms)
-      if (l.cov_pose_kf == prev_k) {
-        l.cov_pose = F * l.cov_pose;
-        l.cov_pose_kf = prev_k + 1;
-      }
-  }
-  m.kfs.push_back(kf);
+  m.AddPredictedKeyframe(stamp, *o);
   const int K = static_cast<int>(m.kfs.size()) - 1;
   rep.keyframe = K;
   rep.loop_closure = std::exchange(m.sign_loop_closure, false);
   const Eigen::Vector3d x = m.X(K);
 
-  // 2. Valid measurements in the minimal space.
-  struct Meas {
-    bool plane = true;
-    int input = -1;
-    Impl::Obs obs;
-    Eigen::MatrixXd R;               // minimal covariance
-    Eigen::Matrix<double, 3, 4> P;   // plane tangent projection
-    std::vector<Eigen::Vector3d> hull_map;
-  };
-  std::vector<Meas> meas;
-  rep.plane_landmarks.assign(planes.size(), -1);
-  rep.line_landmarks.assign(lines.size(), -1);
-  for (size_t i = 0; i < planes.size(); ++i) {
-    const auto& pm = planes[i];
-    Eigen::Vector4d z = pm.coefficients;
-    const double nn = z.head<3>().norm();
-    bool ok = z.allFinite() && pm.covariance.allFinite() && nn > 1e-6 &&
-              static_cast<int>(pm.hull.size()) >= opt.min_plane_hull_vertices;
-    for (const auto& v : pm.hull) ok = ok && v.allFinite();
-    if (!ok) {
-      ++rep.dropped;
-      continue;
-    }
-    z /= nn;
-    Meas mm;
-    mm.plane = true;
-    mm.input = static_cast<int>(i);
-    mm.obs.kf = K;
-    mm.obs.z = z;
-    const double sn = opt.plane_normal_sigma, sd = opt.plane_offset_sigma;
-    mm.obs.cov = pm.covariance + Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
-    mm.obs.hull = pm.hull;
-    mm.P = PlaneTangentProjection(z.head<3>());
-    mm.R = mm.P * mm.obs.cov * mm.P.transpose();
-    mm.hull_map = HullToMap(x, pm.hull);
-    meas.push_back(std::move(mm));
-  }
-  for (size_t i = 0; i < lines.size(); ++i) {
-    const auto& lm = lines[i];
-    const bool ok = Finite(lm.alpha) && Finite(lm.range) && lm.covariance.allFinite() &&
-                    lm.from.allFinite() && lm.to.allFinite();
-    if (!ok) {
-      ++rep.dropped;
-      continue;
-    }
-    Meas mm;
-    mm.plane = false;
-    mm.input = static_cast<int>(i);
-    mm.obs.kf = K;
-    mm.obs.z = Eigen::Vector4d(WrapAngle(lm.alpha), lm.range, 0, 0);
-    mm.obs.cov.setIdentity();
-    mm.obs.cov.topLeftCorner<2, 2>() =
-        lm.covariance + Eigen::Vector2d(opt.line_alpha_sigma * opt.line_alpha_sigma,
-                                        opt.line_range_sigma * opt.line_range_sigma)
-                            .asDiagonal().toDenseMatrix();
-    mm.obs.from = lm.from;
-    mm.obs.to = lm.to;
-    mm.R = mm.obs.cov.topLeftCorner<2, 2>();
-    meas.push_back(std::move(mm));
-  }
-
-  // 3. Joint compatibility over all plane and line measurements.
-  std::vector<JcbbMeasurement> jm(meas.size());
-  std::vector<std::vector<int>> cand_lm(meas.size());
-  for (size_t i = 0; i < meas.size(); ++i) {
-    const Meas& mm = meas[i];
-    jm[i].R = mm.R;
-    jm[i].dof = mm.plane ? 3 : 2;
-    for (int li = 0; li < static_cast<int>(m.lms.size()); ++li) {
-      const Impl::Lm& l = m.lms[li];
-      JcbbCandidate c;
-      c.landmark = li;  // internal index (== id unless landmarks were restored)
-      if (mm.plane && l.pub.kind == LandmarkKind::kPlane) {
-        const PlanePrediction pr = PredictPlane(x, Eigen::Vector4d(l.p[0], l.p[1], l.p[2], l.p[3]));
-        const double cosang = pr.h.head<3>().dot(mm.obs.z.head<3>());
-        if (cosang < std::cos(opt.max_normal_angle)) continue;
-        if (std::abs(pr.h(3) - mm.obs.z(3)) > opt.max_offset_difference) continue;
-        const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
-        if (!l.pub.hull.empty() &&
-            !mapping::HullsOverlap(l.pub.hull, mm.hull_map, plane, opt.hull_margin))
-          continue;
-        c.innovation = mm.P * (pr.h - mm.obs.z);
-        c.H_pose = mm.P * pr.J_pose;
-        c.H_landmark = mm.P * pr.J_landmark;
-      } else if (!mm.plane && l.pub.kind == LandmarkKind::kLine) {
-        if (l.side != 0.0 && LineSide(x, l.p[0], l.p[1]) != l.side) continue;  // the other face
-        const LinePrediction pr = PredictLine(x, Eigen::Vector2d(l.p[0], l.p[1]), mm.obs.z(0));
-        const Eigen::Vector2d e = pr.h - mm.obs.z.head<2>();
-        if (std::abs(e(0)) > opt.max_normal_angle || std::abs(e(1)) > opt.max_offset_difference)
-          continue;
-        // Segment overlap along the landmark line.
-        const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
-        const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
-        const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
-        const double gap = std::max(std::min(s0, s1) - l.s_max, l.s_min - std::max(s0, s1));
-        if (gap > opt.line_gap) continue;
-        c.innovation = e;
-        c.H_pose = pr.J_pose;
-        c.H_landmark = pr.J_landmark;
-      } else {
-        continue;
-      }
-      if (l.cov_pose_kf != K) c.extra_cov = c.H_pose * m.DriftSince(std::max(l.cov_kf, l.last_kf)) *
-                                            c.H_pose.transpose();
-      jm[i].candidates.push_back(std::move(c));
-    }
-  }
-  JcbbCovariance jc;
-  jc.pose = m.pose_cov;
-  jc.landmark = [&m](int id) { return m.LandmarkCov(m.lms[id]); };
-  jc.pose_landmark = [&m, K](int id) -> Eigen::MatrixXd {
-    const auto& l = m.lms[id];
-    if (l.cov_pose_kf == K && l.cov_pose.rows() == 3) return l.cov_pose;
-    return {};
-  };
-  jc.landmark_landmark = [&m, K](int a, int b) -> Eigen::MatrixXd {
-    if (m.lms[a].cov_pose_kf != K || m.lms[b].cov_pose_kf != K) return {};
-    auto it = m.ll_cov.find({std::min(a, b), std::max(a, b)});
-    if (it == m.ll_cov.end()) return {};
-    return a < b ? it->second : Eigen::MatrixXd(it->second.transpose());
-  };
-  std::vector<int> assign(meas.size(), -1);
-  if (!meas.empty()) {
-    auto res = RunJcbb(jm, jc, opt.jcbb);
-    if (!res) return std::unexpected(res.error());
-    rep.jcbb_nodes = res->nodes;
-    rep.jcbb_truncated = res->truncated;
-    for (size_t i = 0; i < meas.size(); ++i)
-      if (res->assignment[i] >= 0) assign[i] = jm[i].candidates[res->assignment[i]].landmark;
-  }
-
-  // 4. Factors and new landmarks.
+  std::vector<Impl::KeyframeMeas> meas = m.ValidMeasurements(K, x, planes, lines);
+  const Result<std::vector<int>> assign = m.AssociateJointly(meas, K, x);
+  if (!assign) return std::unexpected(assign.error());
   const int wfirst = std::max(0, K - opt.window_keyframes + 1);
-  std::vector<int> obs_idx(meas.size());
-  for (size_t i = 0; i < meas.size(); ++i) {
-    Meas& mm = meas[i];
-    int id = assign[i];
-    if (id >= 0) {
-      ++rep.matched;
-      if (m.lms[id].last_kf < wfirst) rep.loop_closure = true;
-    } else {
-      ++rep.new_landmarks;
-      id = m.NewLandmark(mm.plane ? LandmarkKind::kPlane : LandmarkKind::kLine, stamp, K);
-      Impl::Lm& l = m.lms[id];
-      if (mm.plane) {
-        const Eigen::Vector4d pl = PlaneToMap(x, mm.obs.z);
-        for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
-      } else {
-        const Eigen::Vector2d ln = LineToMap(x, mm.obs.z.head<2>());
-        l.p[0] = ln(0);
-        l.p[1] = ln(1);
-        const Eigen::Vector2d dir(-std::sin(ln(0)), std::cos(ln(0)));
-        const double s0 = dir.dot(TransformPoint(ToPose(x), mm.obs.from));
-        const double s1 = dir.dot(TransformPoint(ToPose(x), mm.obs.to));
-        l.s_min = std::min(s0, s1);
-        l.s_max = std::max(s0, s1);
-        l.side = LineSide(x, l.p[0], l.p[1]);
-      }
-      m.AddChange(MapChange::Type::kAdded, m.lms[id].pub.id, stamp);
-    }
-    mm.obs.lm = id;
-    Impl::Lm& l = m.lms[id];
-    (mm.plane ? rep.plane_landmarks : rep.line_landmarks)[mm.input] = l.pub.id;
-    if (l.pub.kind == LandmarkKind::kLine && l.side == 0.0) l.side = LineSide(x, l.p[0], l.p[1]);
-    l.last_kf = K;
-    l.pub.last_seen = std::max(l.pub.last_seen, stamp);
-    l.pub.first_seen = std::min(l.pub.first_seen, stamp);
-    ++l.pub.observations;
-    obs_idx[i] = m.AddObs(mm.obs);
-  }
-
-  // 5. Solve: sliding window, or the full graph periodically / on loop closure.
-  const int since_full = K - m.last_full;
-  const bool full = (opt.full_solve_every > 0 && since_full >= opt.full_solve_every) ||
-                    (opt.full_solve_on_loop_closure && rep.loop_closure &&
-                     since_full >= opt.min_keyframes_between_full);
-  rep.full_solve = full;
-  if (full) m.last_full = K;
-  if (auto s = m.Solve(full ? 0 : wfirst, full ? opt.full_max_iterations : opt.window_max_iterations,
-                       true);
-      !s)
-    return s;
-
-  // 6. Landmark extents with the optimized pose and landmark.
-  const Eigen::Vector3d xs = m.X(K);
-  for (size_t i = 0; i < meas.size(); ++i) {
-    const Impl::Obs& ob = m.obs[obs_idx[i]];
-    Impl::Lm& l = m.lms[ob.lm];
-    if (l.pub.kind == LandmarkKind::kPlane) {
-      const Eigen::Vector4d plane(l.p[0], l.p[1], l.p[2], l.p[3]);
-      const auto old = mapping::ProjectOntoPlane(l.pub.hull, plane);
-      l.pub.hull = mapping::GrowHull(plane, old, HullToMap(xs, ob.hull));
-    } else if (l.pub.kind == LandmarkKind::kLine) {
-      const Eigen::Vector2d dir(-std::sin(l.p[0]), std::cos(l.p[0]));
-      for (const auto& e : {ob.from, ob.to}) {
-        const double s = dir.dot(TransformPoint(ToPose(xs), e));
-        l.s_min = std::min(l.s_min, s);
-        l.s_max = std::max(l.s_max, s);
-      }
-    }
-  }
+  const std::vector<int> obs_idx = m.AddKeyframeObservations(meas, *assign, K, wfirst, stamp, x);
+  if (auto s = m.SolveAtKeyframe(K, wfirst); !s) return s;
+  m.GrowExtents(obs_idx, K);
   return OkStatus();
 }
 
