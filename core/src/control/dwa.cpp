@@ -5,7 +5,9 @@
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "semnav/core/scan_points.h"
 
@@ -166,6 +168,243 @@ struct Simulation {
   }
 };
 
+Status CheckInput(const DwaInput& in) {
+  if (!FinitePose(in.pose) || !std::isfinite(in.velocity.linear) ||
+      !std::isfinite(in.velocity.angular))
+    return MakeError(ErrorCode::kInvalidArgument, "robot pose and velocity must be finite");
+  if (in.path == nullptr || in.path->empty())
+    return MakeError(ErrorCode::kInvalidArgument, "path must not be null or empty");
+  for (const auto& p : *in.path)
+    if (!p.allFinite()) return MakeError(ErrorCode::kInvalidArgument, "path points must be finite");
+  if (in.goal_theta && !std::isfinite(*in.goal_theta))
+    return MakeError(ErrorCode::kInvalidArgument, "goal_theta must be finite");
+  return OkStatus();
+}
+
+// What every candidate of one control cycle is simulated and scored against.
+struct Cycle {
+  const DwaOptions& o;
+  const Pose2& pose;
+  Twist2 cur;  // current velocity, clamped to the limits
+  const Polyline& path;
+  double here_s;               // m, arc length of the robot's projection on the path
+  int steps;                   // simulation steps of the horizon
+  double dt;                   // s, simulation step
+  double goal_distance;        // m, DwaOutput::distance_to_goal
+  double limit;                // m, the hard clearance limit
+  double comfort;              // m, the comfort-zone clearance
+  double heading_now;          // rad, |heading error| to the carrot now
+  size_t seg_first, seg_last;  // path segments trajectory ends are projected onto
+  int arc_steps;               // steps of the clearance arc
+  double arc_step;             // m
+};
+
+Cycle MakeCycle(const DwaOptions& o, const Pose2& pose, const Twist2& cur, const Polyline& path,
+                double here_s, double goal_distance, double clearance) {
+  const int steps = static_cast<int>(std::ceil(o.sim_time / o.sim_dt - 1e-9));
+  const double collide = o.robot_radius + o.safety_margin;
+  // Never closer than now when already inside the margin (lets the robot back out of it).
+  const double limit = std::min(collide, clearance);
+  // The comfort zone: first-tier trajectories keep out of it (or, inside it already, do not get
+  // closer), so that a passing robot keeps range noise off the hard limit.
+  const double comfort = std::max(limit, std::min(collide + o.comfort_margin, clearance));
+  const double heading_now = std::abs(HeadingError(pose, path.At(here_s + o.lookahead)));
+  const double reach = o.limits.max_linear * o.sim_time + collide;
+  const auto [seg_first, seg_last] =
+      path.Segments(here_s - kPathBehind, here_s + reach + kPathBehind);
+  const int arc_steps = static_cast<int>(std::ceil(o.clearance_length / o.grid_resolution));
+  const double dt = o.sim_time / steps, arc_step = o.clearance_length / arc_steps;
+  return Cycle{o,     pose,    cur,         path,      here_s,   steps,     dt,      goal_distance,
+               limit, comfort, heading_now, seg_first, seg_last, arc_steps, arc_step};
+}
+
+// The predicted trajectory of a target (full horizon).
+std::vector<Pose2> PredictedTrajectory(const Cycle& cy, const Twist2& target) {
+  std::vector<Pose2> poses{cy.pose};
+  Simulation sim(cy.pose, cy.cur);
+  for (int k = 1; k <= cy.steps; ++k) {
+    sim = sim.Next(target, cy.dt, cy.goal_distance, cy.o.goal_decel, cy.o.limits);
+    poses.push_back(sim.rover.pose());
+  }
+  return poses;
+}
+
+// A turn in place instead of the candidate search.
+struct InPlaceTurn {
+  double w = 0.0;             // rad/s, the desired angular velocity
+  bool goal_reached = false;  // stopped at the goal, aligned with goal_theta
+};
+
+// The turn in place due this cycle, if any: at the goal position (brake, then turn to
+// goal_theta if one is given), with the path far behind (towards the carrot), or near a goal
+// beside the robot that lies inside its turning circle.
+std::optional<InPlaceTurn> TurnInPlace(const Cycle& cy, const std::optional<double>& goal_theta,
+                                       const Eigen::Vector2d& goal, double to_goal) {
+  const DwaOptions& o = cy.o;
+  const UnicycleLimits& lim = o.limits;
+  const bool stopped = std::abs(cy.cur.linear) <= lim.max_linear_accel * o.control_period &&
+                       std::abs(cy.cur.angular) <= lim.max_angular_accel * o.control_period;
+  // At the goal position: brake, then turn to goal_theta if one is given.
+  if (to_goal <= o.goal_tolerance) {
+    double w = 0.0, err = 0.0;
+    if (goal_theta) {
+      err = WrapAngle(*goal_theta - cy.pose.theta);
+      if (std::abs(err) > 0.5 * o.yaw_tolerance) w = TurnVelocity(err, lim);
+    }
+    return InPlaceTurn{w, stopped && std::abs(err) <= o.yaw_tolerance && w == 0.0};
+  }
+  // Path far behind: brake and rotate in place towards the carrot.
+  {
+    double err = HeadingError(cy.pose, cy.path.At(cy.here_s + o.lookahead));
+    if (std::abs(err) > o.rotate_in_place_angle) {
+      // Near +-pi keep turning the way the base already turns (no dithering).
+      if (std::abs(err) > M_PI - 0.2 && cy.cur.angular * err < 0)
+        err -= std::copysign(2 * M_PI, err);
+      return InPlaceTurn{TurnVelocity(err, lim), false};
+    }
+  }
+  // Near the goal, a goal beside the robot: an arc through it has curvature 2 sin(err) / d, and at
+  // the speed the window allows (capped by the goal approach profile) that needs more than the
+  // base's angular rate: the goal lies inside the turning circle, and the fast candidates circle
+  // it for good. Brake and turn towards it in place, then drive on.
+  if (to_goal <= o.lookahead) {
+    const double err = HeadingError(cy.pose, goal);
+    const double v_reach = std::min(
+        {lim.max_linear, std::max(0.0, cy.cur.linear) + lim.max_linear_accel * o.window_time,
+         std::sqrt(2.0 * o.goal_decel * cy.goal_distance)});
+    if (std::abs(err) > o.goal_turn_min_angle &&
+        v_reach * 2.0 * std::abs(std::sin(err)) / to_goal > lim.max_angular)
+      return InPlaceTurn{TurnVelocity(err, lim), false};
+  }
+  return std::nullopt;
+}
+
+// The dynamic window's samples: reachable within window_time, within the velocity limits, no
+// reversing unless the base cannot reach 0 within the window, capped by the goal approach.
+void WindowSamples(const Cycle& cy, std::vector<double>* lin, std::vector<double>* ang) {
+  const DwaOptions& o = cy.o;
+  const UnicycleLimits& lim = o.limits;
+  const Twist2& cur = cy.cur;
+  const double dv = lim.max_linear_accel * o.window_time;
+  const double dw = lim.max_angular_accel * o.window_time;
+  double v_lo = std::max(lim.min_linear, cur.linear - dv);
+  double v_hi = std::min(lim.max_linear, cur.linear + dv);
+  v_lo = std::max(v_lo, std::min(0.0, v_hi));
+  const double v_goal = std::sqrt(2.0 * o.goal_decel * cy.goal_distance);
+  v_hi = std::min(v_hi, std::max(v_lo, v_goal));
+  const double w_lo = std::max(-lim.max_angular, cur.angular - dw);
+  const double w_hi = std::min(lim.max_angular, cur.angular + dw);
+  Samples(v_lo, v_hi, o.linear_samples, lin);
+  Samples(w_lo, w_hi, o.angular_samples, ang);
+}
+
+// `distance(q, exact_below)` below is the obstacle field's DwaPlanner::Field::Distance.
+
+// True when braking from the command `cmd` (along the robot's own curve) comes within the limit.
+template <class Distance>
+bool BrakingCollides(const Cycle& cy, const Twist2& cmd, const Distance& distance) {
+  auto collides = [&](const Eigen::Vector2d& q) { return distance(q, cy.limit) < cy.limit; };
+  bool brake_hits = false;
+  Rover q(cy.pose);
+  q.Step(cmd.linear, cmd.angular, cy.o.control_period);
+  Twist2 vel = cmd;
+  while (!brake_hits && (vel.linear != 0.0 || vel.angular != 0.0)) {
+    brake_hits = collides(q.position());
+    const Twist2 next = StepVelocity(vel, Twist2{}, cy.dt, cy.o.limits);
+    q.Step(0.5 * (vel.linear + next.linear), 0.5 * (vel.angular + next.angular), cy.dt);
+    vel = next;
+  }
+  return brake_hits || collides(q.position());
+}
+
+// A target's forward simulation with the acceleration ramp, until the first collision.
+struct ForwardRun {
+  Pose2 end;           // the last pose before the first collision (or the horizon's end)
+  double travelled;    // m, to `end`
+  double free_length;  // m travelled before the first collision; +inf: none
+  bool comfortable;    // out of the comfort zone up to `end`
+};
+
+template <class Distance>
+ForwardRun SimulateForward(const Cycle& cy, const Twist2& target, const Distance& distance) {
+  Simulation sim(cy.pose, cy.cur);
+  double free_length = kInf;
+  bool comfortable = true;
+  for (int k = 1; k <= cy.steps; ++k) {
+    const Simulation n = sim.Next(target, cy.dt, cy.goal_distance, cy.o.goal_decel, cy.o.limits);
+    const double d = distance(n.rover.position(), cy.comfort);
+    if (d < cy.limit) {
+      free_length = sim.travelled;
+      break;
+    }
+    comfortable = comfortable && d >= cy.comfort;
+    sim = n;
+  }
+  return {sim.rover.pose(), sim.travelled, free_length, comfortable};
+}
+
+// Fox et al.'s dist: free length along the candidate's curvature (speed-independent, so slowing
+// down does not look safer than steering clear) before the footprint enters the comfort zone,
+// capped at clearance_length.
+template <class Distance>
+double ArcFreeLength(const Cycle& cy, double v, double w, const Distance& distance) {
+  double arc_free = cy.o.clearance_length;
+  if (std::abs(v) > 1e-9) {
+    Rover a(cy.pose);
+    const double sign = std::copysign(1.0, v), curvature = w / std::abs(v);
+    for (int k = 1; k <= cy.arc_steps; ++k) {
+      a.Step(sign, sign * curvature, cy.arc_step);
+      if (distance(a.position(), cy.comfort) < cy.comfort) {
+        arc_free = (k - 1) * cy.arc_step;
+        break;
+      }
+    }
+  }
+  return arc_free;
+}
+
+struct ScoredCandidate {
+  int tier = -1;
+  double score = -kInf;
+};
+
+// Simulates and scores the candidate `target`: none when braking from its command collides, it
+// is not admissible (counted in `admissible` otherwise) or it makes no progress.
+template <class Distance>
+std::optional<ScoredCandidate> ScoreCandidate(const Cycle& cy, const Twist2& target,
+                                              const Distance& distance, int* admissible) {
+  const DwaOptions& o = cy.o;
+  const UnicycleLimits& lim = o.limits;
+  const Twist2 cmd = StepVelocity(cy.cur, target, o.control_period, lim);
+  if (BrakingCollides(cy, cmd, distance)) return std::nullopt;
+  const ForwardRun run = SimulateForward(cy, target, distance);
+  const Pose2& q = run.end;
+  // Fox et al.'s admissibility, with one control period of latency before braking starts.
+  const double c = cmd.linear;
+  if (std::abs(c) * o.control_period + c * c / (2.0 * lim.max_linear_accel) >
+      run.free_length + 1e-12)
+    return std::nullopt;
+  ++*admissible;
+  const Polyline::Projection proj = cy.path.Project({q.x, q.y}, cy.seg_first, cy.seg_last);
+  const double heading_err = std::abs(HeadingError(q, cy.path.At(proj.s + o.lookahead)));
+  const bool progress =
+      (run.travelled > 0.0 && proj.s - cy.here_s >= o.min_progress) ||
+      (std::abs(target.angular) > 1e-12 && cy.heading_now - heading_err >= kMinTurnProgress);
+  if (!progress) return std::nullopt;
+  const double heading = 1.0 - heading_err / M_PI;
+  const double clearance =
+      ArcFreeLength(cy, target.linear, target.angular, distance) / o.clearance_length;
+  const double velocity = std::max(0.0, target.linear) / lim.max_linear;
+  const double path_term = 1.0 - std::clamp(proj.dist / o.path_distance_scale, 0.0, 1.0);
+  const double score = o.heading_weight * heading + o.clearance_weight * clearance +
+                       o.velocity_weight * velocity + o.path_weight * path_term;
+  // Tiers: trajectories out of the comfort zone over the whole horizon, then those free of
+  // collisions, then the rest (a trajectory that will need braking for an obstacle is a last
+  // resort, e.g. a robot that would swing back into an obstacle it is passing).
+  const int tier = std::isfinite(run.free_length) ? 0 : (run.comfortable ? 2 : 1);
+  return ScoredCandidate{tier, score};
+}
+
 }  // namespace
 
 Status DwaOptions::Validate() const {
@@ -257,22 +496,11 @@ Result<DwaPlanner> DwaPlanner::Create(const DwaOptions& options) {
 }
 
 Result<DwaOutput> DwaPlanner::Compute(const DwaInput& in) {
-  if (!FinitePose(in.pose) || !std::isfinite(in.velocity.linear) ||
-      !std::isfinite(in.velocity.angular))
-    return MakeError(ErrorCode::kInvalidArgument, "robot pose and velocity must be finite");
-  if (in.path == nullptr || in.path->empty())
-    return MakeError(ErrorCode::kInvalidArgument, "path must not be null or empty");
-  for (const auto& p : *in.path)
-    if (!p.allFinite()) return MakeError(ErrorCode::kInvalidArgument, "path points must be finite");
-  if (in.goal_theta && !std::isfinite(*in.goal_theta))
-    return MakeError(ErrorCode::kInvalidArgument, "goal_theta must be finite");
-
+  if (auto s = CheckInput(in); !s) return std::unexpected(s.error());
   const DwaOptions& o = options_;
   const UnicycleLimits& lim = o.limits;
   const Eigen::Vector2d robot(in.pose.x, in.pose.y);
   const Twist2 cur = ClampVelocity(in.velocity, lim);
-  const int steps = static_cast<int>(std::ceil(o.sim_time / o.sim_dt - 1e-9));
-  const double dt = o.sim_time / steps;
 
   // A single-point path is the straight line from the robot to it.
   Polyline path(in.path->size() == 1 ? std::vector<Eigen::Vector2d>{robot, in.path->front()}
@@ -295,91 +523,21 @@ Result<DwaOutput> DwaPlanner::Compute(const DwaInput& in) {
   field_.Build(robot, half, o.grid_resolution);
   out.clearance = field_.Distance(robot, half - o.grid_resolution);
 
-  // The predicted trajectory of a target (full horizon).
-  auto rollout = [&](const Twist2& target) {
-    std::vector<Pose2> poses{in.pose};
-    Simulation sim(in.pose, cur);
-    for (int k = 1; k <= steps; ++k) {
-      sim = sim.Next(target, dt, out.distance_to_goal, o.goal_decel, lim);
-      poses.push_back(sim.rover.pose());
-    }
-    return poses;
-  };
-  auto finish_turn = [&](double w_desired, DwaOutput::State done_state, bool done) {
-    out.command = StepVelocity(cur, Twist2{0.0, w_desired}, o.control_period, lim);
-    out.rotating = w_desired != 0.0;
-    out.state = done ? done_state : DwaOutput::State::kTracking;
-    out.trajectory = rollout(Twist2{0.0, w_desired});
+  const Cycle cy = MakeCycle(o, in.pose, cur, path, here.s, out.distance_to_goal, out.clearance);
+  if (const auto turn = TurnInPlace(cy, in.goal_theta, goal, to_goal)) {
+    out.command = StepVelocity(cur, Twist2{0.0, turn->w}, o.control_period, lim);
+    out.rotating = turn->w != 0.0;
+    out.state = turn->goal_reached ? DwaOutput::State::kGoalReached : DwaOutput::State::kTracking;
+    out.trajectory = PredictedTrajectory(cy, Twist2{0.0, turn->w});
     out.candidates = out.admissible = 1;
     return out;
-  };
-  const bool stopped = std::abs(cur.linear) <= lim.max_linear_accel * o.control_period &&
-                       std::abs(cur.angular) <= lim.max_angular_accel * o.control_period;
-
-  // At the goal position: brake, then turn to goal_theta if one is given.
-  if (to_goal <= o.goal_tolerance) {
-    double w = 0.0, err = 0.0;
-    if (in.goal_theta) {
-      err = WrapAngle(*in.goal_theta - in.pose.theta);
-      if (std::abs(err) > 0.5 * o.yaw_tolerance) w = TurnVelocity(err, lim);
-    }
-    return finish_turn(w, DwaOutput::State::kGoalReached,
-                       stopped && std::abs(err) <= o.yaw_tolerance && w == 0.0);
   }
 
-  // Path far behind: brake and rotate in place towards the carrot.
-  {
-    double err = HeadingError(in.pose, path.At(here.s + o.lookahead));
-    if (std::abs(err) > o.rotate_in_place_angle) {
-      // Near +-pi keep turning the way the base already turns (no dithering).
-      if (std::abs(err) > M_PI - 0.2 && cur.angular * err < 0) err -= std::copysign(2 * M_PI, err);
-      return finish_turn(TurnVelocity(err, lim), DwaOutput::State::kTracking, false);
-    }
-  }
-
-  // Near the goal, a goal beside the robot: an arc through it has curvature 2 sin(err) / d, and at
-  // the speed the window allows (capped by the goal approach profile) that needs more than the
-  // base's angular rate: the goal lies inside the turning circle, and the fast candidates circle
-  // it for good. Brake and turn towards it in place, then drive on.
-  if (to_goal <= o.lookahead) {
-    const double err = HeadingError(in.pose, goal);
-    const double v_reach =
-        std::min({lim.max_linear, std::max(0.0, cur.linear) + lim.max_linear_accel * o.window_time,
-                  std::sqrt(2.0 * o.goal_decel * out.distance_to_goal)});
-    if (std::abs(err) > o.goal_turn_min_angle &&
-        v_reach * 2.0 * std::abs(std::sin(err)) / to_goal > lim.max_angular)
-      return finish_turn(TurnVelocity(err, lim), DwaOutput::State::kTracking, false);
-  }
-
-  // The dynamic window: reachable within window_time, within the velocity limits, no reversing
-  // unless the base cannot reach 0 within the window, capped by the goal approach.
-  const double dv = lim.max_linear_accel * o.window_time;
-  const double dw = lim.max_angular_accel * o.window_time;
-  double v_lo = std::max(lim.min_linear, cur.linear - dv);
-  double v_hi = std::min(lim.max_linear, cur.linear + dv);
-  v_lo = std::max(v_lo, std::min(0.0, v_hi));
-  const double v_goal = std::sqrt(2.0 * o.goal_decel * out.distance_to_goal);
-  v_hi = std::min(v_hi, std::max(v_lo, v_goal));
-  const double w_lo = std::max(-lim.max_angular, cur.angular - dw);
-  const double w_hi = std::min(lim.max_angular, cur.angular + dw);
   std::vector<double> lin, ang;
-  Samples(v_lo, v_hi, o.linear_samples, &lin);
-  Samples(w_lo, w_hi, o.angular_samples, &ang);
-
-  // Never closer than now when already inside the margin (lets the robot back out of it).
-  const double limit = std::min(collide, out.clearance);
-  auto collides = [&](const Eigen::Vector2d& q) { return field_.Distance(q, limit) < limit; };
-  // The comfort zone: first-tier trajectories keep out of it (or, inside it already, do not get
-  // closer), so that a passing robot keeps range noise off the hard limit.
-  const double comfort = std::max(limit, std::min(collide + o.comfort_margin, out.clearance));
-  const double heading_now = std::abs(HeadingError(in.pose, path.At(here.s + o.lookahead)));
-  const double reach = lim.max_linear * o.sim_time + collide;
-  const auto [seg_first, seg_last] =
-      path.Segments(here.s - kPathBehind, here.s + reach + kPathBehind);
-
-  const int arc_steps = static_cast<int>(std::ceil(o.clearance_length / o.grid_resolution));
-  const double arc_step = o.clearance_length / arc_steps;
-
+  WindowSamples(cy, &lin, &ang);
+  auto distance = [this](const Eigen::Vector2d& q, double exact_below) {
+    return field_.Distance(q, exact_below);
+  };
   double best_score = -kInf;
   int best_tier = -1;
   Twist2 best_target;
@@ -387,78 +545,11 @@ Result<DwaOutput> DwaPlanner::Compute(const DwaInput& in) {
     for (double w : ang) {
       const Twist2 target{v, w};
       ++out.candidates;
-      const Twist2 cmd = StepVelocity(cur, target, o.control_period, lim);
-      // Braking from the command must stay collision-free (the robot brakes along its own curve).
-      bool brake_hits = false;
-      {
-        Rover q(in.pose);
-        q.Step(cmd.linear, cmd.angular, o.control_period);
-        Twist2 vel = cmd;
-        while (!brake_hits && (vel.linear != 0.0 || vel.angular != 0.0)) {
-          brake_hits = collides(q.position());
-          const Twist2 next = StepVelocity(vel, Twist2{}, dt, lim);
-          q.Step(0.5 * (vel.linear + next.linear), 0.5 * (vel.angular + next.angular), dt);
-          vel = next;
-        }
-        brake_hits = brake_hits || collides(q.position());
-      }
-      if (brake_hits) continue;
-      // Forward simulation with the acceleration ramp, until the first collision.
-      Simulation sim(in.pose, cur);
-      double free_length = kInf;
-      bool comfortable = true;
-      for (int k = 1; k <= steps; ++k) {
-        const Simulation n = sim.Next(target, dt, out.distance_to_goal, o.goal_decel, lim);
-        const double d = field_.Distance(n.rover.position(), comfort);
-        if (d < limit) {
-          free_length = sim.travelled;
-          break;
-        }
-        comfortable = comfortable && d >= comfort;
-        sim = n;
-      }
-      const Pose2 q = sim.rover.pose();
-      const double travelled = sim.travelled;
-      // Fox et al.'s admissibility, with one control period of latency before braking starts.
-      const double c = cmd.linear;
-      if (std::abs(c) * o.control_period + c * c / (2.0 * lim.max_linear_accel) >
-          free_length + 1e-12)
-        continue;
-      ++out.admissible;
-      const Polyline::Projection proj = path.Project({q.x, q.y}, seg_first, seg_last);
-      const double heading_err = std::abs(HeadingError(q, path.At(proj.s + o.lookahead)));
-      const bool progress = (travelled > 0.0 && proj.s - here.s >= o.min_progress) ||
-                            (std::abs(w) > 1e-12 && heading_now - heading_err >= kMinTurnProgress);
-      if (!progress) continue;
-      const double heading = 1.0 - heading_err / M_PI;
-      // Fox et al.'s dist: free length along the candidate's curvature (speed-independent, so
-      // slowing down does not look safer than steering clear) before the footprint enters the
-      // comfort zone, capped at clearance_length.
-      double arc_free = o.clearance_length;
-      if (std::abs(v) > 1e-9) {
-        Rover a(in.pose);
-        const double sign = std::copysign(1.0, v), curvature = w / std::abs(v);
-        for (int k = 1; k <= arc_steps; ++k) {
-          a.Step(sign, sign * curvature, arc_step);
-          if (field_.Distance(a.position(), comfort) < comfort) {
-            arc_free = (k - 1) * arc_step;
-            break;
-          }
-        }
-      }
-      const double clearance = arc_free / o.clearance_length;
-      const double velocity = std::max(0.0, v) / lim.max_linear;
-      const double path_term = 1.0 - std::clamp(proj.dist / o.path_distance_scale, 0.0, 1.0);
-      const double score = o.heading_weight * heading + o.clearance_weight * clearance +
-                           o.velocity_weight * velocity + o.path_weight * path_term;
-      // Tiers: trajectories out of the comfort zone over the whole horizon, then those free of
-      // collisions, then the rest (a trajectory that will need braking for an obstacle is a last
-      // resort, e.g. a robot that would swing back into an obstacle it is passing); within a
-      // tier, the best score.
-      const int tier = std::isfinite(free_length) ? 0 : (comfortable ? 2 : 1);
-      if (tier > best_tier || (tier == best_tier && score > best_score)) {
-        best_tier = tier;
-        best_score = score;
+      const auto c = ScoreCandidate(cy, target, distance, &out.admissible);
+      // Within a tier, the best score.
+      if (c && (c->tier > best_tier || (c->tier == best_tier && c->score > best_score))) {
+        best_tier = c->tier;
+        best_score = c->score;
         best_target = target;
       }
     }
@@ -467,7 +558,7 @@ Result<DwaOutput> DwaPlanner::Compute(const DwaInput& in) {
   out.state = best_score == -kInf ? DwaOutput::State::kBlocked : DwaOutput::State::kTracking;
   out.command = StepVelocity(cur, target, o.control_period, lim);
   out.score = best_score == -kInf ? 0.0 : best_score;
-  out.trajectory = rollout(target);
+  out.trajectory = PredictedTrajectory(cy, target);
   return out;
 }
 
