@@ -33,6 +33,199 @@ void Samples(double lo, double hi, int n, std::vector<double>* out) {
   for (int i = 0; i < n; ++i) out->push_back(lo + (hi - lo) * i / (n - 1));
 }
 
+Status CheckInput(const FollowInput& in) {
+  if (!FinitePose(in.robot_pose) || !std::isfinite(in.robot_velocity.linear) ||
+      !std::isfinite(in.robot_velocity.angular) || !std::isfinite(in.stamp))
+    return MakeError(ErrorCode::kInvalidArgument, "robot pose, velocity and stamp must be finite");
+  if (!in.target.state.allFinite() || !std::isfinite(in.target.stamp))
+    return MakeError(ErrorCode::kInvalidArgument, "target track state must be finite");
+  return OkStatus();
+}
+
+bool Usable(const people::Track& p) { return p.state.allFinite() && std::isfinite(p.stamp); }
+
+// The people at every slice end, as the plan checks them.
+struct PeopleForecast {
+  // [slice][person], index 0 = now; per slice the target first, then the usable others.
+  std::vector<std::vector<Eigen::Vector2d>> people_at;
+  // [slice]: the goal's person (the walking velocity when given).
+  std::vector<Eigen::Vector2d> target_at;
+  // Per person (same order as people_at[k]): how far ahead of its position it comes to a stand
+  // when braking as hard as assumed (person_decel for the target, bystander_decel for the
+  // others; zero when they may stop dead).
+  std::vector<Eigen::Vector2d> stop_ahead;
+};
+
+PeopleForecast ForecastPeople(const FollowInput& in, const people::Track& walker,
+                              const FollowerOptions& o) {
+  const int D = o.depth;
+  PeopleForecast f;
+  f.people_at.resize(D + 1);
+  f.target_at.resize(D + 1);
+  auto person_stop = [&](const people::Track& p, double decel) -> Eigen::Vector2d {
+    const Eigen::Vector2d v = p.velocity();
+    if (!(decel > 0)) return Eigen::Vector2d::Zero();
+    return v * (v.norm() / (2.0 * decel));
+  };
+  f.stop_ahead.push_back(person_stop(in.target, o.person_decel));
+  for (const auto& p : in.others)
+    if (Usable(p)) f.stop_ahead.push_back(person_stop(p, o.bystander_decel));
+  for (int k = 0; k <= D; ++k) {
+    const double t = in.stamp + k * o.slice;
+    f.target_at[k] = walker.PredictPosition(t - walker.stamp);
+    f.people_at[k].push_back(in.target.PredictPosition(t - in.target.stamp));
+    for (const auto& p : in.others)
+      if (Usable(p)) f.people_at[k].push_back(p.PredictPosition(t - p.stamp));
+  }
+  return f;
+}
+
+// The action samples of a node moving at `vel`: its dynamic window over one slice; stopping (and
+// not turning) stays possible when the window contains it.
+void ActionSamples(const FollowerOptions& o, const Twist2& vel, bool root, std::vector<double>* lin,
+                   std::vector<double>* ang) {
+  const double dv = o.limits.max_linear_accel * o.slice;
+  const double dw = o.limits.max_angular_accel * o.slice;
+  Samples(std::max(o.limits.min_linear, vel.linear - dv),
+          std::min(o.limits.max_linear, vel.linear + dv),
+          root ? o.root_linear_samples : o.linear_samples, lin);
+  Samples(std::max(-o.limits.max_angular, vel.angular - dw),
+          std::min(o.limits.max_angular, vel.angular + dw),
+          root ? o.root_angular_samples : o.angular_samples, ang);
+  auto add_zero = [](std::vector<double>* s) {
+    if (s->front() < 0 && s->back() > 0 &&
+        std::none_of(s->begin(), s->end(), [](double x) { return std::abs(x) < 1e-9; }))
+      s->push_back(0.0);
+  };
+  add_zero(lin);
+  add_zero(ang);
+}
+
+// The thresholds of the slice checks (FollowerOptions, squared where compared squared).
+struct SliceChecks {
+  float hard_r;  // m, the contact radius
+  float near_r;  // m, the safety margin's radius (penalized)
+  double clear2, stop2, bystander_stop2;
+  double inv_2a;     // 1 / (2 max_linear_accel)
+  int min_substeps;  // at least one check per 0.1 s
+};
+
+SliceChecks MakeSliceChecks(const FollowerOptions& o) {
+  const float hard_r = static_cast<float>(o.robot_radius + o.contact_margin);
+  const float near_r =
+      static_cast<float>(std::max<double>(hard_r, o.robot_radius + o.safety_margin));
+  return {hard_r,
+          near_r,
+          o.person_clearance * o.person_clearance,
+          o.stop_clearance * o.stop_clearance,
+          o.bystander_stop_clearance * o.bystander_stop_clearance,
+          0.5 / o.limits.max_linear_accel,
+          std::max(1, static_cast<int>(std::ceil(o.slice / 0.1 - 1e-9)))};
+}
+
+// True when the robot at r (from `last`, with the braking point `stop`) at sub-step fraction a
+// (from a0) of the slice conflicts with a person, interpolated between `from` and `to`.
+bool PersonConflict(const SliceChecks& sc, const Eigen::Vector2d& r, const Pose2& last,
+                    const Eigen::Vector2d& stop, double a, double a0,
+                    const std::vector<Eigen::Vector2d>& from,
+                    const std::vector<Eigen::Vector2d>& to,
+                    const std::vector<Eigen::Vector2d>& stop_ahead) {
+  for (size_t pi = 0; pi < to.size(); ++pi) {
+    const Eigen::Vector2d pk = (1 - a) * from[pi] + a * to[pi];
+    const Eigen::Vector2d to_p = pk - r;
+    const double d2 = to_p.squaredNorm();
+    // Not closing in inside the clearance (whoever moves: the robot yields) ...
+    if (d2 < sc.clear2) {
+      const Eigen::Vector2d p0 = (1 - a0) * from[pi] + a0 * to[pi];
+      if (d2 < (p0 - Eigen::Vector2d(last.x, last.y)).squaredNorm()) return true;
+    }
+    // ... and always able to brake short of where a person braking here stands.
+    const Eigen::Vector2d ps = pk + stop_ahead[pi];
+    const double s2 = (ps - stop).squaredNorm();
+    if (s2 < (pi == 0 ? sc.stop2 : sc.bystander_stop2) && s2 < (ps - r).squaredNorm()) return true;
+  }
+  return false;
+}
+
+// A node the slice starts from: pose, velocity and the heading's cosine and sine.
+struct SliceStart {
+  Pose2 pose;
+  Twist2 vel;
+  double c, s;
+};
+
+struct SliceOutcome {
+  Pose2 end;
+  bool hard = false;        // into the contact radius (or deeper inside it)
+  bool near = false;        // within the safety margin somewhere
+  bool person_hit = false;  // conflicts with a person (PersonConflict)
+};
+
+// Drives `cmd` for one slice from `p`: the velocity ramps from the start's to cmd at the
+// acceleration limits (reached within the slice by construction of the samples), with the checks
+// at every sub-step. `contact_clearance(x, y)` is PersonFollower::ContactClearanceAt.
+template <class ContactClearance>
+SliceOutcome SimulateSlice(const FollowerOptions& o, const SliceChecks& sc, const SliceStart& p,
+                           const Twist2& cmd, const std::vector<Eigen::Vector2d>& people_from,
+                           const std::vector<Eigen::Vector2d>& people_to,
+                           const std::vector<Eigen::Vector2d>& stop_ahead,
+                           const ContactClearance& contact_clearance) {
+  const double v = cmd.linear, w = cmd.angular;
+  const double vmax = std::max(std::abs(v), std::abs(p.vel.linear));
+  const int n =
+      std::max(sc.min_substeps, static_cast<int>(std::ceil(vmax * o.slice / o.check_step)));
+  const double dt = o.slice / n;
+  const double step_v = o.limits.max_linear_accel * dt;
+  const double step_w = o.limits.max_angular_accel * dt;
+  SliceOutcome out;
+  float clear_prev = contact_clearance(p.pose.x, p.pose.y);
+  // Exact arcs per sub-step (mean velocity); the heading is carried as a unit vector and rotated
+  // by a series expansion (|angle| <= max_angular * dt is small).
+  Pose2& end = out.end;
+  end = p.pose;
+  double hc = p.c, hs = p.s, th = p.pose.theta;
+  Twist2 cur = p.vel;
+  for (int j = 1; j <= n && !out.hard && !out.person_hit; ++j) {
+    const Twist2 prev = cur;
+    const Pose2 last = end;
+    cur.linear += std::clamp(v - cur.linear, -step_v, step_v);
+    cur.angular += std::clamp(w - cur.angular, -step_w, step_w);
+    const double vm = 0.5 * (prev.linear + cur.linear);
+    const double wm = 0.5 * (prev.angular + cur.angular);
+    const double da = wm * dt, da2 = da * da;
+    const double rc = 1 - da2 * (0.5 - da2 / 24), rs = da * (1 - da2 * (1.0 / 6 - da2 / 120));
+    const double nc = hc * rc - hs * rs, ns = hs * rc + hc * rs;
+    if (std::abs(wm) < 1e-9) {
+      end.x += vm * dt * hc;
+      end.y += vm * dt * hs;
+    } else {
+      const double rad = vm / wm;
+      end.x += rad * (ns - hs);
+      end.y -= rad * (nc - hc);
+    }
+    hc = nc;
+    hs = ns;
+    th += da;
+    // Contact: into the contact radius, or deeper inside it. A robot that already is inside
+    // (the map and the laser disagree by the odometry drift, e.g. in a 0.9 m doorway) may move
+    // along or out, rather than find every action a collision there. The clearance is exact
+    // near contact (the command gate's rule), so no plan grazes a door post the gate refuses.
+    const float c = contact_clearance(end.x, end.y);
+    out.hard = c <= sc.hard_r && c < clear_prev - 1e-4f;
+    out.near = out.near || c <= sc.near_r;
+    clear_prev = c;
+    // People, interpolated along the slice.
+    const Eigen::Vector2d r(end.x, end.y);
+    const Eigen::Vector2d h(hc, hs);
+    const Eigen::Vector2d stop =
+        r + h * (cur.linear * (o.reaction_time + std::abs(cur.linear) * sc.inv_2a));
+    const double a = static_cast<double>(j) / n, a0 = static_cast<double>(j - 1) / n;
+    out.person_hit = PersonConflict(sc, r, last, stop, a, a0, people_from, people_to, stop_ahead);
+  }
+  end.theta = WrapAngle(th);
+  return out;
+}
+
 }  // namespace
 
 Status FollowerOptions::Validate() const {
@@ -203,11 +396,7 @@ float PersonFollower::ContactClearanceAt(double x, double y) const {
 }
 
 Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
-  if (!FinitePose(in.robot_pose) || !std::isfinite(in.robot_velocity.linear) ||
-      !std::isfinite(in.robot_velocity.angular) || !std::isfinite(in.stamp))
-    return MakeError(ErrorCode::kInvalidArgument, "robot pose, velocity and stamp must be finite");
-  if (!in.target.state.allFinite() || !std::isfinite(in.target.stamp))
-    return MakeError(ErrorCode::kInvalidArgument, "target track state must be finite");
+  if (auto s = CheckInput(in); !s) return std::unexpected(s.error());
   const FollowerOptions& o = options_;
   // The goal's person: the walking velocity when given (finite), else the tracker's.
   people::Track walker = in.target;
@@ -216,50 +405,21 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
   const double heading = PersonHeading(
       walker, std::isfinite(in.target_heading) ? in.target_heading : 0.0, o.standing_speed);
 
-  // People at every slice end (index 0 = now).
   const int D = o.depth;
-  std::vector<std::vector<Eigen::Vector2d>> people_at(D + 1);
-  std::vector<Eigen::Vector2d> target_at(D + 1);
-  // Per person (same order as people_at[k]): how far ahead of its position it comes to a stand
-  // when braking as hard as assumed (person_decel for the target, bystander_decel for the
-  // others; zero when they may stop dead).
-  std::vector<Eigen::Vector2d> stop_ahead;
-  auto person_stop = [&](const people::Track& p, double decel) -> Eigen::Vector2d {
-    const Eigen::Vector2d v = p.velocity();
-    if (!(decel > 0)) return Eigen::Vector2d::Zero();
-    return v * (v.norm() / (2.0 * decel));
-  };
-  stop_ahead.push_back(person_stop(in.target, o.person_decel));
-  for (const auto& p : in.others)
-    if (p.state.allFinite() && std::isfinite(p.stamp))
-      stop_ahead.push_back(person_stop(p, o.bystander_decel));
-  for (int k = 0; k <= D; ++k) {
-    const double t = in.stamp + k * o.slice;
-    target_at[k] = walker.PredictPosition(t - walker.stamp);
-    people_at[k].push_back(in.target.PredictPosition(t - in.target.stamp));
-    for (const auto& p : in.others)
-      if (p.state.allFinite() && std::isfinite(p.stamp))
-        people_at[k].push_back(p.PredictPosition(t - p.stamp));
-  }
-  BuildObstacles(in, people_at[0]);
+  const PeopleForecast people = ForecastPeople(in, walker, o);
+  BuildObstacles(in, people.people_at[0]);
 
   FollowPlan plan;
   plan.person_heading = heading;
   plan.map_ignored = last_map_ignored_;
-  plan.person_prediction = target_at;
+  plan.person_prediction = people.target_at;
 
   nodes_.clear();
   nodes_.push_back({in.robot_pose, ClampVelocity(in.robot_velocity, o.limits), 0.0, -1, -1});
   size_t level_begin = 0, level_end = 1;
   std::vector<double> lin, ang;
-  const float hard_r = static_cast<float>(o.robot_radius + o.contact_margin);
-  const float near_r =
-      static_cast<float>(std::max<double>(hard_r, o.robot_radius + o.safety_margin));
-  const double clear2 = o.person_clearance * o.person_clearance;
-  const double stop2 = o.stop_clearance * o.stop_clearance;
-  const double bystander_stop2 = o.bystander_stop_clearance * o.bystander_stop_clearance;
-  const double inv_2a = 0.5 / o.limits.max_linear_accel;
-  const int min_substeps = std::max(1, static_cast<int>(std::ceil(o.slice / 0.1 - 1e-9)));
+  const SliceChecks checks = MakeSliceChecks(o);
+  auto contact_clearance = [this](double x, double y) { return ContactClearanceAt(x, y); };
   double weight = 1.0;
   int reached = 0;
   size_t last_begin = 0, last_end = 1;
@@ -267,103 +427,22 @@ Result<FollowPlan> PersonFollower::Plan(const FollowInput& in) {
     const bool root = k == 1;
     for (size_t ni = level_begin; ni < level_end; ++ni) {
       const Node parent = nodes_[ni];
-      const double parent_c = std::cos(parent.pose.theta), parent_s = std::sin(parent.pose.theta);
-      const double dv = o.limits.max_linear_accel * o.slice;
-      const double dw = o.limits.max_angular_accel * o.slice;
-      Samples(std::max(o.limits.min_linear, parent.vel.linear - dv),
-              std::min(o.limits.max_linear, parent.vel.linear + dv),
-              root ? o.root_linear_samples : o.linear_samples, &lin);
-      Samples(std::max(-o.limits.max_angular, parent.vel.angular - dw),
-              std::min(o.limits.max_angular, parent.vel.angular + dw),
-              root ? o.root_angular_samples : o.angular_samples, &ang);
-      // Stopping (and not turning) must stay possible when the window contains it.
-      auto add_zero = [](std::vector<double>* s) {
-        if (s->front() < 0 && s->back() > 0 &&
-            std::none_of(s->begin(), s->end(), [](double x) { return std::abs(x) < 1e-9; }))
-          s->push_back(0.0);
-      };
-      add_zero(&lin);
-      add_zero(&ang);
+      const SliceStart start{parent.pose, parent.vel, std::cos(parent.pose.theta),
+                             std::sin(parent.pose.theta)};
+      ActionSamples(o, parent.vel, root, &lin, &ang);
       for (double v : lin)
         for (double w : ang) {
           const Twist2 cmd{v, w};
-          // Velocity ramps from the parent's to cmd at the acceleration limits (reached within
-          // the slice by construction of the samples); checks at every sub-step.
-          const double vmax = std::max(std::abs(v), std::abs(parent.vel.linear));
-          const int n =
-              std::max(min_substeps, static_cast<int>(std::ceil(vmax * o.slice / o.check_step)));
-          const double dt = o.slice / n;
-          const double step_v = o.limits.max_linear_accel * dt;
-          const double step_w = o.limits.max_angular_accel * dt;
-          bool hard = false, near = false, person_hit = false;
-          float clear_prev = ContactClearanceAt(parent.pose.x, parent.pose.y);
-          // Exact arcs per sub-step (mean velocity); the heading is carried as a unit vector
-          // and rotated by a series expansion (|angle| <= max_angular * dt is small).
-          Pose2 end = parent.pose;
-          double hc = parent_c, hs = parent_s, th = parent.pose.theta;
-          Twist2 cur = parent.vel;
-          for (int j = 1; j <= n && !hard && !person_hit; ++j) {
-            const Twist2 prev = cur;
-            const Pose2 last = end;
-            cur.linear += std::clamp(v - cur.linear, -step_v, step_v);
-            cur.angular += std::clamp(w - cur.angular, -step_w, step_w);
-            const double vm = 0.5 * (prev.linear + cur.linear);
-            const double wm = 0.5 * (prev.angular + cur.angular);
-            const double da = wm * dt, da2 = da * da;
-            const double rc = 1 - da2 * (0.5 - da2 / 24),
-                         rs = da * (1 - da2 * (1.0 / 6 - da2 / 120));
-            const double nc = hc * rc - hs * rs, ns = hs * rc + hc * rs;
-            if (std::abs(wm) < 1e-9) {
-              end.x += vm * dt * hc;
-              end.y += vm * dt * hs;
-            } else {
-              const double rad = vm / wm;
-              end.x += rad * (ns - hs);
-              end.y -= rad * (nc - hc);
-            }
-            hc = nc;
-            hs = ns;
-            th += da;
-            // Contact: into the contact radius, or deeper inside it. A robot that already is
-            // inside (the map and the laser disagree by the odometry drift, e.g. in a 0.9 m
-            // doorway) may move along or out; before, every action "collided" there and the
-            // robot braked in the doorway for good (follow_door scenario, door 214). Exact near
-            // contact: on the grid alone the robot planned straight on 1 cm from a door post,
-            // closing in on it, and the gate (exact returns) refused every such command.
-            const float c = ContactClearanceAt(end.x, end.y);
-            hard = c <= hard_r && c < clear_prev - 1e-4f;
-            near = near || c <= near_r;
-            clear_prev = c;
-            // People, interpolated along the slice.
-            const Eigen::Vector2d r(end.x, end.y);
-            const Eigen::Vector2d h(hc, hs);
-            const Eigen::Vector2d stop =
-                r + h * (cur.linear * (o.reaction_time + std::abs(cur.linear) * inv_2a));
-            const double a = static_cast<double>(j) / n, a0 = static_cast<double>(j - 1) / n;
-            for (size_t pi = 0; pi < people_at[k].size() && !person_hit; ++pi) {
-              const Eigen::Vector2d pk = (1 - a) * people_at[k - 1][pi] + a * people_at[k][pi];
-              const Eigen::Vector2d to_p = pk - r;
-              const double d2 = to_p.squaredNorm();
-              // Not closing in inside the clearance (whoever moves: the robot yields) ...
-              if (d2 < clear2) {
-                const Eigen::Vector2d p0 = (1 - a0) * people_at[k - 1][pi] + a0 * people_at[k][pi];
-                if (d2 < (p0 - Eigen::Vector2d(last.x, last.y)).squaredNorm()) person_hit = true;
-              }
-              // ... and always able to brake short of where a person braking here stands.
-              const Eigen::Vector2d ps = pk + stop_ahead[pi];
-              const double s2 = (ps - stop).squaredNorm();
-              if (s2 < (pi == 0 ? stop2 : bystander_stop2) && s2 < (ps - r).squaredNorm())
-                person_hit = true;
-            }
-          }
+          const SliceOutcome s =
+              SimulateSlice(o, checks, start, cmd, people.people_at[k - 1], people.people_at[k],
+                            people.stop_ahead, contact_clearance);
           ++plan.nodes;
-          if (hard || person_hit) continue;
-          end.theta = WrapAngle(th);
-          double g = GoalValue(o, end, target_at[k], heading);
-          if (near) g *= kNearPenalty;
+          if (s.hard || s.person_hit) continue;
+          double g = GoalValue(o, s.end, people.target_at[k], heading);
+          if (s.near) g *= kNearPenalty;
           const int root_action = root ? static_cast<int>(nodes_.size()) : parent.root_action;
           nodes_.push_back(
-              {end, cmd, parent.utility + weight * g, static_cast<int>(ni), root_action});
+              {s.end, cmd, parent.utility + weight * g, static_cast<int>(ni), root_action});
         }
     }
     level_begin = level_end;
