@@ -31,6 +31,34 @@ bool NearPerson(const Eigen::Vector2d& p, const std::vector<people::Track>* peop
   return false;
 }
 
+// Each tracked person as the command gate sees them (control/collision_check.h): the position and
+// the body outline of person_radius, 5 mm from the circle at most, so DWA never plans into the
+// gate's check.
+void AppendPeopleBodies(const std::vector<people::Track>& people, double person_radius,
+                        std::vector<Eigen::Vector2d>* obstacles) {
+  CollisionCheckOptions body;
+  body.person_radius = person_radius;
+  for (const auto& t : people) {
+    obstacles->push_back(t.position());
+    if (person_radius > 0) AppendPersonOutline(t.position(), body, obstacles);
+  }
+}
+
+// The centres of the occupied map cells within `range` of the robot.
+void AppendMapObstacles(const OccupancyGrid& map, const Pose2& robot, double range,
+                        std::vector<Eigen::Vector2d>* obstacles) {
+  const Eigen::Vector2i c = map.CellOf({robot.x, robot.y});
+  const int n = static_cast<int>(std::ceil(range / map.resolution));
+  const Eigen::Vector2d centre(robot.x, robot.y);
+  for (int row = c.y() - n; row <= c.y() + n; ++row) {
+    for (int col = c.x() - n; col <= c.x() + n; ++col) {
+      if (!map.InBounds(col, row) || map.At(col, row) != OccupancyGrid::kOccupied) continue;
+      const Eigen::Vector2d p = map.CellCenter(col, row);
+      if ((p - centre).norm() <= range) obstacles->push_back(p);
+    }
+  }
+}
+
 }  // namespace
 
 HumanAwarePlannerOptions GoToPlannerDefaults() {
@@ -186,103 +214,16 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
     feedback_.text = "no path: " + last_error_;
     return step;
   }
+  if (TickEscapeTurn(ctx, &step) || TickRecoveryDrive(ctx, &step)) return step;
 
-  // Escaping (recovery): turn in place to the escape heading, then drive out (below).
-  if (turn_until_) {
-    const double err = WrapAngle(turn_heading_ - ctx.robot_pose.theta);
-    if (ctx.stamp >= *turn_until_ || std::abs(err) <= options_.turn_tolerance) {
-      turn_until_.reset();
-      StartDrive(ctx, options_.escape_distance, true);
-    } else {
-      step.command = {0.0, std::clamp(2.0 * err, -options_.turn_speed, options_.turn_speed)};
-      feedback_.text = "going to " + goal_.description + " (blocked: turning to get clear)";
-      return step;
-    }
-  }
-
-  // Driving clear (recovery): straight back (a back-off) or out along the escape heading, then
-  // replan around everything the laser sees.
-  if (drive_) {
-    const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
-    // The rest of the drive must stay free (not a whole drive beyond where the robot is now:
-    // measured, that stopped a back-off from the user after 5 cm, the wall 0.6 m behind being
-    // "in the way" of a 0.3 m back-off that needed only 0.25 m more).
-    const double travelled = (here - drive_->from).norm();
-    const double rest = drive_->distance - travelled;
-    auto rest_is_free = [&] {
-      return drive_->forward ? StraightIsFree(ctx, ScanHits(ctx), ctx.robot_pose.theta, rest)
-                             : RearIsFree(ctx, rest);
-    };
-    if (ctx.stamp >= drive_->until || travelled >= drive_->distance || !rest_is_free()) {
-      drive_.reset();
-      AfterRecovery(ctx);
-    } else {
-      step.command = {drive_->forward ? options_.backoff_speed : -options_.backoff_speed, 0.0};
-      feedback_.text = "going to " + goal_.description +
-                       (drive_->forward ? " (blocked: driving clear)" : " (backing off, blocked)");
-      return step;
-    }
-  }
-
-  std::vector<Eigen::Vector2d> remaining = RemainingPath(ctx.robot_pose);
-  control::DwaInput in;
-  in.pose = ctx.robot_pose;
-  in.velocity = ctx.robot_velocity;
-  in.path = &remaining;
-  if (!goal_.orientation_free) in.goal_theta = goal_.pose.theta;
-  in.scan = ctx.front_scan;
-  if (ctx.people) {
-    // Each person as the command gate sees them (control/collision_check.h): the body outline
-    // of person_radius, 5 mm from the circle at most, so DWA never plans into the gate's check.
-    CollisionCheckOptions body;
-    body.person_radius = options_.person_radius;
-    for (const auto& t : *ctx.people) {
-      in.obstacles.push_back(t.position());
-      if (options_.person_radius > 0) AppendPersonOutline(t.position(), body, &in.obstacles);
-    }
-  }
-  const OccupancyGrid& map = planner_.map();
-  if (options_.map_obstacle_range > 0) {
-    const Eigen::Vector2i c = map.CellOf({ctx.robot_pose.x, ctx.robot_pose.y});
-    const int n = static_cast<int>(std::ceil(options_.map_obstacle_range / map.resolution));
-    const Eigen::Vector2d centre(ctx.robot_pose.x, ctx.robot_pose.y);
-    for (int row = c.y() - n; row <= c.y() + n; ++row) {
-      for (int col = c.x() - n; col <= c.x() + n; ++col) {
-        if (!map.InBounds(col, row) || map.At(col, row) != OccupancyGrid::kOccupied) continue;
-        const Eigen::Vector2d p = map.CellCenter(col, row);
-        if ((p - centre).norm() <= options_.map_obstacle_range) in.obstacles.push_back(p);
-      }
-    }
-  }
-  auto out = dwa_.Compute(in);
-  // A robot that does not get anywhere is blocked, whatever DWA says (it may keep turning in
-  // place towards a path it cannot take).
-  // Progress is the distance still to go along the path (periodic replans keep the record; a
-  // replan around obstacles, an explicit detour, resets it).
-  if (out && out->distance_to_goal < best_remaining_ - options_.stall_distance) {
-    best_remaining_ = out->distance_to_goal;
-    stall_stamp_ = ctx.stamp;
-  }
-  if (out) {
-    if (std::isnan(progress_record_)) {
-      progress_record_ = out->distance_to_goal;
-    } else if (out->distance_to_goal < progress_record_ - options_.stall_distance ||
-               (out->state != control::DwaOutput::State::kBlocked &&
-                out->distance_to_goal <= 3 * options_.dwa.goal_tolerance)) {
-      progress_record_ = std::min(progress_record_, out->distance_to_goal);
-      last_progress_stamp_ = ctx.stamp;  // (at the goal: aligning with its heading)
-    }
-  }
-  // (Not while aligning with the goal heading at the goal.)
-  const bool stalled = ctx.stamp - stall_stamp_ > options_.stall_time && out &&
-                       out->distance_to_goal > 3 * options_.dwa.goal_tolerance;
-  if (out && stalled && out->state == control::DwaOutput::State::kTracking)
-    out->state = control::DwaOutput::State::kBlocked;
+  const std::vector<Eigen::Vector2d> remaining = RemainingPath(ctx.robot_pose);
+  auto out = dwa_.Compute(DwaInputFor(ctx, &remaining));
   if (!out) {
     step.finished = tasks::TaskState::kAborted;
     step.reason = "local planner: " + out.error().message;
     return step;
   }
+  RecordProgress(ctx, &*out);
   switch (out->state) {
     case control::DwaOutput::State::kGoalReached:
       step.finished = tasks::TaskState::kSucceeded;
@@ -293,49 +234,123 @@ tasks::TaskStep GoToTask::Tick(const tasks::TickContext& ctx) {
       blocked_since_.reset();
       break;
     case control::DwaOutput::State::kBlocked:
-      if (!blocked_since_) blocked_since_ = ctx.stamp;
-      if (ctx.stamp - *blocked_since_ >= options_.blocked_replan_delay &&
-          ctx.stamp - last_plan_stamp_ >= options_.blocked_replan_delay) {
-        ReplanAroundScan(ctx);
-      }
-      bool escape_none = false;
-      if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
-        if (backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
-          ++backoffs_;
-          StartDrive(ctx, options_.backoff_distance, false);
-        } else if (escapes_ < options_.max_escapes) {
-          if (const auto heading = EscapeHeading(ctx)) {
-            ++escapes_;
-            turn_heading_ = *heading;
-            turn_until_ = ctx.stamp + M_PI / options_.turn_speed + 2.0;
-          } else {
-            escape_none = true;  // nowhere to go now
-          }
-        }
-      }
-      const bool out_of_recoveries = backoffs_ >= options_.max_backoffs && !turn_until_ &&
-                                     !drive_ &&
-                                     (escapes_ >= options_.max_escapes || escape_none) &&
-                                     ctx.stamp - *blocked_since_ > 2 * options_.backoff_delay;
-      // (A recovery started this tick runs first.)
-      const bool timed_out = ctx.stamp - last_progress_stamp_ > options_.blocked_timeout &&
-                             !turn_until_ && !drive_;
-      if (timed_out || out_of_recoveries) {
-        step.finished = tasks::TaskState::kAborted;
-        step.reason = out_of_recoveries
-                          ? "blocked: still no collision-free way forward after " +
-                                std::to_string(backoffs_) + " back-offs, " +
-                                std::to_string(escapes_) + " escapes and replans"
-                          : "blocked: no collision-free way forward for " +
-                                std::to_string(static_cast<int>(options_.blocked_timeout)) + " s";
-        if (!last_error_.empty()) step.reason += " (" + last_error_ + ")";
-        return step;
-      }
+      if (TickBlocked(ctx, &step)) return step;
       break;
   }
   step.command = out->command;
   UpdateFeedback(ctx, &*out, out->distance_to_goal);
   return step;
+}
+
+bool GoToTask::TickEscapeTurn(const tasks::TickContext& ctx, tasks::TaskStep* step) {
+  if (!turn_until_) return false;
+  const double err = WrapAngle(turn_heading_ - ctx.robot_pose.theta);
+  if (ctx.stamp >= *turn_until_ || std::abs(err) <= options_.turn_tolerance) {
+    turn_until_.reset();
+    StartDrive(ctx, options_.escape_distance, true);
+    return false;
+  }
+  step->command = {0.0, std::clamp(2.0 * err, -options_.turn_speed, options_.turn_speed)};
+  feedback_.text = "going to " + goal_.description + " (blocked: turning to get clear)";
+  return true;
+}
+
+bool GoToTask::TickRecoveryDrive(const tasks::TickContext& ctx, tasks::TaskStep* step) {
+  if (!drive_) return false;
+  const Eigen::Vector2d here(ctx.robot_pose.x, ctx.robot_pose.y);
+  // The rest of the drive must stay free, not a whole drive beyond where the robot is now
+  // (measured: that stopped a back-off from the user after 5 cm, with the wall 0.6 m behind).
+  const double travelled = (here - drive_->from).norm();
+  const double rest = drive_->distance - travelled;
+  auto rest_is_free = [&] {
+    return drive_->forward ? StraightIsFree(ctx, ScanHits(ctx), ctx.robot_pose.theta, rest)
+                           : RearIsFree(ctx, rest);
+  };
+  if (ctx.stamp >= drive_->until || travelled >= drive_->distance || !rest_is_free()) {
+    drive_.reset();
+    AfterRecovery(ctx);
+    return false;
+  }
+  step->command = {drive_->forward ? options_.backoff_speed : -options_.backoff_speed, 0.0};
+  feedback_.text = "going to " + goal_.description +
+                   (drive_->forward ? " (blocked: driving clear)" : " (backing off, blocked)");
+  return true;
+}
+
+control::DwaInput GoToTask::DwaInputFor(const tasks::TickContext& ctx,
+                                        const std::vector<Eigen::Vector2d>* remaining) const {
+  control::DwaInput in;
+  in.pose = ctx.robot_pose;
+  in.velocity = ctx.robot_velocity;
+  in.path = remaining;
+  if (!goal_.orientation_free) in.goal_theta = goal_.pose.theta;
+  in.scan = ctx.front_scan;
+  if (ctx.people) AppendPeopleBodies(*ctx.people, options_.person_radius, &in.obstacles);
+  if (options_.map_obstacle_range > 0)
+    AppendMapObstacles(planner_.map(), ctx.robot_pose, options_.map_obstacle_range, &in.obstacles);
+  return in;
+}
+
+void GoToTask::RecordProgress(const tasks::TickContext& ctx, control::DwaOutput* out) {
+  // Progress is the distance still to go along the path (periodic replans keep the record; a
+  // replan around obstacles, an explicit detour, resets it).
+  if (out->distance_to_goal < best_remaining_ - options_.stall_distance) {
+    best_remaining_ = out->distance_to_goal;
+    stall_stamp_ = ctx.stamp;
+  }
+  if (std::isnan(progress_record_)) {
+    progress_record_ = out->distance_to_goal;
+  } else if (out->distance_to_goal < progress_record_ - options_.stall_distance ||
+             (out->state != control::DwaOutput::State::kBlocked &&
+              out->distance_to_goal <= 3 * options_.dwa.goal_tolerance)) {
+    progress_record_ = std::min(progress_record_, out->distance_to_goal);
+    last_progress_stamp_ = ctx.stamp;  // (at the goal: aligning with its heading)
+  }
+  // A robot that does not get anywhere is blocked, whatever DWA says (it may keep turning in
+  // place towards a path it cannot take); not while aligning with the goal heading at the goal.
+  const bool stalled = ctx.stamp - stall_stamp_ > options_.stall_time &&
+                       out->distance_to_goal > 3 * options_.dwa.goal_tolerance;
+  if (stalled && out->state == control::DwaOutput::State::kTracking)
+    out->state = control::DwaOutput::State::kBlocked;
+}
+
+bool GoToTask::TickBlocked(const tasks::TickContext& ctx, tasks::TaskStep* step) {
+  if (!blocked_since_) blocked_since_ = ctx.stamp;
+  if (ctx.stamp - *blocked_since_ >= options_.blocked_replan_delay &&
+      ctx.stamp - last_plan_stamp_ >= options_.blocked_replan_delay) {
+    ReplanAroundScan(ctx);
+  }
+  bool escape_none = false;
+  if (ctx.stamp - *blocked_since_ >= options_.backoff_delay) {
+    if (backoffs_ < options_.max_backoffs && RearIsFree(ctx, options_.backoff_distance)) {
+      ++backoffs_;
+      StartDrive(ctx, options_.backoff_distance, false);
+    } else if (escapes_ < options_.max_escapes) {
+      if (const auto heading = EscapeHeading(ctx)) {
+        ++escapes_;
+        turn_heading_ = *heading;
+        turn_until_ = ctx.stamp + M_PI / options_.turn_speed + 2.0;
+      } else {
+        escape_none = true;  // nowhere to go now
+      }
+    }
+  }
+  const bool out_of_recoveries = backoffs_ >= options_.max_backoffs && !turn_until_ && !drive_ &&
+                                 (escapes_ >= options_.max_escapes || escape_none) &&
+                                 ctx.stamp - *blocked_since_ > 2 * options_.backoff_delay;
+  // (A recovery started this tick runs first.)
+  const bool timed_out =
+      ctx.stamp - last_progress_stamp_ > options_.blocked_timeout && !turn_until_ && !drive_;
+  if (!timed_out && !out_of_recoveries) return false;
+  step->finished = tasks::TaskState::kAborted;
+  step->reason = out_of_recoveries
+                     ? "blocked: still no collision-free way forward after " +
+                           std::to_string(backoffs_) + " back-offs, " + std::to_string(escapes_) +
+                           " escapes and replans"
+                     : "blocked: no collision-free way forward for " +
+                           std::to_string(static_cast<int>(options_.blocked_timeout)) + " s";
+  if (!last_error_.empty()) step->reason += " (" + last_error_ + ")";
+  return true;
 }
 
 void GoToTask::ReplanAroundScan(const tasks::TickContext& ctx) {

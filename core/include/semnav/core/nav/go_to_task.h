@@ -131,6 +131,19 @@ class GoToTask : public tasks::Task {
                       double heading, double distance) const;
   // The static map and the tracked people only (RearIsFree, StraightIsFree).
   bool LineIsFree(const tasks::TickContext& ctx, double heading, double distance) const;
+  // The recovery turn to the escape heading: true while it turns (the command is in `step`);
+  // at its end it starts the drive out.
+  bool TickEscapeTurn(const tasks::TickContext& ctx, tasks::TaskStep* step);
+  // The straight drive of a recovery: true while it drives (the command is in `step`); at its
+  // end, AfterRecovery.
+  bool TickRecoveryDrive(const tasks::TickContext& ctx, tasks::TaskStep* step);
+  // DWA's input: the rest of the path, the goal heading, the laser, people and nearby map cells.
+  control::DwaInput DwaInputFor(const tasks::TickContext& ctx,
+                                const std::vector<Eigen::Vector2d>* remaining) const;
+  // Updates the progress records from DWA's output; a stalled robot's output becomes kBlocked.
+  void RecordProgress(const tasks::TickContext& ctx, control::DwaOutput* out);
+  // A blocked tick: replans, starts a recovery when due; true when the task aborts (`step`).
+  bool TickBlocked(const tasks::TickContext& ctx, tasks::TaskStep* step);
   // Replans around everything the laser sees and starts new progress records.
   void ReplanAroundScan(const tasks::TickContext& ctx);
   // Starts the straight drive of a recovery from the robot's pose (drive_).
