@@ -354,6 +354,31 @@ tasks::TaskStep FollowTask::Tick(const tasks::TickContext& ctx) {
     slow_since_ = -1.0;
   else if (slow_since_ < 0.0)
     slow_since_ = ctx.stamp;
+  const people::Track* target = CurrentTarget(ctx);
+  const bool seen_now = target && ctx.stamp - target->last_update <= options_.search_after;
+  if (seen_now || (target && ctx.stamp - target->last_update <= options_.fresh_age)) {
+    if (search_) search_->OnCancel();
+    search_.reset();
+    search_failed_ = false;
+  }
+  if (!target) {
+    TickUnseen(ctx, &step);
+    return step;
+  }
+  last_target_ = *target;
+  last_seen_ = ctx.stamp;
+  lost_during_.clear();
+  feedback_.values["lost_s"] = 0.0;
+
+  if (TickBehaviour(ctx, *target, &step)) return step;
+  if (!seen_now && Search(ctx, *target, &step)) return step;
+  detour_ = std::move(detour);
+  if (seen_now && Detour(ctx, *target, &step)) return step;
+  PlanFollow(ctx, *target, /*searching=*/false, &step);
+  return step;
+}
+
+const people::Track* FollowTask::CurrentTarget(const tasks::TickContext& ctx) {
   const people::Track* target = FindTarget(ctx);
   // Tracking may have been re-initialized (the target's track is gone, or coasts undetected
   // while another track picks up the person): adopt a track seen now where the person was.
@@ -367,97 +392,88 @@ tasks::TaskStep FollowTask::Tick(const tasks::TickContext& ctx) {
   }
   feedback_.target_person = target_id_;
   feedback_.values["reacquisitions"] = reacquisitions_;
-  const bool seen_now = target && ctx.stamp - target->last_update <= options_.search_after;
-  if (seen_now || (target && ctx.stamp - target->last_update <= options_.fresh_age)) {
-    if (search_) search_->OnCancel();
-    search_.reset();
-    search_failed_ = false;
-  }
-  if (!target) {
-    const double missing = ctx.stamp - last_seen_;
-    feedback_.values["lost_s"] = missing;
-    // A door passing goes on to its goal beyond the door and waits there for the user to come
-    // through (ContextMachine::ContinuesUnseen): the user stands where last seen, at the door.
-    if (options_.context_aware && context_.ContinuesUnseen() &&
-        missing <= options_.context.door.unseen_wait) {
-      const std::optional<Twist2> cmd = RunContext(ctx, Coasted(last_target_, ctx.stamp));
-      DrainTransitions(&step);
-      UpdateContextFeedback();
-      if (cmd) {
-        step.command = *cmd;
-        feedback_.paths.erase("planned_trajectory");
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "%s %s: person %d not tracked for %.1f s; %s",
-                      ContextBehaviorName(context_.behavior()), ContextPhaseName(context_.phase()),
-                      target_id_, missing,
-                      context_.phase() == ContextPhase::kApproach
-                          ? "going on to the goal beyond the door"
-                          : "waiting beyond the door for them to come through");
-        feedback_.text = buf;
-        return step;
-      }
-    }
-    if (options_.context_aware && context_.active()) {
-      const std::string was = std::string(ContextBehaviorName(context_.behavior())) + " " +
-                              ContextPhaseName(context_.phase());
-      context_.TargetLost(ctx.stamp);
-      if (approach_) approach_->OnCancel();
-      approach_.reset();
-      DrainTransitions(&step);
-      UpdateContextFeedback();
-      lost_during_ = was;
-    }
-    if (missing > options_.lost_timeout) {
-      step.finished = tasks::TaskState::kAborted;
-      step.reason = lost_during_.empty() ? "target lost" : "target lost during " + lost_during_;
-      feedback_.text = "target lost: person " + std::to_string(target_id_) + " not tracked for " +
-                       std::to_string(missing) + " s";
-      return step;
-    }
-    // Go and look where the person was last seen (standing there), e.g. through the doorway
-    // they disappeared in; stopping would keep the door frame between robot and person.
-    if (Search(ctx, last_target_, &step)) return step;
-    PlanFollow(ctx, last_target_, /*searching=*/true, &step);
-    if (!step.finished)
-      feedback_.text = "person " + std::to_string(target_id_) +
-                       " not tracked; searching where last seen (" + feedback_.text + ")";
-    return step;
-  }
-  last_target_ = *target;
-  last_seen_ = ctx.stamp;
-  lost_during_.clear();
-  feedback_.values["lost_s"] = 0.0;
+  return target;
+}
 
-  if (options_.context_aware) {
-    const std::optional<Twist2> cmd = RunContext(ctx, *target);
-    DrainTransitions(&step);
+void FollowTask::TickUnseen(const tasks::TickContext& ctx, tasks::TaskStep* step) {
+  const double missing = ctx.stamp - last_seen_;
+  feedback_.values["lost_s"] = missing;
+  if (TickDoorUnseen(ctx, missing, step)) return;
+  if (options_.context_aware && context_.active()) {
+    const std::string was = std::string(ContextBehaviorName(context_.behavior())) + " " +
+                            ContextPhaseName(context_.phase());
+    context_.TargetLost(ctx.stamp);
+    if (approach_) approach_->OnCancel();
+    approach_.reset();
+    DrainTransitions(step);
     UpdateContextFeedback();
-    if (cmd) {
-      step.command = *cmd;
-      const Eigen::Vector2d p = target->PredictPosition(ctx.stamp - target->stamp);
-      const double dist = std::hypot(p.x() - ctx.robot_pose.x, p.y() - ctx.robot_pose.y);
-      feedback_.values["distance_m"] = dist;
-      feedback_.values["target_speed_mps"] = target->velocity().norm();
-      feedback_.paths.erase("planned_trajectory");
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "%s %s: person %d at %.2f m",
-                    ContextBehaviorName(context_.behavior()), ContextPhaseName(context_.phase()),
-                    target_id_, dist);
-      feedback_.text = buf;
-      if (approach_) feedback_.text += "; " + approach_->Feedback().text;
-      return step;
-    }
-  } else {
+    lost_during_ = was;
+  }
+  if (missing > options_.lost_timeout) {
+    step->finished = tasks::TaskState::kAborted;
+    step->reason = lost_during_.empty() ? "target lost" : "target lost during " + lost_during_;
+    feedback_.text = "target lost: person " + std::to_string(target_id_) + " not tracked for " +
+                     std::to_string(missing) + " s";
+    return;
+  }
+  // Go and look where the person was last seen (standing there), e.g. through the doorway
+  // they disappeared in; stopping would keep the door frame between robot and person.
+  if (Search(ctx, last_target_, step)) return;
+  PlanFollow(ctx, last_target_, /*searching=*/true, step);
+  if (!step->finished)
+    feedback_.text = "person " + std::to_string(target_id_) +
+                     " not tracked; searching where last seen (" + feedback_.text + ")";
+}
+
+bool FollowTask::TickDoorUnseen(const tasks::TickContext& ctx, double missing,
+                                tasks::TaskStep* step) {
+  // A door passing goes on to its goal beyond the door and waits there for the user to come
+  // through (ContextMachine::ContinuesUnseen): the user stands where last seen, at the door.
+  if (!options_.context_aware || !context_.ContinuesUnseen() ||
+      missing > options_.context.door.unseen_wait)
+    return false;
+  const std::optional<Twist2> cmd = RunContext(ctx, Coasted(last_target_, ctx.stamp));
+  DrainTransitions(step);
+  UpdateContextFeedback();
+  if (!cmd) return false;
+  step->command = *cmd;
+  feedback_.paths.erase("planned_trajectory");
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%s %s: person %d not tracked for %.1f s; %s",
+                ContextBehaviorName(context_.behavior()), ContextPhaseName(context_.phase()),
+                target_id_, missing,
+                context_.phase() == ContextPhase::kApproach
+                    ? "going on to the goal beyond the door"
+                    : "waiting beyond the door for them to come through");
+  feedback_.text = buf;
+  return true;
+}
+
+bool FollowTask::TickBehaviour(const tasks::TickContext& ctx, const people::Track& target,
+                               tasks::TaskStep* step) {
+  if (!options_.context_aware) {
     feedback_.strings["behavior"] = "none";
     feedback_.strings["phase"] = "following";
     feedback_.values["context_aware"] = 0.0;
+    return false;
   }
-
-  if (!seen_now && Search(ctx, *target, &step)) return step;
-  detour_ = std::move(detour);
-  if (seen_now && Detour(ctx, *target, &step)) return step;
-  PlanFollow(ctx, *target, /*searching=*/false, &step);
-  return step;
+  const std::optional<Twist2> cmd = RunContext(ctx, target);
+  DrainTransitions(step);
+  UpdateContextFeedback();
+  if (!cmd) return false;
+  step->command = *cmd;
+  const Eigen::Vector2d p = target.PredictPosition(ctx.stamp - target.stamp);
+  const double dist = std::hypot(p.x() - ctx.robot_pose.x, p.y() - ctx.robot_pose.y);
+  feedback_.values["distance_m"] = dist;
+  feedback_.values["target_speed_mps"] = target.velocity().norm();
+  feedback_.paths.erase("planned_trajectory");
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "%s %s: person %d at %.2f m",
+                ContextBehaviorName(context_.behavior()), ContextPhaseName(context_.phase()),
+                target_id_, dist);
+  feedback_.text = buf;
+  if (approach_) feedback_.text += "; " + approach_->Feedback().text;
+  return true;
 }
 
 void FollowTask::PlanFollow(const tasks::TickContext& ctx, const people::Track& target_track,

@@ -143,6 +143,16 @@ class FollowTask : public tasks::Task {
   bool Detour(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
   // Runs the context machine; returns the command when a behaviour drives the robot.
   std::optional<Twist2> RunContext(const tasks::TickContext& ctx, const people::Track& target);
+  // The target's track now (FindTarget, else a reacquired one); null when there is none.
+  const people::Track* CurrentTarget(const tasks::TickContext& ctx);
+  // A tick without a target track: the door passing goes on, else the search (or abort after
+  // lost_timeout).
+  void TickUnseen(const tasks::TickContext& ctx, tasks::TaskStep* step);
+  // A door passing that goes on while the user is `missing` (s); true when it drives.
+  bool TickDoorUnseen(const tasks::TickContext& ctx, double missing, tasks::TaskStep* step);
+  // The context behaviours with the target seen; true when a behaviour drives the robot.
+  bool TickBehaviour(const tasks::TickContext& ctx, const people::Track& target,
+                     tasks::TaskStep* step);
   void DrainTransitions(tasks::TaskStep* step);
   void UpdateContextFeedback();
 
