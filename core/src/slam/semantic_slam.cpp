@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <string>
 #include <unordered_map>
 #include <utility>
 
@@ -37,6 +38,47 @@ std::vector<Eigen::Vector3d> HullToMap(const Eigen::Vector3d& x,
 // Which side of the map line x cos(a) + y sin(a) = r the pose is on: +1 or -1.
 double LineSide(const Eigen::Vector3d& pose, double a, double r) {
   return pose.x() * std::cos(a) + pose.y() * std::sin(a) - r >= 0.0 ? 1.0 : -1.0;
+}
+
+// Parameters of a landmark of `kind` (plane [n d], line [alpha r], point xyz).
+int LandmarkDim(LandmarkKind kind) {
+  return kind == LandmarkKind::kPlane ? 4 : kind == LandmarkKind::kLine ? 2 : 3;
+}
+
+// Why the values of a stored landmark cannot be restored, if they cannot (ids aside).
+Status CheckRestoredValues(const Landmark& l) {
+  auto bad = [](const std::string& what) { return MakeError(ErrorCode::kInvalidArgument, what); };
+  const std::string what = "restored landmark " + std::to_string(l.id);
+  if (!Finite(l.first_seen) || !Finite(l.last_seen) || !l.covariance_diag.allFinite())
+    return bad(what + ": non-finite value");
+  if ((l.covariance_diag.array() < 0.0).any()) return bad(what + ": negative variance");
+  if (l.observations < 0) return bad(what + ": negative observation count");
+  const int dim = LandmarkDim(l.kind);
+  if (l.covariance_diag.size() != 0 && l.covariance_diag.size() != dim)
+    return bad(what + ": covariance_diag has the wrong size");
+  switch (l.kind) {
+    case LandmarkKind::kPlane:
+      if (!l.plane.allFinite()) return bad(what + ": non-finite plane");
+      if (std::abs(l.plane.head<3>().norm() - 1.0) > 1e-6)
+        return bad(what + ": plane normal not unit");
+      for (const auto& v : l.hull)
+        if (!v.allFinite()) return bad(what + ": non-finite hull");
+      break;
+    case LandmarkKind::kLine:
+      if (!Finite(l.line_alpha) || !Finite(l.line_range) || !l.line_from.allFinite() ||
+          !l.line_to.allFinite())
+        return bad(what + ": non-finite line");
+      break;
+    case LandmarkKind::kPoint:
+    case LandmarkKind::kDoorSign:
+      if (!l.point.allFinite()) return bad(what + ": non-finite point");
+      break;
+    case LandmarkKind::kObject:
+      return bad(what + ": objects are not SLAM landmarks (kept beside the graph)");
+    default:
+      return bad(what + ": unknown kind");
+  }
+  return OkStatus();
 }
 
 }  // namespace
@@ -534,6 +576,171 @@ struct SemanticSlam::Impl {
     }
   }
 
+  // Per sign, the odometry from keyframe K's base to the base at the sign's frame; errors when a
+  // sign is not finite, has no text or no odometry at its stamp (all or nothing).
+  Result<std::vector<Eigen::Isometry3d>> DoorSignOdometry(
+      const std::vector<DoorSignObservation>& signs, int K) const {
+    const Keyframe& kf = kfs[K];
+    std::vector<Eigen::Isometry3d> odo(signs.size(), Eigen::Isometry3d::Identity());
+    for (size_t i = 0; i < signs.size(); ++i) {
+      const DoorSignObservation& s = signs[i];
+      if (!Finite(s.stamp) || !s.point_camera.allFinite() || !s.covariance.allFinite() ||
+          !s.camera_in_base.matrix().allFinite())
+        return MakeError(ErrorCode::kInvalidArgument, "door sign observation is not finite");
+      if (s.text.empty()) return MakeError(ErrorCode::kInvalidArgument, "door sign without text");
+      const auto at = OdomAt(s.stamp);
+      if (!at) return MakeError(ErrorCode::kFailedPrecondition, "no odometry at the sign's stamp");
+      const Pose2 d = Compose(Inverse(kf.odom), *at);
+      odo[i].linear() = RotZ(d.theta);
+      odo[i].translation() = Eigen::Vector3d(d.x, d.y, 0.0);
+    }
+    return odo;
+  }
+
+  // The door-sign landmarks (internal indices) a sign gates with at keyframe K: the nearest
+  // whose text matches, and the nearest whose text does not (-1: none).
+  struct SignMatch {
+    int best = -1;
+    int conflict = -1;
+  };
+
+  // R: the sign's covariance with the floor; odo: DoorSignOdometry's; c: the calibration.
+  SignMatch MatchDoorSign(const DoorSignObservation& s, const Eigen::Matrix3d& R,
+                          const Eigen::Isometry3d& odo, int K,
+                          const Eigen::Matrix<double, 6, 1>& c) const {
+    const Eigen::Vector3d x = X(K);
+    SignMatch match;
+    double best_d2 = opt.sign_gate_chi2, conflict_d2 = opt.sign_gate_chi2;
+    for (int li = 0; li < static_cast<int>(lms.size()); ++li) {
+      const Lm& l = lms[li];
+      if (l.pub.kind != LandmarkKind::kDoorSign) continue;
+      const bool text_ok = signs::SignTextsMatch(l.pub.text, s.text, opt.sign_text);
+      const DoorSignPrediction pr =
+          PredictDoorSign(x, Eigen::Vector3d(l.p[0], l.p[1], l.p[2]), c, s.camera_in_base, odo);
+      const Eigen::Vector3d e = pr.h - s.point_camera;
+      Eigen::Matrix3d S = pr.J_pose * pose_cov * pr.J_pose.transpose() +
+                          pr.J_landmark * LandmarkCov(l) * pr.J_landmark.transpose() + R;
+      if (l.cov_pose_kf == K && l.cov_pose.rows() == 3) {
+        const Eigen::Matrix3d cross = pr.J_pose * l.cov_pose * pr.J_landmark.transpose();
+        S += cross + cross.transpose();
+      } else {
+        S += pr.J_pose * DriftSince(std::max(l.cov_kf, l.last_kf)) * pr.J_pose.transpose();
+      }
+      const double d2 = e.dot(S.ldlt().solve(e));
+      if (text_ok && d2 < best_d2) best_d2 = d2, match.best = li;
+      if (!text_ok && d2 < conflict_d2) conflict_d2 = d2, match.conflict = li;
+    }
+    return match;
+  }
+
+  // Adds sign s as an observation of the door-sign landmark `best` at keyframe K (a new one when
+  // -1); returns the landmark's public id.
+  int AddDoorSignObservation(const DoorSignObservation& s, const Eigen::Matrix3d& R,
+                             const Eigen::Isometry3d& odo, int best, int K,
+                             const Eigen::Matrix<double, 6, 1>& c) {
+    const double stamp = s.stamp;
+    const double kf_stamp = kfs[K].stamp;
+    if (best < 0) {
+      best = NewLandmark(LandmarkKind::kDoorSign, stamp, K);
+      const Eigen::Vector3d p = DoorSignToMap(X(K), s.point_camera, c, s.camera_in_base, odo);
+      for (int k = 0; k < 3; ++k) lms[best].p[k] = p(k);
+      AddChange(MapChange::Type::kAdded, lms[best].pub.id, kf_stamp);
+    } else {
+      if (lms[best].last_kf < K - opt.window_keyframes + 1) sign_loop_closure = true;
+      AddChange(MapChange::Type::kUpdated, lms[best].pub.id, kf_stamp);
+    }
+    Obs o;
+    o.kf = K;
+    o.lm = best;
+    o.z.head<3>() = s.point_camera;
+    o.cov.setIdentity();
+    o.cov.topLeftCorner<3, 3>() = R;
+    o.cam = s.camera_in_base;
+    o.odo = odo;
+    AddObs(o);
+    Lm& l = lms[best];
+    l.AddText(s.text);
+    l.last_kf = K;
+    l.pub.last_seen = std::max(l.pub.last_seen, stamp);
+    l.pub.first_seen = std::min(l.pub.first_seen, stamp);
+    ++l.pub.observations;
+    return l.pub.id;
+  }
+
+  // A stored landmark as restored: at its stored value, with a prior there whose sigmas are the
+  // stored marginals' (floored).
+  static Lm RestoredLandmark(const Landmark& in) {
+    // Minimum prior sigmas (the stored marginals can be overconfident; a restart also re-anchors
+    // the map frame only up to the first-pose prior).
+    constexpr double kMinNormal = 0.01, kMinOffset = 0.01;  // plane: per normal component, m
+    constexpr double kMinAlpha = 0.005, kMinRange = 0.01;   // line: rad, m
+    constexpr double kMinPoint = 0.01;                      // point: m
+    constexpr double kDefaultVar = 0.01;                    // no stored covariance
+    Lm l;
+    l.pub = in;
+    l.dim = LandmarkDim(in.kind);
+    l.last_kf = -1;  // pairing gets the drift since the first keyframe
+    l.cov_kf = -1;
+    Eigen::VectorXd floors(l.dim);
+    if (in.kind == LandmarkKind::kPlane) {
+      const Eigen::Vector4d pl(in.plane.head<3>().normalized().x(),
+                               in.plane.head<3>().normalized().y(),
+                               in.plane.head<3>().normalized().z(), in.plane(3));
+      for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
+      l.pub.plane = pl;
+      floors << kMinNormal, kMinNormal, kMinNormal, kMinOffset;
+    } else if (in.kind == LandmarkKind::kLine) {
+      RestoreLineExtent(in, &l);
+      floors << kMinAlpha, kMinRange;
+    } else {
+      for (int k = 0; k < 3; ++k) l.p[k] = in.point(k);
+      floors << kMinPoint, kMinPoint, kMinPoint;
+      if (in.kind == LandmarkKind::kDoorSign && !in.text.empty()) l.texts = {{in.text, 1}};
+    }
+    l.prior = l.p;
+    Eigen::VectorXd var = in.covariance_diag.size() == l.dim
+                              ? Eigen::VectorXd(in.covariance_diag)
+                              : Eigen::VectorXd::Constant(l.dim, kDefaultVar);
+    l.prior_sigma = var.cwiseSqrt().cwiseMax(floors);
+    l.cov = l.prior_sigma.cwiseAbs2().asDiagonal();
+    return l;
+  }
+
+  // A restored line's parameters, extent and seen side (from the stored segment's orientation).
+  static void RestoreLineExtent(const Landmark& in, Lm* l) {
+    const double a = WrapAngle(in.line_alpha), r = in.line_range;
+    l->p[0] = a;
+    l->p[1] = r;
+    const Eigen::Vector2d n(std::cos(a), std::sin(a)), dir(-std::sin(a), std::cos(a));
+    const double s0 = dir.dot(in.line_from), s1 = dir.dot(in.line_to);
+    l->s_min = std::min(s0, s1);
+    l->s_max = std::max(s0, s1);
+    // Landmarks() orients from -> to with the seen face on its left.
+    const Eigen::Vector2d u = in.line_to - in.line_from;
+    const double left_n = Eigen::Vector2d(-u.y(), u.x()).dot(n);
+    l->side =
+        u.norm() < 1e-6 || std::abs(left_n) < 1e-6 * u.norm() ? 0.0 : (left_n > 0 ? 1.0 : -1.0);
+  }
+
+  // The pose parameter blocks of a problem, added on first use: keyframes [first_free, end)
+  // free, older ones (seen by observations of the problem's landmarks) constant.
+  struct PoseBlocks {
+    std::deque<Keyframe>& kfs;
+    ceres::Problem& problem;
+    int first_free;
+    std::set<int> constant;
+
+    double* operator()(int k) {
+      double* p = kfs[k].x.data();
+      if (!problem.HasParameterBlock(p)) problem.AddParameterBlock(p, 3);
+      if (k < first_free && !constant.count(k)) {
+        problem.SetParameterBlockConstant(p);
+        constant.insert(k);
+      }
+      return p;
+    }
+  };
+
   // Builds the problem with keyframes [first_free, end) free; solves it; optionally computes the
   // covariances of the newest pose and the problem's landmarks.
   Status Solve(int first_free, int max_iterations, bool covariance) {
@@ -547,16 +754,34 @@ struct SemanticSlam::Impl {
     ceres::Problem::Options po;
     po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(po);
-    std::set<int> constant;
-    auto pose_block = [&](int k) {
-      double* p = kfs[k].x.data();
-      if (!problem.HasParameterBlock(p)) problem.AddParameterBlock(p, 3);
-      if (k < first_free && !constant.count(k)) {
-        problem.SetParameterBlockConstant(p);
-        constant.insert(k);
+    PoseBlocks pose_block{kfs, problem, first_free, {}};
+    AddOdometryFactors(problem, pose_block);
+    std::set<int> active;
+    for (const auto& o : obs)
+      if (o.kf >= first_free) active.insert(o.lm);
+    AddLandmarkFactors(problem, pose_block, active, loss);
+    if (auto s = RunSolver(problem, max_iterations); !s) return s;
+    // Renormalize plane normals (the manifold keeps them unit; guard against drift).
+    for (int id : active) {
+      Lm& l = lms[id];
+      if (l.pub.kind == LandmarkKind::kPlane) {
+        const double nn = Eigen::Vector3d(l.p[0], l.p[1], l.p[2]).norm();
+        if (nn > 1e-9)
+          for (double& v : l.p) v /= nn;
       }
-      return p;
-    };
+      AddChange(MapChange::Type::kUpdated, l.pub.id, kfs.back().stamp);
+    }
+    report.covariance_ok = false;
+    if (covariance && opt.compute_covariance && n > 0)
+      report.covariance_ok = ComputeCovariances(problem, active);
+    return OkStatus();
+  }
+
+  // The free poses, the first pose's prior (when free) and the odometry factors between free
+  // poses and into the first free one.
+  void AddOdometryFactors(ceres::Problem& problem, PoseBlocks& pose_block) {
+    const int n = static_cast<int>(kfs.size());
+    const int first_free = pose_block.first_free;
     for (int k = first_free; k < n; ++k) pose_block(k);
     if (first_free == 0 && n > 0) {
       const Eigen::Vector3d z = ToVector(kfs[0].odom);
@@ -569,49 +794,66 @@ struct SemanticSlam::Impl {
     for (int k = std::max(first_free, 1); k < n; ++k)
       problem.AddResidualBlock(new internal::OdometryFactor(kfs[k].odo_z, kfs[k].odo_cov), nullptr,
                                pose_block(k - 1), pose_block(k));
-    std::set<int> active;
-    for (const auto& o : obs)
-      if (o.kf >= first_free) active.insert(o.lm);
+  }
+
+  // The landmarks `active` with their priors and all their observations' factors (door signs
+  // with the camera calibration, which gets its prior with the first of them).
+  void AddLandmarkFactors(ceres::Problem& problem, PoseBlocks& pose_block,
+                          const std::set<int>& active, ceres::LossFunction* loss) {
     bool calibration_block = false;
     for (int id : active) {
       Lm& l = lms[id];
       problem.AddParameterBlock(l.p.data(), l.dim);
       if (l.pub.kind == LandmarkKind::kPlane)
         problem.SetManifold(l.p.data(), internal::NewPlaneManifold());
-      if (l.prior_sigma.size() == l.dim) {
-        ceres::Matrix A = ceres::Matrix::Zero(l.dim, l.dim);
-        ceres::Vector b(l.dim);
-        for (int k = 0; k < l.dim; ++k) {
-          A(k, k) = 1.0 / l.prior_sigma(k);
-          b(k) = l.prior[k];
-        }
-        problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, l.p.data());
-      }
+      if (l.prior_sigma.size() == l.dim) AddLandmarkPrior(problem, l);
       for (int oi : l.obs) {
         const Obs& o = obs[oi];
         double* xp = pose_block(o.kf);
-        ceres::CostFunction* f = nullptr;
-        if (l.pub.kind == LandmarkKind::kPlane) f = new internal::PlaneFactor(o.z, o.cov);
-        else if (l.pub.kind == LandmarkKind::kLine)
-          f = new internal::LineFactor(o.z.head<2>(), o.cov.topLeftCorner<2, 2>());
-        else if (l.pub.kind == LandmarkKind::kDoorSign) {
-          if (!calibration_block) {
-            calibration_block = true;
-            ceres::Matrix A = ceres::Matrix::Zero(6, 6);
-            for (int k = 0; k < 6; ++k)
-              A(k, k) = 1.0 / (k < 3 ? opt.camera_prior_sigma_xyz : opt.camera_prior_sigma_rot);
-            problem.AddResidualBlock(new ceres::NormalPrior(A, ceres::Vector::Zero(6)), nullptr,
-                                     calibration.data());
-          }
-          problem.AddResidualBlock(new internal::DoorSignFactor(
-                                       o.z.head<3>(), o.cov.topLeftCorner<3, 3>(), o.cam, o.odo),
-                                   loss, xp, l.p.data(), calibration.data());
+        if (l.pub.kind != LandmarkKind::kDoorSign) {
+          problem.AddResidualBlock(NewObservationFactor(l.pub.kind, o), loss, xp, l.p.data());
           continue;
-        } else
-          f = new internal::PointFactor(o.z.head<3>(), o.cov.topLeftCorner<3, 3>());
-        problem.AddResidualBlock(f, loss, xp, l.p.data());
+        }
+        if (!calibration_block) {
+          calibration_block = true;
+          AddCalibrationPrior(problem);
+        }
+        problem.AddResidualBlock(
+            new internal::DoorSignFactor(o.z.head<3>(), o.cov.topLeftCorner<3, 3>(), o.cam, o.odo),
+            loss, xp, l.p.data(), calibration.data());
       }
     }
+  }
+
+  // A restored landmark's prior at its stored value.
+  static void AddLandmarkPrior(ceres::Problem& problem, Lm& l) {
+    ceres::Matrix A = ceres::Matrix::Zero(l.dim, l.dim);
+    ceres::Vector b(l.dim);
+    for (int k = 0; k < l.dim; ++k) {
+      A(k, k) = 1.0 / l.prior_sigma(k);
+      b(k) = l.prior[k];
+    }
+    problem.AddResidualBlock(new ceres::NormalPrior(A, b), nullptr, l.p.data());
+  }
+
+  // The robot-to-camera correction's prior at zero.
+  void AddCalibrationPrior(ceres::Problem& problem) {
+    ceres::Matrix A = ceres::Matrix::Zero(6, 6);
+    for (int k = 0; k < 6; ++k)
+      A(k, k) = 1.0 / (k < 3 ? opt.camera_prior_sigma_xyz : opt.camera_prior_sigma_rot);
+    problem.AddResidualBlock(new ceres::NormalPrior(A, ceres::Vector::Zero(6)), nullptr,
+                             calibration.data());
+  }
+
+  // The factor of a plane, line or point observation.
+  static ceres::CostFunction* NewObservationFactor(LandmarkKind kind, const Obs& o) {
+    if (kind == LandmarkKind::kPlane) return new internal::PlaneFactor(o.z, o.cov);
+    if (kind == LandmarkKind::kLine)
+      return new internal::LineFactor(o.z.head<2>(), o.cov.topLeftCorner<2, 2>());
+    return new internal::PointFactor(o.z.head<3>(), o.cov.topLeftCorner<3, 3>());
+  }
+
+  Status RunSolver(ceres::Problem& problem, int max_iterations) {
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     std::string why;
@@ -625,74 +867,72 @@ struct SemanticSlam::Impl {
     report.final_cost = summary.final_cost;
     if (!summary.IsSolutionUsable())
       return MakeError(ErrorCode::kInternal, "slam solve failed: " + summary.message);
-    // Renormalize plane normals (the manifold keeps them unit; guard against drift).
-    for (int id : active) {
-      Lm& l = lms[id];
-      if (l.pub.kind == LandmarkKind::kPlane) {
-        const double nn = Eigen::Vector3d(l.p[0], l.p[1], l.p[2]).norm();
-        if (nn > 1e-9)
-          for (double& v : l.p) v /= nn;
-      }
-      AddChange(MapChange::Type::kUpdated, l.pub.id, kfs.back().stamp);
-    }
-    report.covariance_ok = false;
-    if (covariance && opt.compute_covariance && n > 0) {
-      const int cur = n - 1;
-      double* xp = kfs[cur].x.data();
-      // Landmarks of the window only (bounded work even after a full solve).
-      const int wfirst = std::max(0, n - opt.window_keyframes);
-      std::vector<int> cov_lms;
-      for (int id : active)
-        if (lms[id].last_kf >= wfirst) cov_lms.push_back(id);
-      std::vector<std::pair<const double*, const double*>> blocks;
-      blocks.push_back({xp, xp});
-      for (size_t a = 0; a < cov_lms.size(); ++a) {
-        blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[a]].p.data()});
-        blocks.push_back({xp, lms[cov_lms[a]].p.data()});
-        for (size_t b = a + 1; b < cov_lms.size(); ++b)
-          blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[b]].p.data()});
-      }
-      for (auto& l : lms) l.cov_pose_kf = -1;  // cross terms of an older computation are dropped
-      ll_cov.clear();
-      bool ok = false;
-      for (auto algo : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
-        ceres::Covariance::Options co;
-        co.algorithm_type = algo;
-        co.num_threads = 1;
-        ceres::Covariance cv(co);
-        if (!cv.Compute(blocks, &problem)) continue;
-        Eigen::Matrix<double, 3, 3, Eigen::RowMajor> pc;
-        if (!cv.GetCovarianceBlock(xp, xp, pc.data()) || !pc.allFinite()) continue;
-        pose_cov = pc;
-        for (int id : cov_lms) {
-          Lm& l = lms[id];
-          Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(l.dim, l.dim),
-              x(3, l.dim);
-          if (cv.GetCovarianceBlock(l.p.data(), l.p.data(), c.data()) && c.allFinite()) {
-            l.cov = c;
-            l.cov_kf = cur;
-            l.pub.covariance_diag = c.diagonal();
-          }
-          if (cv.GetCovarianceBlock(xp, l.p.data(), x.data()) && x.allFinite()) {
-            l.cov_pose = x;
-            l.cov_pose_kf = cur;
-          }
-        }
-        for (size_t a = 0; a < cov_lms.size(); ++a)
-          for (size_t b = a + 1; b < cov_lms.size(); ++b) {
-            const Lm& la = lms[cov_lms[a]];
-            const Lm& lb = lms[cov_lms[b]];
-            Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(la.dim, lb.dim);
-            if (cv.GetCovarianceBlock(la.p.data(), lb.p.data(), c.data()) && c.allFinite())
-              ll_cov[{std::min(cov_lms[a], cov_lms[b]), std::max(cov_lms[a], cov_lms[b])}] =
-                  cov_lms[a] < cov_lms[b] ? Eigen::MatrixXd(c) : Eigen::MatrixXd(c.transpose());
-          }
-        ok = true;
-        break;
-      }
-      report.covariance_ok = ok;
-    }
     return OkStatus();
+  }
+
+  // The covariances of the newest pose and of the window's landmarks among `active`, with the
+  // pose-landmark and landmark-landmark cross terms; false when no algorithm computed them.
+  bool ComputeCovariances(ceres::Problem& problem, const std::set<int>& active) {
+    const int n = static_cast<int>(kfs.size());
+    const int cur = n - 1;
+    double* xp = kfs[cur].x.data();
+    // Landmarks of the window only (bounded work even after a full solve).
+    const int wfirst = std::max(0, n - opt.window_keyframes);
+    std::vector<int> cov_lms;
+    for (int id : active)
+      if (lms[id].last_kf >= wfirst) cov_lms.push_back(id);
+    std::vector<std::pair<const double*, const double*>> blocks;
+    blocks.push_back({xp, xp});
+    for (size_t a = 0; a < cov_lms.size(); ++a) {
+      blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[a]].p.data()});
+      blocks.push_back({xp, lms[cov_lms[a]].p.data()});
+      for (size_t b = a + 1; b < cov_lms.size(); ++b)
+        blocks.push_back({lms[cov_lms[a]].p.data(), lms[cov_lms[b]].p.data()});
+    }
+    for (auto& l : lms) l.cov_pose_kf = -1;  // cross terms of an older computation are dropped
+    ll_cov.clear();
+    for (auto algo : {ceres::SPARSE_QR, ceres::DENSE_SVD}) {
+      ceres::Covariance::Options co;
+      co.algorithm_type = algo;
+      co.num_threads = 1;
+      ceres::Covariance cv(co);
+      if (!cv.Compute(blocks, &problem)) continue;
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> pc;
+      if (!cv.GetCovarianceBlock(xp, xp, pc.data()) || !pc.allFinite()) continue;
+      pose_cov = pc;
+      StoreLandmarkCovariances(cv, xp, cov_lms, cur);
+      return true;
+    }
+    return false;
+  }
+
+  // The landmarks' covariances and cross terms (with pose xp of keyframe cur, and pairwise) that
+  // cv computed finite.
+  void StoreLandmarkCovariances(const ceres::Covariance& cv, const double* xp,
+                                const std::vector<int>& cov_lms, int cur) {
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    for (int id : cov_lms) {
+      Lm& l = lms[id];
+      RowMajor c(l.dim, l.dim), x(3, l.dim);
+      if (cv.GetCovarianceBlock(l.p.data(), l.p.data(), c.data()) && c.allFinite()) {
+        l.cov = c;
+        l.cov_kf = cur;
+        l.pub.covariance_diag = c.diagonal();
+      }
+      if (cv.GetCovarianceBlock(xp, l.p.data(), x.data()) && x.allFinite()) {
+        l.cov_pose = x;
+        l.cov_pose_kf = cur;
+      }
+    }
+    for (size_t a = 0; a < cov_lms.size(); ++a)
+      for (size_t b = a + 1; b < cov_lms.size(); ++b) {
+        const Lm& la = lms[cov_lms[a]];
+        const Lm& lb = lms[cov_lms[b]];
+        RowMajor c(la.dim, lb.dim);
+        if (cv.GetCovarianceBlock(la.p.data(), lb.p.data(), c.data()) && c.allFinite())
+          ll_cov[{std::min(cov_lms[a], cov_lms[b]), std::max(cov_lms[a], cov_lms[b])}] =
+              cov_lms[a] < cov_lms[b] ? Eigen::MatrixXd(c) : Eigen::MatrixXd(c.transpose());
+      }
   }
 };
 
@@ -798,83 +1038,25 @@ Result<std::vector<int>> SemanticSlam::AddDoorSigns(const std::vector<DoorSignOb
   const SlamOptions& opt = m.opt;
   if (m.kfs.empty()) return MakeError(ErrorCode::kFailedPrecondition, "no keyframe yet");
   const int K = static_cast<int>(m.kfs.size()) - 1;
-  const Impl::Keyframe& kf = m.kfs[K];
-  const Eigen::Vector3d x = m.X(K);
   const Eigen::Matrix<double, 6, 1> c(m.calibration.data());
-  // Validate everything first (all or nothing).
-  std::vector<Eigen::Isometry3d> odo(signs.size(), Eigen::Isometry3d::Identity());
-  for (size_t i = 0; i < signs.size(); ++i) {
-    const DoorSignObservation& s = signs[i];
-    if (!Finite(s.stamp) || !s.point_camera.allFinite() || !s.covariance.allFinite() ||
-        !s.camera_in_base.matrix().allFinite())
-      return MakeError(ErrorCode::kInvalidArgument, "door sign observation is not finite");
-    if (s.text.empty()) return MakeError(ErrorCode::kInvalidArgument, "door sign without text");
-    const auto at = m.OdomAt(s.stamp);
-    if (!at) return MakeError(ErrorCode::kFailedPrecondition, "no odometry at the sign's stamp");
-    const Pose2 d = Compose(Inverse(kf.odom), *at);
-    odo[i].linear() = RotZ(d.theta);
-    odo[i].translation() = Eigen::Vector3d(d.x, d.y, 0.0);
-  }
+  const auto odo = m.DoorSignOdometry(signs, K);
+  if (!odo) return std::unexpected(odo.error());
   const double floor2 = opt.sign_sigma_floor * opt.sign_sigma_floor;
   std::vector<int> ids;
   for (size_t i = 0; i < signs.size(); ++i) {
     const DoorSignObservation& s = signs[i];
     const Eigen::Matrix3d R = s.covariance + floor2 * Eigen::Matrix3d::Identity();
-    int best = -1, conflict = -1;  // conflict: gated, but the text does not match
-    double best_d2 = opt.sign_gate_chi2, conflict_d2 = opt.sign_gate_chi2;
-    for (int li = 0; li < static_cast<int>(m.lms.size()); ++li) {
-      const Impl::Lm& l = m.lms[li];
-      if (l.pub.kind != LandmarkKind::kDoorSign) continue;
-      const bool text_ok = signs::SignTextsMatch(l.pub.text, s.text, opt.sign_text);
-      const DoorSignPrediction pr =
-          PredictDoorSign(x, Eigen::Vector3d(l.p[0], l.p[1], l.p[2]), c, s.camera_in_base, odo[i]);
-      const Eigen::Vector3d e = pr.h - s.point_camera;
-      Eigen::Matrix3d S = pr.J_pose * m.pose_cov * pr.J_pose.transpose() +
-                          pr.J_landmark * m.LandmarkCov(l) * pr.J_landmark.transpose() + R;
-      if (l.cov_pose_kf == K && l.cov_pose.rows() == 3) {
-        const Eigen::Matrix3d cross = pr.J_pose * l.cov_pose * pr.J_landmark.transpose();
-        S += cross + cross.transpose();
-      } else {
-        S += pr.J_pose * m.DriftSince(std::max(l.cov_kf, l.last_kf)) * pr.J_pose.transpose();
-      }
-      const double d2 = e.dot(S.ldlt().solve(e));
-      if (text_ok && d2 < best_d2) best_d2 = d2, best = li;
-      if (!text_ok && d2 < conflict_d2) conflict_d2 = d2, conflict = li;
-    }
-    const double stamp = s.stamp;
-    if (best < 0 && conflict >= 0) {
+    const Impl::SignMatch match = m.MatchDoorSign(s, R, (*odo)[i], K, c);
+    if (match.best < 0 && match.conflict >= 0) {
       // Two signs cannot share a plate: another text where a sign is mapped is a misreading of
       // it (or it of this one). It votes for the sign's text, without a factor.
-      m.lms[conflict].AddText(s.text);
-      m.AddChange(MapChange::Type::kUpdated, m.lms[conflict].pub.id, kf.stamp);  // the text may flip
+      m.lms[match.conflict].AddText(s.text);
+      m.AddChange(MapChange::Type::kUpdated, m.lms[match.conflict].pub.id,
+                  m.kfs[K].stamp);  // the text may flip
       ids.push_back(-1);
       continue;
     }
-    if (best < 0) {
-      best = m.NewLandmark(LandmarkKind::kDoorSign, stamp, K);
-      const Eigen::Vector3d p = DoorSignToMap(x, s.point_camera, c, s.camera_in_base, odo[i]);
-      for (int k = 0; k < 3; ++k) m.lms[best].p[k] = p(k);
-      m.AddChange(MapChange::Type::kAdded, m.lms[best].pub.id, kf.stamp);
-    } else {
-      if (m.lms[best].last_kf < K - opt.window_keyframes + 1) m.sign_loop_closure = true;
-      m.AddChange(MapChange::Type::kUpdated, m.lms[best].pub.id, kf.stamp);
-    }
-    Impl::Obs o;
-    o.kf = K;
-    o.lm = best;
-    o.z.head<3>() = s.point_camera;
-    o.cov.setIdentity();
-    o.cov.topLeftCorner<3, 3>() = R;
-    o.cam = s.camera_in_base;
-    o.odo = odo[i];
-    m.AddObs(o);
-    Impl::Lm& l = m.lms[best];
-    l.AddText(s.text);
-    l.last_kf = K;
-    l.pub.last_seen = std::max(l.pub.last_seen, stamp);
-    l.pub.first_seen = std::min(l.pub.first_seen, stamp);
-    ++l.pub.observations;
-    ids.push_back(l.pub.id);
+    ids.push_back(m.AddDoorSignObservation(s, R, (*odo)[i], match.best, K, c));
   }
   return ids;
 }
@@ -891,81 +1073,12 @@ Status SemanticSlam::RestoreLandmarks(const std::vector<Landmark>& landmarks) {
     const std::string what = "restored landmark " + std::to_string(l.id);
     if (l.id < 0) return bad(what + ": negative id");
     if (!ids.insert(l.id).second) return bad(what + ": duplicate id");
-    if (!Finite(l.first_seen) || !Finite(l.last_seen) || !l.covariance_diag.allFinite())
-      return bad(what + ": non-finite value");
-    if ((l.covariance_diag.array() < 0.0).any()) return bad(what + ": negative variance");
-    if (l.observations < 0) return bad(what + ": negative observation count");
-    const int dim = l.kind == LandmarkKind::kPlane ? 4 : l.kind == LandmarkKind::kLine ? 2 : 3;
-    if (l.covariance_diag.size() != 0 && l.covariance_diag.size() != dim)
-      return bad(what + ": covariance_diag has the wrong size");
-    switch (l.kind) {
-      case LandmarkKind::kPlane:
-        if (!l.plane.allFinite()) return bad(what + ": non-finite plane");
-        if (std::abs(l.plane.head<3>().norm() - 1.0) > 1e-6) return bad(what + ": plane normal not unit");
-        for (const auto& v : l.hull)
-          if (!v.allFinite()) return bad(what + ": non-finite hull");
-        break;
-      case LandmarkKind::kLine:
-        if (!Finite(l.line_alpha) || !Finite(l.line_range) || !l.line_from.allFinite() ||
-            !l.line_to.allFinite())
-          return bad(what + ": non-finite line");
-        break;
-      case LandmarkKind::kPoint:
-      case LandmarkKind::kDoorSign:
-        if (!l.point.allFinite()) return bad(what + ": non-finite point");
-        break;
-      case LandmarkKind::kObject:
-        return bad(what + ": objects are not SLAM landmarks (kept beside the graph)");
-      default:
-        return bad(what + ": unknown kind");
-    }
+    if (auto s = CheckRestoredValues(l); !s) return s;
   }
-  // Minimum prior sigmas (the stored marginals can be overconfident; a restart also re-anchors
-  // the map frame only up to the first-pose prior).
-  constexpr double kMinNormal = 0.01, kMinOffset = 0.01;  // plane: per normal component, m
-  constexpr double kMinAlpha = 0.005, kMinRange = 0.01;   // line: rad, m
-  constexpr double kMinPoint = 0.01;                      // point: m
-  constexpr double kDefaultVar = 0.01;                    // no stored covariance
   for (const Landmark& in : landmarks) {
-    Impl::Lm l;
-    l.pub = in;
-    l.dim = in.kind == LandmarkKind::kPlane ? 4 : in.kind == LandmarkKind::kLine ? 2 : 3;
-    l.last_kf = -1;  // pairing gets the drift since the first keyframe
-    l.cov_kf = -1;
-    Eigen::VectorXd floors(l.dim);
-    if (in.kind == LandmarkKind::kPlane) {
-      const Eigen::Vector4d pl(in.plane.head<3>().normalized().x(), in.plane.head<3>().normalized().y(),
-                               in.plane.head<3>().normalized().z(), in.plane(3));
-      for (int k = 0; k < 4; ++k) l.p[k] = pl(k);
-      l.pub.plane = pl;
-      floors << kMinNormal, kMinNormal, kMinNormal, kMinOffset;
-    } else if (in.kind == LandmarkKind::kLine) {
-      const double a = WrapAngle(in.line_alpha), r = in.line_range;
-      l.p[0] = a;
-      l.p[1] = r;
-      const Eigen::Vector2d n(std::cos(a), std::sin(a)), dir(-std::sin(a), std::cos(a));
-      const double s0 = dir.dot(in.line_from), s1 = dir.dot(in.line_to);
-      l.s_min = std::min(s0, s1);
-      l.s_max = std::max(s0, s1);
-      // Landmarks() orients from -> to with the seen face on its left.
-      const Eigen::Vector2d u = in.line_to - in.line_from;
-      const double left_n = Eigen::Vector2d(-u.y(), u.x()).dot(n);
-      l.side = u.norm() < 1e-6 || std::abs(left_n) < 1e-6 * u.norm() ? 0.0 : (left_n > 0 ? 1.0 : -1.0);
-      floors << kMinAlpha, kMinRange;
-    } else {
-      for (int k = 0; k < 3; ++k) l.p[k] = in.point(k);
-      floors << kMinPoint, kMinPoint, kMinPoint;
-      if (in.kind == LandmarkKind::kDoorSign && !in.text.empty()) l.texts = {{in.text, 1}};
-    }
-    l.prior = l.p;
-    Eigen::VectorXd var = in.covariance_diag.size() == l.dim
-                              ? Eigen::VectorXd(in.covariance_diag)
-                              : Eigen::VectorXd::Constant(l.dim, kDefaultVar);
-    l.prior_sigma = var.cwiseSqrt().cwiseMax(floors);
-    l.cov = l.prior_sigma.cwiseAbs2().asDiagonal();
     m.index_of[in.id] = static_cast<int>(m.lms.size());
     m.next_id = std::max(m.next_id, in.id + 1);
-    m.lms.push_back(std::move(l));
+    m.lms.push_back(Impl::RestoredLandmark(in));
   }
   return OkStatus();
 }
