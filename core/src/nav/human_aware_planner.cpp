@@ -76,6 +76,72 @@ Eigen::Vector2d PredictPerson(const Human& h, double dt, double speed) {
   return h.position + dt * h.velocity;
 }
 
+// Runs [b, e] of path points near a group region, extended by refine_margin of arc length
+// (`arc`: the points' cumulative arc length); overlapping runs merged.
+std::vector<std::pair<int, int>> RunsNearGroups(const std::vector<Eigen::Vector2d>& sp,
+                                                const std::vector<double>& arc,
+                                                const std::vector<HumanGroup>& groups,
+                                                const HumanAwarePlannerOptions& o) {
+  const int n = static_cast<int>(sp.size());
+  std::vector<std::pair<int, int>> runs;
+  for (int i = 0; i < n; ++i) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& gr : groups) d = std::min(d, DistanceToPolygon(sp[i], gr.region));
+    if (d > o.refine_distance) continue;
+    int b = i, e = i;
+    while (b > 0 && arc[i] - arc[b - 1] <= o.refine_margin) --b;
+    while (e + 1 < n && arc[e + 1] - arc[i] <= o.refine_margin) ++e;
+    if (!runs.empty() && b <= runs.back().second)
+      runs.back().second = std::max(runs.back().second, e);
+    else
+      runs.emplace_back(b, e);
+  }
+  return runs;
+}
+
+// The simulated robot of the section sp[b..e]: from sp[b] along the static path's waypoints to
+// the rejoin point sp[e].
+SfmAgent RobotAgent(const std::vector<Eigen::Vector2d>& sp, const std::vector<double>& arc, int b,
+                    int e, const HumanAwarePlannerOptions& o) {
+  SfmAgent robot;
+  robot.position = sp[b];
+  robot.velocity = o.robot_speed * (sp[b + 1] - sp[b]).normalized();
+  robot.goal = sp[e];
+  robot.desired_speed = o.robot_speed;
+  robot.radius = std::max(o.robot_radius, 1e-3);
+  robot.is_robot = true;
+  robot.goal_tolerance = o.rejoin_tolerance;
+  for (double next = arc[b] + o.waypoint_spacing; next < arc[e]; next += o.waypoint_spacing) {
+    const int k =
+        static_cast<int>(std::lower_bound(arc.begin() + b, arc.begin() + e, next) - arc.begin());
+    robot.waypoints.push_back(sp[k]);
+  }
+  return robot;
+}
+
+// Person h as a simulated agent from t0 (when the robot is predicted at the section's start):
+// towards its goal, walking on (beyond the horizon) or standing.
+SfmAgent PersonAgent(const Human& h, double t0, double horizon, const HumanAwarePlannerOptions& o) {
+  SfmAgent a;
+  a.radius = o.person_radius;
+  const double speed = h.velocity.norm();
+  if (h.goal) {
+    a.desired_speed = speed > o.standing_speed ? speed : o.sfm.desired_speed;
+    a.goal = *h.goal;
+    a.position = PredictPerson(h, t0, a.desired_speed);
+    a.velocity = h.velocity;
+  } else if (speed > o.standing_speed) {
+    a.desired_speed = speed;
+    a.position = PredictPerson(h, t0, speed);
+    a.goal = a.position + (horizon + 1.0) * h.velocity;
+    a.velocity = h.velocity;
+  } else {
+    a.desired_speed = 0.0;
+    a.position = a.goal = h.position;
+  }
+  return a;
+}
+
 }  // namespace
 
 Status HumanAwarePlannerOptions::Validate() const {
@@ -262,64 +328,17 @@ void HumanAwarePlanner::Refine(const std::vector<Human>& people,
   const int n = static_cast<int>(sp.size());
   std::vector<double> arc(n, 0.0);
   for (int i = 1; i < n; ++i) arc[i] = arc[i - 1] + (sp[i] - sp[i - 1]).norm();
-  // Runs of path points near a group region, extended by refine_margin of arc length.
-  std::vector<std::pair<int, int>> runs;
-  for (int i = 0; i < n; ++i) {
-    double d = std::numeric_limits<double>::infinity();
-    for (const auto& gr : plan.groups) d = std::min(d, DistanceToPolygon(sp[i], gr.region));
-    if (d > options_.refine_distance) continue;
-    int b = i, e = i;
-    while (b > 0 && arc[i] - arc[b - 1] <= options_.refine_margin) --b;
-    while (e + 1 < n && arc[e + 1] - arc[i] <= options_.refine_margin) ++e;
-    if (!runs.empty() && b <= runs.back().second)
-      runs.back().second = std::max(runs.back().second, e);
-    else
-      runs.emplace_back(b, e);
-  }
   const SfmObstacles obstacles{map_.get(), extra_obstacles};
   std::vector<Eigen::Vector2d> out;
   int copied = 0;  // static points [0, copied) are in out
-  for (auto [b, e] : runs) {
+  for (auto [b, e] : RunsNearGroups(sp, arc, plan.groups, options_)) {
     if (e <= b) continue;
     RefinedSection sec{b, e, false, ""};
     const double t0 = arc[b] / options_.robot_speed;  // when the robot is predicted at sp[b]
     const double len = arc[e] - arc[b];
     const double horizon = options_.horizon_factor * len / options_.robot_speed + 5.0;
-    std::vector<SfmAgent> agents(1);
-    SfmAgent& robot = agents[0];
-    robot.position = sp[b];
-    robot.velocity = options_.robot_speed * (sp[b + 1] - sp[b]).normalized();
-    robot.goal = sp[e];
-    robot.desired_speed = options_.robot_speed;
-    robot.radius = std::max(options_.robot_radius, 1e-3);
-    robot.is_robot = true;
-    robot.goal_tolerance = options_.rejoin_tolerance;
-    for (double next = arc[b] + options_.waypoint_spacing; next < arc[e];
-         next += options_.waypoint_spacing) {
-      const int k =
-          static_cast<int>(std::lower_bound(arc.begin() + b, arc.begin() + e, next) - arc.begin());
-      robot.waypoints.push_back(sp[k]);
-    }
-    for (const auto& h : people) {
-      SfmAgent a;
-      a.radius = options_.person_radius;
-      const double speed = h.velocity.norm();
-      if (h.goal) {
-        a.desired_speed = speed > options_.standing_speed ? speed : options_.sfm.desired_speed;
-        a.goal = *h.goal;
-        a.position = PredictPerson(h, t0, a.desired_speed);
-        a.velocity = h.velocity;
-      } else if (speed > options_.standing_speed) {
-        a.desired_speed = speed;
-        a.position = PredictPerson(h, t0, speed);
-        a.goal = a.position + (horizon + 1.0) * h.velocity;
-        a.velocity = h.velocity;
-      } else {
-        a.desired_speed = 0.0;
-        a.position = a.goal = h.position;
-      }
-      agents.push_back(a);
-    }
+    std::vector<SfmAgent> agents{RobotAgent(sp, arc, b, e, options_)};
+    for (const auto& h : people) agents.push_back(PersonAgent(h, t0, horizon, options_));
     auto sim = SimulateSocialForces(agents, obstacles, horizon, options_.sfm);
     plan.refined = true;
     if (!sim) {
