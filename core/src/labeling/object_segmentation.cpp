@@ -85,6 +85,84 @@ ObjectCluster MakeCluster(std::vector<Eigen::Vector3d> points,
   return c;
 }
 
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+// The points within max_range (NaN elsewhere: the cloud stays organized for the plane
+// extraction).
+std::vector<Eigen::Vector3f> RangeGated(const std::vector<Eigen::Vector3f>& points,
+                                        double max_range) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float max_range2 = static_cast<float>(max_range * max_range);
+  std::vector<Eigen::Vector3f> gated(points.size(), Eigen::Vector3f::Constant(nan));
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3f& p = points[i];
+    if (p.allFinite() && p.squaredNorm() <= max_range2) gated[i] = p;
+  }
+  return gated;
+}
+
+SupportingPlane ToSupportingPlane(const mapping::PlaneMeasurement& support) {
+  SupportingPlane plane;
+  plane.coefficients = support.coefficients / support.coefficients.head<3>().norm();
+  plane.hull = support.hull;
+  plane.centroid = support.centroid;
+  plane.inliers = support.inliers;
+  plane.height = support.centroid.z();
+  return plane;
+}
+
+// The gated points (camera frame) in the prism between min_height and max_height above the
+// plane's hull, map frame.
+Cloud::Ptr PointsAbovePlane(const std::vector<Eigen::Vector3f>& gated,
+                            const Eigen::Isometry3d& camera_in_map, const SupportingPlane& plane,
+                            const ObjectSegmentationOptions& options) {
+  const Eigen::Vector4d& pl = plane.coefficients;
+  const mapping::PlaneBasis basis = mapping::MakePlaneBasis(pl);
+  Cloud hull2d;
+  for (const auto& v : plane.hull) {
+    const Eigen::Vector2d q = basis.ToPlane(v);
+    hull2d.push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), 0.f));
+  }
+  auto above = pcl::make_shared<Cloud>();
+  for (const auto& p : gated) {
+    if (!p.allFinite()) continue;
+    const Eigen::Vector3d q = camera_in_map * p.cast<double>();
+    const double h = pl.head<3>().dot(q) + pl[3];
+    if (h < options.min_height || h > options.max_height) continue;
+    const Eigen::Vector2d uv = basis.ToPlane(q);
+    const pcl::PointXYZ xy(static_cast<float>(uv.x()), static_cast<float>(uv.y()), 0.f);
+    if (!pcl::isXYPointIn2DXYPolygon(xy, hull2d)) continue;
+    above->push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
+                                   static_cast<float>(q.z())));
+  }
+  return above;
+}
+
+Cloud::Ptr Voxelized(const Cloud::Ptr& cloud, double voxel_size) {
+  auto voxels = pcl::make_shared<Cloud>();
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  const float leaf = static_cast<float>(voxel_size);
+  grid.setLeafSize(leaf, leaf, leaf);
+  grid.setInputCloud(cloud);
+  grid.filter(*voxels);
+  return voxels;
+}
+
+std::vector<pcl::PointIndices> EuclideanClusters(const Cloud::Ptr& cloud,
+                                                 const ObjectSegmentationOptions& options) {
+  auto tree = pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
+  tree->setInputCloud(cloud);
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(options.cluster_tolerance);
+  ec.setMinClusterSize(static_cast<pcl::uindex_t>(options.min_cluster_size));
+  ec.setMaxClusterSize(static_cast<pcl::uindex_t>(options.max_cluster_size));
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(cloud);
+  std::vector<pcl::PointIndices> clusters;
+  ec.extract(clusters);
+  return clusters;
+}
+
 }  // namespace
 
 Status ObjectSegmentationOptions::Validate() const {
@@ -130,14 +208,8 @@ Result<ObjectScene> SegmentObjects(const RgbdFrame& frame, const Eigen::Isometry
   scene.stamp = frame.stamp;
   scene.camera_in_map = base_in_map * frame.camera_in_base;
 
-  // 1. Range gate (NaN keeps the cloud organized for the plane extraction).
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const float max_range2 = static_cast<float>(options.max_range * options.max_range);
-  std::vector<Eigen::Vector3f> gated(frame.points.size(), Eigen::Vector3f::Constant(nan));
-  for (size_t i = 0; i < frame.points.size(); ++i) {
-    const Eigen::Vector3f& p = frame.points[i];
-    if (p.allFinite() && p.squaredNorm() <= max_range2) gated[i] = p;
-  }
+  // 1. Range gate.
+  const std::vector<Eigen::Vector3f> gated = RangeGated(frame.points, options.max_range);
 
   // 2. Supporting plane.
   auto planes = mapping::ExtractPlanesOrganized(k.width, k.height, gated, options.plane,
@@ -148,52 +220,15 @@ Result<ObjectScene> SegmentObjects(const RgbdFrame& frame, const Eigen::Isometry
     return MakeError(ErrorCode::kNotFound,
                      "no supporting plane: " + std::to_string(planes->size()) +
                          " plane(s) in range, none facing up above the floor");
-  scene.plane.coefficients = support->coefficients / support->coefficients.head<3>().norm();
-  scene.plane.hull = support->hull;
-  scene.plane.centroid = support->centroid;
-  scene.plane.inliers = support->inliers;
-  scene.plane.height = support->centroid.z();
+  scene.plane = ToSupportingPlane(*support);
 
   // 3. Points in the prism above the plane's hull.
-  const Eigen::Vector4d& pl = scene.plane.coefficients;
-  const mapping::PlaneBasis basis = mapping::MakePlaneBasis(pl);
-  pcl::PointCloud<pcl::PointXYZ> hull2d;
-  for (const auto& v : scene.plane.hull) {
-    const Eigen::Vector2d q = basis.ToPlane(v);
-    hull2d.push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()), 0.f));
-  }
-  auto above = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  for (const auto& p : gated) {
-    if (!p.allFinite()) continue;
-    const Eigen::Vector3d q = scene.camera_in_map * p.cast<double>();
-    const double h = pl.head<3>().dot(q) + pl[3];
-    if (h < options.min_height || h > options.max_height) continue;
-    const Eigen::Vector2d uv = basis.ToPlane(q);
-    const pcl::PointXYZ xy(static_cast<float>(uv.x()), static_cast<float>(uv.y()), 0.f);
-    if (!pcl::isXYPointIn2DXYPolygon(xy, hull2d)) continue;
-    above->push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
-                                   static_cast<float>(q.z())));
-  }
+  const Cloud::Ptr above = PointsAbovePlane(gated, scene.camera_in_map, scene.plane, options);
   if (above->empty()) return MakeError(ErrorCode::kNotFound, "nothing above the supporting plane");
 
   // 4. Voxel grid + Euclidean clusters.
-  auto voxels = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  const float leaf = static_cast<float>(options.voxel_size);
-  grid.setLeafSize(leaf, leaf, leaf);
-  grid.setInputCloud(above);
-  grid.filter(*voxels);
-
-  auto tree = pcl::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
-  tree->setInputCloud(voxels);
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(options.cluster_tolerance);
-  ec.setMinClusterSize(static_cast<pcl::uindex_t>(options.min_cluster_size));
-  ec.setMaxClusterSize(static_cast<pcl::uindex_t>(options.max_cluster_size));
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(voxels);
-  std::vector<pcl::PointIndices> clusters;
-  ec.extract(clusters);
+  const Cloud::Ptr voxels = Voxelized(above, options.voxel_size);
+  const std::vector<pcl::PointIndices> clusters = EuclideanClusters(voxels, options);
 
   // 5. Clusters in plain types, with their image boxes.
   for (const auto& idx : clusters) {
