@@ -15,6 +15,208 @@ bool AllFinite(const std::vector<Eigen::Vector2d>& pts) {
   return true;
 }
 
+// Splits one scan into segments of valid beams (finite, within the range limits).
+class ScanSegmenter {
+ public:
+  ScanSegmenter(const LaserScan& scan, const SegmentationOptions& options)
+      : scan_(scan),
+        options_(options),
+        n_(static_cast<int>(scan.ranges.size())),
+        rmin_(std::isfinite(scan.range_min) ? scan.range_min : 0.0) {
+    rmax_ = std::isfinite(scan.range_max) && scan.range_max > 0.0
+                ? scan.range_max
+                : std::numeric_limits<double>::infinity();
+    if (options.max_range > 0.0) rmax_ = std::min(rmax_, options.max_range);
+    pts_.assign(n_, Eigen::Vector2d::Zero());
+    for (int i = 0; i < n_; ++i)
+      if (Valid(i)) {
+        const double a = scan.BeamAngle(i);
+        pts_[i] = scan.ranges[i] * Eigen::Vector2d(std::cos(a), std::sin(a));
+      }
+  }
+
+  // Runs of consecutive valid beams, split where neighbouring points are more than
+  // jump_distance apart.
+  std::vector<Segment> ByJumps() {
+    const double jump = options_.jump_distance;
+    std::vector<int> cur;
+    for (int i = 0; i < n_; ++i) {
+      if (!Valid(i)) {
+        if (!cur.empty()) Emit(cur);
+        cur.clear();
+        continue;
+      }
+      if (!cur.empty() && (pts_[i] - pts_[cur.back()]).squaredNorm() > jump * jump) {
+        Emit(cur);
+        cur.clear();
+      }
+      cur.push_back(i);
+    }
+    if (!cur.empty()) Emit(cur);
+    return std::move(out_);
+  }
+
+  // Beam-window Euclidean clustering: breadth-first over the "closer than jump" relation,
+  // searching each return's angular neighbourhood only.
+  std::vector<Segment> ByBeamWindows() {
+    const double jump = options_.jump_distance;
+    const double inc = std::abs(scan_.angle_increment);
+    std::vector<int> cur;
+    std::vector<char> taken(n_, 0);
+    for (int s = 0; s < n_; ++s) {
+      if (taken[s] || !Valid(s)) continue;
+      cur.assign(1, s);
+      taken[s] = 1;
+      for (size_t k = 0; k < cur.size(); ++k) {
+        const int i = cur[k];
+        const double r = scan_.ranges[i];
+        const int w = r > jump && inc > 0.0 ? static_cast<int>(std::asin(jump / r) / inc) : n_;
+        for (int j = std::max(0, i - w); j <= std::min(n_ - 1, i + w); ++j)
+          if (!taken[j] && Valid(j) && (pts_[j] - pts_[i]).squaredNorm() < jump * jump) {
+            taken[j] = 1;
+            cur.push_back(j);
+          }
+      }
+      std::sort(cur.begin(), cur.end());
+      Emit(cur);  // seeds ascend, so segments come in the order of their first beam
+    }
+    return std::move(out_);
+  }
+
+ private:
+  bool Valid(int i) const {
+    const double r = scan_.ranges[i];
+    return std::isfinite(r) && r > rmin_ && r < rmax_;
+  }
+
+  double NeighbourGap(int beam, double r_end) const {
+    if (beam < 0 || beam >= n_ || !Valid(beam)) return kMaxGap;
+    return std::clamp(scan_.ranges[beam] - r_end, -kMaxGap, kMaxGap);
+  }
+
+  // Emits the segment of the valid beams `beams` (ascending).
+  void Emit(const std::vector<int>& beams) {
+    const int m = static_cast<int>(beams.size());
+    if (m < options_.min_points || m > options_.max_points) return;
+    Segment seg;
+    seg.first_beam = beams.front();
+    seg.last_beam = beams.back();
+    seg.angle_increment = std::abs(scan_.angle_increment);
+    Eigen::Vector2d c = Eigen::Vector2d::Zero();
+    for (int b : beams) {
+      seg.points.push_back(pts_[b]);
+      c += pts_[b];
+    }
+    seg.centroid = c / m;
+    seg.gap_before = NeighbourGap(seg.first_beam - 1, seg.points.front().norm());
+    seg.gap_after = NeighbourGap(seg.last_beam + 1, seg.points.back().norm());
+    out_.push_back(std::move(seg));
+  }
+
+  const LaserScan& scan_;
+  const SegmentationOptions& options_;
+  const int n_;
+  const double rmin_;
+  double rmax_;
+  std::vector<Eigen::Vector2d> pts_;  // sensor frame; zero for invalid beams
+  std::vector<Segment> out_;
+};
+
+// A conic A x^2 + B x y + C y^2 + D x + E y + F = 0.
+struct Conic {
+  double A, B, C, D, E, F;
+};
+
+// Halir & Flusser's direct least-squares ellipse fit (Fitzgibbon's ellipse-specific constraint)
+// on the points normalized as (p - mean) / scale.
+Result<Conic> FitEllipseConic(const std::vector<Eigen::Vector2d>& points,
+                              const Eigen::Vector2d& mean, double scale) {
+  const int n = static_cast<int>(points.size());
+  Eigen::MatrixXd D1(n, 3), D2(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d q = (points[i] - mean) / scale;
+    D1.row(i) << q.x() * q.x(), q.x() * q.y(), q.y() * q.y();
+    D2.row(i) << q.x(), q.y(), 1.0;
+  }
+  const Eigen::Matrix3d S1 = D1.transpose() * D1;
+  const Eigen::Matrix3d S2 = D1.transpose() * D2;
+  const Eigen::Matrix3d S3 = D2.transpose() * D2;
+  const Eigen::Vector3d s3sv = Eigen::JacobiSVD<Eigen::Matrix3d>(S3).singularValues();
+  if (s3sv(2) < 1e-10 * s3sv(0))
+    return MakeError(ErrorCode::kInvalidArgument, "ellipse: collinear points");
+  const Eigen::Matrix3d T = -S3.inverse() * S2.transpose();
+  const Eigen::Matrix3d M = S1 + S2 * T;
+  Eigen::Matrix3d Mc;
+  Mc.row(0) = M.row(2) / 2.0;
+  Mc.row(1) = -M.row(1);
+  Mc.row(2) = M.row(0) / 2.0;
+  Eigen::EigenSolver<Eigen::Matrix3d> es(Mc);
+  int best = -1;
+  double best_cond = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(es.eigenvalues()(k).imag()) > 1e-9) continue;
+    const Eigen::Vector3d v = es.eigenvectors().col(k).real();
+    const double cond = 4.0 * v(0) * v(2) - v(1) * v(1);
+    if (cond > best_cond) {
+      best_cond = cond;
+      best = k;
+    }
+  }
+  if (best < 0) return MakeError(ErrorCode::kInvalidArgument, "ellipse: conic is not an ellipse");
+  const Eigen::Vector3d a1 = es.eigenvectors().col(best).real();
+  const Eigen::Vector3d a2 = T * a1;
+  return Conic{a1(0), a1(1), a1(2), a2(0), a2(1), a2(2)};
+}
+
+// The centre, semi-axes and major-axis angle of an ellipse conic fitted on points normalized as
+// (p - mean) / scale, in the points' frame.
+Result<Ellipse> EllipseOfConic(const Conic& k, const Eigen::Vector2d& mean, double scale) {
+  const double A = k.A, B = k.B, C = k.C, Dd = k.D, E = k.E, F = k.F;
+  if (!(4.0 * A * C - B * B > 0.0))
+    return MakeError(ErrorCode::kInvalidArgument, "ellipse: conic is not an ellipse");
+  Eigen::Matrix2d H;
+  H << 2 * A, B, B, 2 * C;
+  const Eigen::Vector2d c0 = H.inverse() * Eigen::Vector2d(-Dd, -E);
+  const double F0 = A * c0.x() * c0.x() + B * c0.x() * c0.y() + C * c0.y() * c0.y() + Dd * c0.x() +
+                    E * c0.y() + F;
+  Eigen::Matrix2d Q;
+  Q << A, B / 2, B / 2, C;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qs(Q);
+  const double l0 = qs.eigenvalues()(0), l1 = qs.eigenvalues()(1);  // l0 <= l1
+  const double s0 = -F0 / l0, s1 = -F0 / l1;
+  if (!(s0 > 0.0) || !(s1 > 0.0) || !std::isfinite(s0) || !std::isfinite(s1))
+    return MakeError(ErrorCode::kInvalidArgument, "ellipse: imaginary ellipse");
+  Ellipse e;
+  // |l| smaller -> longer axis. With both eigenvalues of the same sign, pick by magnitude.
+  const bool first_major = std::abs(l0) <= std::abs(l1);
+  const double ax0 = std::sqrt(s0) * scale, ax1 = std::sqrt(s1) * scale;
+  e.major = first_major ? ax0 : ax1;
+  e.minor = first_major ? ax1 : ax0;
+  const Eigen::Vector2d dir = qs.eigenvectors().col(first_major ? 0 : 1);
+  e.angle = std::atan2(dir.y(), dir.x());
+  e.center = c0 * scale + mean;
+  return e;
+}
+
+// RMS Sampson distance of the points to the conic (normalized as in FitEllipseConic), in the
+// points' units.
+double ConicResidual(const std::vector<Eigen::Vector2d>& points, const Eigen::Vector2d& mean,
+                     double scale, const Conic& k) {
+  const int n = static_cast<int>(points.size());
+  const double A = k.A, B = k.B, C = k.C, Dd = k.D, E = k.E, F = k.F;
+  double res = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d q = (points[i] - mean) / scale;
+    const double val =
+        A * q.x() * q.x() + B * q.x() * q.y() + C * q.y() * q.y() + Dd * q.x() + E * q.y() + F;
+    const Eigen::Vector2d g(2 * A * q.x() + B * q.y() + Dd, B * q.x() + 2 * C * q.y() + E);
+    const double gn = g.norm();
+    const double d = gn > 1e-12 ? val / gn : 1e3;
+    res += d * d;
+  }
+  return std::sqrt(res / n) * scale;
+}
+
 }  // namespace
 
 Status SegmentationOptions::Validate() const {
@@ -30,87 +232,10 @@ Status SegmentationOptions::Validate() const {
 }
 
 std::vector<Segment> SegmentScan(const LaserScan& scan, const SegmentationOptions& options) {
-  std::vector<Segment> out;
   if (scan.ranges.empty() || !std::isfinite(scan.angle_min) || !std::isfinite(scan.angle_increment))
-    return out;
-  const int n = static_cast<int>(scan.ranges.size());
-  const double rmin = std::isfinite(scan.range_min) ? scan.range_min : 0.0;
-  double rmax = std::isfinite(scan.range_max) && scan.range_max > 0.0
-                    ? scan.range_max
-                    : std::numeric_limits<double>::infinity();
-  if (options.max_range > 0.0) rmax = std::min(rmax, options.max_range);
-  auto Valid = [&](int i) {
-    const double r = scan.ranges[i];
-    return std::isfinite(r) && r > rmin && r < rmax;
-  };
-  std::vector<Eigen::Vector2d> pts(n, Eigen::Vector2d::Zero());
-  for (int i = 0; i < n; ++i)
-    if (Valid(i)) {
-      const double a = scan.BeamAngle(i);
-      pts[i] = scan.ranges[i] * Eigen::Vector2d(std::cos(a), std::sin(a));
-    }
-  auto NeighbourGap = [&](int beam, double r_end) {
-    if (beam < 0 || beam >= n || !Valid(beam)) return kMaxGap;
-    return std::clamp(scan.ranges[beam] - r_end, -kMaxGap, kMaxGap);
-  };
-  // Emits the segment of the valid beams `beams` (ascending).
-  auto Emit = [&](const std::vector<int>& beams) {
-    const int m = static_cast<int>(beams.size());
-    if (m < options.min_points || m > options.max_points) return;
-    Segment seg;
-    seg.first_beam = beams.front();
-    seg.last_beam = beams.back();
-    seg.angle_increment = std::abs(scan.angle_increment);
-    Eigen::Vector2d c = Eigen::Vector2d::Zero();
-    for (int b : beams) {
-      seg.points.push_back(pts[b]);
-      c += pts[b];
-    }
-    seg.centroid = c / m;
-    seg.gap_before = NeighbourGap(seg.first_beam - 1, seg.points.front().norm());
-    seg.gap_after = NeighbourGap(seg.last_beam + 1, seg.points.back().norm());
-    out.push_back(std::move(seg));
-  };
-  const double jump = options.jump_distance;
-  std::vector<int> cur;
-  if (!options.beam_window) {
-    for (int i = 0; i < n; ++i) {
-      if (!Valid(i)) {
-        if (!cur.empty()) Emit(cur);
-        cur.clear();
-        continue;
-      }
-      if (!cur.empty() && (pts[i] - pts[cur.back()]).squaredNorm() > jump * jump) {
-        Emit(cur);
-        cur.clear();
-      }
-      cur.push_back(i);
-    }
-    if (!cur.empty()) Emit(cur);
-    return out;
-  }
-  // Beam-window Euclidean clustering: breadth-first over the "closer than jump" relation,
-  // searching each return's angular neighbourhood only.
-  const double inc = std::abs(scan.angle_increment);
-  std::vector<char> taken(n, 0);
-  for (int s = 0; s < n; ++s) {
-    if (taken[s] || !Valid(s)) continue;
-    cur.assign(1, s);
-    taken[s] = 1;
-    for (size_t k = 0; k < cur.size(); ++k) {
-      const int i = cur[k];
-      const double r = scan.ranges[i];
-      const int w = r > jump && inc > 0.0 ? static_cast<int>(std::asin(jump / r) / inc) : n;
-      for (int j = std::max(0, i - w); j <= std::min(n - 1, i + w); ++j)
-        if (!taken[j] && Valid(j) && (pts[j] - pts[i]).squaredNorm() < jump * jump) {
-          taken[j] = 1;
-          cur.push_back(j);
-        }
-    }
-    std::sort(cur.begin(), cur.end());
-    Emit(cur);  // seeds ascend, so segments come in the order of their first beam
-  }
-  return out;
+    return {};
+  ScanSegmenter segmenter(scan, options);
+  return options.beam_window ? segmenter.ByBeamWindows() : segmenter.ByJumps();
 }
 
 Result<LegFeatures> ComputeLegFeatures(const std::vector<Eigen::Vector2d>& points) {
@@ -207,74 +332,12 @@ Result<Ellipse> FitEllipse(const std::vector<Eigen::Vector2d>& points,
   for (const auto& p : points) scale += (p - mean).squaredNorm();
   scale = std::sqrt(scale / n);
   if (!(scale > 1e-9)) return MakeError(ErrorCode::kInvalidArgument, "ellipse: coincident points");
-  Eigen::MatrixXd D1(n, 3), D2(n, 3);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d q = (points[i] - mean) / scale;
-    D1.row(i) << q.x() * q.x(), q.x() * q.y(), q.y() * q.y();
-    D2.row(i) << q.x(), q.y(), 1.0;
-  }
-  const Eigen::Matrix3d S1 = D1.transpose() * D1;
-  const Eigen::Matrix3d S2 = D1.transpose() * D2;
-  const Eigen::Matrix3d S3 = D2.transpose() * D2;
-  Eigen::JacobiSVD<Eigen::Matrix3d> s3svd(S3);
-  if (s3svd.singularValues()(2) < 1e-10 * s3svd.singularValues()(0))
-    return MakeError(ErrorCode::kInvalidArgument, "ellipse: collinear points");
-  const Eigen::Matrix3d T = -S3.inverse() * S2.transpose();
-  const Eigen::Matrix3d M = S1 + S2 * T;
-  Eigen::Matrix3d Mc;
-  Mc.row(0) = M.row(2) / 2.0;
-  Mc.row(1) = -M.row(1);
-  Mc.row(2) = M.row(0) / 2.0;
-  Eigen::EigenSolver<Eigen::Matrix3d> es(Mc);
-  int best = -1;
-  double best_cond = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    if (std::abs(es.eigenvalues()(k).imag()) > 1e-9) continue;
-    const Eigen::Vector3d v = es.eigenvectors().col(k).real();
-    const double cond = 4.0 * v(0) * v(2) - v(1) * v(1);
-    if (cond > best_cond) {
-      best_cond = cond;
-      best = k;
-    }
-  }
-  if (best < 0) return MakeError(ErrorCode::kInvalidArgument, "ellipse: conic is not an ellipse");
-  const Eigen::Vector3d a1 = es.eigenvectors().col(best).real();
-  const Eigen::Vector3d a2 = T * a1;
-  const double A = a1(0), B = a1(1), C = a1(2), Dd = a2(0), E = a2(1), F = a2(2);
-  if (!(4.0 * A * C - B * B > 0.0))
-    return MakeError(ErrorCode::kInvalidArgument, "ellipse: conic is not an ellipse");
-  Eigen::Matrix2d H;
-  H << 2 * A, B, B, 2 * C;
-  const Eigen::Vector2d c0 = H.inverse() * Eigen::Vector2d(-Dd, -E);
-  const double F0 = A * c0.x() * c0.x() + B * c0.x() * c0.y() + C * c0.y() * c0.y() + Dd * c0.x() +
-                    E * c0.y() + F;
-  Eigen::Matrix2d Q;
-  Q << A, B / 2, B / 2, C;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qs(Q);
-  const double l0 = qs.eigenvalues()(0), l1 = qs.eigenvalues()(1);  // l0 <= l1
-  const double s0 = -F0 / l0, s1 = -F0 / l1;
-  if (!(s0 > 0.0) || !(s1 > 0.0) || !std::isfinite(s0) || !std::isfinite(s1))
-    return MakeError(ErrorCode::kInvalidArgument, "ellipse: imaginary ellipse");
-  Ellipse e;
-  // |l| smaller -> longer axis. With both eigenvalues of the same sign, pick by magnitude.
-  const bool first_major = std::abs(l0) <= std::abs(l1);
-  const double ax0 = std::sqrt(s0) * scale, ax1 = std::sqrt(s1) * scale;
-  e.major = first_major ? ax0 : ax1;
-  e.minor = first_major ? ax1 : ax0;
-  const Eigen::Vector2d dir = qs.eigenvectors().col(first_major ? 0 : 1);
-  e.angle = std::atan2(dir.y(), dir.x());
-  e.center = c0 * scale + mean;
-  double res = 0.0;
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d q = (points[i] - mean) / scale;
-    const double val =
-        A * q.x() * q.x() + B * q.x() * q.y() + C * q.y() * q.y() + Dd * q.x() + E * q.y() + F;
-    const Eigen::Vector2d g(2 * A * q.x() + B * q.y() + Dd, B * q.x() + 2 * C * q.y() + E);
-    const double gn = g.norm();
-    const double d = gn > 1e-12 ? val / gn : 1e3;
-    res += d * d;
-  }
-  e.residual = std::sqrt(res / n) * scale;
+  const auto conic = FitEllipseConic(points, mean, scale);
+  if (!conic) return std::unexpected(conic.error());
+  auto fit = EllipseOfConic(*conic, mean, scale);
+  if (!fit) return std::unexpected(fit.error());
+  Ellipse& e = *fit;
+  e.residual = ConicResidual(points, mean, scale, *conic);
   if (!std::isfinite(e.major) || !std::isfinite(e.center.x()) || !std::isfinite(e.center.y()))
     return MakeError(ErrorCode::kInvalidArgument, "ellipse: non-finite fit");
   if (e.minor < options.min_axis || e.major > options.max_axis)
