@@ -5,12 +5,75 @@
 #include <cmath>
 #include <string>
 #include <tuple>
+#include <vector>
 
 namespace semnav::people {
 
 namespace {
 
 bool Finite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+
+// A detection in the map frame.
+struct MapMeasurement {
+  Eigen::Vector2d z;
+  Eigen::Matrix2d cov;
+};
+
+// The finite detections in the map frame, their covariance floored at floor_var.
+std::vector<MapMeasurement> DetectionsInMap(const Pose2& robot_pose,
+                                            const std::vector<Detection>& detections,
+                                            double floor_var) {
+  const double c = std::cos(robot_pose.theta), s = std::sin(robot_pose.theta);
+  Eigen::Matrix2d R;
+  R << c, -s, s, c;
+  std::vector<MapMeasurement> meas;
+  meas.reserve(detections.size());
+  for (const auto& d : detections) {
+    if (!d.position.allFinite() || !Finite(d.covariance)) continue;
+    MapMeasurement m;
+    m.z = TransformPoint(robot_pose, d.position);
+    m.cov = R * d.covariance * R.transpose() + floor_var * Eigen::Matrix2d::Identity();
+    meas.push_back(m);
+  }
+  return meas;
+}
+
+// All (squared Mahalanobis distance, track, measurement) pairs within the gate, cheapest first.
+std::vector<std::tuple<double, int, int>> GatedPairs(const std::vector<Track>& tracks,
+                                                     const std::vector<MapMeasurement>& meas,
+                                                     double gate_chi2) {
+  std::vector<std::tuple<double, int, int>> pairs;
+  for (int ti = 0; ti < static_cast<int>(tracks.size()); ++ti) {
+    const Track& t = tracks[ti];
+    const Eigen::Matrix2d P = t.covariance.topLeftCorner<2, 2>();
+    for (int di = 0; di < static_cast<int>(meas.size()); ++di) {
+      const Eigen::Vector2d y = meas[di].z - t.position();
+      const Eigen::Matrix2d S = P + meas[di].cov;
+      const double d2 = y.dot(S.ldlt().solve(y));
+      if (std::isfinite(d2) && d2 <= gate_chi2) pairs.emplace_back(d2, ti, di);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  return pairs;
+}
+
+// The Kalman correction of track t with measurement m at `stamp` (hits, confirmation, heading).
+void CorrectTrack(const MapMeasurement& m, double stamp, const TrackerOptions& o, Track* track) {
+  Track& t = *track;
+  Eigen::Matrix<double, 2, 4> H = Eigen::Matrix<double, 2, 4>::Zero();
+  H(0, 0) = H(1, 1) = 1.0;
+  const Eigen::Matrix2d S = H * t.covariance * H.transpose() + m.cov;
+  const Eigen::Matrix<double, 4, 2> K = t.covariance * H.transpose() * S.inverse();
+  t.state += K * (m.z - H * t.state);
+  const Eigen::Matrix4d I_KH = Eigen::Matrix4d::Identity() - K * H;
+  // Joseph form keeps the covariance symmetric positive definite.
+  t.covariance = I_KH * t.covariance * I_KH.transpose() + K * m.cov * K.transpose();
+  t.last_update = stamp;
+  ++t.hits;
+  if (t.hits >= o.birth_hits) t.confirmed = true;
+  if (t.velocity().norm() >= o.heading_min_speed)
+    t.heading = std::atan2(t.velocity().y(), t.velocity().x());
+}
 
 }  // namespace
 
@@ -76,58 +139,16 @@ int PeopleTracker::Update(double stamp, const Pose2& robot_pose,
   if (!(std::isfinite(robot_pose.x) && std::isfinite(robot_pose.y) &&
         std::isfinite(robot_pose.theta)))
     return 0;
-
-  // Detections in the map frame.
-  const double c = std::cos(robot_pose.theta), s = std::sin(robot_pose.theta);
-  Eigen::Matrix2d R;
-  R << c, -s, s, c;
   const double floor_var = options_.min_measurement_sigma * options_.min_measurement_sigma;
-  struct Meas {
-    Eigen::Vector2d z;
-    Eigen::Matrix2d cov;
-  };
-  std::vector<Meas> meas;
-  meas.reserve(detections.size());
-  for (const auto& d : detections) {
-    if (!d.position.allFinite() || !Finite(d.covariance)) continue;
-    Meas m;
-    m.z = TransformPoint(robot_pose, d.position);
-    m.cov = R * d.covariance * R.transpose() + floor_var * Eigen::Matrix2d::Identity();
-    meas.push_back(m);
-  }
+  const std::vector<MapMeasurement> meas = DetectionsInMap(robot_pose, detections, floor_var);
 
-  // All gated (track, detection) pairs, cheapest first: greedy global nearest neighbour.
-  std::vector<std::tuple<double, int, int>> pairs;
-  for (int ti = 0; ti < static_cast<int>(tracks_.size()); ++ti) {
-    const Track& t = tracks_[ti];
-    const Eigen::Matrix2d P = t.covariance.topLeftCorner<2, 2>();
-    for (int di = 0; di < static_cast<int>(meas.size()); ++di) {
-      const Eigen::Vector2d y = meas[di].z - t.position();
-      const Eigen::Matrix2d S = P + meas[di].cov;
-      const double d2 = y.dot(S.ldlt().solve(y));
-      if (std::isfinite(d2) && d2 <= options_.gate_chi2) pairs.emplace_back(d2, ti, di);
-    }
-  }
-  std::sort(pairs.begin(), pairs.end());
+  // Greedy global nearest neighbour over the gated pairs.
   std::vector<bool> track_used(tracks_.size(), false), meas_used(meas.size(), false);
   int associated = 0;
-  for (const auto& [d2, ti, di] : pairs) {
+  for (const auto& [d2, ti, di] : GatedPairs(tracks_, meas, options_.gate_chi2)) {
     if (track_used[ti] || meas_used[di]) continue;
     track_used[ti] = meas_used[di] = true;
-    Track& t = tracks_[ti];
-    Eigen::Matrix<double, 2, 4> H = Eigen::Matrix<double, 2, 4>::Zero();
-    H(0, 0) = H(1, 1) = 1.0;
-    const Eigen::Matrix2d S = H * t.covariance * H.transpose() + meas[di].cov;
-    const Eigen::Matrix<double, 4, 2> K = t.covariance * H.transpose() * S.inverse();
-    t.state += K * (meas[di].z - H * t.state);
-    const Eigen::Matrix4d I_KH = Eigen::Matrix4d::Identity() - K * H;
-    // Joseph form keeps the covariance symmetric positive definite.
-    t.covariance = I_KH * t.covariance * I_KH.transpose() + K * meas[di].cov * K.transpose();
-    t.last_update = stamp;
-    ++t.hits;
-    if (t.hits >= options_.birth_hits) t.confirmed = true;
-    if (t.velocity().norm() >= options_.heading_min_speed)
-      t.heading = std::atan2(t.velocity().y(), t.velocity().x());
+    CorrectTrack(meas[di], stamp, options_, &tracks_[ti]);
     ++associated;
   }
 
