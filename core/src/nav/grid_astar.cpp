@@ -7,6 +7,7 @@
 #include <limits>
 #include <queue>
 #include <string>
+#include <vector>
 
 namespace semnav::nav {
 
@@ -58,12 +59,8 @@ struct QueueEntry {
   bool operator>(const QueueEntry& o) const { return f > o.f || (f == o.f && g < o.g); }
 };
 
-}  // namespace
-
-Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-                              const Eigen::Vector2i& goal, const GridAStarOptions& options) {
-  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
-  if (auto s = ValidateGrid(grid); !s) return std::unexpected(s.error());
+Status CheckEndpoints(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                      const Eigen::Vector2i& goal) {
   if (!grid.InBounds(start))
     return MakeError(ErrorCode::kInvalidArgument, "start " + CellStr(start) + " out of bounds");
   if (!grid.InBounds(goal))
@@ -72,15 +69,29 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
     return MakeError(ErrorCode::kInvalidArgument, "start " + CellStr(start) + " is blocked");
   if (grid.Blocked(goal))
     return MakeError(ErrorCode::kInvalidArgument, "goal " + CellStr(goal) + " is blocked");
+  return OkStatus();
+}
 
+const double kDiag = std::sqrt(2.0);
+
+// The state of an A* search over the grid's cells (row-major indices).
+struct SearchTree {
+  std::vector<double> g;             // cost from the start; +inf: not reached
+  std::vector<std::int32_t> parent;  // -1: none
+  std::vector<std::uint8_t> closed;
+  int expansions = 0;
+};
+
+// A* over the 8-connected grid from start until the goal is expanded (or the open set empties).
+SearchTree SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                      const Eigen::Vector2i& goal, const GridAStarOptions& options) {
   const int w = grid.width;
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(grid.height);
   const double res = grid.resolution;
   const bool has_cost = !grid.cost.empty() && options.cost_weight > 0.0;
-  const double kInf = std::numeric_limits<double>::infinity();
-  std::vector<double> g(n, kInf);
-  std::vector<std::int32_t> parent(n, -1);
-  std::vector<std::uint8_t> closed(n, 0);
+  SearchTree t{std::vector<double>(n, std::numeric_limits<double>::infinity()),
+               std::vector<std::int32_t>(n, -1), std::vector<std::uint8_t>(n, 0), 0};
+  std::vector<double>& g = t.g;
 
   auto heuristic = [&](int col, int row) {
     const double dx = col - goal.x(), dy = row - goal.y();
@@ -88,14 +99,12 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
   };
   static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
   static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-  const double kDiag = std::sqrt(2.0);
 
   std::priority_queue<QueueEntry, std::vector<QueueEntry>, std::greater<>> open;
   const auto si = static_cast<std::int32_t>(grid.Index(start));
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
   g[si] = 0.0;
   open.push({heuristic(start.x(), start.y()), 0.0, si});
-  int expansions = 0;
   auto free_at = [&](int col, int row) {
     return col >= 0 && row >= 0 && col < w && row < grid.height &&
            grid.blocked[static_cast<size_t>(row) * w + col] == 0;
@@ -104,9 +113,9 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
   while (!open.empty()) {
     const QueueEntry top = open.top();
     open.pop();
-    if (closed[top.index]) continue;
-    closed[top.index] = 1;
-    ++expansions;
+    if (t.closed[top.index]) continue;
+    t.closed[top.index] = 1;
+    ++t.expansions;
     if (top.index == gi) break;
     const int col = top.index % w, row = top.index / w;
     for (int k = 0; k < 8; ++k) {
@@ -118,30 +127,45 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
         if (options.allow_corner_cutting ? !(a || b) : !(a && b)) continue;
       }
       const auto ni = static_cast<std::int32_t>(static_cast<size_t>(nr) * w + nc);
-      if (closed[ni]) continue;
+      if (t.closed[ni]) continue;
       const double step = (diagonal ? kDiag : 1.0) * res;
       double edge = options.length_weight * step;
-      if (has_cost) edge += options.cost_weight * step * 0.5 * (grid.cost[top.index] + grid.cost[ni]);
+      if (has_cost)
+        edge += options.cost_weight * step * 0.5 * (grid.cost[top.index] + grid.cost[ni]);
       const double ng = g[top.index] + edge;
       if (ng < g[ni]) {
         g[ni] = ng;
-        parent[ni] = top.index;
+        t.parent[ni] = top.index;
         open.push({ng + heuristic(nc, nr), ng, ni});
       }
     }
   }
-  if (!closed[gi])
+  return t;
+}
+
+}  // namespace
+
+Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                              const Eigen::Vector2i& goal, const GridAStarOptions& options) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  if (auto s = ValidateGrid(grid); !s) return std::unexpected(s.error());
+  if (auto s = CheckEndpoints(grid, start, goal); !s) return std::unexpected(s.error());
+
+  const SearchTree tree = SearchGrid(grid, start, goal, options);
+  const auto gi = static_cast<std::int32_t>(grid.Index(goal));
+  if (!tree.closed[gi])
     return MakeError(ErrorCode::kNotFound,
                      "no path from " + CellStr(start) + " to " + CellStr(goal));
 
+  const int w = grid.width;
   GridPath path;
-  path.cost = g[gi];
-  path.expansions = expansions;
-  for (std::int32_t i = gi; i != -1; i = parent[i]) path.cells.emplace_back(i % w, i / w);
+  path.cost = tree.g[gi];
+  path.expansions = tree.expansions;
+  for (std::int32_t i = gi; i != -1; i = tree.parent[i]) path.cells.emplace_back(i % w, i / w);
   std::reverse(path.cells.begin(), path.cells.end());
   for (size_t i = 1; i < path.cells.size(); ++i) {
     const Eigen::Vector2i d = path.cells[i] - path.cells[i - 1];
-    path.length += (d.x() != 0 && d.y() != 0 ? kDiag : 1.0) * res;
+    path.length += (d.x() != 0 && d.y() != 0 ? kDiag : 1.0) * grid.resolution;
   }
   return path;
 }
