@@ -134,20 +134,89 @@ Eigen::Vector3d UserFrame::ToUser(const Eigen::Vector3d& p_w) const {
 // ---------------------------------------------------------------------------------------------
 // Statistics table.
 
+namespace {
+
+// Which methods' stats each category (by index) has.
+using StatsSeen = std::vector<std::array<bool, kPointingMethodCount>>;
+
+int FindCategory(const PointingStatsTable& table, const std::string& name) {
+  for (size_t i = 0; i < table.categories.size(); ++i)
+    if (table.categories[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+// 'category NAME X Y Z' or 'category NAME any'; errors without the line prefix.
+Status ParseCategoryRecord(const std::vector<std::string>& tok, PointingStatsTable* table,
+                           StatsSeen* have) {
+  if (tok.size() != 3 && tok.size() != 5)
+    return Invalid("expected 'category NAME X Y Z' or 'category NAME any'");
+  if (FindCategory(*table, tok[1]) >= 0) return Invalid("duplicate category '" + tok[1] + "'");
+  TargetCategory c;
+  c.name = tok[1];
+  if (tok.size() == 3) {
+    if (tok[2] != "any") return Invalid("expected 'any' or a location X Y Z");
+    for (const auto& o : table->categories)
+      if (!o.location) return Invalid("more than one fallback ('any') category");
+  } else {
+    Eigen::Vector3d p;
+    for (int k = 0; k < 3; ++k) {
+      const auto v = ParseNumber(tok[2 + k]);
+      if (!v) return Invalid("bad number '" + tok[2 + k] + "'");
+      p[k] = *v;
+    }
+    c.location = p;
+  }
+  table->categories.push_back(c);
+  have->push_back({false, false});
+  return OkStatus();
+}
+
+// 'stats NAME METHOD MU_THETA SIGMA_THETA MU_PSI SIGMA_PSI' (degrees); errors without the line
+// prefix.
+Status ParseStatsRecord(const std::vector<std::string>& tok, PointingStatsTable* table,
+                        StatsSeen* have) {
+  if (tok.size() != 7)
+    return Invalid("expected 'stats NAME METHOD MU_THETA SIGMA_THETA MU_PSI SIGMA_PSI'");
+  const int k = FindCategory(*table, tok[1]);
+  if (k < 0) return Invalid("stats for undefined category '" + tok[1] + "'");
+  const auto m = MethodFromName(tok[2]);
+  if (!m) return Invalid("unknown method '" + tok[2] + "' (elbow_hand, head_hand)");
+  const int mi = static_cast<int>(*m);
+  if ((*have)[k][mi]) return Invalid("duplicate stats for " + tok[1] + " " + tok[2]);
+  double v[4];
+  for (int j = 0; j < 4; ++j) {
+    const auto x = ParseNumber(tok[3 + j]);
+    if (!x) return Invalid("bad number '" + tok[3 + j] + "'");
+    v[j] = *x * kDeg;
+  }
+  AngleErrorStats s{v[0], v[1], v[2], v[3]};
+  if (auto st = s.Validate(); !st) return Invalid(st.error().message);
+  table->categories[k].stats[mi] = s;
+  (*have)[k][mi] = true;
+  return OkStatus();
+}
+
+// 'hand_frame gravity|sensor_z'; errors without the line prefix.
+Status ParseHandFrameRecord(const std::vector<std::string>& tok, PointingStatsTable* table) {
+  if (tok.size() != 2) return Invalid("expected 'hand_frame gravity|sensor_z'");
+  if (table->hand_frame) return Invalid("more than one hand_frame record");
+  if (tok[1] == HandFrameReferenceName(HandFrameReference::kGravity))
+    table->hand_frame = HandFrameReference::kGravity;
+  else if (tok[1] == HandFrameReferenceName(HandFrameReference::kSensorZ))
+    table->hand_frame = HandFrameReference::kSensorZ;
+  else
+    return Invalid("unknown hand_frame '" + tok[1] + "' (gravity, sensor_z)");
+  return OkStatus();
+}
+
+}  // namespace
+
 Result<PointingStatsTable> ParsePointingStats(std::string_view text) {
   PointingStatsTable table;
-  std::vector<std::array<bool, kPointingMethodCount>> have;
+  StatsSeen have;
   std::istringstream in{std::string(text)};
   std::string line;
   int line_no = 0;
-  auto err = [&](const std::string& m) {
-    return Invalid("pointing stats line " + std::to_string(line_no) + ": " + m);
-  };
-  auto find = [&](const std::string& name) -> int {
-    for (size_t i = 0; i < table.categories.size(); ++i)
-      if (table.categories[i].name == name) return static_cast<int>(i);
-    return -1;
-  };
   while (std::getline(in, line)) {
     ++line_no;
     if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
@@ -155,58 +224,17 @@ Result<PointingStatsTable> ParsePointingStats(std::string_view text) {
     std::vector<std::string> tok;
     for (std::string t; ls >> t;) tok.push_back(t);
     if (tok.empty()) continue;
-    if (tok[0] == "category") {
-      if (tok.size() != 3 && tok.size() != 5)
-        return err("expected 'category NAME X Y Z' or 'category NAME any'");
-      if (find(tok[1]) >= 0) return err("duplicate category '" + tok[1] + "'");
-      TargetCategory c;
-      c.name = tok[1];
-      if (tok.size() == 3) {
-        if (tok[2] != "any") return err("expected 'any' or a location X Y Z");
-        for (const auto& o : table.categories)
-          if (!o.location) return err("more than one fallback ('any') category");
-      } else {
-        Eigen::Vector3d p;
-        for (int k = 0; k < 3; ++k) {
-          const auto v = ParseNumber(tok[2 + k]);
-          if (!v) return err("bad number '" + tok[2 + k] + "'");
-          p[k] = *v;
-        }
-        c.location = p;
-      }
-      table.categories.push_back(c);
-      have.push_back({false, false});
-    } else if (tok[0] == "stats") {
-      if (tok.size() != 7)
-        return err("expected 'stats NAME METHOD MU_THETA SIGMA_THETA MU_PSI SIGMA_PSI'");
-      const int k = find(tok[1]);
-      if (k < 0) return err("stats for undefined category '" + tok[1] + "'");
-      const auto m = MethodFromName(tok[2]);
-      if (!m) return err("unknown method '" + tok[2] + "' (elbow_hand, head_hand)");
-      const int mi = static_cast<int>(*m);
-      if (have[k][mi]) return err("duplicate stats for " + tok[1] + " " + tok[2]);
-      double v[4];
-      for (int j = 0; j < 4; ++j) {
-        const auto x = ParseNumber(tok[3 + j]);
-        if (!x) return err("bad number '" + tok[3 + j] + "'");
-        v[j] = *x * kDeg;
-      }
-      AngleErrorStats s{v[0], v[1], v[2], v[3]};
-      if (auto st = s.Validate(); !st) return err(st.error().message);
-      table.categories[k].stats[mi] = s;
-      have[k][mi] = true;
-    } else if (tok[0] == "hand_frame") {
-      if (tok.size() != 2) return err("expected 'hand_frame gravity|sensor_z'");
-      if (table.hand_frame) return err("more than one hand_frame record");
-      if (tok[1] == HandFrameReferenceName(HandFrameReference::kGravity))
-        table.hand_frame = HandFrameReference::kGravity;
-      else if (tok[1] == HandFrameReferenceName(HandFrameReference::kSensorZ))
-        table.hand_frame = HandFrameReference::kSensorZ;
-      else
-        return err("unknown hand_frame '" + tok[1] + "' (gravity, sensor_z)");
-    } else {
-      return err("unknown record '" + tok[0] + "' (category, stats, hand_frame)");
-    }
+    Status s;
+    if (tok[0] == "category")
+      s = ParseCategoryRecord(tok, &table, &have);
+    else if (tok[0] == "stats")
+      s = ParseStatsRecord(tok, &table, &have);
+    else if (tok[0] == "hand_frame")
+      s = ParseHandFrameRecord(tok, &table);
+    else
+      s = Invalid("unknown record '" + tok[0] + "' (category, stats, hand_frame)");
+    if (!s)
+      return Invalid("pointing stats line " + std::to_string(line_no) + ": " + s.error().message);
   }
   if (table.categories.empty()) return Invalid("pointing stats: no categories");
   for (size_t k = 0; k < table.categories.size(); ++k)
