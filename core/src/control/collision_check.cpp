@@ -70,8 +70,7 @@ CollisionVerdict CheckCommand(const Twist2& command, const std::vector<Eigen::Ve
   // Returns already inside the bare footprint (a person's predicted outline, a track that jumped)
   // do not lower that limit for the others: the robot may move away from them but not towards
   // any other return closer than its bare footprint. Measured: with the limit taken from a
-  // predicted outline 0.19 m from the centre, the randomized test drove the base into a
-  // standing walker beside it (clearance -0.11 m, cmd 0.44 m/s, a contact).
+  // predicted outline close to the centre, the base could drive into a walker standing beside it.
   double nearest = std::numeric_limits<double>::infinity();
   for (const auto& p : near) nearest = std::min(nearest, p.norm());
   const double limit = std::min(r, std::max(nearest, options.robot_radius)) - 1e-9;

@@ -162,10 +162,9 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
       st.scale = v.scale;
       if (v.scale <= 0.0) {
         // The translation stops; the rotation stays (turning in place never moves the circular
-        // footprint), so a planner whose arc is refused can still turn away. Before, the whole
-        // command was zeroed: the follower, pressed 0.28 m from a corridor wall (odometry drift)
-        // and heading 5 deg into it, planned arcs its own model found free, the gate zeroed
-        // them every tick, and the robot stood for good (browser tour scenario).
+        // footprint), so a planner whose arc is refused can still turn away: a robot pressed
+        // against a wall (odometry drift) whose planner finds its arcs free would otherwise
+        // stand there for good.
         const double turn = out.angular;
         stop(SafetyStop::kCollision);
         out.angular = turn;

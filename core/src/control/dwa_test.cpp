@@ -396,8 +396,7 @@ TEST(DwaPlanner, RotatesInPlaceWhenPathIsBehind) {
 }
 
 // Near the goal the approach speed cap still leaves the base too fast to turn onto a goal that
-// lies beside it: it must turn first instead of circling the goal. Measured (browser door
-// scenario): the robot circled its approach goal 0.1-0.15 m away for 10 s and never arrived.
+// lies beside it: it must turn first instead of circling the goal 0.1-0.15 m away for good.
 TEST(DwaPlanner, TurnsOntoAGoalBesideItInsteadOfCirclingIt) {
   World world;
   for (double side : {0.12, 0.2, 0.35}) {

@@ -494,9 +494,8 @@ void FollowTask::PlanFollow(const tasks::TickContext& ctx, const people::Track& 
     walk_stamp_ = ctx.stamp;
     // The direction only while the tracker sees the person walk: a standing person's estimate is
     // noise of a few cm/s pointing anywhere, and with the speed still decaying through
-    // standing_speed it turned the kept heading around (semnav-eval context: the user stopped at
-    // the table walking at 1.21 rad, the kept heading became -2.22 rad; the robot drove round
-    // to the far side and the labeling and door behaviours never signalled).
+    // standing_speed it would turn the kept heading around (a user who stops at a table would
+    // seem to face away from it, and the robot drive round to the far side).
     if (speed > options_.follower.standing_speed) walk_direction_ = v / speed;
     in.target_walk_velocity = walk_speed_ * walk_direction_;
   }

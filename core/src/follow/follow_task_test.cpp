@@ -215,7 +215,7 @@ TEST(FollowTask, SwitchesFromACoastingTrackToTheOneThatSeesThePerson) {
 
 // The user, seen, stands 2.5 m away on the far side of a table (on the map): the straight line
 // to them crosses it, so the robot drives round it with the navigation stack (the tree search
-// alone stood behind the table, browser Fig. 3 flow); once the line is clear it follows again.
+// alone stands behind the table); once the line is clear it follows again.
 TEST(FollowTask, GoesRoundATableBetweenItAndTheSeenPerson) {
   OccupancyGrid map = FreeMap(120, 120, {-2.0, -3.0});
   Occupy(&map, 0.7, 1.5, -0.8, 0.8);  // the table, between robot (0, 0) and user (2.5, 0)
@@ -285,9 +285,8 @@ TEST(FollowTask, TracksOnTheMapsWallsAreNotPeople) {
 
 // A walker who stops: the tracker's estimate of a standing person is noise of a few cm/s in any
 // direction. The heading the robot keeps for them (the goal 1 m behind, the context behaviours'
-// "faces the landmark") stays the walking direction. Before, the low-passed speed was still above
-// standing_speed when the walker stopped, with the noise's direction: the kept heading turned
-// round (semnav-eval context: 1.21 -> -2.22 rad at the table; no behaviour signalled).
+// "faces the landmark") stays the walking direction: the low-passed speed is still above
+// standing_speed when the walker stops, and taking the noise's direction would turn it round.
 TEST(FollowTask, AStoppedWalkerKeepsTheWalkingHeading) {
   FollowTask task;
   const double dt = 0.075;

@@ -385,8 +385,8 @@ TEST(PointingEstimatorTest, DecisionRuleThresholdAndRatio) {
   EXPECT_NEAR(ratio, 1.5 / 1.9, 1e-12);
   EXPECT_EQ(Decide({0.0, 0.0}, o, &ratio), PointingDecision::kAmbiguous);
   EXPECT_EQ(ratio, 1.0);
-  // Two hulls that both contain the ray's hit: rounding-level distances are a tie. Measured
-  // (browser Fig. 3 flow): 6.5e-15 and 1.0e-14 divided to 0.65 and labeled the wrong landmark.
+  // Two hulls that both contain the ray's hit: rounding-level distances are a tie (divided,
+  // 6.5e-15 and 1.0e-14 would give 0.65 and pick one of them).
   EXPECT_EQ(Decide({6.5e-15, 1.0e-14}, o, &ratio), PointingDecision::kAmbiguous);
   EXPECT_EQ(ratio, 1.0);
   EXPECT_EQ(Decide({0.0, 0.5}, o, &ratio), PointingDecision::kTarget);

@@ -199,9 +199,8 @@ TEST(GoToTask, AbortsWhenAGoalCloseByCannotBeReached) {
 }
 
 // The back-off recovery is allowed away from a person the robot crept up to (inside their
-// margin), never towards one. Measured (browser door scenario): the approach go_to stood
-// "blocked" 0.56-0.59 m from the user for 15 s, no back-off, because every point behind was
-// still within 0.7 m of them.
+// margin), never towards one: 0.56-0.59 m from the user, every point behind the robot is still
+// within their 0.7 m margin.
 TEST(GoToTask, BacksOffAwayFromAPersonButNotIntoOne) {
   GoToGoal goal{{10.0, 2.0, 0.0}, true, "pose"};
   auto task = GoToTask::Create(Room(), goal);
@@ -281,10 +280,8 @@ LaserScan GridScan(const OccupancyGrid& g, const Pose2& robot) {
   return s;
 }
 
-// Measured (browser fig3, then through the API on the office world): the robot stood in the lab
-// 0.4 m west of door 214's open leaf, facing past its tip; the go_to to the lab table planned
-// north along the leaf and round its tip, DWA found no candidate making progress, and the task
-// stood "blocked, replanning" for 60 s (never moving) before it aborted. It must get out, and a
+// The robot stands 0.4 m beside a door's open leaf, facing past its tip; the go_to plans along
+// the leaf and round its tip, and DWA finds no candidate making progress. It must get out, and a
 // robot that cannot move must not count as making progress. With a cabinet behind the robot no
 // back-off is free, and the escape recovery gets it out.
 TEST(GoToTask, GetsOutFromBesideADoorLeaf) {

@@ -1,4 +1,4 @@
-// Perception with hostile sensor data (issue 9): NaN / inf / negative / huge ranges, empty scans,
+// Perception with hostile sensor data: NaN / inf / negative / huge ranges, empty scans,
 // NaN scan geometry, all-NaN and zero-size RGB-D frames, NaN detections. The leg and torso
 // detectors, line extraction, plane extraction and the tracker must not crash and must not emit
 // non-finite outputs.

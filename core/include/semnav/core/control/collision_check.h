@@ -1,5 +1,5 @@
-// The last collision check on a velocity command before it leaves for the base (issue 9, motion
-// safety). The command (v, w) is forward-simulated along its own arc: held for reaction_time, then
+// The last collision check on a velocity command before it leaves for the base (motion safety).
+// The command (v, w) is forward-simulated along its own arc: held for reaction_time, then
 // braked to a stop keeping its curvature, within the acceleration limits. If the footprint circle
 // grown by `margin` would come closer to a laser return than it is now on that stopping path, the
 // command is scaled down -- v and w together, so the arc stays the same and the stopping path
@@ -30,8 +30,7 @@ struct CollisionCheckOptions {
   // front, a stale or wrong plan), not on every pass by a wall or a person. The planners' view
   // differs from the gate's by a few cm (DWA places the last scan at the current pose, up to
   // 1.75 cm off at 0.7 m/s; its body outlines are polygons in another frame, 5 mm): measured,
-  // with 0.05 m here too the gate held a go_to beside the standing user for good (browser_viewer
-  // "Go to a labeled region": > 119 s of sim time instead of 6.2 s).
+  // with 0.05 m here too the gate held a go_to beside a standing user for good.
   double margin = 0.02;
   // s, the command is held this long before braking starts: one 25 ms control period of the
   // robot loop plus one of the base (the command sent now is applied at the next base step).
@@ -43,13 +42,13 @@ struct CollisionCheckOptions {
   // person crossing its path (the simulator's person collision radius is 0.25 m). The 0.05 m
   // beyond that is the tracker's error: its constant-velocity model overshoots a person who stops
   // (0.1 m past the stop, coming back) and lags one who crosses (0.08 m at 1.2 m/s); measured,
-  // with 0.25 m the randomized scenario test touched people in 4 of 76 seeds (a CI run and 40
-  // seeds on a loaded machine), with 0.3 m (and the follower's wider clearances) in 0 of 40.
+  // with 0.25 m the randomized scenario test now and then touched a person, with 0.3 m (and the
+  // follower's wider clearances) not.
   double person_radius = 0.3;
   // m/s: a tracked person moving faster than this also counts where their velocity takes them
   // while the robot stops. Below it the track's velocity is mostly jitter of a standing person's
-  // legs: measured, predicting it too (0.1-0.3 m/s of noise) blocked go_to tasks beside the user
-  // standing in the corridor (0.9 m driven in 12 s instead of 7-8 m).
+  // legs: measured, predicting it too (0.1-0.3 m/s of noise) blocked go_to tasks beside a user
+  // standing in the corridor.
   double person_predict_min_speed = 0.3;
 
   Status Validate() const;

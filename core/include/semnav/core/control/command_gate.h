@@ -1,4 +1,4 @@
-// The last stage before a velocity command leaves for the base (issue 9, motion safety). Every
+// The last stage before a velocity command leaves for the base (motion safety). Every
 // command source goes through it: a fresh teleop command (0.5 s deadman) overrides the running
 // task's command; then, in this order:
 //   1. velocity limits, then acceleration limits from the gate's own last output (StepVelocity

@@ -82,16 +82,16 @@ struct DwaOptions {
   double safety_margin = 0.1;  // m, extra clearance counted as collision (two 5 cm grid cells)
   // m, beyond safety_margin: trajectories keeping this much more clearance are preferred (first
   // tier) and the clearance term measures free arcs to it. Measured on the closed-loop scenarios
-  // with Gaussian range noise: 0 let the robot pass obstacles right at the hard limit, where
-  // 1-2 cm of noise made every candidate inadmissible (kBlocked mid-pass); 0.05 passed every
-  // scenario at sigma 1 and 2 cm (5 seeds each); 0.03, 0.1 and 0.15 failed some.
+  // with 1-2 cm Gaussian range noise: 0 let the robot pass obstacles right at the hard limit,
+  // where the noise made every candidate inadmissible (kBlocked mid-pass); 0.05 passed them all,
+  // smaller and larger margins did not.
   double comfort_margin = 0.05;
   double lookahead = 1.0;  // m, carrot distance along the path
   // Objective weights (dimensionless), tuned on closed-loop runs (straight, L-shaped and 1.5 m
   // wide L corridors, door, boxes beside and on the path, U-turn, path behind, off the path):
   // velocity_weight below heading_weight made the robot crawl up to an obstacle beside the path
-  // rather than drive around it, a large path_weight pulled it back into the obstacle; with range
-  // noise path_weight 0.1 passed all, 0.2-0.3 not (heading, velocity +-20%: a few failures).
+  // rather than drive around it, a large path_weight (with range noise: above 0.1) pulled it back
+  // into the obstacle; heading and velocity weights 20 % off failed a few of the runs.
   double heading_weight = 1.0;       // alignment of the trajectory's end heading with the carrot
   double clearance_weight = 0.5;     // free arc length (Fox et al.'s dist)
   double velocity_weight = 1.5;      // forward speed
@@ -106,8 +106,8 @@ struct DwaOptions {
   double yaw_tolerance = 0.05;    // rad, used when a goal heading is given
   // rad: within lookahead of the goal, a goal more than this off the heading that the window's
   // fastest speed cannot turn onto (curvature 2 sin(err) / distance at max_angular) is turned to
-  // in place. Measured (browser door scenario): the robot circled its approach goal 0.1-0.15 m
-  // away for 10 s and never arrived. Smaller errors are left to the candidates' arcs.
+  // in place; otherwise the robot can circle a goal 0.1-0.15 m away and never arrive. Smaller
+  // errors are left to the candidates' arcs.
   double goal_turn_min_angle = 0.5;
 
   Status Validate() const;

@@ -79,8 +79,6 @@ struct LabelingStopOptions {
   bool walls = false;
   // Horizontal landmarks lower than this are the floor (a plane the camera maps like any other),
   // not a surface to label: the user always stands on it, so without this every stop signalled.
-  // Measured (browser Fig. 3 flow): the user's first stop in the corridor started an Approach to
-  // the floor, the robot fell 4.7 m behind and lost the user at the lab door.
   double min_surface_height = 0.2;  // m
   // p-space: circle centred between the user and the landmark centroid, radius half their
   // distance plus this margin (so both lie inside it).
@@ -91,15 +89,13 @@ struct LabelingStopOptions {
   // Samples from which the user and the landmark centroid are more than this apart (angle at
   // the sample) are dropped: facing the group centre, both must fit in the camera's field of
   // view (58 deg; 50 leaves the arm and the table's extent room). 0 = off (the paper's sampler).
-  // Measured (semnav-eval context): without it the best-scoring pose stood 1 m beside the user
-  // with user and table 55 deg apart, the user 32 deg off the optical axis: the skeleton tracker
-  // lost the user and the label never landed.
+  // Measured: without it the best-scoring pose can stand beside the user with user and table too
+  // far apart for both to stay in view, and the skeleton tracker loses the user.
   double max_group_angle = 0.87;  // rad (50 deg)
   // Execution: a user who steps this far from where they stood when the approach pose was
   // chosen, and stands still again near the landmark, gets a new approach pose (Approach again):
-  // the pose was good for where they were. Measured (browser Fig. 3 flow): the user stepped
-  // 0.8 m along the table to point at its middle; the robot held its pose 0.78 m from them,
-  // too close for its camera to see them from head to hand. 0 = off.
+  // the pose was good for where they were (a user who steps along the table to point at its
+  // middle can end up too close for the camera to see them from head to hand). 0 = off.
   double reapproach_distance = 0.5;  // m
 
   Status Validate() const;
@@ -136,9 +132,8 @@ struct DoorPassingOptions {
   // s, how long the robot goes on with Approach and Execution while the user is not tracked:
   // it drives away from the user holding the door and may turn its laser from them on the way
   // (the goal lies beyond the door along the pointing ray); it waits at the goal facing the door
-  // for them to come through. Measured (browser door scenario, door 211): the path to the goal
-  // 3.3 m beyond the door turned the robot's back on the user, the track died and the event
-  // ended "tracking lost"; the robot searched back to the wall and the follow task aborted. 20 s:
+  // for them to come through. The path to the goal can turn the robot's back on the user and the
+  // track dies; ending the event then would send the robot searching back to the wall. 20 s:
   // the user holds a spring door while the robot passes (~8 s) and then walks in. 0 = end the
   // event as soon as the track is lost.
   double unseen_wait = 20.0;  // s

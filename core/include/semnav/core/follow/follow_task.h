@@ -28,9 +28,9 @@ namespace semnav::follow {
 
 struct FollowTaskOptions {
   std::optional<int> target_id;  // track to follow; default: nearest confirmed track in front
-  // s, target absent this long -> abort "target lost". 6 s (was 2): the robot now searches
-  // (see search_after) and needs ~4 s to turn and drive through a doorway to see the user again
-  // (follow_door scenario, door 212); the tracker has already coasted the track for 2 s.
+  // s, target absent this long -> abort "target lost". Room for the search (see search_after):
+  // turning and driving through a doorway to see the user again takes ~4 s, after the tracker
+  // has coasted the track for 2 s.
   double lost_timeout = 6.0;
   double start_max_distance = 4.0;  // m, farthest a default target may be at Start()
   double start_half_angle = 1.4;    // rad, default target within +-this of the robot heading
@@ -38,18 +38,17 @@ struct FollowTaskOptions {
   // its detections went to another track): a freshly detected track within reacquire_radius +
   // search_speed * (time since the target's last detection), at most max_reacquire_radius, of
   // where the target was last detected becomes the target -- when the target's track is gone,
-  // and already while it coasts undetected for coast_switch_age. Measured (follow_door scenario,
-  // office doors 212/214): the user's detections went to a track born on the door frame while
-  // the user's own track coasted on, straight into the wall, until it died.
+  // and already while it coasts undetected for coast_switch_age: in a doorway the user's
+  // detections can go to a track born on the door frame while the user's own track coasts on
+  // into the wall.
   double reacquire_radius = 1.0;      // m
   double search_speed = 1.3;          // m/s, how fast the person may have walked on unseen
   double max_reacquire_radius = 2.5;  // m
   // m, the cap for a track born after the target's last detection (the tracker re-initialized on
   // someone who came into view) that lies ahead of where the target was last detected, in its
-  // walking direction: the person walked on unseen. Measured (browser Fig. 3 flow): the user
-  // went through door 214 out of the laser's sight behind the frame and was tracked again 3 s
-  // later, 2.55 m on, by a new track; with the 2.5 m cap the robot searched the doorway, stopped
-  // and gave up "target lost" while that track stood 3.3 m in front of it.
+  // walking direction: the person walked on unseen (e.g. through a door, out of the laser's
+  // sight behind the frame, tracked again a few seconds later farther on than
+  // max_reacquire_radius).
   double max_newcomer_radius = 4.0;
   double coast_switch_age = 0.4;      // s without a detection before another track may take over
   double fresh_age = 0.15;            // s, a track detected this recently is "seen now"
@@ -61,33 +60,29 @@ struct FollowTaskOptions {
   // s, time constant of the low-pass on the target's speed that the planner's goal predicts the
   // person with (0 = the tracker's raw estimate; the direction stays the tracker's, from its last
   // estimate faster than follower.standing_speed: a standing person's is noise). The leg
-  // tracker's speed swings with the gait (measured, `semnav-eval follow` subject 7 walking a
-  // steady 1.0 m/s: estimate 0.79-1.10 m/s at the 1.6 s stride period), and the planner followed
-  // every swing: robot speed 0.62-1.33 m/s, distance 1.32-1.49 m. The walking speed, not the
-  // leg's, is what the person will do next. (Low-passing the whole velocity vector lagged the
-  // user's turn into door 214: the robot drove on past the door, follow_door scenario.)
+  // tracker's speed swings with the gait (measured: by up to a fifth at the stride period for a
+  // steady walker), and the planner would follow every swing; the walking speed, not the leg's,
+  // is what the person will do next. Only the speed: low-passing the whole velocity lags a turn
+  // into a door (the robot drives on past it).
   double velocity_smoothing = 0.5;
   // A track whose position is this close to an occupied cell of the static map is structure the
   // leg detector mistook for legs (a door frame's wall end, seen edge-on): not a person to yield
-  // to or to re-acquire (its scan points stay obstacles). Measured: both door frames of 212/214.
+  // to or to re-acquire (its scan points stay obstacles).
   double structure_radius = 0.12;  // m
   // Search: once the target is unseen this long (track coasting or gone), the robot drives with
   // the navigation stack (`approach`: A* + DWA) to where the person was last seen, until a track
   // sees them again. The tree search alone cannot: its 1.8 s horizon and the goal behind the
-  // person leave no gradient around a wall, and it stood still 0.5 m beside a door the user had
-  // just gone through (follow_door scenario, door 212, the robot had swung past the opening).
+  // person leave no gradient around a wall (it stands still beside a door the user has just gone
+  // through).
   double search_after = 0.6;  // s
   // Detour: when the robot has stood (slower than detour_stall_speed for detour_stall_time)
   // while the target is seen but the straight line to them crosses the static map (a table, a
   // wall corner) and they are farther than detour_distance, it drives round with the navigation
   // stack towards where they are (replanned when they moved detour_replan from that goal) until
   // the line is clear; then the tree search follows again. Its 1.8 s horizon finds no way round
-  // a table. Measured (fresh-clone CI, browser Fig. 3 flow): the labeling stop's approach pose
-  // lay across the table from the user; after Release the user walked round the table to the
-  // door and the robot stood behind it until the user was 5.5 m away. Only once stalled: the
-  // tree search turns into doors better than the navigation stack does (door 214, seed 4: a
-  // detour at once, 2.4 m behind a user just through the door, parked the robot beside the
-  // frame until "target lost").
+  // a table (e.g. a user walking round the table the robot stopped at). Only once stalled: the
+  // tree search turns into doors better than the navigation stack does (a detour at once behind
+  // a user just through a door can park the robot beside the frame).
   double detour_distance = 1.6;     // m
   double detour_replan = 0.8;       // m
   double detour_stall_speed = 0.1;  // m/s

@@ -52,32 +52,30 @@ struct FollowerOptions {
                                      // (nodes inside it score less)
   // m, beyond robot_radius: the hard limit -- a node closer than this to an obstacle point, and
   // closer than its parent, is a contact. Outside the command gate's margin (0.02 m), so what the
-  // follower plans the gate lets through, with room for the 1 cm laser noise both see: measured
-  // (follow_door scenario, door 214, 80 seeds), with the gate's 0.02 m and exact distances the
-  // robot touched the frame post in 2 runs; with 0.04 m in none.
+  // follower plans the gate lets through, with room for the 1 cm laser noise both see: measured,
+  // with the gate's 0.02 m and exact distances the robot now and then touched a door frame post;
+  // with 0.04 m not.
   double contact_margin = 0.04;
-  double person_clearance = 0.75;    // m, inside this centre distance to a (predicted) person
-                                     // the distance may not shrink, whoever moves: the robot
-                                     // yields (backs off, turns away) to an approaching person.
-                                     // 0.65 m let it pass a walker who had just stopped at
-                                     // 0.5 m centre distance (the track overshot the stop by
-                                     // 0.1 m, moving away): a contact in the randomized test
+  double person_clearance = 0.75;  // m, inside this centre distance to a (predicted) person
+                                   // the distance may not shrink, whoever moves: the robot
+                                   // yields (backs off, turns away) to an approaching person.
+                                   // 0.65 m let it touch a walker who had just stopped at
+                                   // 0.5 m centre distance (the track overshoots a stop by
+                                   // 0.1 m, moving away)
   // Braking safety: at every check point the robot must be able to stop -- after reacting for
   // `reaction_time` at its current speed, then braking at limits.max_linear_accel -- at least
   // `stop_clearance` (centre distance) short of where the person stops if they brake there as
   // hard as a walker can (`person_decel`; the constant-velocity prediction alone would let the
-  // robot tailgate them). Before, the rule assumed people stop dead (person_decel = infinity):
-  // the robot then needs 0.65 + 0.1 v + v^2 / 2 m behind a walker at v (1.25 m at 1.0 m/s,
-  // 1.49 m at 1.2 m/s) and `semnav-eval follow` subjects 6 and 7 averaged 1.38 / 1.42 m
-  // (Table 1: 1.0-1.3 m).
+  // robot tailgate them). Assuming people stop dead (person_decel = infinity) would keep the
+  // robot 0.65 + 0.1 v + v^2 / 2 m behind a walker at v (1.25 m at 1.0 m/s, 1.49 m at 1.2 m/s),
+  // beyond Table 1's 1.0-1.3 m.
   // m: contact at person 0.25 + robot radius 0.3, plus the gate's allowance for tracker error
   // (CollisionCheckOptions::person_radius 0.3) and margin (0.62 m), so the gate does not brake
   // it first.
   double stop_clearance = 0.65;
   // m, the same for the other people: strangers get more room than the person followed (who
-  // expects the robot behind them). Measured: with 0.65 m the randomized safety test's follower
-  // passed a walker who had just stopped beside its path and touched them (1 of 40 seeds; 0.7 m
-  // for everyone: 0 of 40).
+  // expects the robot behind them). Measured: with 0.65 m the follower could touch a walker who
+  // had just stopped beside its path.
   double bystander_stop_clearance = 0.75;
   double reaction_time = 0.1;  // s, perception/tracking lag before braking starts
   // m/s^2, the hardest stop assumed of a walking person: one step (~0.5 s) from 1.0-1.3 m/s.
@@ -86,10 +84,9 @@ struct FollowerOptions {
   double person_decel = 2.0;
   // m/s^2, the same for the other people; 0: they may stop dead. The target walks ahead and is
   // seen all along; a stranger crosses or passes close by, and the tracker's estimate of one who
-  // stops lags: SafetyScenario seed 12, a walker crossing ahead stopped beside the follower's
-  // path while the track still walked away at 0.77 m/s for 0.4 s (0.12 m beyond the stop). With
-  // person_decel for them too, the stop that estimate implies lay another 0.15 m further away,
-  // and the follower crept to a 0.00 m gap (a contact in 1 of 3 runs).
+  // stops lags (the track walks on for a few tenths of a second, ~0.1 m beyond the stop): with
+  // person_decel for them too, the stop that estimate implies lies further away still, and the
+  // follower creeps into contact.
   double bystander_decel = 0.0;
   double person_scan_radius = 0.45;  // m, scan points this close to a tracked person are that
                                      // person (checked by prediction, not as static obstacles)

@@ -22,15 +22,11 @@
 // sideways: 30-50 deg), so "horizontal" and "vertical" mix, depending on the target and on where
 // the camera stands -- which the user cannot know. Default kGravity: x horizontal, to the right of
 // the ray (normalize(d x up)), y = z x x (about down), the paper's frame exactly when the ray lies
-// in the sensor's vertical plane. Measured (semnav-eval pointing, simulated users whose aim error
-// is defined in the body/gravity frame, Table 2 statistics): the angles the paper frame measures
-// differ from the user's own aim error by -2.4 +- 6.0 deg (theta) / -3.0 +- 5.0 deg (psi), the
-// gravity frame by -0.1 +- 2.1 / -0.0 +- 2.3 (skeleton noise only); 5 of 20 fresh users keep the
-// elbow-hand corrected intended D_mah < 2 at every separation in the paper frame, 17 of 20 in the
-// gravity frame. With the statistics measured on six training users in each frame (semnav-eval
-// train-pointing) the paper frame's twist is partly absorbed into wider sigmas (target_2
-// elbow-hand sigma_theta 11.1 deg vs 5.5 in the gravity frame); seed-1 user: max mean corrected
-// intended D 1.36 / 1.39 (elbow / head, gravity, trained) vs 2.03 / 1.61 (paper frame, Table 2).
+// in the sensor's vertical plane. Measured on simulated users whose aim error is defined in the
+// body/gravity frame: the angles the paper frame measures differ from the user's own aim error by
+// about 5-6 deg (sigma), the gravity frame's by the skeleton noise only (about 2 deg), and far
+// fewer users keep the intended target within D_mah < 2 in the paper frame. Statistics trained in
+// the paper frame absorb its twist only partly, into about twice as wide sigmas.
 // The statistics must be measured in the frame the estimator uses: a table may declare its
 // frame (`hand_frame` record) and PointingEstimator::Create refuses a mismatch.
 // Covariance convention (DECIDED): the paper writes S = diag(sigma_theta, sigma_psi); with
@@ -226,8 +222,8 @@ struct PointingDetectorOptions {
 // when the frame was taken (the joints stay in the camera frame). Fed such frames, the detector
 // tests "elbow and hand stay almost stationary" in the world rather than relative to the robot,
 // so a base turning or creeping while the user holds the gesture does not break the hold, and
-// gestures come out in the world frame. Measured (browser Fig. 3 flow): the robot, turning at
-// 0.08 rad/s to keep facing the user 1.1 m away, moved the held hand 9 cm/s in its base frame.
+// gestures come out in the world frame (a robot turning slowly to keep facing the user moves a
+// held hand by several cm/s in its base frame).
 SkeletonFrame InWorldFrame(const SkeletonFrame& frame, const Eigen::Isometry3d& base_in_world);
 
 // Pointing detector. Feed it skeleton frames in stamp order; it looks for holds only while

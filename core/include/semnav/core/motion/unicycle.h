@@ -21,12 +21,10 @@ struct UnicycleLimits {
 // The robot base's own limits (what the platform can do, the simulated base's default and the
 // command gate's clamp): a 1.2 m/s top speed, "slightly lower than regular walking speed" (paper
 // §5.1; people walk 1.3-1.4 m/s). Planners that should drive slower set their own (GoToTask:
-// 0.7 m/s). Measured reason for 1.2 (not the generic 1.0 above): `semnav-eval follow` subjects
-// cruise 0.75-1.0 m/s (issue 3: "around the robot's top speed, some faster in bursts"); a base
-// capped at 1.0 m/s can only hold the gap on a 1.0 m/s walker, never close it, so the fast
-// subjects averaged 1.32-1.75 m (Table 1 wants 1.0-1.3 m). 1.5 m/s (tried) overshot the 180-degree
-// turnaround: subject 7's robot braked to a stop at the far end's wall, 3.8 m behind, and once
-// touched it.
+// 0.7 m/s). Why 1.2 (not the generic 1.0 above): followed people cruise 0.75-1.0 m/s, some
+// faster in bursts; a base capped at 1.0 m/s can only hold the gap on a 1.0 m/s walker, never
+// close it, and falls behind Table 1's 1.0-1.3 m. 1.5 m/s overshoots a 180-degree turnaround
+// (the robot brakes late at the far wall).
 UnicycleLimits BaseLimits();
 
 // Pose after driving `twist` for `dt` seconds from `start` (exact circular arc; straight line

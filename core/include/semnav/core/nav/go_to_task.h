@@ -43,9 +43,9 @@ struct GoToTaskOptions {
                                       // hits; >= 0
   // s without progress -> abort; > 0. Progress: the distance still to go along the path shrinks
   // by stall_distance below its record (a replan around obstacles starts a new record, without
-  // counting as progress; the end of a back-off or escape restarts the clock). Measured: counting
-  // every tick DWA reported "tracking" as progress, a robot that stood still cycling stall ->
-  // replan -> tracking never timed out (60-95 s).
+  // counting as progress; the end of a back-off or escape restarts the clock). Not every tick DWA
+  // reports "tracking": a robot standing still while cycling stall -> replan -> tracking would
+  // never time out.
   double blocked_timeout = 15.0;
   double scan_obstacle_range = 4.0;   // m, laser hits within this range become planning
                                       // obstacles on a blocked replan; > 0
@@ -54,11 +54,9 @@ struct GoToTaskOptions {
                                       // only by their legs); >= 0
   // m, tracked people are bodies of this radius for DWA (the laser sees their legs as well);
   // >= 0. The command gate's body (CollisionCheckOptions::person_radius; RobotLoopOptions
-  // refuses less): measured, with 0.2 m the robot drove past the user standing in the corridor
-  // to 0.62 m centre distance, inside the gate's 0.25 + 0.3 + 0.05 m, and the gate held it
-  // there (the browser test's go_to "Hallway": stuck > 119 s, 6.2 s without the gate). 0.3 m
-  // since the gate's body grew by the tracker's error (collision_check.h); 0.35 m left go_to
-  // seeds of the randomized test waiting beside the user (1.4-2.2 m driven in 12 s).
+  // refuses less): measured, with a smaller body DWA drove past a user standing in the corridor
+  // inside the gate's body, and the gate held the robot there; with 0.35 m go_to tasks waited
+  // beside the user.
   double person_radius = 0.3;
   double stall_distance = 0.1;  // m the distance to go must shrink within stall_time ...
   double stall_time = 8.0;      // s ... or the robot counts as blocked (e.g. turning in
@@ -75,9 +73,8 @@ struct GoToTaskOptions {
   // people, the front laser's returns) and ends farthest from every obstacle -- at least
   // escape_min_gain farther than the robot is now -- with the least turn: turn in place to it
   // (a round base turns without sweeping anything), drive out at backoff_speed, replan. At most
-  // max_escapes times. Measured (browser fig3, through the API): beside an open door leaf, 4 cm
-  // from it, facing past its tip with the corridor wall behind, DWA's carrot 1 m along the path
-  // lay beyond the tip, no candidate made progress, no back-off was free: 60 s blocked.
+  // max_escapes times. For example beside an open door leaf, facing past its tip with a wall
+  // behind: DWA's carrot lies beyond the tip, no candidate makes progress, no back-off is free.
   int escape_headings = 16;         // >= 4
   double escape_distance = 0.3;     // m; > 0
   double escape_min_gain = 0.05;    // m; >= 0
