@@ -43,6 +43,7 @@ target_link_libraries(semnav_core PUBLIC Eigen3::Eigen)
 target_link_libraries(semnav_core PRIVATE Ceres::ceres ${OpenCV_LIBS} ${PCL_LIBRARIES})
 target_include_directories(semnav_core SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
+# Core types, scan points, unicycle model, command gate, collision check, tasks, map labels.
 semnav_add_test(semnav_core_test
   SOURCES
     src/types_test.cpp
@@ -55,6 +56,7 @@ semnav_add_test(semnav_core_test
     src/semantic_map/object_model_test.cpp
   LIBS semnav_core)
 
+# Laser people detection: segment features, the trained detectors and the leg forest.
 semnav_add_test(semnav_people_detect_test
   SOURCES
     src/people/laser_features_test.cpp
@@ -62,6 +64,7 @@ semnav_add_test(semnav_people_detect_test
     src/people/leg_forest_test.cpp
   LIBS semnav_core)
 
+# Mapping front end: plane hulls, plane extraction from RGB-D and line extraction from scans.
 semnav_add_test(semnav_mapping_frontend_test
   SOURCES
     src/mapping/hull_test.cpp
@@ -69,9 +72,9 @@ semnav_add_test(semnav_mapping_frontend_test
     src/mapping/line_extraction_test.cpp
   LIBS semnav_core)
 
-# Hostile sensor data (issue 9): NaN / inf / empty scans and clouds through the detectors, line
-# and plane extraction and the tracker.
+# NaN / inf / empty scans and clouds through perception: no crash, no non-finite output.
 semnav_add_test(semnav_hostile_sensor_test SOURCES src/people/hostile_sensor_test.cpp LIBS semnav_core)
+# It runs the shipped detector models (config/people_detectors.txt).
 if(TARGET semnav_hostile_sensor_test)
   target_compile_definitions(semnav_hostile_sensor_test PRIVATE
     SEMNAV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
@@ -87,6 +90,7 @@ semnav_add_test(semnav_human_aware_test
     src/nav/human_aware_planner_test.cpp
   LIBS semnav_core)
 
+# People tracker, person follower, follow task and its context behaviours (paper 6.2).
 semnav_add_test(semnav_follow_test
   SOURCES
     src/people/tracker_test.cpp
@@ -107,8 +111,7 @@ semnav_add_test(semnav_slam_test
 semnav_add_test(semnav_dwa_test SOURCES src/control/dwa_test.cpp LIBS semnav_core)
 semnav_add_test(semnav_landmark_goal_test SOURCES src/nav/landmark_goal_test.cpp LIBS semnav_core)
 
-# Pointing gestures (paper 4.2, Table 2 in config/pointing_stats.txt) and plane targets for
-# labeling (4.3).
+# Pointing gestures (paper 4.2, Table 2 statistics) and plane targets for labeling (4.3).
 target_sources(semnav_core PRIVATE src/gesture/pointing.cpp src/labeling/plane_target.cpp)
 semnav_add_test(semnav_gesture_test
   SOURCES
@@ -119,16 +122,14 @@ semnav_add_test(semnav_gesture_test
 # The go_to task (paper 6.1): landmark goal -> human-aware plan -> DWA, replanning when blocked.
 semnav_add_test(semnav_go_to_test SOURCES src/nav/go_to_task_test.cpp LIBS semnav_core)
 
-# Door signs (paper 3.2): HOG + linear SVM detector (OpenCV objdetect + ml; the trained model
-# ships in config/sign_detector.yml).
+# Door signs (paper 3.2): HOG + linear SVM detector (model in config/sign_detector.yml) and OCR.
 target_sources(semnav_core PRIVATE src/signs/gray_image.cpp src/signs/sign_detector.cpp
   src/signs/sign_text.cpp src/signs/sign_reader.cpp src/signs/sign_observer.cpp)
-# OCR of the detected signs: Tesseract (Debian libtesseract-dev + tesseract-ocr-eng), included by
-# src/signs/sign_reader.cpp only.
+# OCR: Tesseract (Debian libtesseract-dev + tesseract-ocr-eng), used by sign_reader.cpp only.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TESSERACT REQUIRED IMPORTED_TARGET tesseract lept)
 target_link_libraries(semnav_core PRIVATE PkgConfig::TESSERACT)
-# The reader test draws its plates with OpenCV.
+# Door sign detection, reading and observation; the reader test draws its plates with OpenCV.
 semnav_add_test(semnav_signs_test
   SOURCES src/signs/sign_detector_test.cpp src/signs/sign_reader_test.cpp
     src/signs/sign_observer_test.cpp
@@ -137,15 +138,13 @@ if(TARGET semnav_signs_test)
   target_include_directories(semnav_signs_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()
 
-# Interactive labeling sessions (paper 4.3, Fig. 3): gesture -> plane choice -> commit.
-# The camera mast turns toward the user while a session waits for the gesture (camera_aim.h).
+# Interactive labeling sessions (paper 4.3, Fig. 3) and the camera mast aimed at the user.
 target_sources(semnav_core PRIVATE src/labeling/labeling_session.cpp src/labeling/camera_aim.cpp)
 semnav_add_test(semnav_labeling_test
   SOURCES src/labeling/labeling_session_test.cpp src/labeling/camera_aim_test.cpp
   LIBS semnav_core)
 
-# Object labeling (paper 4.3): supporting plane, Euclidean clusters above it, ORB object models.
-# The test renders the lab table with its two cans in the simulator.
+# Object labeling (paper 4.3) on the lab table with two cans, rendered by semnav_sim.
 target_sources(semnav_core PRIVATE src/labeling/object_segmentation.cpp)
 semnav_add_test(semnav_object_labeling_test SOURCES src/labeling/object_segmentation_test.cpp
   LIBS semnav_core semnav_sim)
