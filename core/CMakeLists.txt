@@ -111,7 +111,8 @@ semnav_add_test(semnav_slam_test
 semnav_add_test(semnav_dwa_test SOURCES src/control/dwa_test.cpp LIBS semnav_core)
 semnav_add_test(semnav_landmark_goal_test SOURCES src/nav/landmark_goal_test.cpp LIBS semnav_core)
 
-# Pointing gestures (paper 4.2, Table 2 statistics) and plane targets for labeling (4.3).
+# Pointing gestures (paper 4.2; Table 2 statistics ship in config/pointing_stats.txt) and plane
+# targets for labeling (4.3).
 target_sources(semnav_core PRIVATE src/gesture/pointing.cpp src/labeling/plane_target.cpp)
 semnav_add_test(semnav_gesture_test
   SOURCES

@@ -84,14 +84,14 @@ struct DwaOptions {
   // tier) and the clearance term measures free arcs to it. Measured on the closed-loop scenarios
   // with 1-2 cm Gaussian range noise: 0 let the robot pass obstacles right at the hard limit,
   // where the noise made every candidate inadmissible (kBlocked mid-pass); 0.05 passed them all,
-  // smaller and larger margins did not.
+  // 0.03, 0.1 and 0.15 failed some.
   double comfort_margin = 0.05;
   double lookahead = 1.0;  // m, carrot distance along the path
   // Objective weights (dimensionless), tuned on closed-loop runs (straight, L-shaped and 1.5 m
   // wide L corridors, door, boxes beside and on the path, U-turn, path behind, off the path):
   // velocity_weight below heading_weight made the robot crawl up to an obstacle beside the path
-  // rather than drive around it, a large path_weight (with range noise: above 0.1) pulled it back
-  // into the obstacle; heading and velocity weights 20 % off failed a few of the runs.
+  // rather than drive around it, a large path_weight pulled it back into the obstacle; with range
+  // noise path_weight 0.1 passed all runs, 0.2-0.3 did not; heading, velocity 20 % off failed some.
   double heading_weight = 1.0;       // alignment of the trajectory's end heading with the carrot
   double clearance_weight = 0.5;     // free arc length (Fox et al.'s dist)
   double velocity_weight = 1.5;      // forward speed

@@ -43,9 +43,9 @@ struct GoToTaskOptions {
                                       // hits; >= 0
   // s without progress -> abort; > 0. Progress: the distance still to go along the path shrinks
   // by stall_distance below its record (a replan around obstacles starts a new record, without
-  // counting as progress; the end of a back-off or escape restarts the clock). Not every tick DWA
-  // reports "tracking": a robot standing still while cycling stall -> replan -> tracking would
-  // never time out.
+  // counting as progress; the end of a back-off or escape restarts the clock). A tick DWA
+  // reports "tracking" does not count as progress: a robot standing still while cycling
+  // stall -> replan -> tracking would never time out.
   double blocked_timeout = 15.0;
   double scan_obstacle_range = 4.0;   // m, laser hits within this range become planning
                                       // obstacles on a blocked replan; > 0
