@@ -1,5 +1,5 @@
 # Google Benchmark programs: speed is measured here, never with timed assertions in tests.
-# Run: ./build/bench/<name> (see README.md, "Benchmarks").
+# Run: ./build/bench/<name> (see docs/operations.md, "Benchmarks").
 function(semnav_add_bench name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

@@ -362,8 +362,13 @@ Result<std::vector<Bag>> ReadBags(const EvalContext& ctx, const people::LegDetec
   if (paths.empty()) {
     if (!std::filesystem::is_directory(data))
       return MakeError(ErrorCode::kNotFound, "no --bag given and " + data.string() + " is absent");
-    for (const auto& e : std::filesystem::directory_iterator(data))
-      if (e.path().extension() == ".bag") paths.push_back(e.path().string());
+    // leg_tracker's training bags only (*_pos.bag labels legs, *_neg.bag has no people); other
+    // recordings there, such as the person-following benchmark, carry no leg labels.
+    for (const auto& e : std::filesystem::directory_iterator(data)) {
+      const std::string stem = e.path().stem().string();
+      const bool training = stem.ends_with("_pos") || stem.ends_with("_neg");
+      if (e.path().extension() == ".bag" && training) paths.push_back(e.path().string());
+    }
     std::sort(paths.begin(), paths.end());
   }
   std::vector<Bag> bags;

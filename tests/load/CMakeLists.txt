@@ -1,5 +1,5 @@
 # Load test: a bounded Beast load client against the live server. semnav_load is the
-# 60 s measurement (README "Load test"); semnav_load_smoke is the ~10 s CTest variant.
+# 60 s measurement (docs/operations.md "Load test"); semnav_load_smoke is the ~10 s CTest variant.
 if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_api_test_client
    AND SEMNAV_BUILD_TESTS)
   find_package(Boost 1.74 REQUIRED)
@@ -27,7 +27,7 @@ if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_
   # robot runs it: camera frames rendered on the camera-driver thread (sim camera exposures; the
   # render was ~60% of a follow tick's CPU on the loop thread) and the loop under SCHED_FIFO
   # (--loop-priority 20). Skipped (reported as such) where SCHED_FIFO is refused. Measured on the
-  # shared 2-core machine: see README "Load test".
+  # shared 2-core machine: see docs/operations.md "Load test".
   add_test(NAME semnav_load_loop_rate COMMAND semnav_load_smoke_test
            --gtest_filter=LoadSmoke.RobotLoopKeepsItsRate)
   set_tests_properties(semnav_load_loop_rate PROPERTIES TIMEOUT 180

@@ -2,7 +2,7 @@
 // follows the simulated user. Checks what must hold on any machine: no error on a well-behaved
 // client, the follow task still executing, memory bounded, slow subscribers throttled (states
 // dropped) rather than buffered, and the robot loop alive. Speeds are printed, not asserted;
-// the 60 s measurement is the semnav_load program (README "Load test").
+// the 60 s measurement is the semnav_load program (docs/operations.md "Load test").
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -104,7 +104,7 @@ TEST(LoadSmoke, FiftySubscribersAndRestWhileFollowing) {
 // nominal 25 ms and the p99 below 2x, with the loop as a robot runs it: camera frames rendered
 // on the camera-driver thread (the default) and real-time scheduling of the control loop
 // (--loop-priority 20). Where SCHED_FIFO is refused (no CAP_SYS_NICE) the check is skipped, not
-// passed: normal scheduling measured p99 64-77 ms at load average 5-9 (README "Load test").
+// passed: normal scheduling measured p99 64-77 ms at load average 5-9 (docs/operations.md "Load test").
 TEST(LoadSmoke, RobotLoopKeepsItsRate) {
   const ScenarioReport r = RunSmoke("loop_rate", {"--loop-priority", "20"});
   ASSERT_FALSE(r.health_end.is_null());

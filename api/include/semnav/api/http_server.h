@@ -30,7 +30,7 @@ struct ServerOptions {
   int io_nice = 0;
   double command_timeout = 2.0;        // s, wait for the robot loop to answer a command (503)
 
-  // Access control (README "Security"). With an api_token, every /api request except
+  // Access control (docs/security.md). With an api_token, every /api request except
   // GET /api/v1/health needs "Authorization: Bearer <api_token>" (401 otherwise), and the
   // WebSocket needs the header or a ticket from POST /api/v1/auth/ticket (?ticket=...).
   // Static files (the web client) stay open: they hold no data.
