@@ -281,13 +281,10 @@ TEST(FollowThroughDoors, Door210) { EXPECT_EQ(RunDoor(kDoors[2]), 0); }
 TEST(FollowThroughDoors, Door212) { EXPECT_EQ(RunDoor(kDoors[1]), 0); }
 
 // The robot starts in door 214's opening, 1-3 cm from a frame post (the gate's 2 cm margin), the
-// user standing 2.9 m ahead at the lab table; it must drive through. Measured (browser Fig. 3
-// flow, a loaded run): the follower, checking contact on its 5 cm grid, planned straight ahead
-// along a heading 0.08 rad towards the post; the gate, checking the exact returns, refused every
-// such command (the clearance would shrink inside its margin) and the robot stood in the doorway
-// for 100 s "following person 1 at 2.88 m". Before the follower's exact contact check 4 of these
-// 9 starts stood there for good (those at the east post heading towards it or straight on);
-// after, all 9 were through in 1.5-3.8 s.
+// user standing 2.9 m ahead at the lab table; it must drive through. Why: a follower that checks
+// contact on its 5 cm grid can plan a heading 0.08 rad towards the post that the gate, checking
+// the exact returns, refuses every tick (the clearance would shrink inside its margin), and the
+// robot then stands in the doorway for good while "following".
 TEST(FollowThroughDoors, StartingAgainstAFramePostItDrivesThrough) {
   auto world = sim::LoadWorldFile(SEMNAV_SOURCE_ROOT "/sim/worlds/office.json");
   ASSERT_TRUE(world.has_value()) << world.error().message;
