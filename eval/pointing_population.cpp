@@ -124,17 +124,19 @@ std::string Fmt(const char* fmt, double a, double b = 0, double c = 0, double d 
   return buf;
 }
 
-}  // namespace
+// samples[method][angle 0 theta / 1 psi][target]; the last target index pools all targets.
+using SampleGrid = std::array<std::array<std::vector<Samples>, 2>, 2>;
 
-Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
-  Overrides ov;
-  if (auto st = Apply(ctx.args, ctx.quick, &ov); !st) return std::unexpected(st.error());
-  std::vector<ps::TrainingTarget> targets = ps::TrainingTargets();
-  if (ctx.quick) targets = {targets[1]};
+struct Collected {
+  SampleGrid samples;
+  int missed = 0, total = 0, inexact = 0;
+};
 
-  // samples[method][angle 0 theta / 1 psi][target]; the last target index pools all targets.
+// Every population user points at every target; the detector's rays' angles go into the grid.
+Status Collect(const EvalContext& ctx, const Overrides& ov,
+               const std::vector<ps::TrainingTarget>& targets, Collected* c) {
   const size_t nt = targets.size();
-  std::array<std::array<std::vector<Samples>, 2>, 2> samples;
+  auto& samples = c->samples;
   for (auto& m : samples)
     for (auto& a : m) {
       a.assign(nt + 1, {});
@@ -143,7 +145,6 @@ Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
 
   auto world = ps::MakeWorld({});
   if (!world) return std::unexpected(world.error());
-  int missed = 0, total = 0, inexact = 0;
   for (int u = 0; u < ov.users; ++u) {
     const std::uint64_t pseed = ps::PopulationUserSeed(ctx.seed, u);
     auto sim = ps::MakeSimulator(*world, pseed, pseed, ov.population);
@@ -154,7 +155,7 @@ Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
         sim->get(), &*det, targets, ov.gestures,
         [&](size_t k, const Eigen::Vector3d& target, const gesture::PointingGesture& g,
             const sim::GestureAim& aim) {
-          inexact += !(*sim)->people()[0].pointing_arm_exact;
+          c->inexact += !(*sim)->people()[0].pointing_arm_exact;
           for (PointingMethod m : gesture::kPointingMethods) {
             const int mi = static_cast<int>(m);
             const auto frame =
@@ -171,23 +172,21 @@ Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
           }
         });
     if (!n) return std::unexpected(n.error());
-    total += n->total;
-    missed += n->missed;
+    c->total += n->total;
+    c->missed += n->missed;
   }
+  return {};
+}
 
-  // Table 2 (deg): [method][angle] = {mu, sigma}, Target 2 and All Targets.
-  const double t2[2][2][2] = {{{-3.8, 6.6}, {11.3, 10.9}}, {{10.2, 6.7}, {-5.7, 8.0}}};
-  const double all[2][2][2] = {{{-11.2, 7.6}, {9.6, 6.3}}, {{-2.4, 9.6}, {-5.3, 6.4}}};
-  const char* kAngle[2] = {"theta", "psi"};
-
-  ExperimentResult res;
-  nlohmann::json& j = res.json;
+// The run's parameters and gesture counts, and the detection check.
+void ReportHeader(const Overrides& ov, size_t nt, const Collected& c, ExperimentResult* res) {
+  nlohmann::json& j = res->json;
   j["paper"] = "Cosgun & Christensen, section 5.2, Table 2: total spread of the simulated users";
   j["users"] = ov.users;
   j["gestures_per_user_and_target"] = ov.gestures;
-  j["gestures"] = total;
-  j["missed_gestures"] = missed;
-  j["inexact_arm_poses"] = inexact;
+  j["gestures"] = c.total;
+  j["missed_gestures"] = c.missed;
+  j["inexact_arm_poses"] = c.inexact;
   j["hand_frame"] = "gravity";
   const auto& p = ov.population;
   j["population"] = {{"mu_theta_deg", p.mu_theta_deg},
@@ -198,11 +197,22 @@ Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
                      {"tracker_sigma_psi_deg", p.tracker_sigma_psi_deg},
                      {"between_user_fraction", p.between_user_fraction},
                      {"spread_log_sigma", p.spread_log_sigma}};
-  res.table.push_back(
+  res->table.push_back(
       {"users x targets x gestures", Fmt("%.0f x %.0f x %.0f (%.0f missed)", ov.users,
-                                         static_cast<double>(nt), ov.gestures, missed)});
-  res.checks.push_back({"at least 95% of the gestures detected", missed <= total / 20,
-                        Fmt("%.0f of %.0f", total - missed, total)});
+                                         static_cast<double>(nt), ov.gestures, c.missed)});
+  res->checks.push_back({"at least 95% of the gestures detected", c.missed <= c.total / 20,
+                         Fmt("%.0f of %.0f", c.total - c.missed, c.total)});
+}
+
+// Per ray, target and angle: the spread in the JSON; Table 2 rows and checks where it has them.
+void ReportSpreads(const std::vector<ps::TrainingTarget>& targets, const SampleGrid& samples,
+                   ExperimentResult* res) {
+  // Table 2 (deg): [method][angle] = {mu, sigma}, Target 2 and All Targets.
+  const double t2[2][2][2] = {{{-3.8, 6.6}, {11.3, 10.9}}, {{10.2, 6.7}, {-5.7, 8.0}}};
+  const double all[2][2][2] = {{{-11.2, 7.6}, {9.6, 6.3}}, {{-2.4, 9.6}, {-5.3, 6.4}}};
+  const char* kAngle[2] = {"theta", "psi"};
+  const size_t nt = targets.size();
+  nlohmann::json& j = res->json;
   for (PointingMethod m : gesture::kPointingMethods) {
     const int mi = static_cast<int>(m);
     const std::string mname = gesture::PointingMethodName(m);
@@ -221,22 +231,38 @@ Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
         const bool allrow = tname == "all_targets";
         if (!t2row && !allrow) continue;
         const double(&ref)[2] = t2row ? t2[mi][ang] : all[mi][ang];
-        res.table.push_back({mname + " " + tname + " " + kAngle[ang] +
-                                 " mean / sd (between, within, tracker) vs Table 2 (deg)",
-                             Fmt("%+.1f / %.2f (%.1f, %.1f, %.1f)", s.mean, s.sd, s.between_sd,
-                                 s.within_sd, s.tracker_sd) +
-                                 Fmt(" vs %+.1f / %.1f", ref[0], ref[1])});
+        res->table.push_back({mname + " " + tname + " " + kAngle[ang] +
+                                  " mean / sd (between, within, tracker) vs Table 2 (deg)",
+                              Fmt("%+.1f / %.2f (%.1f, %.1f, %.1f)", s.mean, s.sd, s.between_sd,
+                                  s.within_sd, s.tracker_sd) +
+                                  Fmt(" vs %+.1f / %.1f", ref[0], ref[1])});
         if (!t2row) continue;
         const double ratio = s.sd / ref[1];
-        res.checks.push_back(
+        res->checks.push_back(
             {mname + " target_2 " + kAngle[ang] + ": total sigma within 10% of Table 2",
              std::abs(ratio - 1.0) <= 0.10, Fmt("%.2f vs %.1f deg (x%.3f)", s.sd, ref[1], ratio)});
-        res.checks.push_back(
+        res->checks.push_back(
             {mname + " target_2 " + kAngle[ang] + ": mean within 1.5 deg of Table 2",
              std::abs(s.mean - ref[0]) <= 1.5, Fmt("%+.2f vs %+.1f deg", s.mean, ref[0])});
       }
     }
   }
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunPointingPopulation(const EvalContext& ctx) {
+  Overrides ov;
+  if (auto st = Apply(ctx.args, ctx.quick, &ov); !st) return std::unexpected(st.error());
+  std::vector<ps::TrainingTarget> targets = ps::TrainingTargets();
+  if (ctx.quick) targets = {targets[1]};
+
+  Collected c;
+  if (auto st = Collect(ctx, ov, targets, &c); !st) return std::unexpected(st.error());
+
+  ExperimentResult res;
+  ReportHeader(ov, targets.size(), c, &res);
+  ReportSpreads(targets, c.samples, &res);
   std::filesystem::create_directories(ctx.out_dir);
   return res;
 }
