@@ -301,10 +301,11 @@ Status ApplyOverrides(const std::vector<std::string>& args, Overrides* o) {
   return o->estimator.Validate();
 }
 
-Result<ExperimentResult> RunPointing(const EvalContext& ctx) {
-  Overrides ov;
-  if (auto st = ApplyOverrides(ctx.args, &ov); !st) return std::unexpected(st.error());
-  const gesture::PointingEstimatorOptions est_opts = ov.estimator;
+namespace {
+
+// The estimators of kConfigs, each with its stats file and hand frame.
+Result<std::vector<gesture::PointingEstimator>> LoadEstimators(
+    const gesture::PointingEstimatorOptions& est_opts) {
   std::vector<gesture::PointingEstimator> estimators;
   for (const EstimatorConfig& c : kConfigs) {
     auto table = gesture::LoadPointingStats(std::string(SEMNAV_CONFIG_DIR "/") + c.stats_file);
@@ -315,14 +316,25 @@ Result<ExperimentResult> RunPointing(const EvalContext& ctx) {
     if (!e) return std::unexpected(e.error());
     estimators.push_back(*e);
   }
-  const gesture::PointingDetectorOptions det_opts;
-  const std::vector<double> seps = Separations();
+  return estimators;
+}
 
-  auto primary = RunUser(ctx, kUserSeed + ctx.seed, ov.population, estimators, det_opts, seps);
-  if (!primary) return std::unexpected(primary.error());
+// What one run shares between its report steps.
+struct Setup {
+  const EvalContext& ctx;
+  const Overrides& ov;
+  const gesture::PointingEstimatorOptions& est_opts;
+  const gesture::PointingDetectorOptions& det_opts;
+  const std::vector<gesture::PointingEstimator>& estimators;
+  const std::vector<double>& seps;
+  std::vector<double> seps_cm;
+};
 
-  ExperimentResult res;
-  nlohmann::json& j = res.json;
+// The scene, user, estimator and detector parameters, and the primary user's checks.
+void ReportSetup(const Setup& su, const UserRun& primary, ExperimentResult* res) {
+  const auto& est_opts = su.est_opts;
+  const auto& det_opts = su.det_opts;
+  nlohmann::json& j = res->json;
   j["paper"] = "Cosgun & Christensen, section 5.2 object separation test (Fig. 10)";
   for (const EstimatorConfig& c : kConfigs)
     j["estimators"][c.key] = {{"stats_file", std::string("config/") + c.stats_file},
@@ -340,14 +352,14 @@ Result<ExperimentResult> RunPointing(const EvalContext& ctx) {
                 {"cans_in_front_of_user_m", ps::kUserX - ps::kTableX},
                 {"gestures_per_can", kGesturesPerCan},
                 {"point_duration_s", ps::kPointDuration}};
-  j["user"] = {{"pointing_seed", primary->pointing_seed},
-               {"style_truth", StyleJson(primary->style)},
-               {"missed_gestures", primary->missed},
+  j["user"] = {{"pointing_seed", primary.pointing_seed},
+               {"style_truth", StyleJson(primary.style)},
+               {"missed_gestures", primary.missed},
                {"note",
                 "drawn by the simulator from its own population model; the estimator only reads "
                 "stats_file"}};
-  j["overrides"] = ctx.args;
-  j["sim_between_user_fraction"] = ov.population.between_user_fraction;
+  j["overrides"] = su.ctx.args;
+  j["sim_between_user_fraction"] = su.ov.population.between_user_fraction;
   j["estimator"] = {{"d_thresh", est_opts.d_thresh},
                     {"ambiguity_ratio", est_opts.ambiguity_ratio},
                     {"category_radius_m", est_opts.category_radius},
@@ -357,214 +369,254 @@ Result<ExperimentResult> RunPointing(const EvalContext& ctx) {
                    {"hold_duration_s", det_opts.hold_duration},
                    {"max_joint_spread_m", det_opts.max_joint_spread},
                    {"min_extension", det_opts.min_extension}};
-  std::vector<double> seps_cm;
-  for (double s : seps) seps_cm.push_back(std::round(s * 1000) / 10);
-  j["separations_cm"] = seps_cm;
+  j["separations_cm"] = su.seps_cm;
 
-  res.checks.push_back({"evaluation user is not a training user",
-                        !ps::IsTrainingUserSeed(primary->pointing_seed),
-                        "pointing seed " + std::to_string(primary->pointing_seed) +
-                            " (training seeds >= " + std::to_string(ps::kTrainingSeedBase) + ")"});
+  res->checks.push_back({"evaluation user is not a training user",
+                         !ps::IsTrainingUserSeed(primary.pointing_seed),
+                         "pointing seed " + std::to_string(primary.pointing_seed) +
+                             " (training seeds >= " + std::to_string(ps::kTrainingSeedBase) + ")"});
   int total = 0;
-  for (const auto& sr : primary->seps) total += static_cast<int>(sr.gestures.size());
-  res.checks.push_back(
-      {"all gestures detected", primary->missed == 0,
-       Fmt("%.0f of %.0f gestures fired the armed detector", total - primary->missed, total)});
-  res.table.push_back({"user (pointing seed)", std::to_string(primary->pointing_seed)});
-  res.table.push_back({"gestures detected", Fmt("%.0f / %.0f", total - primary->missed, total)});
+  for (const auto& sr : primary.seps) total += static_cast<int>(sr.gestures.size());
+  res->checks.push_back(
+      {"all gestures detected", primary.missed == 0,
+       Fmt("%.0f of %.0f gestures fired the armed detector", total - primary.missed, total)});
+  res->table.push_back({"user (pointing seed)", std::to_string(primary.pointing_seed)});
+  res->table.push_back({"gestures detected", Fmt("%.0f / %.0f", total - primary.missed, total)});
+}
 
-  std::filesystem::create_directories(ctx.out_dir);
+// Per separation of ray mi and estimator e: the summary and each gesture's scores.
+nlohmann::json PerSeparationJson(const UserRun& primary, const MethodSummary& s, int e, int mi,
+                                 const std::vector<double>& seps_cm) {
+  nlohmann::json per = nlohmann::json::array();
+  for (size_t i = 0; i < seps_cm.size(); ++i) {
+    nlohmann::json gj = nlohmann::json::array();
+    for (const auto& gr : primary.seps[i].gestures) {
+      if (!gr.detected) {
+        gj.push_back({{"target", gr.target}, {"detected", false}});
+        continue;
+      }
+      const Scores& g = gr.by[e];
+      const auto& aim = mi == 0 ? gr.aim.elbow_hand : gr.aim.head_hand;
+      gj.push_back({{"target", gr.target},
+                    {"intended_corrected", g.d_int[mi]},
+                    {"other_corrected", g.d_oth[mi]},
+                    {"intended_uncorrected", g.d_int_unc[mi]},
+                    {"other_uncorrected", g.d_oth_unc[mi]},
+                    {"decision", gesture::PointingDecisionName(g.decision[mi])},
+                    {"chose_intended", g.chose_intended[mi]},
+                    {"category", g.category[mi]},
+                    {"measured_theta_deg", g.measured[mi].theta / kDeg},
+                    {"measured_psi_deg", g.measured[mi].psi / kDeg},
+                    {"truth_aim_theta_deg", aim.theta / kDeg},
+                    {"truth_aim_psi_deg", aim.psi / kDeg}});
+    }
+    per.push_back({{"separation_cm", seps_cm[i]},
+                   {"intended_corrected", s.d_int[i]},
+                   {"other_corrected", s.d_oth[i]},
+                   {"intended_uncorrected", s.d_int_unc[i]},
+                   {"other_uncorrected", s.d_oth_unc[i]},
+                   {"ambiguous_fraction", s.ambiguous[i]},
+                   {"correct_fraction", s.correct[i]},
+                   {"none_fraction", s.none[i]},
+                   {"gestures_intended_lower_fraction", s.frac_int_lower[i]},
+                   {"gestures_intended_below_thresh_fraction", s.frac_int_below[i]},
+                   {"other_below_thresh_fraction", s.frac_oth_below[i]},
+                   {"gestures", gj}});
+  }
+  return per;
+}
+
+// Diagnostic: the angles the estimator measures for the intended can minus the simulated
+// user's true aim error (the simulator's gravity-aligned frame at the hand). The gravity
+// frame leaves only skeleton noise; the paper's angle-axis frame adds its twist about the
+// ray (pointing.h), which depends on the target and the camera pose.
+void ReportAimDiagnostic(const UserRun& primary, int e, int mi, const std::string& name,
+                         nlohmann::json* mj, ExperimentResult* res) {
+  double st = 0, sp = 0, st2 = 0, sp2 = 0;
+  int n = 0;
+  for (const auto& sr : primary.seps)
+    for (const auto& gr : sr.gestures) {
+      if (!gr.detected) continue;
+      const auto& aim = mi == 0 ? gr.aim.elbow_hand : gr.aim.head_hand;
+      const double dt = (gr.by[e].measured[mi].theta - aim.theta) / kDeg;
+      const double dp = (gr.by[e].measured[mi].psi - aim.psi) / kDeg;
+      st += dt, sp += dp, st2 += dt * dt, sp2 += dp * dp, ++n;
+    }
+  const double k = n > 0 ? 1.0 / n : NAN;
+  const double mt = st * k, mp = sp * k;
+  const double sdt = std::sqrt(std::max(0.0, st2 * k - mt * mt));
+  const double sdp = std::sqrt(std::max(0.0, sp2 * k - mp * mp));
+  (*mj)["measured_minus_user_aim_deg"] = {
+      {"theta_mean", mt}, {"theta_sd", sdt}, {"psi_mean", mp}, {"psi_sd", sdp}};
+  res->table.push_back({name + kConfigs[e].label + " measured - user aim theta / psi (deg)",
+                        Fmt("%+.1f +- %.1f / %+.1f +- %.1f", mt, sdt, mp, sdp)});
+}
+
+// The summary of ray `name` with estimator e in the JSON and the table.
+void ReportSummary(const std::string& tag, const MethodSummary& s, const CheckOutcome& c,
+                   nlohmann::json* mj, ExperimentResult* res) {
+  (*mj)["mean_intended_corrected"] = Mean(s.d_int);
+  (*mj)["mean_intended_uncorrected"] = Mean(s.d_int_unc);
+  (*mj)["chose_intended"] = Mean(s.correct);
+  (*mj)["paper_observations"] = {{"intended_lower", c.lower},
+                                 {"intended_corrected_below_2", c.below},
+                                 {"ambiguous_only_up_to_4cm", c.ambiguity}};
+  res->table.push_back({tag + " intended D corrected / uncorrected",
+                        Fmt("%.2f / %.2f", Mean(s.d_int), Mean(s.d_int_unc))});
+  res->table.push_back(
+      {tag + " other D corrected at 2 / 5 / 10 / 30 cm",
+       Fmt("%.2f / %.2f / %.2f / %.2f", s.d_oth[0], s.d_oth[3], s.d_oth[8], s.d_oth.back())});
+  res->table.push_back(
+      {tag + " ambiguous at 2 / 3 / 4 cm, above 4 cm",
+       Fmt("%.0f%% / %.0f%% / %.0f%%, %.0f%%", 100 * s.ambiguous[0], 100 * s.ambiguous[1],
+           100 * s.ambiguous[2],
+           100 * Mean(std::vector<double>(s.ambiguous.begin() + 3, s.ambiguous.end())))});
+  res->table.push_back({tag + " other can within D_thresh at 2 / 3 / 4 cm, above 4 cm",
+                        Fmt("%.0f%% / %.0f%% / %.0f%%, %.0f%%", 100 * s.frac_oth_below[0],
+                            100 * s.frac_oth_below[1], 100 * s.frac_oth_below[2],
+                            100 * Mean(std::vector<double>(s.frac_oth_below.begin() + 3,
+                                                           s.frac_oth_below.end())))});
+  res->table.push_back({tag + " chose the intended can", Fmt("%.0f%%", 100 * Mean(s.correct))});
+}
+
+// The paper's three observations as checks, and the Fig. 10 plot, for ray mi.
+Status ReportChecksAndPlot(const Setup& su, const std::string& name, int mi,
+                           const MethodSummary& s, const CheckOutcome& c, ExperimentResult* res) {
+  res->checks.push_back({name + ": intended can has the lower D_mah at every separation",
+                         c.lower,
+                         c.lower ? Fmt("per gesture: %.0f%% lower", 100 * Mean(s.frac_int_lower))
+                                 : c.lower_detail});
+  res->checks.push_back(
+      {name + ": corrected intended D_mah < 2 at every separation", c.below,
+       (c.below ? Fmt("max mean %.2f", *std::max_element(s.d_int.begin(), s.d_int.end()))
+                : c.below_detail) +
+           Fmt("; per gesture: %.0f%% below 2", 100 * Mean(s.frac_int_below))});
+  res->checks.push_back(
+      {name + ": ambiguous only at separations <= 4 cm", c.ambiguity,
+       c.ambiguity ? Fmt("ambiguous at 2/3/4 cm: %.0f/%.0f/%.0f%%", 100 * s.ambiguous[0],
+                         100 * s.ambiguous[1], 100 * s.ambiguous[2])
+                   : c.ambiguity_detail});
+  LinePlotOptions po;
+  po.title = "Object separation test, " + std::string(mi == 0 ? "Elbow-Hand" : "Head-Hand") +
+             " (cf. Fig. 10)";
+  po.x_label = "separation (cm)";
+  po.y_label = "Mahalanobis distance";
+  po.y_refs = {su.est_opts.d_thresh};
+  const auto& seps_cm = su.seps_cm;
+  const std::vector<LineSeries> series = {
+      {"intended, corrected", seps_cm, s.d_int, 0, 160, 0, false},
+      {"other, corrected", seps_cm, s.d_oth, 0, 0, 220, false},
+      {"intended, uncorrected", seps_cm, s.d_int_unc, 0, 160, 0, true},
+      {"other, uncorrected", seps_cm, s.d_oth_unc, 0, 0, 220, true}};
+  const std::string plot =
+      (std::filesystem::path(su.ctx.out_dir) / ("pointing_" + name + ".png")).string();
+  if (auto st = PlotLines(series, po, plot); !st) return std::unexpected(st.error());
+  res->plots.push_back(plot);
+  return {};
+}
+
+// Every ray and estimator of the primary user: JSON, table rows, checks and plots.
+Status ReportMethods(const Setup& su, const UserRun& primary, ExperimentResult* res) {
   for (PointingMethod m : gesture::kPointingMethods) {
     const int mi = static_cast<int>(m);
     const std::string name = gesture::PointingMethodName(m);
     for (int e = 0; e < kEstimators; ++e) {
-      const MethodSummary s = Summarize(*primary, e, mi, est_opts.d_thresh);
-      nlohmann::json per = nlohmann::json::array();
-      for (size_t i = 0; i < seps.size(); ++i) {
-        nlohmann::json gj = nlohmann::json::array();
-        for (const auto& gr : primary->seps[i].gestures) {
-          if (!gr.detected) {
-            gj.push_back({{"target", gr.target}, {"detected", false}});
-            continue;
-          }
-          const Scores& g = gr.by[e];
-          const auto& aim = mi == 0 ? gr.aim.elbow_hand : gr.aim.head_hand;
-          gj.push_back({{"target", gr.target},
-                        {"intended_corrected", g.d_int[mi]},
-                        {"other_corrected", g.d_oth[mi]},
-                        {"intended_uncorrected", g.d_int_unc[mi]},
-                        {"other_uncorrected", g.d_oth_unc[mi]},
-                        {"decision", gesture::PointingDecisionName(g.decision[mi])},
-                        {"chose_intended", g.chose_intended[mi]},
-                        {"category", g.category[mi]},
-                        {"measured_theta_deg", g.measured[mi].theta / kDeg},
-                        {"measured_psi_deg", g.measured[mi].psi / kDeg},
-                        {"truth_aim_theta_deg", aim.theta / kDeg},
-                        {"truth_aim_psi_deg", aim.psi / kDeg}});
-        }
-        per.push_back({{"separation_cm", seps_cm[i]},
-                       {"intended_corrected", s.d_int[i]},
-                       {"other_corrected", s.d_oth[i]},
-                       {"intended_uncorrected", s.d_int_unc[i]},
-                       {"other_uncorrected", s.d_oth_unc[i]},
-                       {"ambiguous_fraction", s.ambiguous[i]},
-                       {"correct_fraction", s.correct[i]},
-                       {"none_fraction", s.none[i]},
-                       {"gestures_intended_lower_fraction", s.frac_int_lower[i]},
-                       {"gestures_intended_below_thresh_fraction", s.frac_int_below[i]},
-                       {"other_below_thresh_fraction", s.frac_oth_below[i]},
-                       {"gestures", gj}});
-      }
-      const CheckOutcome c = Evaluate(s, seps, est_opts.d_thresh);
-      nlohmann::json& mj = j["methods"][name][kConfigs[e].key];
-      // Diagnostic: the angles the estimator measures for the intended can minus the simulated
-      // user's true aim error (the simulator's gravity-aligned frame at the hand). The gravity
-      // frame leaves only skeleton noise; the paper's angle-axis frame adds its twist about the
-      // ray (pointing.h), which depends on the target and the camera pose.
-      {
-        double st = 0, sp = 0, st2 = 0, sp2 = 0;
-        int n = 0;
-        for (const auto& sr : primary->seps)
-          for (const auto& gr : sr.gestures) {
-            if (!gr.detected) continue;
-            const auto& aim = mi == 0 ? gr.aim.elbow_hand : gr.aim.head_hand;
-            const double dt = (gr.by[e].measured[mi].theta - aim.theta) / kDeg;
-            const double dp = (gr.by[e].measured[mi].psi - aim.psi) / kDeg;
-            st += dt, sp += dp, st2 += dt * dt, sp2 += dp * dp, ++n;
-          }
-        const double k = n > 0 ? 1.0 / n : NAN;
-        const double mt = st * k, mp = sp * k;
-        const double sdt = std::sqrt(std::max(0.0, st2 * k - mt * mt));
-        const double sdp = std::sqrt(std::max(0.0, sp2 * k - mp * mp));
-        mj["measured_minus_user_aim_deg"] = {
-            {"theta_mean", mt}, {"theta_sd", sdt}, {"psi_mean", mp}, {"psi_sd", sdp}};
-        res.table.push_back({name + kConfigs[e].label + " measured - user aim theta / psi (deg)",
-                             Fmt("%+.1f +- %.1f / %+.1f +- %.1f", mt, sdt, mp, sdp)});
-      }
+      const MethodSummary s = Summarize(primary, e, mi, su.est_opts.d_thresh);
+      nlohmann::json per = PerSeparationJson(primary, s, e, mi, su.seps_cm);
+      const CheckOutcome c = Evaluate(s, su.seps, su.est_opts.d_thresh);
+      nlohmann::json& mj = res->json["methods"][name][kConfigs[e].key];
+      ReportAimDiagnostic(primary, e, mi, name, &mj, res);
       mj["per_separation"] = per;
-      mj["mean_intended_corrected"] = Mean(s.d_int);
-      mj["mean_intended_uncorrected"] = Mean(s.d_int_unc);
-      mj["chose_intended"] = Mean(s.correct);
-      mj["paper_observations"] = {{"intended_lower", c.lower},
-                                  {"intended_corrected_below_2", c.below},
-                                  {"ambiguous_only_up_to_4cm", c.ambiguity}};
-      const std::string tag = name + kConfigs[e].label;
-      res.table.push_back({tag + " intended D corrected / uncorrected",
-                           Fmt("%.2f / %.2f", Mean(s.d_int), Mean(s.d_int_unc))});
-      res.table.push_back(
-          {tag + " other D corrected at 2 / 5 / 10 / 30 cm",
-           Fmt("%.2f / %.2f / %.2f / %.2f", s.d_oth[0], s.d_oth[3], s.d_oth[8], s.d_oth.back())});
-      res.table.push_back(
-          {tag + " ambiguous at 2 / 3 / 4 cm, above 4 cm",
-           Fmt("%.0f%% / %.0f%% / %.0f%%, %.0f%%", 100 * s.ambiguous[0], 100 * s.ambiguous[1],
-               100 * s.ambiguous[2],
-               100 * Mean(std::vector<double>(s.ambiguous.begin() + 3, s.ambiguous.end())))});
-      res.table.push_back({tag + " other can within D_thresh at 2 / 3 / 4 cm, above 4 cm",
-                           Fmt("%.0f%% / %.0f%% / %.0f%%, %.0f%%", 100 * s.frac_oth_below[0],
-                               100 * s.frac_oth_below[1], 100 * s.frac_oth_below[2],
-                               100 * Mean(std::vector<double>(s.frac_oth_below.begin() + 3,
-                                                              s.frac_oth_below.end())))});
-      res.table.push_back({tag + " chose the intended can", Fmt("%.0f%%", 100 * Mean(s.correct))});
+      ReportSummary(name + kConfigs[e].label, s, c, &mj, res);
       if (e != 0) continue;  // the checks and Fig. 10 are for the estimator's configuration
-      res.checks.push_back({name + ": intended can has the lower D_mah at every separation",
-                            c.lower,
-                            c.lower ? Fmt("per gesture: %.0f%% lower", 100 * Mean(s.frac_int_lower))
-                                    : c.lower_detail});
-      res.checks.push_back(
-          {name + ": corrected intended D_mah < 2 at every separation", c.below,
-           (c.below ? Fmt("max mean %.2f", *std::max_element(s.d_int.begin(), s.d_int.end()))
-                    : c.below_detail) +
-               Fmt("; per gesture: %.0f%% below 2", 100 * Mean(s.frac_int_below))});
-      res.checks.push_back(
-          {name + ": ambiguous only at separations <= 4 cm", c.ambiguity,
-           c.ambiguity ? Fmt("ambiguous at 2/3/4 cm: %.0f/%.0f/%.0f%%", 100 * s.ambiguous[0],
-                             100 * s.ambiguous[1], 100 * s.ambiguous[2])
-                       : c.ambiguity_detail});
-      LinePlotOptions po;
-      po.title = "Object separation test, " + std::string(mi == 0 ? "Elbow-Hand" : "Head-Hand") +
-                 " (cf. Fig. 10)";
-      po.x_label = "separation (cm)";
-      po.y_label = "Mahalanobis distance";
-      po.y_refs = {est_opts.d_thresh};
-      const std::vector<LineSeries> series = {
-          {"intended, corrected", seps_cm, s.d_int, 0, 160, 0, false},
-          {"other, corrected", seps_cm, s.d_oth, 0, 0, 220, false},
-          {"intended, uncorrected", seps_cm, s.d_int_unc, 0, 160, 0, true},
-          {"other, uncorrected", seps_cm, s.d_oth_unc, 0, 0, 220, true}};
-      const std::string plot =
-          (std::filesystem::path(ctx.out_dir) / ("pointing_" + name + ".png")).string();
-      if (auto st = PlotLines(series, po, plot); !st) return std::unexpected(st.error());
-      res.plots.push_back(plot);
+      if (auto st = ReportChecksAndPlot(su, name, mi, s, c, res); !st) return st;
     }
   }
+  return {};
+}
 
-  // How typical is this user: the same test for more fresh users (not with --quick).
-  if (!ctx.quick) {
-    nlohmann::json users = nlohmann::json::array();
-    // [estimator][method]
-    std::array<std::array<int, 2>, kEstimators> pass_lower{}, pass_below{}, pass_amb{};
-    for (int u = 1; u <= ov.sweep_users; ++u) {
-      auto run =
-          RunUser(ctx, kUserSeed + ctx.seed + 7919 * u, ov.population, estimators, det_opts, seps);
-      if (!run) return std::unexpected(run.error());
-      nlohmann::json uj = {{"pointing_seed", run->pointing_seed},
-                           {"style_truth", StyleJson(run->style)},
-                           {"missed_gestures", run->missed}};
-      for (PointingMethod m : gesture::kPointingMethods) {
-        const int mi = static_cast<int>(m);
-        for (int e = 0; e < kEstimators; ++e) {
-          const MethodSummary s = Summarize(*run, e, mi, est_opts.d_thresh);
-          const CheckOutcome c = Evaluate(s, seps, est_opts.d_thresh);
-          pass_lower[e][mi] += c.lower, pass_below[e][mi] += c.below;
-          pass_amb[e][mi] += c.ambiguity;
-          uj[gesture::PointingMethodName(m)][kConfigs[e].key] = {{"intended_lower", c.lower},
-                                                                 {"intended_below_2", c.below},
-                                                                 {"ambiguity_small_only",
-                                                                  c.ambiguity},
-                                                                 {"mean_intended_corrected",
-                                                                  Mean(s.d_int)},
-                                                                 {"mean_intended_uncorrected",
-                                                                  Mean(s.d_int_unc)},
-                                                                 {"gestures_intended_below_2",
-                                                                  Mean(s.frac_int_below)},
-                                                                 {"ambiguous_above_4cm",
-                                                                  Mean(std::vector<double>(
-                                                                      s.ambiguous.begin() + 3,
-                                                                      s.ambiguous.end()))},
-                                                                 {"other_below_thresh_above_4cm", Mean(
-                                                                                                      std::
-                                                                                                          vector<
-                                                                                                              double>(s
-                                                                                                                              .frac_oth_below
-                                                                                                                              .begin() +
-                                                                                                                          3,
-                                                                                                                      s
-                                                                                                                          .frac_oth_below
-                                                                                                                          .end()))},
-                                                                 {"max_ambiguous_separation_cm",
-                                                                  [&] {
-                                                                    double mx = 0;
-                                                                    for (size_t i = 0;
-                                                                         i < seps.size(); ++i)
-                                                                      if (s.ambiguous[i] > 0)
-                                                                        mx = seps_cm[i];
-                                                                    return mx;
-                                                                  }()},
-                                                                 {"chose_intended",
-                                                                  Mean(s.correct)}};
-        }
-      }
-      users.push_back(uj);
-    }
-    j["users_sweep"] = users;
+// One sweep user's outcome for one ray and estimator.
+nlohmann::json SweepUserJson(const MethodSummary& s, const CheckOutcome& c,
+                             const std::vector<double>& seps_cm) {
+  double mx = 0;
+  for (size_t i = 0; i < seps_cm.size(); ++i)
+    if (s.ambiguous[i] > 0) mx = seps_cm[i];
+  return {{"intended_lower", c.lower},
+          {"intended_below_2", c.below},
+          {"ambiguity_small_only", c.ambiguity},
+          {"mean_intended_corrected", Mean(s.d_int)},
+          {"mean_intended_uncorrected", Mean(s.d_int_unc)},
+          {"gestures_intended_below_2", Mean(s.frac_int_below)},
+          {"ambiguous_above_4cm",
+           Mean(std::vector<double>(s.ambiguous.begin() + 3, s.ambiguous.end()))},
+          {"other_below_thresh_above_4cm",
+           Mean(std::vector<double>(s.frac_oth_below.begin() + 3, s.frac_oth_below.end()))},
+          {"max_ambiguous_separation_cm", mx},
+          {"chose_intended", Mean(s.correct)}};
+}
+
+// How typical is this user: the same test for more fresh users.
+Status RunSweep(const Setup& su, ExperimentResult* res) {
+  const auto& ctx = su.ctx;
+  const auto& ov = su.ov;
+  nlohmann::json users = nlohmann::json::array();
+  // [estimator][method]
+  std::array<std::array<int, 2>, kEstimators> pass_lower{}, pass_below{}, pass_amb{};
+  for (int u = 1; u <= ov.sweep_users; ++u) {
+    auto run = RunUser(ctx, kUserSeed + ctx.seed + 7919 * u, ov.population, su.estimators,
+                       su.det_opts, su.seps);
+    if (!run) return std::unexpected(run.error());
+    nlohmann::json uj = {{"pointing_seed", run->pointing_seed},
+                         {"style_truth", StyleJson(run->style)},
+                         {"missed_gestures", run->missed}};
     for (PointingMethod m : gesture::kPointingMethods) {
       const int mi = static_cast<int>(m);
-      for (int e = 0; e < kEstimators; ++e)
-        res.table.push_back({std::string(gesture::PointingMethodName(m)) + kConfigs[e].label +
-                                 " sweep: users passing lower / below 2 / ambiguity",
-                             Fmt("%.0f / %.0f / %.0f of %.0f", pass_lower[e][mi], pass_below[e][mi],
-                                 pass_amb[e][mi], ov.sweep_users)});
+      for (int e = 0; e < kEstimators; ++e) {
+        const MethodSummary s = Summarize(*run, e, mi, su.est_opts.d_thresh);
+        const CheckOutcome c = Evaluate(s, su.seps, su.est_opts.d_thresh);
+        pass_lower[e][mi] += c.lower, pass_below[e][mi] += c.below;
+        pass_amb[e][mi] += c.ambiguity;
+        uj[gesture::PointingMethodName(m)][kConfigs[e].key] = SweepUserJson(s, c, su.seps_cm);
+      }
     }
+    users.push_back(uj);
+  }
+  res->json["users_sweep"] = users;
+  for (PointingMethod m : gesture::kPointingMethods) {
+    const int mi = static_cast<int>(m);
+    for (int e = 0; e < kEstimators; ++e)
+      res->table.push_back({std::string(gesture::PointingMethodName(m)) + kConfigs[e].label +
+                                " sweep: users passing lower / below 2 / ambiguity",
+                            Fmt("%.0f / %.0f / %.0f of %.0f", pass_lower[e][mi],
+                                pass_below[e][mi], pass_amb[e][mi], ov.sweep_users)});
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunPointing(const EvalContext& ctx) {
+  Overrides ov;
+  if (auto st = ApplyOverrides(ctx.args, &ov); !st) return std::unexpected(st.error());
+  const gesture::PointingEstimatorOptions est_opts = ov.estimator;
+  auto estimators = LoadEstimators(est_opts);
+  if (!estimators) return std::unexpected(estimators.error());
+  const gesture::PointingDetectorOptions det_opts;
+  const std::vector<double> seps = Separations();
+
+  auto primary = RunUser(ctx, kUserSeed + ctx.seed, ov.population, *estimators, det_opts, seps);
+  if (!primary) return std::unexpected(primary.error());
+
+  Setup su{ctx, ov, est_opts, det_opts, *estimators, seps, {}};
+  for (double s : seps) su.seps_cm.push_back(std::round(s * 1000) / 10);
+  ExperimentResult res;
+  ReportSetup(su, *primary, &res);
+
+  std::filesystem::create_directories(ctx.out_dir);
+  if (auto st = ReportMethods(su, *primary, &res); !st) return std::unexpected(st.error());
+  // How typical is this user: the same test for more fresh users (not with --quick).
+  if (!ctx.quick) {
+    if (auto st = RunSweep(su, &res); !st) return std::unexpected(st.error());
   }
   return res;
 }
