@@ -154,48 +154,85 @@ std::vector<Eigen::Vector2d> SlamLoop() {
   return loop;
 }
 
-Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
-  auto world = sim::ParseWorld(sim::DefaultWorldJson());
-  if (!world) return std::unexpected(world.error());
-  sim::SimulatorOptions options;
-  options.seed = ctx.seed;
-  options.enable_camera = true;
-  options.enable_skeletons = false;
-  auto simulator = sim::Simulator::Create(*world, options);
-  if (!simulator) return std::unexpected(simulator.error());
-  sim::Simulator& sim = **simulator;
-  const OccupancyGrid grid = sim.StaticOccupancy();
-  auto driver = ScriptedDriver::Create(SlamLoop(), grid, world->robot.radius);
-  if (!driver) return std::unexpected(driver.error());
-  const double duration = ctx.quick ? 65.0 : 2.0 * (driver->loop_length() / driver->cruise_speed()) + 30.0;
+namespace {
 
-  slam::SlamOptions sopt;
-  auto slam_or = slam::SemanticSlam::Create(sopt);
-  if (!slam_or) return std::unexpected(slam_or.error());
-  slam::SemanticSlam& slam = *slam_or;
-  mapping::PlaneExtractionOptions popt;
-  mapping::LineExtractionOptions lopt;
-  lopt.max_range = 8.0;
-
-  const std::vector<TruthSurface> surfaces = Surfaces(*world);
+// What the drive records per keyframe, for the scores.
+struct Recording {
   std::vector<Pose2> truth_kf, odom_kf;
   std::vector<double> update_ms, frontend_ms;
   std::vector<double> plane_nees, line_nees;  // labelled measurements vs the true surface
   // Per measurement: (landmark id, truth label).
   std::vector<std::pair<int, int>> plane_assoc, line_assoc;
+  int frames = 0;
+};
+
+// Labels a keyframe's plane measurements by the world geometry at the true pose xt.
+void LabelPlanes(const std::vector<TruthSurface>& surfaces, const slam::SlamOptions& sopt,
+                 const Eigen::Vector3d& xt, const std::vector<mapping::PlaneMeasurement>& planes,
+                 const std::vector<int>& landmarks, Recording* rec) {
+  for (size_t i = 0; i < planes.size(); ++i) {
+    const auto& pm = planes[i];
+    const Eigen::Vector4d pl = slam::PlaneToMap(xt, pm.coefficients);
+    const int label = LabelPlane(surfaces, pl, slam::PointToMap(xt, pm.centroid));
+    rec->plane_assoc.push_back({landmarks[i], label});
+    if (label >= 0) {  // consistency of the measurement (with the SLAM's floors) vs the truth
+      Eigen::Vector4d h = slam::PredictPlane(xt, surfaces[label].plane).h;
+      if (h.head<3>().dot(pm.coefficients.head<3>()) < 0) h = -h;
+      const auto P = slam::PlaneTangentProjection(pm.coefficients.head<3>());
+      const Eigen::Vector3d e = P * (h - pm.coefficients);
+      const double sn = sopt.plane_normal_sigma, sd = sopt.plane_offset_sigma;
+      const Eigen::Matrix4d C =
+          pm.covariance + Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
+      rec->plane_nees.push_back(e.dot((P * C * P.transpose()).ldlt().solve(e)));
+    }
+  }
+}
+
+// Labels a keyframe's laser line measurements by the world geometry at the true pose xt.
+void LabelLines(const std::vector<TruthSurface>& surfaces, const slam::SlamOptions& sopt,
+                const Eigen::Vector3d& xt, const std::vector<mapping::LineMeasurement>& lines,
+                double scan_height, const std::vector<int>& landmarks, Recording* rec) {
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const auto& lm = lines[i];
+    const Eigen::Vector2d ln = slam::LineToMap(xt, {lm.alpha, lm.range});
+    const Eigen::Vector4d pl(std::cos(ln(0)), std::sin(ln(0)), 0, -ln(1));
+    const Eigen::Vector2d mid = 0.5 * (lm.from + lm.to);
+    const Eigen::Vector3d c = slam::PointToMap(xt, {mid.x(), mid.y(), scan_height});
+    // The laser sees the wall face whose normal points at the robot.
+    Eigen::Vector4d plf = pl;
+    if (pl.head<3>().dot(Eigen::Vector3d(xt.x(), xt.y(), 0)) + pl(3) < 0) plf = -pl;
+    const int label = LabelPlane(surfaces, plf, c);
+    rec->line_assoc.push_back({landmarks[i], label});
+    if (label >= 0) {
+      const Eigen::Vector4d& sp = surfaces[label].plane;
+      const auto pr = slam::PredictLine(xt, {std::atan2(sp(1), sp(0)), -sp(3)}, lm.alpha);
+      const Eigen::Vector2d e = pr.h - Eigen::Vector2d(lm.alpha, lm.range);
+      const Eigen::Matrix2d C =
+          lm.covariance + Eigen::Vector2d(sopt.line_alpha_sigma * sopt.line_alpha_sigma,
+                                          sopt.line_range_sigma * sopt.line_range_sigma)
+                              .asDiagonal().toDenseMatrix();
+      rec->line_nees.push_back(e.dot(C.ldlt().solve(e)));
+    }
+  }
+}
+
+// Drives the loop for `duration` s, feeding every due keyframe through the front end into slam.
+Status Drive(sim::Simulator& sim, ScriptedDriver& driver, double dt, double duration,
+             const std::vector<TruthSurface>& surfaces, const slam::SlamOptions& sopt,
+             slam::SemanticSlam& slam, Recording* rec) {
+  mapping::PlaneExtractionOptions popt;
+  mapping::LineExtractionOptions lopt;
+  lopt.max_range = 8.0;
   std::optional<LaserScan> last_scan;
   std::uint64_t line_seed = 1;
-  int frames = 0;
-
-  const auto wall_start = std::chrono::steady_clock::now();
   while (sim.time() < duration - 1e-9) {
-    sim.SetCommand(driver->Command(sim.true_pose(), sim.true_velocity(), options.dt));
+    sim.SetCommand(driver.Command(sim.true_pose(), sim.true_velocity(), dt));
     sim.Step();
     slam.AddOdometry(sim.odometry());
     if (auto s = sim.TakeFrontScan()) last_scan = *s;
     auto frame = sim.TakeRgbd();
     if (!frame || !last_scan || !slam.KeyframeDue()) continue;
-    ++frames;
+    ++rec->frames;
     const auto t0 = std::chrono::steady_clock::now();
     auto planes = mapping::ExtractPlanes(*frame, popt);
     if (!planes) return std::unexpected(planes.error());
@@ -204,118 +241,95 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
     if (auto s = slam.AddKeyframeMeasurements(frame->stamp, *planes, lines); !s)
       return std::unexpected(s.error());
     const auto t2 = std::chrono::steady_clock::now();
-    frontend_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-    update_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-    truth_kf.push_back(sim.true_pose());
-    odom_kf.push_back(sim.odometry().pose);
+    rec->frontend_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    rec->update_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+    rec->truth_kf.push_back(sim.true_pose());
+    rec->odom_kf.push_back(sim.odometry().pose);
     // Label the measurements by the world geometry at the true pose.
     const Eigen::Vector3d xt = slam::ToVector(sim.true_pose());
     const auto& rep = slam.LastUpdate();
-    for (size_t i = 0; i < planes->size(); ++i) {
-      const auto& pm = (*planes)[i];
-      const Eigen::Vector4d pl = slam::PlaneToMap(xt, pm.coefficients);
-      const int label = LabelPlane(surfaces, pl, slam::PointToMap(xt, pm.centroid));
-      plane_assoc.push_back({rep.plane_landmarks[i], label});
-      if (label >= 0) {  // consistency of the measurement (with the SLAM's floors) vs the truth
-        Eigen::Vector4d h = slam::PredictPlane(xt, surfaces[label].plane).h;
-        if (h.head<3>().dot(pm.coefficients.head<3>()) < 0) h = -h;
-        const auto P = slam::PlaneTangentProjection(pm.coefficients.head<3>());
-        const Eigen::Vector3d e = P * (h - pm.coefficients);
-        const double sn = sopt.plane_normal_sigma, sd = sopt.plane_offset_sigma;
-        const Eigen::Matrix4d C =
-            pm.covariance + Eigen::Vector4d(sn * sn, sn * sn, sn * sn, sd * sd).asDiagonal().toDenseMatrix();
-        plane_nees.push_back(e.dot((P * C * P.transpose()).ldlt().solve(e)));
-      }
-    }
-    for (size_t i = 0; i < lines.size(); ++i) {
-      const auto& lm = lines[i];
-      const Eigen::Vector2d ln = slam::LineToMap(xt, {lm.alpha, lm.range});
-      const Eigen::Vector4d pl(std::cos(ln(0)), std::sin(ln(0)), 0, -ln(1));
-      const Eigen::Vector2d mid = 0.5 * (lm.from + lm.to);
-      const Eigen::Vector3d c = slam::PointToMap(xt, {mid.x(), mid.y(), last_scan->height});
-      // The laser sees the wall face whose normal points at the robot.
-      Eigen::Vector4d plf = pl;
-      if (pl.head<3>().dot(Eigen::Vector3d(xt.x(), xt.y(), 0)) + pl(3) < 0) plf = -pl;
-      const int label = LabelPlane(surfaces, plf, c);
-      line_assoc.push_back({rep.line_landmarks[i], label});
-      if (label >= 0) {
-        const Eigen::Vector4d& sp = surfaces[label].plane;
-        const auto pr = slam::PredictLine(xt, {std::atan2(sp(1), sp(0)), -sp(3)}, lm.alpha);
-        const Eigen::Vector2d e = pr.h - Eigen::Vector2d(lm.alpha, lm.range);
-        const Eigen::Matrix2d C =
-            lm.covariance + Eigen::Vector2d(sopt.line_alpha_sigma * sopt.line_alpha_sigma,
-                                            sopt.line_range_sigma * sopt.line_range_sigma)
-                                .asDiagonal().toDenseMatrix();
-        line_nees.push_back(e.dot(C.ldlt().solve(e)));
-      }
-    }
+    LabelPlanes(surfaces, sopt, xt, *planes, rep.plane_landmarks, rec);
+    LabelLines(surfaces, sopt, xt, lines, last_scan->height, rep.line_landmarks, rec);
   }
-  if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  return {};
+}
 
-  // Trajectory errors at the keyframes.
-  const std::vector<Pose2> traj = slam.Trajectory();
-  double se_o = 0, se_s = 0;
-  for (size_t k = 0; k < traj.size(); ++k) {
-    se_o += std::pow(odom_kf[k].x - truth_kf[k].x, 2) + std::pow(odom_kf[k].y - truth_kf[k].y, 2);
-    se_s += std::pow(traj[k].x - truth_kf[k].x, 2) + std::pow(traj[k].y - truth_kf[k].y, 2);
-  }
-  const double n_kf = std::max<double>(1.0, traj.size());
-  const double ate_odom = std::sqrt(se_o / n_kf), ate_slam = std::sqrt(se_s / n_kf);
-
-  // Association accuracy: each landmark's surface is the majority label of its measurements.
-  auto accuracy = [](const std::vector<std::pair<int, int>>& assoc, std::map<int, int>* majority,
-                     int* labeled) {
-    std::map<int, std::map<int, int>> votes;
-    for (auto [lm, label] : assoc)
-      if (lm >= 0 && label >= 0) votes[lm][label]++;
-    int correct = 0;
-    *labeled = 0;
-    for (auto& [lm, v] : votes) {
-      int best = -1, cnt = 0, tot = 0;
-      for (auto [label, c] : v) {
-        tot += c;
-        if (c > cnt) {
-          cnt = c;
-          best = label;
-        }
+// Association accuracy: each landmark's surface is the majority label of its measurements.
+double AssociationAccuracy(const std::vector<std::pair<int, int>>& assoc,
+                           std::map<int, int>* majority, int* labeled) {
+  std::map<int, std::map<int, int>> votes;
+  for (auto [lm, label] : assoc)
+    if (lm >= 0 && label >= 0) votes[lm][label]++;
+  int correct = 0;
+  *labeled = 0;
+  for (auto& [lm, v] : votes) {
+    int best = -1, cnt = 0, tot = 0;
+    for (auto [label, c] : v) {
+      tot += c;
+      if (c > cnt) {
+        cnt = c;
+        best = label;
       }
-      (*majority)[lm] = best;
-      correct += cnt;
-      *labeled += tot;
     }
-    return *labeled > 0 ? static_cast<double>(correct) / *labeled : 1.0;
-  };
+    (*majority)[lm] = best;
+    correct += cnt;
+    *labeled += tot;
+  }
+  return *labeled > 0 ? static_cast<double>(correct) / *labeled : 1.0;
+}
+
+struct Scores {
+  double ate_odom = 0, ate_slam = 0;
   std::map<int, int> plane_major, line_major;
   int plane_labeled = 0, line_labeled = 0;
-  const double acc_planes = accuracy(plane_assoc, &plane_major, &plane_labeled);
-  const double acc_lines = accuracy(line_assoc, &line_major, &line_labeled);
-  const double acc_all = (acc_planes * plane_labeled + acc_lines * line_labeled) /
-                         std::max(1, plane_labeled + line_labeled);
+  double acc_planes = 0, acc_lines = 0, acc_all = 0;
   std::set<int> surfaces_seen;
   int unlabeled = 0;
-  for (auto [lm, label] : plane_assoc) label >= 0 ? (void)surfaces_seen.insert(label) : (void)++unlabeled;
+  int split_surfaces = 0, labelled_plane_landmarks = 0;
+  int n_planes = 0, n_lines = 0;
+};
+
+// Trajectory error, association accuracy and landmark counts against the world geometry.
+Scores Score(const Recording& rec, const std::vector<Pose2>& traj,
+             const std::vector<slam::Landmark>& landmarks) {
+  Scores sc;
+  // Trajectory errors at the keyframes.
+  double se_o = 0, se_s = 0;
+  for (size_t k = 0; k < traj.size(); ++k) {
+    se_o += std::pow(rec.odom_kf[k].x - rec.truth_kf[k].x, 2) + std::pow(rec.odom_kf[k].y - rec.truth_kf[k].y, 2);
+    se_s += std::pow(traj[k].x - rec.truth_kf[k].x, 2) + std::pow(traj[k].y - rec.truth_kf[k].y, 2);
+  }
+  const double n_kf = std::max<double>(1.0, traj.size());
+  sc.ate_odom = std::sqrt(se_o / n_kf), sc.ate_slam = std::sqrt(se_s / n_kf);
+
+  sc.acc_planes = AssociationAccuracy(rec.plane_assoc, &sc.plane_major, &sc.plane_labeled);
+  sc.acc_lines = AssociationAccuracy(rec.line_assoc, &sc.line_major, &sc.line_labeled);
+  sc.acc_all = (sc.acc_planes * sc.plane_labeled + sc.acc_lines * sc.line_labeled) /
+               std::max(1, sc.plane_labeled + sc.line_labeled);
+  for (auto [lm, label] : rec.plane_assoc)
+    label >= 0 ? (void)sc.surfaces_seen.insert(label) : (void)++sc.unlabeled;
 
   // Plane landmarks per surface seen (majority label): > 1 means the surface was split.
   std::map<int, int> lm_per_surface;
-  for (auto [lm, label] : plane_major)
+  for (auto [lm, label] : sc.plane_major)
     if (label >= 0) lm_per_surface[label]++;
-  int split_surfaces = 0, labelled_plane_landmarks = 0;
   for (auto [label, n] : lm_per_surface) {
-    labelled_plane_landmarks += n;
-    split_surfaces += n > 1;
+    sc.labelled_plane_landmarks += n;
+    sc.split_surfaces += n > 1;
   }
-  const auto landmarks = slam.Landmarks();
-  int n_planes = 0, n_lines = 0;
-  for (const auto& l : landmarks) (l.kind == slam::LandmarkKind::kPlane ? n_planes : n_lines)++;
+  for (const auto& l : landmarks) (l.kind == slam::LandmarkKind::kPlane ? sc.n_planes : sc.n_lines)++;
+  return sc;
+}
 
-  ExperimentResult r;
+// Per table seen: its landmarks and hull area (JSON and table rows), and the three checks.
+nlohmann::json ReportTables(const std::vector<TruthSurface>& surfaces, const Scores& sc,
+                            const std::vector<slam::Landmark>& landmarks, ExperimentResult* r) {
   nlohmann::json tables = nlohmann::json::array();
   bool no_dup = true, tables_mapped = true;
   for (size_t si = 0; si < surfaces.size(); ++si) {
-    if (!surfaces[si].table || !surfaces_seen.count(static_cast<int>(si))) continue;
+    if (!surfaces[si].table || !sc.surfaces_seen.count(static_cast<int>(si))) continue;
     std::vector<int> ids;
-    for (auto [lm, label] : plane_major)
+    for (auto [lm, label] : sc.plane_major)
       if (label == static_cast<int>(si)) ids.push_back(lm);
     double area = 0;
     for (int id : ids) area = std::max(area, mapping::HullArea(landmarks[id].hull));
@@ -324,21 +338,26 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
     tables.push_back({{"table", surfaces[si].name}, {"landmarks", ids}, {"hull_area_m2", area},
                       {"true_area_m2", surfaces[si].area},
                       {"area_ratio", area / surfaces[si].area}});
-    r.table.push_back({"hull area " + surfaces[si].name + " (m^2)",
-                       Fmt(area, 3) + " / true " + Fmt(surfaces[si].area, 3) + " (" +
-                           std::to_string(ids.size()) + " landmark)"});
+    r->table.push_back({"hull area " + surfaces[si].name + " (m^2)",
+                        Fmt(area, 3) + " / true " + Fmt(surfaces[si].area, 3) + " (" +
+                            std::to_string(ids.size()) + " landmark)"});
   }
 
-  r.checks.push_back({"slam_ate_third_of_odometry", ate_slam <= ate_odom / 3.0,
-                      "SLAM " + Fmt(ate_slam, 4) + " m vs odometry " + Fmt(ate_odom, 4) + " m"});
-  r.checks.push_back({"association_accuracy", acc_all >= 0.95,
-                      Fmt(100 * acc_all, 2) + "% of " + std::to_string(plane_labeled + line_labeled) +
-                          " labelled measurements"});
-  r.checks.push_back({"no_duplicate_table", no_dup && tables_mapped && !tables.empty(),
-                      std::to_string(tables.size()) + " tables seen, each one landmark: " +
-                          (no_dup && tables_mapped ? "yes" : "no")});
+  r->checks.push_back({"slam_ate_third_of_odometry", sc.ate_slam <= sc.ate_odom / 3.0,
+                       "SLAM " + Fmt(sc.ate_slam, 4) + " m vs odometry " + Fmt(sc.ate_odom, 4) + " m"});
+  r->checks.push_back({"association_accuracy", sc.acc_all >= 0.95,
+                       Fmt(100 * sc.acc_all, 2) + "% of " + std::to_string(sc.plane_labeled + sc.line_labeled) +
+                           " labelled measurements"});
+  r->checks.push_back({"no_duplicate_table", no_dup && tables_mapped && !tables.empty(),
+                       std::to_string(tables.size()) + " tables seen, each one landmark: " +
+                           (no_dup && tables_mapped ? "yes" : "no")});
+  return tables;
+}
 
-  // Plot: truth, odometry, SLAM and the landmarks projected to the floor.
+// Plot: truth, odometry, SLAM and the landmarks projected to the floor.
+Status PlotSlam(const EvalContext& ctx, const OccupancyGrid& grid, const Recording& rec,
+                const std::vector<Pose2>& traj, const std::vector<slam::Landmark>& landmarks,
+                ExperimentResult* r) {
   std::vector<PlotPolygon> polys;
   for (const auto& l : landmarks) {
     PlotPolygon p;
@@ -361,14 +380,22 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
   std::filesystem::create_directories(ctx.out_dir);
   const std::string plot = (std::filesystem::path(ctx.out_dir) / "slam_paths.png").string();
   if (auto s = PlotPathsOnGrid(grid,
-                               {{"truth", truth_kf, 40, 160, 40}, {"odometry", odom_kf, 40, 40, 220},
+                               {{"truth", rec.truth_kf, 40, 160, 40}, {"odometry", rec.odom_kf, 40, 40, 220},
                                 {"SLAM", traj, 200, 60, 0}},
                                "slam: trajectories and landmarks (tables orange, walls blue, lines purple)",
                                plot, polys);
       !s)
     return std::unexpected(s.error());
-  r.plots.push_back(plot);
+  r->plots.push_back(plot);
+  return {};
+}
 
+// The result JSON and the table's leading summary rows.
+void ReportSummary(const EvalContext& ctx, sim::Simulator& sim, const slam::SlamOptions& sopt,
+                   double duration, double wall, const Recording& rec, size_t keyframes,
+                   const Scores& sc, const nlohmann::json& tables, ExperimentResult* r) {
+  const auto& update_ms = rec.update_ms;
+  const auto& frontend_ms = rec.frontend_ms;
   double mean_ms = 0;
   for (double v : update_ms) mean_ms += v;
   mean_ms /= std::max<size_t>(1, update_ms.size());
@@ -376,51 +403,91 @@ Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
   for (double v : frontend_ms) fe_mean += v;
   fe_mean /= std::max<size_t>(1, frontend_ms.size());
   const double max_ms = update_ms.empty() ? 0 : *std::max_element(update_ms.begin(), update_ms.end());
-  r.json = {
+  r->json = {
       {"experiment", "slam"},
       {"seed", ctx.seed},
       {"quick", ctx.quick},
       {"sim_duration_s", duration},
       {"wall_time_s", wall},
-      {"keyframes", traj.size()},
+      {"keyframes", keyframes},
       {"contacts", sim.contact_count()},
-      {"ate_rmse_m", {{"odometry", ate_odom}, {"slam", ate_slam}}},
-      {"landmarks", {{"planes", n_planes}, {"lines", n_lines}}},
-      {"planar_surfaces_seen", surfaces_seen.size()},
-      {"plane_landmarks_of_seen_surfaces", labelled_plane_landmarks},
-      {"surfaces_with_several_landmarks", split_surfaces},
-      {"plane_measurements", plane_assoc.size()},
-      {"plane_measurements_unlabelled", unlabeled},
+      {"ate_rmse_m", {{"odometry", sc.ate_odom}, {"slam", sc.ate_slam}}},
+      {"landmarks", {{"planes", sc.n_planes}, {"lines", sc.n_lines}}},
+      {"planar_surfaces_seen", sc.surfaces_seen.size()},
+      {"plane_landmarks_of_seen_surfaces", sc.labelled_plane_landmarks},
+      {"surfaces_with_several_landmarks", sc.split_surfaces},
+      {"plane_measurements", rec.plane_assoc.size()},
+      {"plane_measurements_unlabelled", sc.unlabeled},
       {"association_accuracy",
-       {{"all", acc_all}, {"planes", acc_planes}, {"lines", acc_lines},
-        {"labelled_planes", plane_labeled}, {"labelled_lines", line_labeled}}},
+       {{"all", sc.acc_all}, {"planes", sc.acc_planes}, {"lines", sc.acc_lines},
+        {"labelled_planes", sc.plane_labeled}, {"labelled_lines", sc.line_labeled}}},
       {"tables", tables},
       // Normalized squared error of the labelled measurements against their true surface with
       // the covariance the SLAM uses (front end + floors); expected dof (planes 3, lines 2).
       {"measurement_nees",
-       {{"planes", {{"mean", Mean(plane_nees)}, {"p95", Percentile(plane_nees, 0.95)}}},
-        {"lines", {{"mean", Mean(line_nees)}, {"p95", Percentile(line_nees, 0.95)}}}}},
+       {{"planes", {{"mean", Mean(rec.plane_nees)}, {"p95", Percentile(rec.plane_nees, 0.95)}}},
+        {"lines", {{"mean", Mean(rec.line_nees)}, {"p95", Percentile(rec.line_nees, 0.95)}}}}},
       {"update_ms", {{"mean", mean_ms}, {"p95", Percentile(update_ms, 0.95)}, {"max", max_ms}}},
       {"frontend_ms", {{"mean", fe_mean}, {"p95", Percentile(frontend_ms, 0.95)}}},
       {"slam_options",
        {{"keyframe_distance_m", sopt.keyframe_distance}, {"keyframe_angle_rad", sopt.keyframe_angle},
         {"window_keyframes", sopt.window_keyframes}, {"full_solve_every", sopt.full_solve_every}}},
   };
-  r.table.insert(r.table.begin(),
-                 {{"sim duration (s) / wall (s)", Fmt(duration, 1) + " / " + Fmt(wall, 1)},
-                  {"keyframes", std::to_string(traj.size())},
-                  {"ATE odometry (m)", Fmt(ate_odom, 4)},
-                  {"ATE SLAM (m)", Fmt(ate_slam, 4)},
-                  {"plane landmarks / surfaces seen", std::to_string(n_planes) + " / " +
-                                                          std::to_string(surfaces_seen.size())},
-                  {"plane landmarks of those surfaces / surfaces split",
-                   std::to_string(labelled_plane_landmarks) + " / " + std::to_string(split_surfaces)},
-                  {"line landmarks", std::to_string(n_lines)},
-                  {"association accuracy planes / lines (%)",
-                   Fmt(100 * acc_planes, 2) + " / " + Fmt(100 * acc_lines, 2)},
-                  {"update ms mean / p95 / max",
-                   Fmt(mean_ms, 2) + " / " + Fmt(Percentile(update_ms, 0.95), 2) + " / " + Fmt(max_ms, 2)},
-                  {"front end ms mean", Fmt(fe_mean, 2)}});
+  r->table.insert(r->table.begin(),
+                  {{"sim duration (s) / wall (s)", Fmt(duration, 1) + " / " + Fmt(wall, 1)},
+                   {"keyframes", std::to_string(keyframes)},
+                   {"ATE odometry (m)", Fmt(sc.ate_odom, 4)},
+                   {"ATE SLAM (m)", Fmt(sc.ate_slam, 4)},
+                   {"plane landmarks / surfaces seen", std::to_string(sc.n_planes) + " / " +
+                                                           std::to_string(sc.surfaces_seen.size())},
+                   {"plane landmarks of those surfaces / surfaces split",
+                    std::to_string(sc.labelled_plane_landmarks) + " / " + std::to_string(sc.split_surfaces)},
+                   {"line landmarks", std::to_string(sc.n_lines)},
+                   {"association accuracy planes / lines (%)",
+                    Fmt(100 * sc.acc_planes, 2) + " / " + Fmt(100 * sc.acc_lines, 2)},
+                   {"update ms mean / p95 / max",
+                    Fmt(mean_ms, 2) + " / " + Fmt(Percentile(update_ms, 0.95), 2) + " / " + Fmt(max_ms, 2)},
+                   {"front end ms mean", Fmt(fe_mean, 2)}});
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunSlam(const EvalContext& ctx) {
+  auto world = sim::ParseWorld(sim::DefaultWorldJson());
+  if (!world) return std::unexpected(world.error());
+  sim::SimulatorOptions options;
+  options.seed = ctx.seed;
+  options.enable_camera = true;
+  options.enable_skeletons = false;
+  auto simulator = sim::Simulator::Create(*world, options);
+  if (!simulator) return std::unexpected(simulator.error());
+  sim::Simulator& sim = **simulator;
+  const OccupancyGrid grid = sim.StaticOccupancy();
+  auto driver = ScriptedDriver::Create(SlamLoop(), grid, world->robot.radius);
+  if (!driver) return std::unexpected(driver.error());
+  const double duration = ctx.quick ? 65.0 : 2.0 * (driver->loop_length() / driver->cruise_speed()) + 30.0;
+
+  slam::SlamOptions sopt;
+  auto slam_or = slam::SemanticSlam::Create(sopt);
+  if (!slam_or) return std::unexpected(slam_or.error());
+  slam::SemanticSlam& slam = *slam_or;
+
+  const std::vector<TruthSurface> surfaces = Surfaces(*world);
+  Recording rec;
+  const auto wall_start = std::chrono::steady_clock::now();
+  if (auto s = Drive(sim, *driver, options.dt, duration, surfaces, sopt, slam, &rec); !s)
+    return std::unexpected(s.error());
+  if (auto s = slam.SolveFull(); !s) return std::unexpected(s.error());
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+
+  const std::vector<Pose2> traj = slam.Trajectory();
+  const auto landmarks = slam.Landmarks();
+  const Scores sc = Score(rec, traj, landmarks);
+
+  ExperimentResult r;
+  const nlohmann::json tables = ReportTables(surfaces, sc, landmarks, &r);
+  if (auto s = PlotSlam(ctx, grid, rec, traj, landmarks, &r); !s) return std::unexpected(s.error());
+  ReportSummary(ctx, sim, sopt, duration, wall, rec, traj.size(), sc, tables, &r);
   return r;
 }
 
