@@ -72,6 +72,357 @@ DetectionCounts Score(const std::vector<std::vector<SignDetection>>& dets,
   return c;
 }
 
+// The training patches and frames of step 1.
+struct Training {
+  std::vector<GrayImage> pos, neg;
+  std::vector<TrainFrame> frames;
+  nlohmann::json tours_json = nlohmann::json::array();
+  long detectable = 0;
+  size_t random_negatives = 0;
+};
+
+// The training draws: one generator and its distributions, in the order they are drawn.
+struct Sampler {
+  std::mt19937 rng;
+  std::uniform_real_distribution<double> jitter, scale, squeeze, oblique, logh;
+};
+
+struct TrainTour {
+  const char* name;
+  std::vector<Eigen::Vector2d> loop;
+  double duration;
+  bool sweep;
+};
+
+// The office tours -- the corridors with a sweeping camera (many view angles) and with the
+// look-left/look-right camera (the mapping tour's), the lab around its tables and the meeting
+// room (clutter for the negatives).
+std::vector<TrainTour> TrainTours(bool quick) {
+  std::vector<TrainTour> tours = {
+      {"corridors, sweeping camera", OfficeSignLoop(quick), quick ? 70.0 : 200.0, true}};
+  if (!quick) {
+    tours.push_back({"corridors, looking left and right", OfficeSignLoop(false), 200.0, false});
+    tours.push_back({"lab 214 tables (slam loop)", SlamLoop(), 100.0, true});
+    tours.push_back({"meeting room (smoke loop)", SmokeLoop(), 60.0, true});
+  }
+  return tours;
+}
+
+// Positives: the sign's window and three jittered copies.
+void AddPositives(const signs::GrayView& view, const PixelBox& b, const signs::HogLayout& layout,
+                  Sampler* sm, std::vector<GrayImage>* pos) {
+  auto& rng = sm->rng;
+  pos->push_back(signs::CropWindow(view, b, layout));
+  // Jittered copies: shifted / scaled boxes (the detector's localization), and a box
+  // widened around the plate so it fills less of the window (a more oblique view).
+  for (int j = 0; j < 3; ++j) {
+    const double f = sm->scale(rng), wide = j == 2 ? 1.0 / sm->oblique(rng) : 1.0;
+    const double w = b.width * f * wide, h = b.height * f;
+    const double cx = b.x + 0.5 * b.width + sm->jitter(rng) * b.width;
+    const double cy = b.y + 0.5 * b.height + sm->jitter(rng) * b.height;
+    const PixelBox jb{static_cast<int>(std::lround(cx - 0.5 * w)),
+                      static_cast<int>(std::lround(cy - 0.5 * h)),
+                      static_cast<int>(std::lround(w)), static_cast<int>(std::lround(h))};
+    pos->push_back(signs::CropWindow(view, jb, layout));
+  }
+}
+
+// Negatives: up to 8 random windows of the detector's shapes away from every sign in view.
+void AddRandomNegatives(const signs::GrayView& view, const CameraIntrinsics& k,
+                        const std::vector<sim::SignInView>& in_view,
+                        const signs::HogLayout& layout, Sampler* sm, std::vector<GrayImage>* neg) {
+  auto& rng = sm->rng;
+  for (int n = 0, tries = 0; n < 8 && tries < 50; ++tries) {
+    const int h = static_cast<int>(std::lround(std::exp(sm->logh(rng))));
+    const int w = static_cast<int>(std::lround(h * 5.0 / 3.0 * sm->squeeze(rng)));
+    if (w >= k.width || h >= k.height) continue;
+    std::uniform_int_distribution<int> ux(0, k.width - w), uy(0, k.height - h);
+    const PixelBox b{ux(rng), uy(rng), w, h};
+    if (NearSign(signs::WindowOfSign(b, layout), in_view)) continue;
+    neg->push_back(signs::CropWindow(view, b, layout));
+    ++n;
+  }
+}
+
+// 1. Training frames from the office tours. Positives from every frame, negatives and the
+// frames kept for mining and the operating point from every `keep`-th.
+Status CollectTraining(const EvalContext& ctx, const sim::World& office, double min_h,
+                       const signs::SignDetectorOptions& det_opt, const signs::HogLayout& layout,
+                       Training* tr) {
+  const std::vector<TrainTour> tours = TrainTours(ctx.quick);
+  const int keep = ctx.quick ? 6 : 4;
+  Sampler sm{std::mt19937(static_cast<std::uint32_t>(ctx.seed * 7919 + 17)),
+             std::uniform_real_distribution<double>(-0.04, 0.04),
+             std::uniform_real_distribution<double>(0.95, 1.05),
+             std::uniform_real_distribution<double>(0.65, 1.0),
+             std::uniform_real_distribution<double>(0.7, 1.0),
+             std::uniform_real_distribution<double>(std::log(det_opt.min_sign_height),
+                                                    std::log(det_opt.max_sign_height))};
+  for (size_t i = 0; i < tours.size(); ++i) {
+    SignTourOptions tour;
+    tour.seed = ctx.seed + i;
+    tour.duration = tours[i].duration;
+    tour.sweep = tours[i].sweep;
+    if (tour.sweep) tour.pan_half_period = 3.0;
+    const size_t before = tr->frames.size();
+    long n_frames = 0, n_detectable = 0;
+    auto st = RunSignTour(
+        office, tours[i].loop, tour, nullptr,
+        [&](const sim::Simulator& sim, const RgbdFrame& f,
+            const std::optional<LaserScan>&) -> Status {
+          const auto view = signs::ViewOf(f);
+          const auto in_view = sim.SignsInView();
+          for (const auto& s : in_view) {
+            if (!Detectable(s, f.intrinsics, min_h)) continue;
+            ++n_detectable;
+            AddPositives(view, BoxOf(s), layout, &sm, &tr->pos);
+          }
+          if (n_frames++ % keep != 0) return OkStatus();
+          tr->frames.push_back(
+              {{f.intrinsics.width, f.intrinsics.height, f.gray}, f.intrinsics, in_view});
+          AddRandomNegatives(view, f.intrinsics, in_view, layout, &sm, &tr->neg);
+          return OkStatus();
+        });
+    if (!st) return std::unexpected(st.error());
+    tr->detectable += n_detectable;
+    tr->tours_json.push_back({{"tour", tours[i].name},
+                              {"seed", tour.seed},
+                              {"duration_s", tour.duration},
+                              {"frames", n_frames},
+                              {"frames_kept", tr->frames.size() - before},
+                              {"detectable_signs", n_detectable}});
+  }
+  tr->random_negatives = tr->neg.size();
+  return {};
+}
+
+// 2. Train, then hard negatives from detections away from every sign (two rounds).
+Result<SignDetector> TrainWithHardNegatives(Training* tr, const signs::SignTrainOptions& train_opt,
+                                            const signs::SignDetectorOptions& det_opt,
+                                            std::vector<long>* hard_per_round) {
+  const signs::HogLayout& layout = train_opt.layout;
+  auto trained = SignDetector::Train(tr->pos, tr->neg, train_opt);
+  if (!trained) return std::unexpected(trained.error());
+  SignDetector det = std::move(*trained);
+  signs::SignDetectorOptions mine = det_opt;
+  mine.svm_threshold = -0.5;
+  mine.max_detections = 30;
+  const auto& frames = tr->frames;
+  for (int round = 0; round < 2; ++round) {
+    long added = 0;
+    for (size_t i = round; i < frames.size(); i += 2) {
+      auto found = det.Detect(frames[i].gray.View(), mine);
+      if (!found) return std::unexpected(found.error());
+      for (const auto& d : *found) {
+        if (NearSign(signs::WindowOfSign(d.box, layout), frames[i].signs)) continue;
+        tr->neg.push_back(signs::CropWindow(frames[i].gray.View(), d.box, layout));
+        ++added;
+      }
+    }
+    hard_per_round->push_back(added);
+    auto re = SignDetector::Train(tr->pos, tr->neg, train_opt);
+    if (!re) return std::unexpected(re.error());
+    det = std::move(*re);
+  }
+  return det;
+}
+
+struct OperatingPoint {
+  nlohmann::json sweep = nlohmann::json::array();
+  double threshold = NAN;
+  DetectionCounts train_pr;
+};
+
+// 3. Operating point on the training frames; shifts det's decision so it is 0.
+Result<OperatingPoint> ChooseOperatingPoint(const std::vector<TrainFrame>& frames,
+                                            const signs::SignDetectorOptions& det_opt,
+                                            double min_h, SignDetector* det) {
+  std::vector<const TrainFrame*> all_frames;
+  std::vector<std::vector<SignDetection>> cand;
+  signs::SignDetectorOptions low = det_opt;
+  low.svm_threshold = -1.0;
+  for (const auto& tf : frames) {
+    auto found = det->Detect(tf.gray.View(), low);
+    if (!found) return std::unexpected(found.error());
+    all_frames.push_back(&tf);
+    cand.push_back(std::move(*found));
+  }
+  // The lowest threshold whose training precision reaches kTargetPrecision: a sign is seen in
+  // many frames, so a missed frame costs little, while a false sign costs a wrong landmark (the
+  // reader rejects most, not all). Without one, the best F1.
+  constexpr double kTargetPrecision = 0.98;
+  OperatingPoint op;
+  double best_f1 = -1.0, f1_t = 0.0, best_t = NAN;
+  for (double t = -1.0; t <= 1.5 + 1e-9; t += 0.05) {
+    const DetectionCounts c = Score(cand, all_frames, t, min_h);
+    const double p = c.precision(), r = c.recall(), f1 = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
+    op.sweep.push_back({{"threshold", t}, {"precision", p}, {"recall", r}, {"f1", f1}});
+    if (f1 > best_f1 + 1e-12) best_f1 = f1, f1_t = t;
+    if (std::isnan(best_t) && p >= kTargetPrecision && r > 0) best_t = t;
+  }
+  if (std::isnan(best_t)) best_t = f1_t;
+  det->ShiftDecision(best_t);
+  op.threshold = best_t;
+  op.train_pr = Score(cand, all_frames, best_t, min_h);
+  return op;
+}
+
+// What the held-out tour measures.
+struct HeldOut {
+  SignTourOptions tour;
+  DetectionCounts pr;
+  long frames = 0, read_ok = 0, read_tried = 0;
+  double detect_ms = 0;
+  std::map<std::string, std::pair<long, long>> per_sign;  // text -> (found, detectable)
+  std::string example_png;
+  nlohmann::json false_positives = nlohmann::json::array();
+};
+
+// OCR of each true detection, as the SignObserver crops it.
+void ReadMatched(const signs::GrayView& view, const std::vector<SignDetection>& found,
+                 const std::vector<int>& match, const std::vector<sim::SignInView>& truth,
+                 signs::SignReader& reader, HeldOut* ho) {
+  for (size_t d = 0; d < found.size(); ++d) {
+    if (match[d] < 0) continue;
+    ho->per_sign[TruthText(truth[match[d]])].first++;
+    const PixelBox b = found[d].box;
+    const int mx = b.width * 15 / 100, my = b.height * 15 / 100;  // as the SignObserver
+    const GrayImage patch =
+        signs::Crop(view, {b.x - mx, b.y - my, b.width + 2 * mx, b.height + 2 * my});
+    auto r = reader.Read(patch.View());
+    ++ho->read_tried;
+    ho->read_ok += r && r->text == TruthText(truth[match[d]]);
+  }
+}
+
+// The first held-out frame with a false positive, truth green and detections red.
+void WriteFpExample(const EvalContext& ctx, const RgbdFrame& f,
+                    const std::vector<sim::SignInView>& truth,
+                    const std::vector<SignDetection>& found, HeldOut* ho) {
+  cv::Mat img(f.intrinsics.height, f.intrinsics.width, CV_8U,
+              const_cast<std::uint8_t*>(f.gray.data()));
+  cv::Mat color;
+  cv::cvtColor(img, color, cv::COLOR_GRAY2BGR);
+  for (const auto& t : truth)
+    cv::rectangle(color, cv::Rect(t.u0, t.v0, t.u1 - t.u0 + 1, t.v1 - t.v0 + 1), {0, 200, 0}, 1);
+  for (const auto& d : found)
+    cv::rectangle(color, cv::Rect(d.box.x, d.box.y, d.box.width, d.box.height), {0, 0, 255}, 2);
+  ho->example_png = (std::filesystem::path(ctx.out_dir) / "train_signs_heldout_fp.png").string();
+  cv::imwrite(ho->example_png, color);
+}
+
+// 4. Held-out: the hall, another seed, the mapping tour's look-left/look-right camera.
+Status RunHeldOut(const EvalContext& ctx, const sim::World& hall, const SignDetector& model,
+                  const signs::SignDetectorOptions& det_opt, double min_h, HeldOut* ho) {
+  ho->tour.seed = ctx.seed + 1000;
+  ho->tour.frame_stride = ctx.quick ? 4 : 2;
+  ho->tour.duration = ctx.quick ? 50.0 : 95.0;
+  auto reader = signs::SignReader::Create();
+  if (!reader) return std::unexpected(reader.error());
+  return RunSignTour(
+      hall, HallSignLoop(), ho->tour, nullptr,
+      [&](const sim::Simulator& sim, const RgbdFrame& f,
+          const std::optional<LaserScan>&) -> Status {
+        ++ho->frames;
+        const auto view = signs::ViewOf(f);
+        const auto t0 = std::chrono::steady_clock::now();
+        auto found = model.Detect(view, det_opt);
+        ho->detect_ms +=
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
+        if (!found) return std::unexpected(found.error());
+        const auto truth = sim.SignsInView();
+        const auto match = ScoreDetections(*found, truth, f.intrinsics, min_h, &ho->pr);
+        for (size_t i = 0; i < truth.size(); ++i)
+          if (Detectable(truth[i], f.intrinsics, min_h)) ho->per_sign[TruthText(truth[i])].second++;
+        ReadMatched(view, *found, match, truth, *reader, ho);
+        for (size_t d = 0; d < found->size(); ++d)
+          if (match[d] < 0 && ho->false_positives.size() < 30) {
+            const auto& b = (*found)[d].box;
+            ho->false_positives.push_back({{"frame", ho->frames - 1},
+                                           {"box", {b.x, b.y, b.width, b.height}},
+                                           {"score", (*found)[d].score}});
+          }
+        const bool has_fp = std::find(match.begin(), match.end(), -1) != match.end();
+        if (ho->example_png.empty() && has_fp) WriteFpExample(ctx, f, truth, *found, ho);
+        return OkStatus();
+      });
+}
+
+nlohmann::json PrJson(const DetectionCounts& c) {
+  return nlohmann::json{{"true_positives", c.tp},      {"false_positives", c.fp},
+                        {"detectable_signs", c.truth}, {"ignored", c.ignored},
+                        {"precision", c.precision()},  {"recall", c.recall()}};
+}
+
+// The training part of train-signs.json.
+nlohmann::json TrainingJson(const Training& tr, const signs::SignTrainOptions& train_opt,
+                            const std::vector<long>& hard_per_round, const OperatingPoint& op) {
+  const signs::HogLayout& layout = train_opt.layout;
+  return {{"world", "office (sim/worlds/office.json)"},
+          {"tours", tr.tours_json},
+          {"frames", tr.frames.size()},
+          {"detectable_signs", tr.detectable},
+          {"positives", tr.pos.size()},
+          {"random_negatives", tr.random_negatives},
+          {"hard_negatives_per_round", hard_per_round},
+          {"negatives", tr.neg.size()},
+          {"svm_c", train_opt.svm_c},
+          {"hog",
+           {{"window", {layout.window_width, layout.window_height}},
+            {"block", layout.block_size},
+            {"block_stride", layout.block_stride},
+            {"cell", layout.cell_size},
+            {"bins", layout.bins},
+            {"box_margin", layout.box_margin}}},
+          {"threshold_sweep", op.sweep},
+          {"operating_threshold", op.threshold},
+          {"detection", PrJson(op.train_pr)}};
+}
+
+// The held-out part of train-signs.json.
+nlohmann::json HeldOutJson(const HeldOut& ho) {
+  nlohmann::json signs_json = nlohmann::json::object();
+  for (const auto& [text, n] : ho.per_sign)
+    signs_json[text] = {{"found", n.first},
+                        {"detectable", n.second},
+                        {"recall", n.second ? static_cast<double>(n.first) / n.second : 1.0}};
+  return {{"world", "sim/worlds/signs_hall.json"},
+          {"seed", ho.tour.seed},
+          {"duration_s", ho.tour.duration},
+          {"frames", ho.frames},
+          {"detection", PrJson(ho.pr)},
+          {"per_sign", signs_json},
+          {"unmatched_detections", ho.false_positives},
+          {"ocr_exact_match_on_true_detections",
+           ho.read_tried ? static_cast<double>(ho.read_ok) / ho.read_tried : 0.0},
+          {"ocr_reads", ho.read_tried},
+          {"detect_ms_per_frame", ho.frames ? ho.detect_ms / ho.frames : 0.0}};
+}
+
+// The printed table and the held-out checks.
+void ReportTable(const Training& tr, const OperatingPoint& op, const HeldOut& ho,
+                 const std::string& model_path, ExperimentResult* res) {
+  res->table = {
+      {"training frames / detectable signs",
+       std::to_string(tr.frames.size()) + " / " + std::to_string(tr.detectable)},
+      {"patches (pos / neg)", std::to_string(tr.pos.size()) + " / " + std::to_string(tr.neg.size())},
+      {"operating threshold (shifted to 0)", FixedPoint(op.threshold, 2)},
+      {"training precision / recall",
+       FixedPoint(op.train_pr.precision()) + " / " + FixedPoint(op.train_pr.recall())},
+      {"held-out frames", std::to_string(ho.frames)},
+      {"held-out precision / recall",
+       FixedPoint(ho.pr.precision()) + " / " + FixedPoint(ho.pr.recall())},
+      {"held-out OCR exact match (true detections)",
+       FixedPoint(ho.read_tried ? static_cast<double>(ho.read_ok) / ho.read_tried : 0.0)},
+      {"detect ms per frame", FixedPoint(ho.frames ? ho.detect_ms / ho.frames : 0.0, 1)},
+      {"model", model_path}};
+  res->checks.push_back(
+      {"held-out precision >= 0.9", ho.pr.precision() >= 0.9, FixedPoint(ho.pr.precision())});
+  res->checks.push_back(
+      {"held-out recall >= 0.8", ho.pr.recall() >= 0.8, FixedPoint(ho.pr.recall())});
+}
+
 }  // namespace
 
 Result<ExperimentResult> RunTrainSigns(const EvalContext& ctx) {
@@ -83,291 +434,43 @@ Result<ExperimentResult> RunTrainSigns(const EvalContext& ctx) {
   signs::SignTrainOptions train_opt;
   signs::SignDetectorOptions det_opt;
   const double min_h = det_opt.min_sign_height;
-  const signs::HogLayout& layout = train_opt.layout;
 
-  // 1. Training frames: office tours -- the corridors with a sweeping camera (many view angles)
-  // and with the look-left/look-right camera (the mapping tour's), the lab around its tables and
-  // the meeting room (clutter for the negatives). Positives from every frame, negatives and the
-  // frames kept for mining and the operating point from every `keep`-th.
-  struct TrainTour {
-    const char* name;
-    std::vector<Eigen::Vector2d> loop;
-    double duration;
-    bool sweep;
-  };
-  std::vector<TrainTour> tours = {
-      {"corridors, sweeping camera", OfficeSignLoop(ctx.quick), ctx.quick ? 70.0 : 200.0, true}};
-  if (!ctx.quick) {
-    tours.push_back({"corridors, looking left and right", OfficeSignLoop(false), 200.0, false});
-    tours.push_back({"lab 214 tables (slam loop)", SlamLoop(), 100.0, true});
-    tours.push_back({"meeting room (smoke loop)", SmokeLoop(), 60.0, true});
-  }
-  const int keep = ctx.quick ? 6 : 4;
-  std::mt19937 rng(static_cast<std::uint32_t>(ctx.seed * 7919 + 17));
-  std::vector<GrayImage> pos, neg;
-  long detectable = 0;
-  std::uniform_real_distribution<double> jitter(-0.04, 0.04), scale(0.95, 1.05), squeeze(0.65, 1.0),
-      oblique(0.7, 1.0), logh(std::log(det_opt.min_sign_height), std::log(det_opt.max_sign_height));
-  std::vector<TrainFrame> frames;
-  nlohmann::json tours_json = nlohmann::json::array();
-  for (size_t i = 0; i < tours.size(); ++i) {
-    SignTourOptions tour;
-    tour.seed = ctx.seed + i;
-    tour.duration = tours[i].duration;
-    tour.sweep = tours[i].sweep;
-    if (tour.sweep) tour.pan_half_period = 3.0;
-    const size_t before = frames.size();
-    long n_frames = 0, n_detectable = 0;
-    auto st = RunSignTour(
-        *office, tours[i].loop, tour, nullptr,
-        [&](const sim::Simulator& sim, const RgbdFrame& f,
-            const std::optional<LaserScan>&) -> Status {
-          const auto view = signs::ViewOf(f);
-          const auto in_view = sim.SignsInView();
-          for (const auto& s : in_view) {
-            if (!Detectable(s, f.intrinsics, min_h)) continue;
-            ++n_detectable;
-            const PixelBox b = BoxOf(s);
-            pos.push_back(signs::CropWindow(view, b, layout));
-            // Jittered copies: shifted / scaled boxes (the detector's localization), and a box
-            // widened around the plate so it fills less of the window (a more oblique view).
-            for (int j = 0; j < 3; ++j) {
-              const double f = scale(rng), wide = j == 2 ? 1.0 / oblique(rng) : 1.0;
-              const double w = b.width * f * wide, h = b.height * f;
-              const double cx = b.x + 0.5 * b.width + jitter(rng) * b.width;
-              const double cy = b.y + 0.5 * b.height + jitter(rng) * b.height;
-              const PixelBox jb{static_cast<int>(std::lround(cx - 0.5 * w)),
-                                static_cast<int>(std::lround(cy - 0.5 * h)),
-                                static_cast<int>(std::lround(w)), static_cast<int>(std::lround(h))};
-              pos.push_back(signs::CropWindow(view, jb, layout));
-            }
-          }
-          if (n_frames++ % keep != 0) return OkStatus();
-          frames.push_back(
-              {{f.intrinsics.width, f.intrinsics.height, f.gray}, f.intrinsics, in_view});
-          for (int n = 0, tries = 0; n < 8 && tries < 50; ++tries) {
-            const int h = static_cast<int>(std::lround(std::exp(logh(rng))));
-            const int w = static_cast<int>(std::lround(h * 5.0 / 3.0 * squeeze(rng)));
-            if (w >= f.intrinsics.width || h >= f.intrinsics.height) continue;
-            std::uniform_int_distribution<int> ux(0, f.intrinsics.width - w),
-                uy(0, f.intrinsics.height - h);
-            const PixelBox b{ux(rng), uy(rng), w, h};
-            if (NearSign(signs::WindowOfSign(b, layout), in_view)) continue;
-            neg.push_back(signs::CropWindow(view, b, layout));
-            ++n;
-          }
-          return OkStatus();
-        });
-    if (!st) return std::unexpected(st.error());
-    detectable += n_detectable;
-    tours_json.push_back({{"tour", tours[i].name},
-                          {"seed", tour.seed},
-                          {"duration_s", tour.duration},
-                          {"frames", n_frames},
-                          {"frames_kept", frames.size() - before},
-                          {"detectable_signs", n_detectable}});
-  }
-  const size_t random_negatives = neg.size();
-  if (pos.empty())
+  Training tr;
+  if (auto st = CollectTraining(ctx, *office, min_h, det_opt, train_opt.layout, &tr); !st)
+    return std::unexpected(st.error());
+  if (tr.pos.empty())
     return MakeError(ErrorCode::kFailedPrecondition, "the training tour saw no sign");
 
-  // 2. Train, then hard negatives from detections away from every sign (two rounds).
-  auto trained = SignDetector::Train(pos, neg, train_opt);
-  if (!trained) return std::unexpected(trained.error());
-  SignDetector det = std::move(*trained);
-  signs::SignDetectorOptions mine = det_opt;
-  mine.svm_threshold = -0.5;
-  mine.max_detections = 30;
   std::vector<long> hard_per_round;
-  for (int round = 0; round < 2; ++round) {
-    long added = 0;
-    for (size_t i = round; i < frames.size(); i += 2) {
-      auto found = det.Detect(frames[i].gray.View(), mine);
-      if (!found) return std::unexpected(found.error());
-      for (const auto& d : *found) {
-        if (NearSign(signs::WindowOfSign(d.box, layout), frames[i].signs)) continue;
-        neg.push_back(signs::CropWindow(frames[i].gray.View(), d.box, layout));
-        ++added;
-      }
-    }
-    hard_per_round.push_back(added);
-    auto re = SignDetector::Train(pos, neg, train_opt);
-    if (!re) return std::unexpected(re.error());
-    det = std::move(*re);
-  }
-
-  // 3. Operating point: best detection F1 on the training frames.
-  std::vector<const TrainFrame*> all_frames;
-  std::vector<std::vector<SignDetection>> cand;
-  signs::SignDetectorOptions low = det_opt;
-  low.svm_threshold = -1.0;
-  for (const auto& tf : frames) {
-    auto found = det.Detect(tf.gray.View(), low);
-    if (!found) return std::unexpected(found.error());
-    all_frames.push_back(&tf);
-    cand.push_back(std::move(*found));
-  }
-  // The lowest threshold whose training precision reaches kTargetPrecision: a sign is seen in
-  // many frames, so a missed frame costs little, while a false sign costs a wrong landmark (the
-  // reader rejects most, not all). Without one, the best F1.
-  constexpr double kTargetPrecision = 0.98;
-  double best_f1 = -1.0, f1_t = 0.0, best_t = NAN;
-  nlohmann::json sweep = nlohmann::json::array();
-  for (double t = -1.0; t <= 1.5 + 1e-9; t += 0.05) {
-    const DetectionCounts c = Score(cand, all_frames, t, min_h);
-    const double p = c.precision(), r = c.recall(), f1 = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
-    sweep.push_back({{"threshold", t}, {"precision", p}, {"recall", r}, {"f1", f1}});
-    if (f1 > best_f1 + 1e-12) best_f1 = f1, f1_t = t;
-    if (std::isnan(best_t) && p >= kTargetPrecision && r > 0) best_t = t;
-  }
-  if (std::isnan(best_t)) best_t = f1_t;
-  det.ShiftDecision(best_t);
-  const DetectionCounts train_pr = Score(cand, all_frames, best_t, min_h);
+  auto det = TrainWithHardNegatives(&tr, train_opt, det_opt, &hard_per_round);
+  if (!det) return std::unexpected(det.error());
+  auto op = ChooseOperatingPoint(tr.frames, det_opt, min_h, &*det);
+  if (!op) return std::unexpected(op.error());
 
   std::filesystem::create_directories(ctx.out_dir);
   const std::string model_path =
       (std::filesystem::path(ctx.out_dir) / "sign_detector.yml").string();
-  if (auto s = det.Save(model_path); !s) return std::unexpected(s.error());
+  if (auto s = det->Save(model_path); !s) return std::unexpected(s.error());
   auto loaded = SignDetector::Load(model_path);  // held-out uses exactly the file's contents
   if (!loaded) return std::unexpected(loaded.error());
 
-  // 4. Held-out: the hall, another seed, the mapping tour's look-left/look-right camera.
-  SignTourOptions held;
-  held.seed = ctx.seed + 1000;
-  held.frame_stride = ctx.quick ? 4 : 2;
-  held.duration = ctx.quick ? 50.0 : 95.0;
-  auto reader = signs::SignReader::Create();
-  if (!reader) return std::unexpected(reader.error());
-  DetectionCounts held_pr;
-  long held_frames = 0, read_ok = 0, read_tried = 0;
-  double detect_ms = 0;
-  std::map<std::string, std::pair<long, long>> per_sign;  // text -> (found, detectable)
-  std::string example_png;
-  nlohmann::json false_positives = nlohmann::json::array();
-  auto st = RunSignTour(
-      *hall, HallSignLoop(), held, nullptr,
-      [&](const sim::Simulator& sim, const RgbdFrame& f,
-          const std::optional<LaserScan>&) -> Status {
-        ++held_frames;
-        const auto view = signs::ViewOf(f);
-        const auto t0 = std::chrono::steady_clock::now();
-        auto found = loaded->Detect(view, det_opt);
-        detect_ms +=
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                .count();
-        if (!found) return std::unexpected(found.error());
-        const auto truth = sim.SignsInView();
-        const auto match = ScoreDetections(*found, truth, f.intrinsics, min_h, &held_pr);
-        for (size_t i = 0; i < truth.size(); ++i)
-          if (Detectable(truth[i], f.intrinsics, min_h)) per_sign[TruthText(truth[i])].second++;
-        for (size_t d = 0; d < found->size(); ++d) {
-          if (match[d] < 0) continue;
-          per_sign[TruthText(truth[match[d]])].first++;
-          const PixelBox b = (*found)[d].box;
-          const int mx = b.width * 15 / 100, my = b.height * 15 / 100;  // as the SignObserver
-          const GrayImage patch =
-              signs::Crop(view, {b.x - mx, b.y - my, b.width + 2 * mx, b.height + 2 * my});
-          auto r = reader->Read(patch.View());
-          ++read_tried;
-          read_ok += r && r->text == TruthText(truth[match[d]]);
-        }
-        for (size_t d = 0; d < found->size(); ++d)
-          if (match[d] < 0 && false_positives.size() < 30) {
-            const auto& b = (*found)[d].box;
-            false_positives.push_back({{"frame", held_frames - 1},
-                                       {"box", {b.x, b.y, b.width, b.height}},
-                                       {"score", (*found)[d].score}});
-          }
-        const bool has_fp = std::find(match.begin(), match.end(), -1) != match.end();
-        if (example_png.empty() && has_fp) {
-          cv::Mat img(f.intrinsics.height, f.intrinsics.width, CV_8U,
-                      const_cast<std::uint8_t*>(f.gray.data()));
-          cv::Mat color;
-          cv::cvtColor(img, color, cv::COLOR_GRAY2BGR);
-          for (const auto& t : truth)
-            cv::rectangle(color, cv::Rect(t.u0, t.v0, t.u1 - t.u0 + 1, t.v1 - t.v0 + 1),
-                          {0, 200, 0}, 1);
-          for (const auto& d : *found)
-            cv::rectangle(color, cv::Rect(d.box.x, d.box.y, d.box.width, d.box.height), {0, 0, 255},
-                          2);
-          example_png =
-              (std::filesystem::path(ctx.out_dir) / "train_signs_heldout_fp.png").string();
-          cv::imwrite(example_png, color);
-        }
-        return OkStatus();
-      });
-  if (!st) return std::unexpected(st.error());
+  HeldOut ho;
+  if (auto st = RunHeldOut(ctx, *hall, *loaded, det_opt, min_h, &ho); !st)
+    return std::unexpected(st.error());
 
   ExperimentResult res;
-  nlohmann::json signs_json = nlohmann::json::object();
-  for (const auto& [text, n] : per_sign)
-    signs_json[text] = {{"found", n.first},
-                        {"detectable", n.second},
-                        {"recall", n.second ? static_cast<double>(n.first) / n.second : 1.0}};
-  auto pr_json = [](const DetectionCounts& c) {
-    return nlohmann::json{{"true_positives", c.tp},      {"false_positives", c.fp},
-                          {"detectable_signs", c.truth}, {"ignored", c.ignored},
-                          {"precision", c.precision()},  {"recall", c.recall()}};
-  };
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   res.json = {{"experiment", "train-signs"},
               {"seed", ctx.seed},
               {"quick", ctx.quick},
-              {"training",
-               {{"world", "office (sim/worlds/office.json)"},
-                {"tours", tours_json},
-                {"frames", frames.size()},
-                {"detectable_signs", detectable},
-                {"positives", pos.size()},
-                {"random_negatives", random_negatives},
-                {"hard_negatives_per_round", hard_per_round},
-                {"negatives", neg.size()},
-                {"svm_c", train_opt.svm_c},
-                {"hog",
-                 {{"window", {layout.window_width, layout.window_height}},
-                  {"block", layout.block_size},
-                  {"block_stride", layout.block_stride},
-                  {"cell", layout.cell_size},
-                  {"bins", layout.bins},
-                  {"box_margin", layout.box_margin}}},
-                {"threshold_sweep", sweep},
-                {"operating_threshold", best_t},
-                {"detection", pr_json(train_pr)}}},
-              {"held_out",
-               {{"world", "sim/worlds/signs_hall.json"},
-                {"seed", held.seed},
-                {"duration_s", held.duration},
-                {"frames", held_frames},
-                {"detection", pr_json(held_pr)},
-                {"per_sign", signs_json},
-                {"unmatched_detections", false_positives},
-                {"ocr_exact_match_on_true_detections",
-                 read_tried ? static_cast<double>(read_ok) / read_tried : 0.0},
-                {"ocr_reads", read_tried},
-                {"detect_ms_per_frame", held_frames ? detect_ms / held_frames : 0.0}}},
+              {"training", TrainingJson(tr, train_opt, hard_per_round, *op)},
+              {"held_out", HeldOutJson(ho)},
               {"match_iou", 0.5},
               {"model_file", model_path},
               {"wall_time_s", wall}};
-  if (!example_png.empty()) res.plots.push_back(example_png);
-  res.table = {
-      {"training frames / detectable signs",
-       std::to_string(frames.size()) + " / " + std::to_string(detectable)},
-      {"patches (pos / neg)", std::to_string(pos.size()) + " / " + std::to_string(neg.size())},
-      {"operating threshold (shifted to 0)", FixedPoint(best_t, 2)},
-      {"training precision / recall",
-       FixedPoint(train_pr.precision()) + " / " + FixedPoint(train_pr.recall())},
-      {"held-out frames", std::to_string(held_frames)},
-      {"held-out precision / recall",
-       FixedPoint(held_pr.precision()) + " / " + FixedPoint(held_pr.recall())},
-      {"held-out OCR exact match (true detections)",
-       FixedPoint(read_tried ? static_cast<double>(read_ok) / read_tried : 0.0)},
-      {"detect ms per frame", FixedPoint(held_frames ? detect_ms / held_frames : 0.0, 1)},
-      {"model", model_path}};
-  res.checks.push_back(
-      {"held-out precision >= 0.9", held_pr.precision() >= 0.9, FixedPoint(held_pr.precision())});
-  res.checks.push_back(
-      {"held-out recall >= 0.8", held_pr.recall() >= 0.8, FixedPoint(held_pr.recall())});
+  if (!ho.example_png.empty()) res.plots.push_back(ho.example_png);
+  ReportTable(tr, *op, ho, model_path, &res);
   return res;
 }
 
