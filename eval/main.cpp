@@ -23,12 +23,10 @@ constexpr const char* kUsage = R"(Usage: semnav-eval EXPERIMENT [--out DIR] [--s
   --quick     a shorter run (for tests)
 )";
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// Parses argv into ctx and name; returns an exit code when the program should stop now
+// (--help, --list, a usage error), -1 to go on.
+int ParseArgs(int argc, char** argv, semnav::eval::EvalContext& ctx, std::string& name) {
   using namespace semnav::eval;
-  EvalContext ctx;
-  std::string name;
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -59,6 +57,47 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  return -1;
+}
+
+// Adds checks/passed/plots to the result's JSON; returns whether every check passed.
+bool FinishJson(semnav::eval::ExperimentResult& result) {
+  bool passed = true;
+  nlohmann::json checks = nlohmann::json::array();
+  for (const auto& c : result.checks) {
+    passed = passed && c.passed;
+    checks.push_back({{"name", c.name}, {"passed", c.passed}, {"detail", c.detail}});
+  }
+  result.json["checks"] = checks;
+  result.json["passed"] = passed;
+  result.json["plots"] = result.plots;
+  return passed;
+}
+
+void PrintReport(const semnav::eval::EvalContext& ctx, const std::string& name,
+                 const semnav::eval::ExperimentResult& result, const std::filesystem::path& json_path) {
+  std::size_t width = 10;
+  for (const auto& [k, v] : result.table) width = std::max(width, k.size());
+  std::cout << "semnav-eval " << name << " (seed " << ctx.seed << (ctx.quick ? ", quick" : "")
+            << ")\n";
+  for (const auto& [k, v] : result.table)
+    std::cout << "  " << k << std::string(width - k.size() + 2, ' ') << v << "\n";
+  std::cout << "  checks:\n";
+  for (const auto& c : result.checks)
+    std::cout << "    [" << (c.passed ? "pass" : "FAIL") << "] " << c.name << ": " << c.detail
+              << "\n";
+  std::cout << "  wrote " << json_path.string();
+  for (const auto& p : result.plots) std::cout << ", " << p;
+  std::cout << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace semnav::eval;
+  EvalContext ctx;
+  std::string name;
+  if (const int rc = ParseArgs(argc, argv, ctx, name); rc >= 0) return rc;
   if (name.empty()) {
     std::cerr << kUsage;
     return 2;
@@ -77,15 +116,7 @@ int main(int argc, char** argv) {
               << result.error().message << "\n";
     return 2;
   }
-  bool passed = true;
-  nlohmann::json checks = nlohmann::json::array();
-  for (const auto& c : result->checks) {
-    passed = passed && c.passed;
-    checks.push_back({{"name", c.name}, {"passed", c.passed}, {"detail", c.detail}});
-  }
-  result->json["checks"] = checks;
-  result->json["passed"] = passed;
-  result->json["plots"] = result->plots;
+  const bool passed = FinishJson(*result);
 
   std::filesystem::create_directories(ctx.out_dir);
   const auto json_path = std::filesystem::path(ctx.out_dir) / (name + ".json");
@@ -97,19 +128,6 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-
-  std::size_t width = 10;
-  for (const auto& [k, v] : result->table) width = std::max(width, k.size());
-  std::cout << "semnav-eval " << name << " (seed " << ctx.seed << (ctx.quick ? ", quick" : "")
-            << ")\n";
-  for (const auto& [k, v] : result->table)
-    std::cout << "  " << k << std::string(width - k.size() + 2, ' ') << v << "\n";
-  std::cout << "  checks:\n";
-  for (const auto& c : result->checks)
-    std::cout << "    [" << (c.passed ? "pass" : "FAIL") << "] " << c.name << ": " << c.detail
-              << "\n";
-  std::cout << "  wrote " << json_path.string();
-  for (const auto& p : result->plots) std::cout << ", " << p;
-  std::cout << "\n";
+  PrintReport(ctx, name, *result, json_path);
   return passed ? 0 : 1;
 }
