@@ -40,6 +40,89 @@ nlohmann::json PlaneJson(const mapping::PlaneMeasurement& p) {
           {"sigma_d_m", std::sqrt(p.covariance(3, 3))}};
 }
 
+// Unorganized cloud: one RANSAC plane (0.03 m), PCL's asserted ratios for sac_plane_test.pcd.
+void RunRansacFile(const EvalContext& ctx, const std::string& name, const std::vector<Eigen::Vector3f>& pts,
+                   nlohmann::json& fj, ExperimentResult& res) {
+  mapping::RansacPlaneOptions ro;
+  ro.distance_threshold = 0.03;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto fit = mapping::FitPlaneRansac(pts, ro, ctx.seed);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  fj["method"] = "ransac";
+  fj["ms_per_frame"] = ms;
+  if (!fit) {
+    res.checks.push_back({name + ": RANSAC plane", false, fit.error().message});
+    res.json["files"].push_back(fj);
+    return;
+  }
+  const auto& c = fit->coefficients;
+  const double ad = c[0] / c[3], bd = c[1] / c[3], cd = c[2] / c[3];
+  fj["planes"] = {PlaneJson(*fit)};
+  fj["ratios"] = {ad, bd, cd};
+  res.table.emplace_back(name, Fmt("RANSAC a/d %.4f b/d %.4f c/d %.4f", ad, bd, cd) +
+                                   Fmt(", %.0f inliers, %.2f ms", fit->inliers, ms));
+  if (name == "sac_plane_test.pcd") {
+    // PCL's test_sample_consensus asserts these ratios to 1e-2 (we allow 2e-2).
+    const bool ok = std::abs(ad + 0.8964) < 2e-2 && std::abs(bd + 0.5868) < 2e-2 &&
+                    std::abs(cd + 1.208) < 2e-2 && fit->inliers > 2000;
+    res.checks.push_back({name + ": PCL's plane (a/d -0.8964, b/d -0.5868, c/d -1.208, >2000 inliers)",
+                          ok, Fmt("a/d %.4f b/d %.4f c/d %.4f, ", ad, bd, cd) +
+                                  std::to_string(fit->inliers) + " inliers"});
+  }
+  res.json["files"].push_back(fj);
+}
+
+// Table row and checks for an organized cloud's planes (horizontal: index of the large
+// roughly horizontal plane, -1 if none).
+void ReportOrganized(const std::string& name, const std::vector<mapping::PlaneMeasurement>& planes, double ms,
+                     int horizontal, ExperimentResult& res) {
+  std::string summary = Fmt("%.0f planes, %.1f ms/frame", planes.size(), ms);
+  for (size_t i = 0; i < planes.size() && i < 4; ++i) {
+    const auto& c = planes[i].coefficients;
+    summary += Fmt("; [%.3f %.3f %.3f %.3f]", c[0], c[1], c[2], c[3]) +
+               Fmt(" %.0f pts %.2f m2", planes[i].inliers, mapping::HullArea(planes[i].hull));
+  }
+  res.table.emplace_back(name, summary);
+  res.checks.push_back({name + ": >= 2 planes", planes.size() >= 2, std::to_string(planes.size()) + " planes"});
+  res.checks.push_back(
+      {name + ": a large roughly horizontal plane (table/floor)", horizontal >= 0,
+       horizontal >= 0 ? Fmt("plane %.0f: %.0f inliers, %.2f m2, %.1f deg from camera up", horizontal,
+                             planes[static_cast<size_t>(horizontal)].inliers,
+                             mapping::HullArea(planes[static_cast<size_t>(horizontal)].hull),
+                             std::acos(std::clamp(-planes[static_cast<size_t>(horizontal)].coefficients[1], -1.0, 1.0)) * 180 / M_PI)
+                       : "none"});
+}
+
+// Organized cloud: ExtractPlanesOrganized, timed over `repeats` runs.
+Status RunOrganizedFile(const std::string& name, const pcl::PointCloud<pcl::PointXYZ>& cloud,
+                        const std::vector<Eigen::Vector3f>& pts, const mapping::PlaneExtractionOptions& opt,
+                        int repeats, nlohmann::json& fj, ExperimentResult& res) {
+  std::vector<mapping::PlaneMeasurement> planes;
+  double total_ms = 0.0;
+  for (int r = 0; r < repeats; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    auto out = mapping::ExtractPlanesOrganized(static_cast<int>(cloud.width), static_cast<int>(cloud.height), pts, opt);
+    total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!out) return std::unexpected(out.error());
+    planes = std::move(*out);
+  }
+  const double ms = total_ms / repeats;
+  fj["method"] = "organized";
+  fj["ms_per_frame"] = ms;
+  fj["planes"] = nlohmann::json::array();
+  int horizontal = -1;
+  for (size_t i = 0; i < planes.size(); ++i) {
+    const auto& p = planes[i];
+    fj["planes"].push_back(PlaneJson(p));
+    const double up = -p.coefficients[1];  // normal . (0, -1, 0), normals face the sensor
+    if (horizontal < 0 && up > std::cos(M_PI / 3) && mapping::HullArea(p.hull) >= 0.1 && p.inliers >= 10000)
+      horizontal = static_cast<int>(i);
+  }
+  res.json["files"].push_back(fj);
+  ReportOrganized(name, planes, ms, horizontal, res);
+  return {};
+}
+
 }  // namespace
 
 Result<ExperimentResult> RunPlanes(const EvalContext& ctx) {
@@ -66,73 +149,10 @@ Result<ExperimentResult> RunPlanes(const EvalContext& ctx) {
     nlohmann::json fj = {{"file", name}, {"width", cloud.width}, {"height", cloud.height}};
 
     if (cloud.height <= 1) {  // unorganized: RANSAC
-      mapping::RansacPlaneOptions ro;
-      ro.distance_threshold = 0.03;
-      const auto t0 = std::chrono::steady_clock::now();
-      auto fit = mapping::FitPlaneRansac(pts, ro, ctx.seed);
-      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      fj["method"] = "ransac";
-      fj["ms_per_frame"] = ms;
-      if (!fit) {
-        res.checks.push_back({name + ": RANSAC plane", false, fit.error().message});
-        res.json["files"].push_back(fj);
-        continue;
-      }
-      const auto& c = fit->coefficients;
-      const double ad = c[0] / c[3], bd = c[1] / c[3], cd = c[2] / c[3];
-      fj["planes"] = {PlaneJson(*fit)};
-      fj["ratios"] = {ad, bd, cd};
-      res.table.emplace_back(name, Fmt("RANSAC a/d %.4f b/d %.4f c/d %.4f", ad, bd, cd) +
-                                       Fmt(", %.0f inliers, %.2f ms", fit->inliers, ms));
-      if (name == "sac_plane_test.pcd") {
-        // PCL's test_sample_consensus asserts these ratios to 1e-2 (we allow 2e-2).
-        const bool ok = std::abs(ad + 0.8964) < 2e-2 && std::abs(bd + 0.5868) < 2e-2 &&
-                        std::abs(cd + 1.208) < 2e-2 && fit->inliers > 2000;
-        res.checks.push_back({name + ": PCL's plane (a/d -0.8964, b/d -0.5868, c/d -1.208, >2000 inliers)",
-                              ok, Fmt("a/d %.4f b/d %.4f c/d %.4f, ", ad, bd, cd) +
-                                      std::to_string(fit->inliers) + " inliers"});
-      }
-      res.json["files"].push_back(fj);
+      RunRansacFile(ctx, name, pts, fj, res);
       continue;
     }
-
-    std::vector<mapping::PlaneMeasurement> planes;
-    double total_ms = 0.0;
-    for (int r = 0; r < repeats; ++r) {
-      const auto t0 = std::chrono::steady_clock::now();
-      auto out = mapping::ExtractPlanesOrganized(static_cast<int>(cloud.width), static_cast<int>(cloud.height), pts, opt);
-      total_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (!out) return std::unexpected(out.error());
-      planes = std::move(*out);
-    }
-    const double ms = total_ms / repeats;
-    fj["method"] = "organized";
-    fj["ms_per_frame"] = ms;
-    fj["planes"] = nlohmann::json::array();
-    int horizontal = -1;
-    for (size_t i = 0; i < planes.size(); ++i) {
-      const auto& p = planes[i];
-      fj["planes"].push_back(PlaneJson(p));
-      const double up = -p.coefficients[1];  // normal . (0, -1, 0), normals face the sensor
-      if (horizontal < 0 && up > std::cos(M_PI / 3) && mapping::HullArea(p.hull) >= 0.1 && p.inliers >= 10000)
-        horizontal = static_cast<int>(i);
-    }
-    res.json["files"].push_back(fj);
-    std::string summary = Fmt("%.0f planes, %.1f ms/frame", planes.size(), ms);
-    for (size_t i = 0; i < planes.size() && i < 4; ++i) {
-      const auto& c = planes[i].coefficients;
-      summary += Fmt("; [%.3f %.3f %.3f %.3f]", c[0], c[1], c[2], c[3]) +
-                 Fmt(" %.0f pts %.2f m2", planes[i].inliers, mapping::HullArea(planes[i].hull));
-    }
-    res.table.emplace_back(name, summary);
-    res.checks.push_back({name + ": >= 2 planes", planes.size() >= 2, std::to_string(planes.size()) + " planes"});
-    res.checks.push_back(
-        {name + ": a large roughly horizontal plane (table/floor)", horizontal >= 0,
-         horizontal >= 0 ? Fmt("plane %.0f: %.0f inliers, %.2f m2, %.1f deg from camera up", horizontal,
-                               planes[static_cast<size_t>(horizontal)].inliers,
-                               mapping::HullArea(planes[static_cast<size_t>(horizontal)].hull),
-                               std::acos(std::clamp(-planes[static_cast<size_t>(horizontal)].coefficients[1], -1.0, 1.0)) * 180 / M_PI)
-                         : "none"});
+    if (auto st = RunOrganizedFile(name, cloud, pts, opt, repeats, fj, res); !st) return std::unexpected(st.error());
   }
   return res;
 }
