@@ -176,20 +176,12 @@ std::vector<PlotPolygon> Decorations(const std::vector<nav::Human>& people,
   return out;
 }
 
-}  // namespace
-
-Result<ExperimentResult> RunPlanner(const EvalContext& ctx) {
-  const Office office;
-  const auto map = BuildOffice(office);
-  const nav::HumanAwarePlannerOptions options;  // the documented defaults, for every configuration
-  auto planner = nav::HumanAwarePlanner::Create(map, options);
-  if (!planner) return std::unexpected(planner.error());
-  std::filesystem::create_directories(ctx.out_dir);
-
-  ExperimentResult res;
-  res.json["map"] = {{"width", map->width},
-                     {"height", map->height},
-                     {"resolution", map->resolution},
+// The map and the planner options, into res.json.
+void DescribeSetup(const Office& office, const OccupancyGrid& map, const nav::HumanAwarePlannerOptions& options,
+                   ExperimentResult& res) {
+  res.json["map"] = {{"width", map.width},
+                     {"height", map.height},
+                     {"resolution", map.resolution},
                      {"start", {office.start.x(), office.start.y()}},
                      {"goal", {office.goal.x(), office.goal.y()}},
                      {"band_x", office.band_x()}};
@@ -203,6 +195,147 @@ Result<ExperimentResult> RunPlanner(const EvalContext& ctx) {
                          {"pair_cutoff", options.social.pair_cutoff},
                          {"band_width", options.social.band_width},
                          {"refine_distance", options.refine_distance}};
+}
+
+// The best objective through each corridor (the other two closed by laser-like points).
+nlohmann::json ViaCorridors(const nav::HumanAwarePlanner& planner, const Office& office, const Config& cfg) {
+  nlohmann::json via = nlohmann::json::object();
+  for (int k = 0; k < 3; ++k) {
+    std::vector<Eigen::Vector2d> closed;
+    for (int j = 0; j < 3; ++j)
+      if (j != k) {
+        auto c = Closure(office, j);
+        closed.insert(closed.end(), c.begin(), c.end());
+      }
+    auto p = planner.Plan(office.start, office.goal, cfg.people, closed);
+    via[office.corridors[k].name] =
+        p ? nlohmann::json{{"cost", p->cost}, {"length", p->static_length}}
+          : nlohmann::json{{"error", p.error().message}};
+  }
+  return via;
+}
+
+// Everything measured for one configuration.
+struct ConfigOutcome {
+  const Config& cfg;
+  const nav::HumanAwarePlan& plan;
+  std::string corridor, static_corridor;
+  nlohmann::json via;
+  double min_static = 0, min_dynamic = 0, ms = 0;
+};
+
+nlohmann::json ConfigJson(const ConfigOutcome& o) {
+  const auto& cfg = o.cfg;
+  const auto& plan = o.plan;
+  nlohmann::json groups = nlohmann::json::array();
+  for (const auto& g : plan.groups) {
+    nlohmann::json ids = nlohmann::json::array();
+    for (int m : g.members) ids.push_back(cfg.people[m].id);
+    groups.push_back({{"members", ids}, {"region", PointsJson(g.region)}});
+  }
+  nlohmann::json sections = nlohmann::json::array();
+  for (const auto& s : plan.sections)
+    sections.push_back(
+        {{"begin", s.begin}, {"end", s.end}, {"replaced", s.replaced}, {"note", s.note}});
+  nlohmann::json people = nlohmann::json::array();
+  for (const auto& h : cfg.people)
+    people.push_back({{"id", h.id},
+                      {"position", {h.position.x(), h.position.y()}},
+                      {"orientation", h.orientation}});
+  return {{"name", cfg.name},
+          {"description", cfg.description},
+          {"expected", cfg.expected},
+          {"corridor", o.corridor},
+          {"static_corridor", o.static_corridor},
+          {"static_length", plan.static_length},
+          {"dynamic_length", plan.length},
+          {"cost", plan.cost},
+          {"expansions", plan.expansions},
+          {"min_distance_static", o.min_static},
+          {"min_distance_dynamic", o.min_dynamic},
+          {"refined", plan.refined},
+          {"sections", sections},
+          {"groups", groups},
+          {"people", people},
+          {"via_corridor", o.via},
+          {"plan_ms", o.ms},
+          {"static_path", PointsJson(plan.static_path)},
+          {"dynamic_path", PointsJson(plan.dynamic_path)}};
+}
+
+// Table rows and checks of one configuration.
+void ReportConfig(const ConfigOutcome& o, ExperimentResult& res) {
+  const auto& cfg = o.cfg;
+  const auto& plan = o.plan;
+  char buf[200];
+  std::snprintf(buf, sizeof buf,
+                "%s (expected %s), static %.2f m, dynamic %.2f m, min dist %.2f m, %s, %zu "
+                "group(s), %.0f ms",
+                o.corridor.c_str(), cfg.expected, plan.static_length, plan.length, o.min_dynamic,
+                plan.refined ? "refined" : "not refined", plan.groups.size(), o.ms);
+  res.table.push_back({std::string("config ") + cfg.name, buf});
+  std::snprintf(buf, sizeof buf, "left %.2f, center %.2f, right %.2f",
+                o.via["left"].value("cost", -1.0), o.via["center"].value("cost", -1.0),
+                o.via["right"].value("cost", -1.0));
+  res.table.push_back({std::string("  cost via corridor ") + cfg.name, buf});
+
+  const bool sfm_ok = std::all_of(plan.sections.begin(), plan.sections.end(),
+                                  [](const nav::RefinedSection& s) { return s.replaced; });
+  res.checks.push_back({std::string("(") + cfg.name + ") takes the " + cfg.expected + " corridor",
+                        o.corridor == cfg.expected && o.static_corridor == cfg.expected,
+                        "dynamic " + o.corridor + ", static " + o.static_corridor});
+  if (std::string(cfg.name) == "a")
+    res.checks.push_back({"(a) the dynamic refinement runs near the pair and replaces it",
+                          plan.refined && !plan.sections.empty() && sfm_ok,
+                          std::to_string(plan.sections.size()) + " section(s)"});
+  else
+    res.checks.push_back({std::string("(") + cfg.name + ") no refinement (far from groups)",
+                          !plan.refined, plan.refined ? "refined" : "not refined"});
+}
+
+// Plans one configuration, appends its JSON to configs, plots it and reports it.
+Status RunConfig(const EvalContext& ctx, const nav::HumanAwarePlanner& planner, const Office& office,
+                 const OccupancyGrid& map, const Config& cfg, nlohmann::json& configs, ExperimentResult& res) {
+  const auto t0 = std::chrono::steady_clock::now();
+  auto plan = planner.Plan(office.start, office.goal, cfg.people);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  if (!plan) return std::unexpected(plan.error());
+  ConfigOutcome o{cfg, *plan, Classify(office, plan->dynamic_path), Classify(office, plan->static_path),
+                  ViaCorridors(planner, office, cfg)};
+  o.min_static = MinDistanceToPeople(plan->static_path, cfg.people);
+  o.min_dynamic = MinDistanceToPeople(plan->dynamic_path, cfg.people);
+  o.ms = ms;
+  configs.push_back(ConfigJson(o));
+
+  const std::string plot =
+      (std::filesystem::path(ctx.out_dir) / (std::string("planner_") + cfg.name + ".png"))
+          .string();
+  const std::string title = std::string("(") + cfg.name + ") " + cfg.description + ": " +
+                            o.corridor + (plan->refined ? ", refined" : "");
+  if (auto s = PlotPathsOnGrid(map,
+                               {{"static path", Poses(plan->static_path), 0, 170, 0},
+                                {"dynamic path", Poses(plan->dynamic_path), 147, 20, 255}},
+                               title, plot, Decorations(cfg.people, plan->groups));
+      !s)
+    return std::unexpected(s.error());
+  res.plots.push_back(plot);
+  ReportConfig(o, res);
+  return {};
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunPlanner(const EvalContext& ctx) {
+  const Office office;
+  const auto map = BuildOffice(office);
+  const nav::HumanAwarePlannerOptions options;  // the documented defaults, for every configuration
+  auto planner = nav::HumanAwarePlanner::Create(map, options);
+  if (!planner) return std::unexpected(planner.error());
+  std::filesystem::create_directories(ctx.out_dir);
+
+  ExperimentResult res;
+  DescribeSetup(office, *map, options, res);
 
   // Without people: the shortest route, through the center.
   auto bare = planner->Plan(office.start, office.goal, {});
@@ -214,103 +347,8 @@ Result<ExperimentResult> RunPlanner(const EvalContext& ctx) {
                         Classify(office, bare->static_path)});
 
   nlohmann::json configs = nlohmann::json::array();
-  for (const Config& cfg : Configs(office)) {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto plan = planner->Plan(office.start, office.goal, cfg.people);
-    const double ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!plan) return std::unexpected(plan.error());
-    const std::string corridor = Classify(office, plan->dynamic_path);
-    const std::string static_corridor = Classify(office, plan->static_path);
-    // The best objective through each corridor (the other two closed by laser-like points).
-    nlohmann::json via = nlohmann::json::object();
-    for (int k = 0; k < 3; ++k) {
-      std::vector<Eigen::Vector2d> closed;
-      for (int j = 0; j < 3; ++j)
-        if (j != k) {
-          auto c = Closure(office, j);
-          closed.insert(closed.end(), c.begin(), c.end());
-        }
-      auto p = planner->Plan(office.start, office.goal, cfg.people, closed);
-      via[office.corridors[k].name] =
-          p ? nlohmann::json{{"cost", p->cost}, {"length", p->static_length}}
-            : nlohmann::json{{"error", p.error().message}};
-    }
-    nlohmann::json groups = nlohmann::json::array();
-    for (const auto& g : plan->groups) {
-      nlohmann::json ids = nlohmann::json::array();
-      for (int m : g.members) ids.push_back(cfg.people[m].id);
-      groups.push_back({{"members", ids}, {"region", PointsJson(g.region)}});
-    }
-    nlohmann::json sections = nlohmann::json::array();
-    for (const auto& s : plan->sections)
-      sections.push_back(
-          {{"begin", s.begin}, {"end", s.end}, {"replaced", s.replaced}, {"note", s.note}});
-    nlohmann::json people = nlohmann::json::array();
-    for (const auto& h : cfg.people)
-      people.push_back({{"id", h.id},
-                        {"position", {h.position.x(), h.position.y()}},
-                        {"orientation", h.orientation}});
-    const double min_static = MinDistanceToPeople(plan->static_path, cfg.people);
-    const double min_dynamic = MinDistanceToPeople(plan->dynamic_path, cfg.people);
-    configs.push_back({{"name", cfg.name},
-                       {"description", cfg.description},
-                       {"expected", cfg.expected},
-                       {"corridor", corridor},
-                       {"static_corridor", static_corridor},
-                       {"static_length", plan->static_length},
-                       {"dynamic_length", plan->length},
-                       {"cost", plan->cost},
-                       {"expansions", plan->expansions},
-                       {"min_distance_static", min_static},
-                       {"min_distance_dynamic", min_dynamic},
-                       {"refined", plan->refined},
-                       {"sections", sections},
-                       {"groups", groups},
-                       {"people", people},
-                       {"via_corridor", via},
-                       {"plan_ms", ms},
-                       {"static_path", PointsJson(plan->static_path)},
-                       {"dynamic_path", PointsJson(plan->dynamic_path)}});
-
-    const std::string plot =
-        (std::filesystem::path(ctx.out_dir) / (std::string("planner_") + cfg.name + ".png"))
-            .string();
-    const std::string title = std::string("(") + cfg.name + ") " + cfg.description + ": " +
-                              corridor + (plan->refined ? ", refined" : "");
-    if (auto s = PlotPathsOnGrid(*map,
-                                 {{"static path", Poses(plan->static_path), 0, 170, 0},
-                                  {"dynamic path", Poses(plan->dynamic_path), 147, 20, 255}},
-                                 title, plot, Decorations(cfg.people, plan->groups));
-        !s)
-      return std::unexpected(s.error());
-    res.plots.push_back(plot);
-
-    char buf[200];
-    std::snprintf(buf, sizeof buf,
-                  "%s (expected %s), static %.2f m, dynamic %.2f m, min dist %.2f m, %s, %zu "
-                  "group(s), %.0f ms",
-                  corridor.c_str(), cfg.expected, plan->static_length, plan->length, min_dynamic,
-                  plan->refined ? "refined" : "not refined", plan->groups.size(), ms);
-    res.table.push_back({std::string("config ") + cfg.name, buf});
-    std::snprintf(buf, sizeof buf, "left %.2f, center %.2f, right %.2f",
-                  via["left"].value("cost", -1.0), via["center"].value("cost", -1.0),
-                  via["right"].value("cost", -1.0));
-    res.table.push_back({std::string("  cost via corridor ") + cfg.name, buf});
-
-    const bool sfm_ok = std::all_of(plan->sections.begin(), plan->sections.end(),
-                                    [](const nav::RefinedSection& s) { return s.replaced; });
-    res.checks.push_back({std::string("(") + cfg.name + ") takes the " + cfg.expected + " corridor",
-                          corridor == cfg.expected && static_corridor == cfg.expected,
-                          "dynamic " + corridor + ", static " + static_corridor});
-    if (std::string(cfg.name) == "a")
-      res.checks.push_back({"(a) the dynamic refinement runs near the pair and replaces it",
-                            plan->refined && !plan->sections.empty() && sfm_ok,
-                            std::to_string(plan->sections.size()) + " section(s)"});
-    else
-      res.checks.push_back({std::string("(") + cfg.name + ") no refinement (far from groups)",
-                            !plan->refined, plan->refined ? "refined" : "not refined"});
-  }
+  for (const Config& cfg : Configs(office))
+    if (auto s = RunConfig(ctx, *planner, office, *map, cfg, configs, res); !s) return std::unexpected(s.error());
   res.json["configurations"] = configs;
   return res;
 }
