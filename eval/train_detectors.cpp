@@ -258,15 +258,18 @@ people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
   return m;
 }
 
-Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
-  ExperimentResult res;
-  auto hall = sim::LoadWorldFile(std::string(SEMNAV_SOURCE_DIR) + "/sim/worlds/people_hall.json");
-  if (!hall) return std::unexpected(hall.error());
-  auto office = sim::ParseWorld(sim::DefaultWorldJson());
-  if (!office) return std::unexpected(office.error());
+namespace {
 
-  const people::LegDetectorOptions leg_opt;
-  const people::TorsoDetectorOptions torso_opt;
+// Segments and scans collected on the training run.
+struct TrainingData {
+  std::vector<Sample> leg_samples, torso_samples;
+  std::vector<TrainScan> leg_scans;
+  long front_scans = 0, back_scans = 0;
+};
+
+// Runs the training simulation and labels every front (leg) and back (torso) segment.
+Status CollectTraining(const EvalContext& ctx, const RunSpec& train, const people::LegDetectorOptions& leg_opt,
+                       const people::TorsoDetectorOptions& torso_opt, TrainingData& data) {
   // Candidates are scored with a placeholder model while collecting features.
   const FeatureModel dummy_legs = PlaceholderModel(kSimLegFeatures);
   FeatureModel dummy_torso{{}, std::vector<double>(people::kTorsoFeatureCount, 0.0),
@@ -276,18 +279,14 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   if (!leg_collect) return std::unexpected(leg_collect.error());
   if (!torso_collect) return std::unexpected(torso_collect.error());
 
-  std::vector<Sample> leg_samples, torso_samples;
-  std::vector<TrainScan> leg_scans;
-  long front_scans = 0, back_scans = 0;
-  const RunSpec train{*hall, ctx.seed, ctx.quick ? 30.0 : 90.0, false};
-  auto st = RunSim(
+  return RunSim(
       train,
       [&](const LaserScan& scan, const sim::Simulator& sim) {
-        if (ctx.quick && front_scans % 2) {  // quick: every other scan
-          ++front_scans;
+        if (ctx.quick && data.front_scans % 2) {  // quick: every other scan
+          ++data.front_scans;
           return;
         }
-        ++front_scans;
+        ++data.front_scans;
         const Pose2 robot = sim.true_pose();
         const auto truth = sim.people();
         TrainScan ts;
@@ -298,18 +297,18 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
           ts.visible.push_back(LegsVisible(scan, robot, t.left_foot, t.right_foot, ts.people.back()));
         }
         ts.candidates = leg_collect->Candidates(scan);
-        leg_scans.push_back(ts);
+        data.leg_scans.push_back(ts);
         for (const auto& c : ts.candidates) {
           const Eigen::Vector2d p = TransformPoint(robot, c.centroid);
           double dmin = 1e9;
           for (const auto& t : truth)
             dmin = std::min({dmin, (t.left_foot - p).norm(), (t.right_foot - p).norm()});
           if (dmin > 0.1 && dmin < 0.3) continue;
-          leg_samples.push_back({c.feature_vector, dmin <= 0.1});
+          data.leg_samples.push_back({c.feature_vector, dmin <= 0.1});
         }
       },
       [&](const LaserScan& scan, const sim::Simulator& sim) {
-        ++back_scans;
+        ++data.back_scans;
         const Pose2 robot = sim.true_pose();
         const auto truth = sim.people();
         for (const auto& c : torso_collect->Candidates(scan)) {
@@ -321,32 +320,47 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
           // Failed ellipse fits are background by construction (never accepted).
           std::vector<double> f = c.ellipse_ok ? c.features
                                                : std::vector<double>(people::kTorsoFeatureCount, NAN);
-          torso_samples.push_back({f, dmin <= 0.2 && c.ellipse_ok});
+          data.torso_samples.push_back({f, dmin <= 0.2 && c.ellipse_ok});
         }
       });
-  if (!st) return std::unexpected(st.error());
+}
 
-  nlohmann::json leg_report, torso_report;
-  people::DetectorParams params;
+// Fits the leg and torso models into params (reports into leg_report / torso_report) and
+// writes them to DIR/people_detectors.txt; returns that path.
+Result<std::string> FitAndSaveModels(const EvalContext& ctx, const people::LegDetectorOptions& leg_opt,
+                                     const TrainingData& data, people::DetectorParams& params,
+                                     nlohmann::json& leg_report, nlohmann::json& torso_report) {
   // NaN feature rows (failed fits) are excluded from the fit but scored as +inf.
   std::vector<Sample> torso_fit;
-  for (const auto& s : torso_samples)
+  for (const auto& s : data.torso_samples)
     if (std::isfinite(s.f[0])) torso_fit.push_back(s);
   const std::vector<std::string> torso_names(std::begin(people::kTorsoFeatureNames),
                                              std::end(people::kTorsoFeatureNames));
-  params.models["legs"] = FitFeatureModel(leg_samples, kSimLegFeatures, &leg_report, kFullCovariance);
+  params.models["legs"] = FitFeatureModel(data.leg_samples, kSimLegFeatures, &leg_report, kFullCovariance);
   {
-    auto t = PersonLevelLegThreshold(leg_opt, params.models["legs"], leg_samples, leg_scans, &leg_report);
+    auto t = PersonLevelLegThreshold(leg_opt, params.models["legs"], data.leg_samples, data.leg_scans, &leg_report);
     if (!t) return std::unexpected(t.error());
     params.models["legs"].threshold = *t;
   }
   params.models["torso"] = FitFeatureModel(torso_fit, torso_names, &torso_report);
-  torso_report["failed_ellipse_fits"] = static_cast<long>(torso_samples.size() - torso_fit.size());
+  torso_report["failed_ellipse_fits"] = static_cast<long>(data.torso_samples.size() - torso_fit.size());
   // The real scanner (0.352 deg, 11 m) has its own random-forest leg model: `semnav-eval
   // train-legs` (legs.cpp), config/legs_forest.yml.
   std::filesystem::create_directories(ctx.out_dir);
   const std::string params_path = (std::filesystem::path(ctx.out_dir) / "people_detectors.txt").string();
   if (auto s = people::SaveDetectorParams(params, params_path); !s) return std::unexpected(s.error());
+  return params_path;
+}
+
+// Person-level counts of the held-out run.
+struct HeldOutCounts {
+  PrCounts leg_pr, torso_pr;
+  long front = 0, back = 0;
+};
+
+// Reloads the written parameter file and scores its detectors on the held-out run.
+Status EvaluateHeldOut(const RunSpec& held, const std::string& params_path, const people::LegDetectorOptions& leg_opt,
+                       const people::TorsoDetectorOptions& torso_opt, HeldOutCounts& ho) {
   // Reload what was written: the held-out evaluation uses exactly the file's contents.
   auto loaded = people::LoadDetectorParams(params_path);
   if (!loaded) return std::unexpected(loaded.error());
@@ -355,14 +369,10 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   if (!legs) return std::unexpected(legs.error());
   if (!torso) return std::unexpected(torso.error());
 
-  // Held-out: the office, another seed, the robot driving the smoke loop.
-  PrCounts leg_pr, torso_pr;
-  long ho_front = 0, ho_back = 0;
-  const RunSpec held{*office, ctx.seed + 1000, ctx.quick ? 40.0 : 120.0, true};
-  st = RunSim(
+  return RunSim(
       held,
       [&](const LaserScan& scan, const sim::Simulator& sim) {
-        ++ho_front;
+        ++ho.front;
         const Pose2 robot = sim.true_pose();
         std::vector<Eigen::Vector2d> dets, truth;
         std::vector<bool> visible;
@@ -371,10 +381,10 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
           truth.push_back(0.5 * (t.left_foot + t.right_foot));
           visible.push_back(LegsVisible(scan, robot, t.left_foot, t.right_foot, truth.back()));
         }
-        ScorePeople(dets, truth, visible, 0.4, &leg_pr);
+        ScorePeople(dets, truth, visible, 0.4, &ho.leg_pr);
       },
       [&](const LaserScan& scan, const sim::Simulator& sim) {
-        ++ho_back;
+        ++ho.back;
         const Pose2 robot = sim.true_pose();
         std::vector<Eigen::Vector2d> dets, truth;
         std::vector<bool> visible;
@@ -384,20 +394,15 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
           visible.push_back(ReturnsNear(scan, robot, truth.back(), 0.26) >= 5 &&
                             (truth.back() - Eigen::Vector2d(robot.x, robot.y)).norm() < 8.0);
         }
-        ScorePeople(dets, truth, visible, 0.4, &torso_pr);
+        ScorePeople(dets, truth, visible, 0.4, &ho.torso_pr);
       });
-  if (!st) return std::unexpected(st.error());
+}
 
-  res.json = {{"training", {{"world", "sim/worlds/people_hall.json"}, {"seed", ctx.seed},
-                            {"duration_s", train.duration}, {"front_scans", front_scans},
-                            {"back_scans", back_scans}, {"legs", leg_report}, {"torso", torso_report},
-}},
-              {"held_out", {{"world", "office (sim/worlds/office.json)"}, {"seed", held.seed},
-                            {"duration_s", held.duration}, {"front_scans", ho_front},
-                            {"back_scans", ho_back}, {"legs_person_level", leg_pr.Json()},
-                            {"torso_person_level", torso_pr.Json()},
-                            {"match_gate_m", 0.4}, {"visibility_range_m", 8.0}}},
-              {"params_file", params_path}};
+// The printed table and the held-out checks.
+void ReportTrainDetectors(people::DetectorParams& params, const nlohmann::json& leg_report,
+                          const nlohmann::json& torso_report, const HeldOutCounts& ho, ExperimentResult& res) {
+  const PrCounts& leg_pr = ho.leg_pr;
+  const PrCounts& torso_pr = ho.torso_pr;
   auto fmt = [](double v) {
     std::ostringstream o;
     o.precision(4);
@@ -422,6 +427,44 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   res.checks.push_back({"held-out legs recall >= 0.9", leg_pr.recall() >= 0.9, fmt(leg_pr.recall())});
   res.checks.push_back({"held-out torso precision >= 0.9", torso_pr.precision() >= 0.9, fmt(torso_pr.precision())});
   res.checks.push_back({"held-out torso recall >= 0.9", torso_pr.recall() >= 0.9, fmt(torso_pr.recall())});
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
+  ExperimentResult res;
+  auto hall = sim::LoadWorldFile(std::string(SEMNAV_SOURCE_DIR) + "/sim/worlds/people_hall.json");
+  if (!hall) return std::unexpected(hall.error());
+  auto office = sim::ParseWorld(sim::DefaultWorldJson());
+  if (!office) return std::unexpected(office.error());
+
+  const people::LegDetectorOptions leg_opt;
+  const people::TorsoDetectorOptions torso_opt;
+  TrainingData data;
+  const RunSpec train{*hall, ctx.seed, ctx.quick ? 30.0 : 90.0, false};
+  if (auto st = CollectTraining(ctx, train, leg_opt, torso_opt, data); !st) return std::unexpected(st.error());
+
+  nlohmann::json leg_report, torso_report;
+  people::DetectorParams params;
+  auto params_path = FitAndSaveModels(ctx, leg_opt, data, params, leg_report, torso_report);
+  if (!params_path) return std::unexpected(params_path.error());
+
+  // Held-out: the office, another seed, the robot driving the smoke loop.
+  HeldOutCounts ho;
+  const RunSpec held{*office, ctx.seed + 1000, ctx.quick ? 40.0 : 120.0, true};
+  if (auto st = EvaluateHeldOut(held, *params_path, leg_opt, torso_opt, ho); !st) return std::unexpected(st.error());
+
+  res.json = {{"training", {{"world", "sim/worlds/people_hall.json"}, {"seed", ctx.seed},
+                            {"duration_s", train.duration}, {"front_scans", data.front_scans},
+                            {"back_scans", data.back_scans}, {"legs", leg_report}, {"torso", torso_report},
+}},
+              {"held_out", {{"world", "office (sim/worlds/office.json)"}, {"seed", held.seed},
+                            {"duration_s", held.duration}, {"front_scans", ho.front},
+                            {"back_scans", ho.back}, {"legs_person_level", ho.leg_pr.Json()},
+                            {"torso_person_level", ho.torso_pr.Json()},
+                            {"match_gate_m", 0.4}, {"visibility_range_m", 8.0}}},
+              {"params_file", *params_path}};
+  ReportTrainDetectors(params, leg_report, torso_report, ho, res);
   return res;
 }
 
