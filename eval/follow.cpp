@@ -91,14 +91,81 @@ struct RunResult {
   bool finished = false;
 };
 
-Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int laps,
-                             std::uint64_t seed) {
+// The world with the user walking subject s's lap script.
+sim::World SubjectWorld(const sim::World& base_world, const Subject& s, int laps) {
   sim::World world = base_world;
   for (auto& p : world.people)
     if (p.is_user) {
       p.script = LapScript(s, laps);
       p.height = s.height;
     }
+  return world;
+}
+
+// The follow task's bookkeeping across restarts.
+struct FollowLoop {
+  tasks::TaskManager manager;
+  follow::FollowTaskOptions fo;
+  std::optional<std::uint64_t> task_id;
+  int reacq_done = 0;  // reacquisitions counted from finished tasks
+};
+
+// (Re-)initialize following whenever no follow task runs.
+void RestartFollowIfIdle(FollowLoop& fl, const std::vector<people::Track>& tracks, double now, RunResult& r) {
+  if (fl.manager.Active()) return;
+  if (fl.task_id) {
+    const auto rec = fl.manager.Get(*fl.task_id);
+    if (rec && rec->state == tasks::TaskState::kAborted) {
+      ++r.track_losses;
+      r.loss_times.push_back(now);
+    }
+    if (rec && rec->feedback.values.count("reacquisitions"))
+      fl.reacq_done += static_cast<int>(rec->feedback.values.at("reacquisitions"));
+  }
+  if (!tracks.empty()) fl.task_id = fl.manager.Submit(std::make_unique<follow::FollowTask>(fl.fo), now);
+}
+
+// Ground-truth scoring accumulated over the run.
+struct Scoring {
+  Pose2 last;
+  double sum = 0;
+  long n = 0;
+  double done_at = -1;
+};
+
+// Scores one step from ground truth; returns true when the course is finished (2 s after the
+// user's last action).
+bool ScoreStep(sim::Simulator& sim, double now, size_t script_len, Scoring& sc, RunResult& r) {
+  const Pose2 p = sim.true_pose();
+  if (sim.contact_count() > static_cast<int>(r.contacts.size())) {
+    double pd = 1e9;
+    for (const auto& pt : sim.people())
+      pd = std::min(pd, std::hypot(pt.pose.x - p.x, pt.pose.y - p.y));
+    r.contacts.push_back(
+        {{"t", now}, {"x", p.x}, {"y", p.y}, {"theta", p.theta}, {"person_distance_m", pd}});
+  }
+  r.distance_traversed += std::hypot(p.x - sc.last.x, p.y - sc.last.y);
+  sc.last = p;
+  for (const auto& pt : sim.people())
+    if (pt.is_user) {
+      const double d = std::hypot(pt.pose.x - p.x, pt.pose.y - p.y);
+      if (pt.action_index >= 1 || pt.walking) {  // from the start of the walk
+        sc.sum += d;
+        ++sc.n;
+        r.min_distance = std::min(r.min_distance, d);
+        if (sim.step_count() % 4 == 0) {
+          r.t.push_back(now);
+          r.d.push_back(d);
+        }
+      }
+      if (pt.action_index >= static_cast<int>(script_len) && sc.done_at < 0) sc.done_at = now;
+    }
+  return sc.done_at >= 0 && now > sc.done_at + 2.0;
+}
+
+Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int laps,
+                             std::uint64_t seed) {
+  sim::World world = SubjectWorld(base_world, s, laps);
   sim::SimulatorOptions so;
   so.seed = seed * 100 + s.id;
   so.enable_camera = false;
@@ -112,75 +179,31 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
 
   auto inputs = server::SimTaskInputs::Load(kDetectorParams);
   if (!inputs) return std::unexpected(inputs.error());
-  tasks::TaskManager manager;
+  FollowLoop fl;
   CommandGate gate;
-  follow::FollowTaskOptions fo;
-  std::optional<std::uint64_t> task_id;
   RunResult r;
   r.id = s.id;
-  Pose2 last = sim.true_pose();
-  double sum = 0;
-  long n = 0;
-  int reacq_done = 0;  // reacquisitions counted from finished tasks
-  double done_at = -1;
+  Scoring sc;
+  sc.last = sim.true_pose();
   const double max_time = 60.0 + laps * 200.0 / s.speed;
   while (sim.time() < max_time) {
     sim.Step();
     const double now = sim.time();
     const tasks::TickContext& ctx = inputs->Update(sim, &grid);
-    const std::vector<people::Track>& tracks = inputs->tracks();
-    // (Re-)initialize following whenever no follow task runs.
-    if (!manager.Active()) {
-      if (task_id) {
-        const auto rec = manager.Get(*task_id);
-        if (rec && rec->state == tasks::TaskState::kAborted) {
-          ++r.track_losses;
-          r.loss_times.push_back(now);
-        }
-        if (rec && rec->feedback.values.count("reacquisitions"))
-          reacq_done += static_cast<int>(rec->feedback.values.at("reacquisitions"));
-      }
-      if (!tracks.empty()) task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
-    }
+    RestartFollowIfIdle(fl, inputs->tracks(), now, r);
     // The task's command leaves through the gate (e-stop, teleop override, limits).
-    sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
-
-    // Scoring from ground truth.
-    const Pose2 p = sim.true_pose();
-    if (sim.contact_count() > static_cast<int>(r.contacts.size())) {
-      double pd = 1e9;
-      for (const auto& pt : sim.people())
-        pd = std::min(pd, std::hypot(pt.pose.x - p.x, pt.pose.y - p.y));
-      r.contacts.push_back(
-          {{"t", now}, {"x", p.x}, {"y", p.y}, {"theta", p.theta}, {"person_distance_m", pd}});
-    }
-    r.distance_traversed += std::hypot(p.x - last.x, p.y - last.y);
-    last = p;
-    for (const auto& pt : sim.people())
-      if (pt.is_user) {
-        const double d = std::hypot(pt.pose.x - p.x, pt.pose.y - p.y);
-        if (pt.action_index >= 1 || pt.walking) {  // from the start of the walk
-          sum += d;
-          ++n;
-          r.min_distance = std::min(r.min_distance, d);
-          if (sim.step_count() % 4 == 0) {
-            r.t.push_back(now);
-            r.d.push_back(d);
-          }
-        }
-        if (pt.action_index >= static_cast<int>(script_len) && done_at < 0) done_at = now;
-      }
-    if (done_at >= 0 && now > done_at + 2.0) {
+    sim.SetCommand(gate.Filter(fl.manager.Tick(ctx), now));
+    if (ScoreStep(sim, now, script_len, sc, r)) {
       r.finished = true;
       break;
     }
   }
-  if (auto a = manager.Active()) {
+  if (auto a = fl.manager.Active()) {
     if (a->feedback.values.count("reacquisitions"))
-      reacq_done += static_cast<int>(a->feedback.values.at("reacquisitions"));
+      fl.reacq_done += static_cast<int>(a->feedback.values.at("reacquisitions"));
   }
-  r.track_losses += reacq_done;
-  r.avg_distance = n ? sum / n : 0;
+  r.track_losses += fl.reacq_done;
+  r.avg_distance = sc.n ? sc.sum / sc.n : 0;
   r.collisions = sim.contact_count();
   r.sim_time = sim.time();
   return r;
@@ -227,12 +250,11 @@ Status PlotDistance(const RunResult& r, const std::string& path) {
 
 }  // namespace
 
-Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
-  const std::string world_path = std::string(SEMNAV_FOLLOW_ROOT) + "/sim/worlds/corridor_l.json";
-  auto world = sim::LoadWorldFile(world_path);
-  if (!world) return std::unexpected(world.error());
-  // Positional arguments pick subjects by id (e.g. `follow --quick 6 7`); default: all seven,
-  // or the first two with --quick.
+namespace {
+
+// Positional arguments pick subjects by id (e.g. `follow --quick 6 7`); default: all seven,
+// or the first two with --quick.
+Result<std::vector<Subject>> ChooseSubjects(const EvalContext& ctx) {
   std::vector<Subject> chosen;
   for (const std::string& a : ctx.args) {
     const int id = std::atoi(a.c_str());
@@ -242,68 +264,108 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
   }
   if (chosen.empty())
     chosen.assign(std::begin(kSubjects), std::begin(kSubjects) + (ctx.quick ? 2 : 7));
-  const int subjects = static_cast<int>(chosen.size());
-  const int laps = ctx.quick ? 1 : 3;
+  return chosen;
+}
 
-  ExperimentResult res;
+// Every subject's run, its JSON, and the sums over subjects.
+struct FollowRuns {
   nlohmann::json js = nlohmann::json::array();
   std::vector<RunResult> runs;
-  const auto wall0 = std::chrono::steady_clock::now();
   double total = 0, sum_avg = 0, sim_time = 0;
+};
+
+Status RunSubjects(const sim::World& world, const std::vector<Subject>& chosen, int laps, std::uint64_t seed,
+                   FollowRuns& fr) {
+  const int subjects = static_cast<int>(chosen.size());
   for (int i = 0; i < subjects; ++i) {
-    auto r = RunSubject(*world, chosen[i], laps, ctx.seed);
+    auto r = RunSubject(world, chosen[i], laps, seed);
     if (!r) return std::unexpected(r.error());
     std::printf("  subject %d: %.1f m, avg %.2f m, min %.2f m, %d collisions, %d track losses%s\n",
                 r->id, r->distance_traversed, r->avg_distance, r->min_distance, r->collisions,
                 r->track_losses, r->finished ? "" : " (timed out)");
     std::fflush(stdout);
-    js.push_back({{"id", r->id},
-                  {"distance_traversed_m", r->distance_traversed},
-                  {"avg_distance_m", r->avg_distance},
-                  {"min_distance_m", r->min_distance},
-                  {"collisions", r->collisions},
-                  {"track_losses", r->track_losses},
-                  {"sim_time_s", r->sim_time},
-                  {"finished", r->finished},
-                  {"contacts", r->contacts},
-                  {"speed_mps", chosen[i].speed},
-                  {"burst_speed_mps", chosen[i].burst},
-                  {"stride_m", chosen[i].stride}});
-    total += r->distance_traversed;
-    sum_avg += r->avg_distance;
-    sim_time += r->sim_time;
-    runs.push_back(std::move(*r));
+    fr.js.push_back({{"id", r->id},
+                     {"distance_traversed_m", r->distance_traversed},
+                     {"avg_distance_m", r->avg_distance},
+                     {"min_distance_m", r->min_distance},
+                     {"collisions", r->collisions},
+                     {"track_losses", r->track_losses},
+                     {"sim_time_s", r->sim_time},
+                     {"finished", r->finished},
+                     {"contacts", r->contacts},
+                     {"speed_mps", chosen[i].speed},
+                     {"burst_speed_mps", chosen[i].burst},
+                     {"stride_m", chosen[i].stride}});
+    fr.total += r->distance_traversed;
+    fr.sum_avg += r->avg_distance;
+    fr.sim_time += r->sim_time;
+    fr.runs.push_back(std::move(*r));
   }
-  const double wall =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  const double mean_avg = sum_avg / subjects;
+  return OkStatus();
+}
 
-  auto fmt = [](double v, int prec) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-    return std::string(buf);
-  };
-  const double min_total = ctx.quick || subjects < 7 ? 0.9 * subjects * laps * 60.0 : 1100.0;
+std::string FmtFixed(double v, int prec) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return std::string(buf);
+}
+
+void AddFollowChecks(const FollowRuns& fr, double min_total, ExperimentResult& res) {
   bool avg_ok = true, coll_ok = true, min_ok = true, fin_ok = true;
   std::string avg_detail, min_detail;
-  for (const auto& r : runs) {
+  for (const auto& r : fr.runs) {
     avg_ok = avg_ok && r.avg_distance >= 1.0 && r.avg_distance <= 1.3;
     coll_ok = coll_ok && r.collisions == 0;
     min_ok = min_ok && r.min_distance >= 0.5;
     fin_ok = fin_ok && r.finished;
-    avg_detail += fmt(r.avg_distance, 2) + " ";
-    min_detail += fmt(r.min_distance, 2) + " ";
+    avg_detail += FmtFixed(r.avg_distance, 2) + " ";
+    min_detail += FmtFixed(r.min_distance, 2) + " ";
   }
   res.checks.push_back({"avg_distance_1.0_to_1.3_m", avg_ok, "per subject: " + avg_detail});
-  res.checks.push_back({"total_distance", total >= min_total,
-                        fmt(total, 1) + " m, need >= " + fmt(min_total, 0) + " m"});
+  res.checks.push_back({"total_distance", fr.total >= min_total,
+                        FmtFixed(fr.total, 1) + " m, need >= " + FmtFixed(min_total, 0) + " m"});
   res.checks.push_back({"zero_collisions", coll_ok, "sim contact events per subject"});
   res.checks.push_back({"min_distance_0.5_m", min_ok, "per subject: " + min_detail});
   res.checks.push_back({"every_course_finished", fin_ok, "subjects completed their laps"});
+}
+
+void AddFollowTable(const FollowRuns& fr, double mean_avg, double wall, ExperimentResult& res) {
+  res.table.push_back({"subject: dist traversed (m) / avg dist (m) / min (m) / losses", ""});
+  for (const auto& r : fr.runs)
+    res.table.push_back({"  subject " + std::to_string(r.id),
+                         FmtFixed(r.distance_traversed, 1) + " / " + FmtFixed(r.avg_distance, 2) + " / " +
+                             FmtFixed(r.min_distance, 2) + " / " + std::to_string(r.track_losses)});
+  res.table.push_back({"total distance (m)", FmtFixed(fr.total, 1)});
+  res.table.push_back({"mean avg distance (m)", FmtFixed(mean_avg, 2)});
+  res.table.push_back({"sim speed (x real time)", FmtFixed(fr.sim_time / std::max(wall, 1e-9), 1)});
+  res.table.push_back({"detectors", kDetectorParams});
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
+  const std::string world_path = std::string(SEMNAV_FOLLOW_ROOT) + "/sim/worlds/corridor_l.json";
+  auto world = sim::LoadWorldFile(world_path);
+  if (!world) return std::unexpected(world.error());
+  auto chosen = ChooseSubjects(ctx);
+  if (!chosen) return std::unexpected(chosen.error());
+  const int subjects = static_cast<int>(chosen->size());
+  const int laps = ctx.quick ? 1 : 3;
+
+  ExperimentResult res;
+  FollowRuns fr;
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (auto s = RunSubjects(*world, *chosen, laps, ctx.seed, fr); !s) return std::unexpected(s.error());
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const double mean_avg = fr.sum_avg / subjects;
+
+  const double min_total = ctx.quick || subjects < 7 ? 0.9 * subjects * laps * 60.0 : 1100.0;
+  AddFollowChecks(fr, min_total, res);
 
   std::filesystem::create_directories(ctx.out_dir);
   const std::string plot = (std::filesystem::path(ctx.out_dir) / "follow_distance.png").string();
-  if (auto s = PlotDistance(runs.front(), plot); !s) return std::unexpected(s.error());
+  if (auto s = PlotDistance(fr.runs.front(), plot); !s) return std::unexpected(s.error());
   res.plots.push_back(plot);
 
   res.json = {{"experiment", "follow"},
@@ -312,21 +374,13 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
               {"world", world->name},
               {"laps", laps},
               {"detector_params", kDetectorParams},
-              {"subjects", js},
+              {"subjects", fr.js},
               {"mean_avg_distance_m", mean_avg},
-              {"total_distance_m", total},
-              {"sim_time_s", sim_time},
+              {"total_distance_m", fr.total},
+              {"sim_time_s", fr.sim_time},
               {"wall_time_s", wall},
-              {"sim_speed_x_realtime", sim_time / std::max(wall, 1e-9)}};
-  res.table.push_back({"subject: dist traversed (m) / avg dist (m) / min (m) / losses", ""});
-  for (const auto& r : runs)
-    res.table.push_back({"  subject " + std::to_string(r.id),
-                         fmt(r.distance_traversed, 1) + " / " + fmt(r.avg_distance, 2) + " / " +
-                             fmt(r.min_distance, 2) + " / " + std::to_string(r.track_losses)});
-  res.table.push_back({"total distance (m)", fmt(total, 1)});
-  res.table.push_back({"mean avg distance (m)", fmt(mean_avg, 2)});
-  res.table.push_back({"sim speed (x real time)", fmt(sim_time / std::max(wall, 1e-9), 1)});
-  res.table.push_back({"detectors", kDetectorParams});
+              {"sim_speed_x_realtime", fr.sim_time / std::max(wall, 1e-9)}};
+  AddFollowTable(fr, mean_avg, wall, res);
   return res;
 }
 
