@@ -154,16 +154,10 @@ double ReadLoadAverage() {
   return f ? v : -1.0;
 }
 
-Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, pid_t pid,
-                                   const ScenarioOptions& options) {
-  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
-  ScenarioReport report;
-  HttpClient http(host, port);
-  const auto setup_deadline =
-      Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                         std::chrono::duration<double>(options.setup_timeout));
+namespace {
 
-  // 1. A tracked person in front of the robot (the user, 1.2 m ahead at the start).
+// 1. A tracked person in front of the robot (the user, 1.2 m ahead at the start).
+Status WaitForTrackedPerson(HttpClient& http, Clock::time_point setup_deadline) {
   for (;;) {
     const auto s = GetJson(http, "/api/v1/state");
     if (s && (*s)["people"].is_array() && !(*s)["people"].empty()) break;
@@ -171,7 +165,11 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
       return MakeError(ErrorCode::kUnavailable, "no tracked person within the setup timeout");
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  // 2. Follow, and wait until the task executes.
+  return OkStatus();
+}
+
+// 2. Follow: submits the task, returns its id.
+Result<std::uint64_t> SubmitFollow(HttpClient& http) {
   const HttpResult created = PostJson(http, "/api/v1/tasks", {{"type", "follow"}});
   if (!created.ok || created.status != 202)
     return MakeError(ErrorCode::kFailedPrecondition, "POST /api/v1/tasks follow answered " +
@@ -180,32 +178,35 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
   const json task = json::parse(created.body, nullptr, false);
   if (task.is_discarded() || !task["id"].is_number_unsigned())
     return MakeError(ErrorCode::kInternal, "task reply without an id: " + created.body);
-  report.task_id = task["id"].get<std::uint64_t>();
-  const std::string task_path = "/api/v1/tasks/" + std::to_string(report.task_id);
-  // The app's heartbeat, from now on (the task lapses 2 s after its creation without one), on
-  // its own connection so the samples and the load cannot delay it. Stops with the run (the
-  // jthread's destructor asks it to stop and joins it on every return path).
-  std::jthread heartbeat([&](std::stop_token stop) {
-    HttpClient app(host, port);
-    const auto period = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(options.heartbeat_period));
-    auto last_ok = Clock::now();
-    for (auto next = Clock::now(); !stop.stop_requested();) {
-      const HttpResult r = app.Request("POST", task_path + "/heartbeat");
-      const auto now = Clock::now();
-      ++report.heartbeats;
-      if (r.ok && r.status == 200) {
-        report.heartbeat_max_gap_s = std::max(report.heartbeat_max_gap_s,
-                                              std::chrono::duration<double>(now - last_ok).count());
-        last_ok = now;
-      } else {
-        ++report.heartbeat_errors;
-      }
-      next += period;
-      while (Clock::now() < next && !stop.stop_requested())
-        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  return task["id"].get<std::uint64_t>();
+}
+
+// The app's heartbeat loop (runs on its own thread and connection until stop is requested).
+void HeartbeatLoop(std::stop_token stop, const std::string& host, std::uint16_t port,
+                   const std::string& task_path, const ScenarioOptions& options, ScenarioReport& report) {
+  HttpClient app(host, port);
+  const auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options.heartbeat_period));
+  auto last_ok = Clock::now();
+  for (auto next = Clock::now(); !stop.stop_requested();) {
+    const HttpResult r = app.Request("POST", task_path + "/heartbeat");
+    const auto now = Clock::now();
+    ++report.heartbeats;
+    if (r.ok && r.status == 200) {
+      report.heartbeat_max_gap_s = std::max(report.heartbeat_max_gap_s,
+                                            std::chrono::duration<double>(now - last_ok).count());
+      last_ok = now;
+    } else {
+      ++report.heartbeat_errors;
     }
-  });
+    next += period;
+    while (Clock::now() < next && !stop.stop_requested())
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+// Waits until the follow task executes.
+Status WaitExecuting(HttpClient& http, const std::string& task_path, Clock::time_point setup_deadline) {
   for (;;) {
     const auto t = GetJson(http, task_path);
     if (t && (*t)["state"] == "executing") break;
@@ -216,6 +217,86 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
       return MakeError(ErrorCode::kFailedPrecondition, "follow task not executing in time");
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  return OkStatus();
+}
+
+// The sampler thread: RSS peak, robot travel, and the user's route leg by leg, until done.
+void SampleLoop(HttpClient& http, pid_t pid, const ScenarioOptions& options, const std::atomic<bool>& done,
+                ScenarioReport& report) {
+  std::size_t leg = 0;
+  std::optional<std::array<double, 2>> last_robot;
+  auto send_leg = [&] {
+    const auto& to = options.user_route[leg];
+    const HttpResult r = PostJson(http, "/api/v1/sim/user/walk", {{"to", {to[0], to[1]}}});
+    if (!r.ok || r.status != 200) ++report.sample_errors;
+    ++report.legs_started;
+  };
+  if (!options.user_route.empty()) send_leg();
+  const auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options.sample_period));
+  auto next = Clock::now();
+  while (!done.load()) {
+    next += period;
+    std::this_thread::sleep_until(next);
+    if (done.load()) break;
+    report.rss_peak_kb = std::max(report.rss_peak_kb, ReadRssKb(pid));
+    const auto state = GetJson(http, "/api/v1/state");
+    if (!state) {
+      ++report.sample_errors;
+      continue;
+    }
+    if (const auto robot = RobotPosition(*state)) {
+      if (last_robot)
+        report.robot_travel_m +=
+            std::hypot((*robot)[0] - (*last_robot)[0], (*robot)[1] - (*last_robot)[1]);
+      last_robot = robot;
+    }
+    const auto user = UserPosition(*state);
+    if (user && leg < options.user_route.size()) {
+      const auto& to = options.user_route[leg];
+      if (std::hypot((*user)[0] - to[0], (*user)[1] - to[1]) < options.leg_reached &&
+          leg + 1 < options.user_route.size()) {
+        ++leg;
+        send_leg();
+      }
+    }
+  }
+}
+
+// After the load: per-thread CPU since cpu_start, health, RSS and load average at the end.
+void RecordEnd(HttpClient& http, pid_t pid, const std::map<std::string, double>& cpu_start,
+               ScenarioReport& report) {
+  for (const auto& [name, cpu] : ReadThreadCpu(pid)) {
+    const auto it = cpu_start.find(name);
+    report.server_cpu_s[name] = cpu - (it == cpu_start.end() ? 0.0 : it->second);
+  }
+  report.health_end = GetJson(http, "/api/v1/health").value_or(json());
+  report.rss_end_kb = ReadRssKb(pid);
+  report.rss_peak_kb = std::max(report.rss_peak_kb, report.rss_end_kb);
+  report.loadavg_end = ReadLoadAverage();
+}
+
+}  // namespace
+
+Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, pid_t pid,
+                                   const ScenarioOptions& options) {
+  if (auto s = options.Validate(); !s) return std::unexpected(s.error());
+  ScenarioReport report;
+  HttpClient http(host, port);
+  const auto setup_deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(options.setup_timeout));
+
+  if (auto s = WaitForTrackedPerson(http, setup_deadline); !s) return std::unexpected(s.error());
+  const auto task_id = SubmitFollow(http);
+  if (!task_id) return std::unexpected(task_id.error());
+  report.task_id = *task_id;
+  const std::string task_path = "/api/v1/tasks/" + std::to_string(report.task_id);
+  // The app's heartbeat, from now on (the task lapses 2 s after its creation without one), on
+  // its own connection so the samples and the load cannot delay it. Stops with the run (the
+  // jthread's destructor asks it to stop and joins it on every return path).
+  std::jthread heartbeat([&](std::stop_token stop) { HeartbeatLoop(stop, host, port, task_path, options, report); });
+  if (auto s = WaitExecuting(http, task_path, setup_deadline); !s) return std::unexpected(s.error());
 
   // 3. The baseline, then the load; the user walks the route leg by leg meanwhile.
   report.health_start = GetJson(http, "/api/v1/health").value_or(json());
@@ -230,60 +311,14 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
   load.rest_targets.push_back(task_path);
 
   std::atomic<bool> done{false};
-  std::thread sampler([&] {
-    std::size_t leg = 0;
-    std::optional<std::array<double, 2>> last_robot;
-    auto send_leg = [&] {
-      const auto& to = options.user_route[leg];
-      const HttpResult r = PostJson(http, "/api/v1/sim/user/walk", {{"to", {to[0], to[1]}}});
-      if (!r.ok || r.status != 200) ++report.sample_errors;
-      ++report.legs_started;
-    };
-    if (!options.user_route.empty()) send_leg();
-    const auto period = std::chrono::duration_cast<Clock::duration>(
-        std::chrono::duration<double>(options.sample_period));
-    auto next = Clock::now();
-    while (!done.load()) {
-      next += period;
-      std::this_thread::sleep_until(next);
-      if (done.load()) break;
-      report.rss_peak_kb = std::max(report.rss_peak_kb, ReadRssKb(pid));
-      const auto state = GetJson(http, "/api/v1/state");
-      if (!state) {
-        ++report.sample_errors;
-        continue;
-      }
-      if (const auto robot = RobotPosition(*state)) {
-        if (last_robot)
-          report.robot_travel_m +=
-              std::hypot((*robot)[0] - (*last_robot)[0], (*robot)[1] - (*last_robot)[1]);
-        last_robot = robot;
-      }
-      const auto user = UserPosition(*state);
-      if (user && leg < options.user_route.size()) {
-        const auto& to = options.user_route[leg];
-        if (std::hypot((*user)[0] - to[0], (*user)[1] - to[1]) < options.leg_reached &&
-            leg + 1 < options.user_route.size()) {
-          ++leg;
-          send_leg();
-        }
-      }
-    }
-  });
+  std::thread sampler([&] { SampleLoop(http, pid, options, done, report); });
 
   auto result = RunLoad(load);
   done.store(true);
   sampler.join();
   if (!result) return std::unexpected(result.error());
   report.load = std::move(*result);
-  for (const auto& [name, cpu] : ReadThreadCpu(pid)) {
-    const auto it = cpu_start.find(name);
-    report.server_cpu_s[name] = cpu - (it == cpu_start.end() ? 0.0 : it->second);
-  }
-  report.health_end = GetJson(http, "/api/v1/health").value_or(json());
-  report.rss_end_kb = ReadRssKb(pid);
-  report.rss_peak_kb = std::max(report.rss_peak_kb, report.rss_end_kb);
-  report.loadavg_end = ReadLoadAverage();
+  RecordEnd(http, pid, cpu_start, report);
   heartbeat.request_stop();
   heartbeat.join();  // the heartbeat figures are final from here on
   if (const auto t = GetJson(http, task_path)) {
