@@ -331,8 +331,10 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
   return report;
 }
 
-std::string FormatReport(const ScenarioReport& r) {
-  std::ostringstream o;
+namespace {
+
+// The load client's side: the run, REST endpoints, stream subscribers.
+void FormatClientSide(std::ostringstream& o, const ScenarioReport& r) {
   const LoadReport& l = r.load;
   o << "load run: " << Fixed(l.duration, 1) << " s, " << l.well_behaved.subscribers
     << " well-behaved + " << l.slow.subscribers << " slow + " << l.stalled.subscribers
@@ -355,8 +357,10 @@ std::string FormatReport(const ScenarioReport& r) {
   stream("well-behaved", l.well_behaved);
   stream("slow", l.slow);
   stream("stalled", l.stalled);
-  const json& h = r.health_end;
-  const json& h0 = r.health_start;
+}
+
+// The robot loop's period, work, CPU and stages from the health at the end.
+void FormatRobotLoop(std::ostringstream& o, const json& h) {
   o << "  robot loop (last " << Fixed(HealthNumber(h, "loop_stats_window_s"), 1)
     << " s): period nominal " << Fixed(HealthNumber(h, "loop_period_nominal_ms"), 1) << " ms, p50 "
     << Fixed(HealthNumber(h, "loop_period_p50_ms"), 2) << " ms, p99 "
@@ -375,6 +379,13 @@ std::string FormatReport(const ScenarioReport& r) {
         << Fixed(HealthNumber(st, "p99_ms"), 2) << "/" << Fixed(HealthNumber(st, "max_ms"), 1);
     o << "\n";
   }
+}
+
+// Camera, server stream counters, RSS, CPU, the follow task and the errors.
+void FormatServerSide(std::ostringstream& o, const ScenarioReport& r) {
+  const LoadReport& l = r.load;
+  const json& h = r.health_end;
+  const json& h0 = r.health_start;
   o << "  camera (" << HealthString(h, "camera_delivery") << "): rendered "
     << Fixed(HealthNumber(h, "camera_frames_rendered") - HealthNumber(h0, "camera_frames_rendered"),
              0)
@@ -412,6 +423,15 @@ std::string FormatReport(const ScenarioReport& r) {
   o << "  errors on well-behaved clients: " << l.errors << "; failed samples " << r.sample_errors
     << "\n";
   for (const auto& e : l.error_samples) o << "    " << e << "\n";
+}
+
+}  // namespace
+
+std::string FormatReport(const ScenarioReport& r) {
+  std::ostringstream o;
+  FormatClientSide(o, r);
+  FormatRobotLoop(o, r.health_end);
+  FormatServerSide(o, r);
   return o.str();
 }
 
