@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -56,15 +57,44 @@ bool ParseDouble(std::string_view s, double* out) {
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+// The command line.
+struct Args {
   semnav::load::ScenarioOptions options;
-  options.load.duration = 60.0;
   std::string json_path;
   int port = 0, pid = 0;
   std::vector<std::string> server_args;
   int loop_priority = 20;
+};
+
+// Sets one flag's value; false when the value is bad, nullopt for an unknown flag.
+std::optional<bool> ParseFlag(std::string_view a, std::string_view v, Args& args) {
+  auto& options = args.options;
+  if (a == "--duration") return ParseDouble(v, &options.load.duration);
+  if (a == "--subscribers") return ParseInt(v, &options.load.subscribers);
+  if (a == "--slow") return ParseInt(v, &options.load.slow_readers);
+  if (a == "--slow-pause") return ParseDouble(v, &options.load.slow_read_pause);
+  if (a == "--slow-rcvbuf") return ParseInt(v, &options.load.slow_receive_buffer);
+  if (a == "--stalled") return ParseInt(v, &options.load.stalled_readers);
+  if (a == "--rest-connections") return ParseInt(v, &options.load.rest_connections);
+  if (a == "--rest-rate") return ParseDouble(v, &options.load.rest_rate);
+  if (a == "--io-threads") return ParseInt(v, &options.load.io_threads);
+  if (a == "--json") {
+    args.json_path = std::string(v);
+    return true;
+  }
+  if (a == "--port") return ParseInt(v, &args.port) && args.port > 0 && args.port < 65536;
+  if (a == "--pid") return ParseInt(v, &args.pid) && args.pid > 0;
+  if (a == "--loop-priority")
+    return ParseInt(v, &args.loop_priority) && args.loop_priority >= 0 && args.loop_priority <= 99;
+  if (a == "--server-arg") {
+    args.server_args.emplace_back(v);
+    return true;
+  }
+  return std::nullopt;
+}
+
+// Parses and validates the command line; returns an exit code to stop with, -1 to go on.
+int ParseArgs(int argc, char** argv, Args& args) {
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     if (a == "-h" || a == "--help") {
@@ -76,57 +106,41 @@ int main(int argc, char** argv) {
       return 2;
     }
     const std::string_view v = argv[++i];
-    bool ok = true;
-    if (a == "--duration")
-      ok = ParseDouble(v, &options.load.duration);
-    else if (a == "--subscribers")
-      ok = ParseInt(v, &options.load.subscribers);
-    else if (a == "--slow")
-      ok = ParseInt(v, &options.load.slow_readers);
-    else if (a == "--slow-pause")
-      ok = ParseDouble(v, &options.load.slow_read_pause);
-    else if (a == "--slow-rcvbuf")
-      ok = ParseInt(v, &options.load.slow_receive_buffer);
-    else if (a == "--stalled")
-      ok = ParseInt(v, &options.load.stalled_readers);
-    else if (a == "--rest-connections")
-      ok = ParseInt(v, &options.load.rest_connections);
-    else if (a == "--rest-rate")
-      ok = ParseDouble(v, &options.load.rest_rate);
-    else if (a == "--io-threads")
-      ok = ParseInt(v, &options.load.io_threads);
-    else if (a == "--json")
-      json_path = std::string(v);
-    else if (a == "--port")
-      ok = ParseInt(v, &port) && port > 0 && port < 65536;
-    else if (a == "--pid")
-      ok = ParseInt(v, &pid) && pid > 0;
-    else if (a == "--loop-priority")
-      ok = ParseInt(v, &loop_priority) && loop_priority >= 0 && loop_priority <= 99;
-    else if (a == "--server-arg")
-      server_args.emplace_back(v);
-    else {
+    const std::optional<bool> ok = ParseFlag(a, v, args);
+    if (!ok) {
       std::cerr << "semnav_load: unknown flag " << a << " (see --help)\n";
       return 2;
     }
-    if (!ok) {
+    if (!*ok) {
       std::cerr << "semnav_load: bad value for " << a << ": " << v << "\n";
       return 2;
     }
   }
-  if (auto s = options.Validate(); !s) {
+  if (auto s = args.options.Validate(); !s) {
     std::cerr << "semnav_load: " << s.error().message << "\n";
     return 2;
   }
-  if ((port == 0) != (pid == 0)) {
+  if ((args.port == 0) != (args.pid == 0)) {
     std::cerr << "semnav_load: --port and --pid go together\n";
     return 2;
   }
+  return -1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args;
+  args.options.load.duration = 60.0;
+  if (const int rc = ParseArgs(argc, argv, args); rc >= 0) return rc;
+  const auto& options = args.options;
+  const std::string& json_path = args.json_path;
+  int port = args.port, pid = args.pid;
 
   semnav::testing::ServerProcess server;
   if (port == 0) {
-    server_args.insert(server_args.begin(), {"--loop-priority", std::to_string(loop_priority)});
-    if (const std::string e = server.Start("", server_args); !e.empty()) {
+    args.server_args.insert(args.server_args.begin(), {"--loop-priority", std::to_string(args.loop_priority)});
+    if (const std::string e = server.Start("", args.server_args); !e.empty()) {
       std::cerr << "semnav_load: cannot start semnav-server: " << e << "\n";
       return 2;
     }
