@@ -527,6 +527,108 @@ Status PlotRun(const Run& r, const OccupancyGrid& full, const std::string& path)
 
 nlohmann::json PoseJson(const Pose2& p) { return {{"x", p.x}, {"y", p.y}, {"theta", p.theta}}; }
 
+// One run's JSON record.
+nlohmann::json RunJson(const Run& run, Kind kind, bool aware, const std::string& png) {
+  const Run* r = &run;
+  nlohmann::json j = {{"scenario", kind == Kind::kLabeling ? "labeling" : "door"},
+                      {"context_aware", aware},
+                      {"task_state", r->task_state},
+                      {"task_reason", r->task_reason},
+                      {"task_end_s", r->task_end},
+                      {"collisions", r->collisions},
+                      {"min_person_distance_m", r->min_person_distance},
+                      {"final_pose", PoseJson(r->pose_final)},
+                      {"phases", r->phases},
+                      {"approach_samples", r->approach_samples},
+                      {"sim_time_s", r->sim_time},
+                      {"plot", png}};
+  if (r->approach_goal) j["approach_goal"] = PoseJson(*r->approach_goal);
+  if (kind == Kind::kLabeling) {
+    j["user_stop_s"] = r->t_stop;
+    j["camera_saw_arm_and_table"] = r->t_both >= 0;
+    j["arm_and_table_in_view_after_stop_s"] = r->t_both >= 0 ? r->t_both - r->t_stop : -1.0;
+    j["label_state"] = r->label_state;
+    j["label_landed"] = r->t_label >= 0;
+    j["label_after_stop_s"] = r->t_label >= 0 ? r->t_label - r->t_stop : -1.0;
+    j["label_landmark"] = r->label_landmark;
+    if (r->t_label >= 0) j["pose_at_label"] = PoseJson(r->pose_at_label);
+  } else {
+    j["user_holds_door_s"] = r->t_stop;
+    j["robot_passed"] = r->t_pass >= 0;
+    j["robot_passed_after_hold_s"] = r->t_pass >= 0 ? r->t_pass - r->t_stop : -1.0;
+    j["user_passed_after_hold_s"] = r->t_user_passed >= 0 ? r->t_user_passed - r->t_stop : -1.0;
+    j["doorway_standing_after_user_passed_s"] = r->doorway_stand_s;
+    j["door_closed_after_user_passed_s"] =
+        r->door_closed_at >= 0 ? r->door_closed_at - r->t_user_passed : -1.0;
+    j["deadlock"] = r->t_pass < 0;
+  }
+  return j;
+}
+
+std::string FmtFixed(double v, int prec = 2) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, v);
+  return std::string(buf);
+}
+
+// The four runs in order: labeling on/off, door on/off.
+struct ContextRuns {
+  const Run& lab_on;
+  const Run& lab_off;
+  const Run& door_on;
+  const Run& door_off;
+  double both_on, pass_on;  // arm+table in view / robot passed, after the user's stop (-1: never)
+};
+
+ContextRuns Summarize(const std::vector<Run>& all) {
+  const Run& lab_on = all[0];
+  const Run& door_on = all[2];
+  return {lab_on, all[1], door_on, all[3], lab_on.t_both >= 0 ? lab_on.t_both - lab_on.t_stop : -1,
+          door_on.t_pass >= 0 ? door_on.t_pass - door_on.t_stop : -1};
+}
+
+void AddContextChecks(const ContextRuns& c, ExperimentResult& res) {
+  const auto fmt = [](double v) { return FmtFixed(v); };
+  const Run& lab_on = c.lab_on;
+  const Run& door_on = c.door_on;
+  res.checks.push_back({"labeling_on_sees_arm_and_table_within_10s",
+                        c.both_on >= 0 && c.both_on <= 10.0, "after " + fmt(c.both_on) + " s"});
+  res.checks.push_back({"labeling_on_label_lands",
+                        lab_on.t_label >= 0 && lab_on.label_landmark == 1,
+                        "state " + lab_on.label_state + ", landmark " +
+                            std::to_string(lab_on.label_landmark) + " (lab_table_1 = 1)"});
+  res.checks.push_back({"door_on_passes_within_20s", c.pass_on >= 0 && c.pass_on <= 20.0,
+                        "after " + fmt(c.pass_on) + " s of holding"});
+  res.checks.push_back({"door_on_never_stands_in_doorway_after_user_passed",
+                        door_on.t_user_passed >= 0 && door_on.doorway_stand_s == 0.0,
+                        fmt(door_on.doorway_stand_s) + " s"});
+  res.checks.push_back(
+      {"zero_collisions_with_behaviour", lab_on.collisions == 0 && door_on.collisions == 0,
+       std::to_string(lab_on.collisions) + " / " + std::to_string(door_on.collisions)});
+}
+
+std::vector<std::pair<std::string, std::string>> ContextTable(const ContextRuns& c, double wall) {
+  const auto& fmt = FmtFixed;
+  const Run& lab_on = c.lab_on;
+  const Run& lab_off = c.lab_off;
+  const Run& door_on = c.door_on;
+  const Run& door_off = c.door_off;
+  return {{"labeling on: arm+table in view after stop (s)", fmt(c.both_on, 2)},
+          {"labeling on: label landed after stop (s)",
+           lab_on.t_label >= 0 ? fmt(lab_on.t_label - lab_on.t_stop, 2)
+                               : "no (" + lab_on.label_state + ")"},
+          {"labeling on: pose at label", fmt(lab_on.pose_at_label.x, 2) + ", " +
+                                             fmt(lab_on.pose_at_label.y, 2) + ", " +
+                                             fmt(lab_on.pose_at_label.theta, 2)},
+          {"labeling off: camera saw arm+table", lab_off.t_both >= 0 ? "yes" : "no"},
+          {"labeling off: label", lab_off.label_state},
+          {"door on: robot passed after hold start (s)", fmt(c.pass_on, 2)},
+          {"door on: doorway standing after user passed (s)", fmt(door_on.doorway_stand_s, 2)},
+          {"door off: robot passed", door_off.t_pass >= 0 ? "yes" : "no (deadlock)"},
+          {"door off: task", door_off.task_state + " " + door_off.task_reason},
+          {"wall time (s)", fmt(wall, 1)}};
+}
+
 }  // namespace
 
 Result<ExperimentResult> RunContext(const EvalContext& ctx) {
@@ -559,38 +661,7 @@ Result<ExperimentResult> RunContext(const EvalContext& ctx) {
           (std::filesystem::path(ctx.out_dir) / ("context_" + name + ".png")).string();
       if (auto s = PlotRun(*r, office_grid, png); !s) return std::unexpected(s.error());
       res.plots.push_back(png);
-      nlohmann::json j = {{"scenario", kind == Kind::kLabeling ? "labeling" : "door"},
-                          {"context_aware", aware},
-                          {"task_state", r->task_state},
-                          {"task_reason", r->task_reason},
-                          {"task_end_s", r->task_end},
-                          {"collisions", r->collisions},
-                          {"min_person_distance_m", r->min_person_distance},
-                          {"final_pose", PoseJson(r->pose_final)},
-                          {"phases", r->phases},
-                          {"approach_samples", r->approach_samples},
-                          {"sim_time_s", r->sim_time},
-                          {"plot", png}};
-      if (r->approach_goal) j["approach_goal"] = PoseJson(*r->approach_goal);
-      if (kind == Kind::kLabeling) {
-        j["user_stop_s"] = r->t_stop;
-        j["camera_saw_arm_and_table"] = r->t_both >= 0;
-        j["arm_and_table_in_view_after_stop_s"] = r->t_both >= 0 ? r->t_both - r->t_stop : -1.0;
-        j["label_state"] = r->label_state;
-        j["label_landed"] = r->t_label >= 0;
-        j["label_after_stop_s"] = r->t_label >= 0 ? r->t_label - r->t_stop : -1.0;
-        j["label_landmark"] = r->label_landmark;
-        if (r->t_label >= 0) j["pose_at_label"] = PoseJson(r->pose_at_label);
-      } else {
-        j["user_holds_door_s"] = r->t_stop;
-        j["robot_passed"] = r->t_pass >= 0;
-        j["robot_passed_after_hold_s"] = r->t_pass >= 0 ? r->t_pass - r->t_stop : -1.0;
-        j["user_passed_after_hold_s"] = r->t_user_passed >= 0 ? r->t_user_passed - r->t_stop : -1.0;
-        j["doorway_standing_after_user_passed_s"] = r->doorway_stand_s;
-        j["door_closed_after_user_passed_s"] =
-            r->door_closed_at >= 0 ? r->door_closed_at - r->t_user_passed : -1.0;
-        j["deadlock"] = r->t_pass < 0;
-      }
+      nlohmann::json j = RunJson(*r, kind, aware, png);
       std::printf("  %s: %s\n", name.c_str(), j.dump().substr(0, 400).c_str());
       std::fflush(stdout);
       runs.push_back(j);
@@ -598,31 +669,8 @@ Result<ExperimentResult> RunContext(const EvalContext& ctx) {
     }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  auto fmt = [](double v, int prec = 2) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.*f", prec, v);
-    return std::string(buf);
-  };
-  const Run& lab_on = all[0];
-  const Run& lab_off = all[1];
-  const Run& door_on = all[2];
-  const Run& door_off = all[3];
-  const double both_on = lab_on.t_both >= 0 ? lab_on.t_both - lab_on.t_stop : -1;
-  res.checks.push_back({"labeling_on_sees_arm_and_table_within_10s",
-                        both_on >= 0 && both_on <= 10.0, "after " + fmt(both_on) + " s"});
-  res.checks.push_back({"labeling_on_label_lands",
-                        lab_on.t_label >= 0 && lab_on.label_landmark == 1,
-                        "state " + lab_on.label_state + ", landmark " +
-                            std::to_string(lab_on.label_landmark) + " (lab_table_1 = 1)"});
-  const double pass_on = door_on.t_pass >= 0 ? door_on.t_pass - door_on.t_stop : -1;
-  res.checks.push_back({"door_on_passes_within_20s", pass_on >= 0 && pass_on <= 20.0,
-                        "after " + fmt(pass_on) + " s of holding"});
-  res.checks.push_back({"door_on_never_stands_in_doorway_after_user_passed",
-                        door_on.t_user_passed >= 0 && door_on.doorway_stand_s == 0.0,
-                        fmt(door_on.doorway_stand_s) + " s"});
-  res.checks.push_back(
-      {"zero_collisions_with_behaviour", lab_on.collisions == 0 && door_on.collisions == 0,
-       std::to_string(lab_on.collisions) + " / " + std::to_string(door_on.collisions)});
+  const ContextRuns c = Summarize(all);
+  AddContextChecks(c, res);
 
   res.json = {{"experiment", "context"},
               {"seed", ctx.seed},
@@ -632,20 +680,7 @@ Result<ExperimentResult> RunContext(const EvalContext& ctx) {
               {"overrides", ctx.args},
               {"runs", runs},
               {"wall_time_s", wall}};
-  res.table = {{"labeling on: arm+table in view after stop (s)", fmt(both_on)},
-               {"labeling on: label landed after stop (s)",
-                lab_on.t_label >= 0 ? fmt(lab_on.t_label - lab_on.t_stop)
-                                    : "no (" + lab_on.label_state + ")"},
-               {"labeling on: pose at label", fmt(lab_on.pose_at_label.x) + ", " +
-                                                  fmt(lab_on.pose_at_label.y) + ", " +
-                                                  fmt(lab_on.pose_at_label.theta)},
-               {"labeling off: camera saw arm+table", lab_off.t_both >= 0 ? "yes" : "no"},
-               {"labeling off: label", lab_off.label_state},
-               {"door on: robot passed after hold start (s)", fmt(pass_on)},
-               {"door on: doorway standing after user passed (s)", fmt(door_on.doorway_stand_s)},
-               {"door off: robot passed", door_off.t_pass >= 0 ? "yes" : "no (deadlock)"},
-               {"door off: task", door_off.task_state + " " + door_off.task_reason},
-               {"wall time (s)", fmt(wall, 1)}};
+  res.table = ContextTable(c, wall);
   return res;
 }
 
