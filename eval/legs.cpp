@@ -436,23 +436,15 @@ Result<ExperimentResult> RunTrainLegs(const EvalContext& ctx) {
   return res;
 }
 
-Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
-  const auto opt = RealDetectorOptions();
-  auto data = LoadRealData(ctx, opt);
-  if (!data) return std::unexpected(data.error());
-  const std::vector<Bag>* bags = &data->bags;
-  std::vector<const Bag*> positives, negatives;
-  for (const auto& b : *bags) (b.negative ? negatives : positives).push_back(&b);
-  ExperimentResult res;
-  res.json["match_radius_m"] = kMatchRadius;
-  res.json["source"] = "angusleigh/leg_tracker test bags (BSD), ../shared/data/laser";
+namespace {
 
-  // (0) Audit of the data pipeline: labels paired with the right scan and frame, and our
-  // clustering reproduces the clusters the labels were made from.
+// (0) Audit of the data pipeline: labels paired with the right scan and frame, and our
+// clustering reproduces the clusters the labels were made from.
+void AuditData(const std::vector<Bag>& bags, ExperimentResult& res) {
   nlohmann::json audit = nlohmann::json::object();
   const auto geometry = sim::LegTrackerScanner();
   long geometry_mismatch = 0;
-  for (const auto& b : *bags) {
+  for (const auto& b : bags) {
     for (const auto& sc : b.scans)
       geometry_mismatch += sc.scan.ranges.size() != static_cast<size_t>(geometry.beams) ||
                            std::abs(sc.scan.angle_min - geometry.angle_min) > 1e-5 ||
@@ -487,8 +479,13 @@ Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
   res.checks.push_back({"audit scanner geometry = sim::LegTrackerScanner()", geometry_mismatch == 0,
                         std::to_string(geometry_mismatch) + " scans differ"});
   res.json["audit"] = audit;
+}
 
-  // (1) Leave one positive bag out.
+// (1) Leave one positive bag out.
+Status LeaveOneBagOut(const RealData& data_ref, const std::vector<const Bag*>& positives,
+                      const std::vector<const Bag*>& negatives, const people::LegDetectorOptions& opt,
+                      ExperimentResult& res) {
+  const RealData* data = &data_ref;
   nlohmann::json folds = nlohmann::json::array();
   for (const Bag* held : positives) {
     std::vector<const Bag*> train;
@@ -517,15 +514,15 @@ Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
     folds.push_back(fold);
   }
   res.json["leave_one_bag_out"] = folds;
+  return OkStatus();
+}
 
-  // (2) The shipped model.
-  auto shipped = people::LegForest::Load(kShippedLegForest);
-  if (!shipped) return std::unexpected(shipped.error());
-  auto det = people::LegDetector::Create(opt, *shipped);
-  if (!det) return std::unexpected(det.error());
+// (2) The shipped model on every bag.
+void ScoreShipped(const std::vector<Bag>& bags, const people::LegForest& shipped, const people::LegDetector& det,
+                  ExperimentResult& res) {
   nlohmann::json per_bag = nlohmann::json::object();
-  for (const auto& b : *bags) {
-    const BagScore r = Score(b, *det);
+  for (const auto& b : bags) {
+    const BagScore r = Score(b, det);
     per_bag[b.name] = r.Json(b.negative);
     per_bag[b.name]["used_for_training"] = !b.negative;
     if (b.negative) {
@@ -538,19 +535,22 @@ Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
     }
   }
   res.json["shipped_model"] = {
-      {"file", kShippedLegForest}, {"threshold", shipped->threshold()}, {"bags", per_bag}};
+      {"file", kShippedLegForest}, {"threshold", shipped.threshold()}, {"bags", per_bag}};
+}
 
-  // A middle labelled scan of every bag (the negative bag: its scan with the most false
-  // positives) with our clusters, the labels and the shipped model's accepted clusters.
+// A middle labelled scan of every bag (the negative bag: its scan with the most false
+// positives) with our clusters, the labels and the shipped model's accepted clusters.
+std::vector<ScanPanel> ScanPanels(const std::vector<Bag>& bags, const people::LegDetector& det,
+                                  const people::LegDetectorOptions& opt) {
   std::vector<ScanPanel> panels;
-  for (const auto& b : *bags) {
+  for (const auto& b : bags) {
     if (b.scans.empty()) continue;
     size_t pick = b.scans.size() / 2;
     if (b.negative) {
       size_t most = 0;
       for (size_t k = 0; k < b.scans.size(); ++k) {
         size_t n = 0;
-        for (const auto& c : det->Candidates(b.scans[k].scan)) n += c.accepted;
+        for (const auto& c : det.Candidates(b.scans[k].scan)) n += c.accepted;
         if (n > most) most = n, pick = k;
       }
     }
@@ -566,21 +566,51 @@ Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
     for (const auto& seg : people::SegmentScan(sd.scan, opt.segmentation))
       p.clusters.push_back(seg.points);
     p.labels = sd.legs;
-    for (const auto& c : det->Candidates(sd.scan))
+    for (const auto& c : det.Candidates(sd.scan))
       if (c.accepted) p.accepted.push_back(c.centroid);
     panels.push_back(std::move(p));
   }
-  if (!panels.empty()) {
-    std::filesystem::create_directories(ctx.out_dir);
-    const std::string png = (std::filesystem::path(ctx.out_dir) / "legs_scans.png").string();
-    ScanPlotOptions po;
-    po.title =
-        "real laser bags: returns (grey), our clusters (colours), labels (red, 0.15 m), "
-        "shipped model's legs (green)";
-    po.match_radius = kMatchRadius;
-    if (auto st = PlotScans(panels, po, png); !st) return std::unexpected(st.error());
-    res.plots.push_back(png);
-  }
+  return panels;
+}
+
+Status PlotPanels(const EvalContext& ctx, const std::vector<ScanPanel>& panels, ExperimentResult& res) {
+  std::filesystem::create_directories(ctx.out_dir);
+  const std::string png = (std::filesystem::path(ctx.out_dir) / "legs_scans.png").string();
+  ScanPlotOptions po;
+  po.title =
+      "real laser bags: returns (grey), our clusters (colours), labels (red, 0.15 m), "
+      "shipped model's legs (green)";
+  po.match_radius = kMatchRadius;
+  if (auto st = PlotScans(panels, po, png); !st) return std::unexpected(st.error());
+  res.plots.push_back(png);
+  return OkStatus();
+}
+
+}  // namespace
+
+Result<ExperimentResult> RunLegs(const EvalContext& ctx) {
+  const auto opt = RealDetectorOptions();
+  auto data = LoadRealData(ctx, opt);
+  if (!data) return std::unexpected(data.error());
+  const std::vector<Bag>* bags = &data->bags;
+  std::vector<const Bag*> positives, negatives;
+  for (const auto& b : *bags) (b.negative ? negatives : positives).push_back(&b);
+  ExperimentResult res;
+  res.json["match_radius_m"] = kMatchRadius;
+  res.json["source"] = "angusleigh/leg_tracker test bags (BSD), ../shared/data/laser";
+  AuditData(*bags, res);
+  if (auto st = LeaveOneBagOut(*data, positives, negatives, opt, res); !st) return std::unexpected(st.error());
+
+  // (2) The shipped model.
+  auto shipped = people::LegForest::Load(kShippedLegForest);
+  if (!shipped) return std::unexpected(shipped.error());
+  auto det = people::LegDetector::Create(opt, *shipped);
+  if (!det) return std::unexpected(det.error());
+  ScoreShipped(*bags, *shipped, *det, res);
+
+  const std::vector<ScanPanel> panels = ScanPanels(*bags, *det, opt);
+  if (!panels.empty())
+    if (auto st = PlotPanels(ctx, panels, res); !st) return std::unexpected(st.error());
   return res;
 }
 
