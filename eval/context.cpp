@@ -347,6 +347,77 @@ Status ApplyOverrides(const std::vector<std::string>& args, follow::ContextOptio
   return o->Validate();
 }
 
+// The user's app: a labeling request one second after stopping at the table; a label the
+// session commits is marked on the semantic context (the eval's "storage" always succeeds).
+Status TickUserApp(Kind kind, double now, const Pose2& robot, labeling::LabelingManager& labeling,
+                   std::optional<std::uint64_t>* session, tasks::SemanticContext* semantic,
+                   Run* r) {
+  if (kind == Kind::kLabeling && r->t_stop >= 0 && !*session && now >= r->t_stop + 1.0) {
+    auto s = labeling.Start("lab table", "plane", now);
+    if (!s) return std::unexpected(s.error());
+    *session = s->id;
+  }
+  if (auto pending = labeling.PendingCommit()) {
+    labeling.Committed(pending->id, now);
+    if (pending->landmark_id)
+      for (auto& l : semantic->landmarks)
+        if (l.id == *pending->landmark_id) l.labeled = true;
+  }
+  if (*session) RecordLabeling(labeling, **session, now, robot, r);
+  return {};
+}
+
+// What a scenario's scoring needs to know of it.
+struct ScoringScene {
+  Kind kind;
+  int user_index;
+  int stop_action;         // the user's script index of the stop (labeling: wait, door: hold)
+  const sim::Table* table;  // the labeled table (labeling)
+  double dt;               // s, simulator step
+};
+
+// Scoring from ground truth, each tick: the closest person, the user's stop, the trace every
+// 4th step, when arm and table were both in view, and the door passage.
+void ScoreFromTruth(const sim::Simulator& sim, const tasks::TaskManager& manager,
+                    const std::vector<sim::PersonTruth>& truth, const ScoringScene& scene,
+                    double now, Run* r) {
+  const sim::PersonTruth& user = truth[scene.user_index];
+  const Pose2 p = sim.true_pose();
+  if (std::getenv("SEMNAV_DEBUG_CONTEXT") && sim.step_count() % 20 == 0) {
+    const auto a = manager.Active();
+    std::printf("t=%.2f robot %.2f,%.2f,%.2f user %.2f,%.2f cmd %.2f,%.2f %s\n", now, p.x, p.y,
+                p.theta, user.pose.x, user.pose.y, sim.true_velocity().linear,
+                sim.true_velocity().angular, a ? a->feedback.text.c_str() : "-");
+  }
+  for (const auto& q : truth)
+    r->min_person_distance =
+        std::min(r->min_person_distance, std::hypot(q.pose.x - p.x, q.pose.y - p.y));
+  if (r->t_stop < 0 && user.action_index == scene.stop_action) r->t_stop = now;
+  if (sim.step_count() % 4 == 0) {
+    std::string phase = "-";
+    if (const auto a = manager.Active())
+      if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
+        phase = it->second;
+    r->trace.push_back({now, p, user.pose, phase});
+    if (scene.kind == Kind::kLabeling && r->t_stop >= 0 && r->t_both < 0 && user.pointing &&
+        ArmAndTableVisible(sim, user, scene.user_index, *scene.table))
+      r->t_both = now;
+  }
+  if (scene.kind == Kind::kDoor) ScoreDoor(sim, p, user, now, scene.dt, r);
+}
+
+// The task's state at the end of the run, and the robot's final pose, contacts and sim time.
+void RecordEnd(const tasks::TaskManager& manager, const sim::Simulator& sim, Run* r) {
+  if (const auto a = manager.Active()) {
+    r->task_state = tasks::TaskStateName(a->state);
+    if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
+      r->task_reason = "still running, phase " + it->second;
+  }
+  r->pose_final = sim.true_pose();
+  r->collisions = sim.contact_count();
+  r->sim_time = sim.time();
+}
+
 Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::uint64_t seed,
                         std::shared_ptr<const gesture::PointingEstimator> estimator,
                         const follow::ContextOptions& context) {
@@ -411,59 +482,20 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
     ObserveSkeletons(sim, now, odom, kind == Kind::kLabeling ? &*labeling : nullptr, planes,
                      *detector, &semantic);
 
-    // The user's app: a labeling request one second after stopping at the table.
-    if (kind == Kind::kLabeling && r.t_stop >= 0 && !session && now >= r.t_stop + 1.0) {
-      auto s = labeling->Start("lab table", "plane", now);
-      if (!s) return std::unexpected(s.error());
-      session = s->id;
-    }
-    if (auto pending = labeling->PendingCommit()) {
-      labeling->Committed(pending->id, now);  // the eval's "storage" always succeeds
-      if (pending->landmark_id)
-        for (auto& l : semantic.landmarks)
-          if (l.id == *pending->landmark_id) l.labeled = true;
-    }
-    if (session) RecordLabeling(*labeling, *session, now, sim.true_pose(), &r);
+    if (auto s = TickUserApp(kind, now, sim.true_pose(), *labeling, &session, &semantic, &r); !s)
+      return std::unexpected(s.error());
 
     if (!task_id && now >= 1.0 && !tracks.empty())
       task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
     sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
     RecordTask(manager, now, &r);
 
-    // Scoring from ground truth.
-    const Pose2 p = sim.true_pose();
-    if (std::getenv("SEMNAV_DEBUG_CONTEXT") && sim.step_count() % 20 == 0) {
-      const auto a = manager.Active();
-      std::printf("t=%.2f robot %.2f,%.2f,%.2f user %.2f,%.2f cmd %.2f,%.2f %s\n", now, p.x, p.y,
-                  p.theta, user.pose.x, user.pose.y, sim.true_velocity().linear,
-                  sim.true_velocity().angular, a ? a->feedback.text.c_str() : "-");
-    }
-    for (const auto& q : truth)
-      r.min_person_distance =
-          std::min(r.min_person_distance, std::hypot(q.pose.x - p.x, q.pose.y - p.y));
-    if (r.t_stop < 0 && user.action_index == stop_action) r.t_stop = now;
-    if (sim.step_count() % 4 == 0) {
-      std::string phase = "-";
-      if (const auto a = manager.Active())
-        if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
-          phase = it->second;
-      r.trace.push_back({now, p, user.pose, phase});
-      if (kind == Kind::kLabeling && r.t_stop >= 0 && r.t_both < 0 && user.pointing &&
-          ArmAndTableVisible(sim, user, user_index, *table))
-        r.t_both = now;
-    }
-    if (kind == Kind::kDoor) ScoreDoor(sim, p, user, now, so.dt, &r);
+    const ScoringScene scene{kind, user_index, stop_action, table, so.dt};
+    ScoreFromTruth(sim, manager, truth, scene, now, &r);
     if (user.action_index >= n_actions && done_at < 0) done_at = now;
     if (done_at >= 0 && now > done_at + 3.0) break;
   }
-  if (const auto a = manager.Active()) {
-    r.task_state = tasks::TaskStateName(a->state);
-    if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
-      r.task_reason = "still running, phase " + it->second;
-  }
-  r.pose_final = sim.true_pose();
-  r.collisions = sim.contact_count();
-  r.sim_time = sim.time();
+  RecordEnd(manager, sim, &r);
   return r;
 }
 
