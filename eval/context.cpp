@@ -371,9 +371,9 @@ Status TickUserApp(Kind kind, double now, const Pose2& robot, labeling::Labeling
 struct ScoringScene {
   Kind kind;
   int user_index;
-  int stop_action;         // the user's script index of the stop (labeling: wait, door: hold)
+  int stop_action;          // the user's script index of the stop (labeling: wait, door: hold)
   const sim::Table* table;  // the labeled table (labeling)
-  double dt;               // s, simulator step
+  double dt;                // s, simulator step
 };
 
 // Scoring from ground truth, each tick: the closest person, the user's stop, the trace every
