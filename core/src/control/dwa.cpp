@@ -151,7 +151,7 @@ struct Simulation {
   Twist2 velocity;
   double travelled = 0.0;  // m
 
-  Simulation(const Pose2& p, const Twist2& v) : rover(p), velocity(v) {}
+  Simulation(const Rover& r, const Twist2& v) : rover(r), velocity(v) {}
   // The state after the next step (not applied).
   Simulation Next(const Twist2& target, double dt, double goal_distance, double goal_decel,
                   const UnicycleLimits& l) const {
@@ -197,6 +197,7 @@ struct Cycle {
   size_t seg_first, seg_last;  // path segments trajectory ends are projected onto
   int arc_steps;               // steps of the clearance arc
   double arc_step;             // m
+  Rover start;  // the robot's pose: its heading's cos / sin once per cycle, not per candidate
 };
 
 Cycle MakeCycle(const DwaOptions& o, const Pose2& pose, const Twist2& cur, const Polyline& path,
@@ -214,14 +215,14 @@ Cycle MakeCycle(const DwaOptions& o, const Pose2& pose, const Twist2& cur, const
       path.Segments(here_s - kPathBehind, here_s + reach + kPathBehind);
   const int arc_steps = static_cast<int>(std::ceil(o.clearance_length / o.grid_resolution));
   const double dt = o.sim_time / steps, arc_step = o.clearance_length / arc_steps;
-  return Cycle{o,     pose,    cur,         path,      here_s,   steps,     dt,      goal_distance,
-               limit, comfort, heading_now, seg_first, seg_last, arc_steps, arc_step};
+  return Cycle{o,     pose,    cur,         path,      here_s,   steps,     dt,       goal_distance,
+               limit, comfort, heading_now, seg_first, seg_last, arc_steps, arc_step, Rover(pose)};
 }
 
 // The predicted trajectory of a target (full horizon).
 std::vector<Pose2> PredictedTrajectory(const Cycle& cy, const Twist2& target) {
   std::vector<Pose2> poses{cy.pose};
-  Simulation sim(cy.pose, cy.cur);
+  Simulation sim(cy.start, cy.cur);
   for (int k = 1; k <= cy.steps; ++k) {
     sim = sim.Next(target, cy.dt, cy.goal_distance, cy.o.goal_decel, cy.o.limits);
     poses.push_back(sim.rover.pose());
@@ -305,7 +306,7 @@ template <class Distance>
 bool BrakingCollides(const Cycle& cy, const Twist2& cmd, const Distance& distance) {
   auto collides = [&](const Eigen::Vector2d& q) { return distance(q, cy.limit) < cy.limit; };
   bool brake_hits = false;
-  Rover q(cy.pose);
+  Rover q = cy.start;
   q.Step(cmd.linear, cmd.angular, cy.o.control_period);
   Twist2 vel = cmd;
   while (!brake_hits && (vel.linear != 0.0 || vel.angular != 0.0)) {
@@ -327,7 +328,7 @@ struct ForwardRun {
 
 template <class Distance>
 ForwardRun SimulateForward(const Cycle& cy, const Twist2& target, const Distance& distance) {
-  Simulation sim(cy.pose, cy.cur);
+  Simulation sim(cy.start, cy.cur);
   double free_length = kInf;
   bool comfortable = true;
   for (int k = 1; k <= cy.steps; ++k) {
@@ -350,12 +351,16 @@ template <class Distance>
 double ArcFreeLength(const Cycle& cy, double v, double w, const Distance& distance) {
   double arc_free = cy.o.clearance_length;
   if (std::abs(v) > 1e-9) {
-    Rover a(cy.pose);
+    Rover a = cy.start;
     const double sign = std::copysign(1.0, v), curvature = w / std::abs(v);
-    for (int k = 1; k <= cy.arc_steps; ++k) {
-      a.Step(sign, sign * curvature, cy.arc_step);
-      if (distance(a.position(), cy.comfort) < cy.comfort) {
-        arc_free = (k - 1) * cy.arc_step;
+    // Locals, not reads through `cy`: after each opaque Distance call those would be reloaded,
+    // and the constant step angle's cos / sin in Rover::Step recomputed at every step.
+    const double step = cy.arc_step, comfort = cy.comfort;
+    const int steps = cy.arc_steps;
+    for (int k = 1; k <= steps; ++k) {
+      a.Step(sign, sign * curvature, step);
+      if (distance(a.position(), comfort) < comfort) {
+        arc_free = (k - 1) * step;
         break;
       }
     }
