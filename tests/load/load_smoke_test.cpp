@@ -14,7 +14,10 @@
 #include <string>
 #include <thread>
 #include <utility>
+#include <optional>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include "scenario.h"
 #include "server_process.h"
@@ -27,7 +30,10 @@ double Number(const nlohmann::json& h, const char* key) {
 }
 
 // Starts a server, runs the 10 s scenario, prints the figures and keeps them as JSON.
-ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>& server_args = {}) {
+// `client_nice` > 0 runs the load client's threads that much nicer than the server, as a robot's
+// clients run on other machines; the server keeps its own priority.
+ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>& server_args = {},
+                        int client_nice = 0) {
   testing::ServerProcess server;
   const std::string started = server.Start("", server_args);
   EXPECT_EQ(started, "");
@@ -43,7 +49,14 @@ ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>&
   o.load.rest_connections = 3;
   o.load.rest_rate = 40.0;
   o.user_route = {{10.0, 0.0}};  // along the corridor, away from the robot
-  auto r = RunScenario("127.0.0.1", server.port(), server.pid(), o);
+  std::optional<Result<ScenarioReport>> run;
+  // The client's threads inherit the niceness of the thread that starts them (Linux: per thread).
+  std::thread client([&] {
+    if (client_nice > 0) setpriority(PRIO_PROCESS, 0, client_nice);
+    run.emplace(RunScenario("127.0.0.1", server.port(), server.pid(), o));
+  });
+  client.join();
+  auto& r = *run;
   EXPECT_TRUE(r.has_value()) << r.error().message;
   if (!r) return {};
   std::cout << FormatReport(*r);
@@ -178,6 +191,26 @@ TEST(LoadSmoke, RobotLoopKeepsItsRate) {
   ASSERT_GT(nominal, 0.0);
   EXPECT_LT(Number(r.health_end, "loop_period_max_ms"), 10.0 * nominal);
   EXPECT_LT(Number(r.health_end, "loop_period_p99_ms"), 2.0 * nominal);
+  EXPECT_EQ(r.health_end.value("camera_delivery", std::string("?")), "when_ready");
+}
+
+// The robot loop's rate under the load without real-time scheduling, as on a robot computer
+// that refuses SCHED_FIFO (no CAP_SYS_NICE), with the measures semnav has there: the API's io
+// threads niced (--io-nice 10) so the loop wins over serving clients, and the load client niced
+// as clients on other machines would be. Under normal scheduling a tick's 5-6 ms of CPU take
+// 25-30 ms of wall time when the machine is loaded (the loop waits for a core), so the bounds are
+// about starving, not jitter: median period below 2x nominal and the mean rate above half of
+// nominal. Measured on the shared 2-core machine at load average 4-7.5 with compilers running:
+// p50 33.5-36.7 ms, rate 25.3-28.9 Hz of 40 (docs/operations.md "Load test").
+TEST(LoadSmoke, RobotLoopKeepsItsRateWithoutRealTime) {
+  const ScenarioReport r = RunSmoke("loop_rate_normal", {"--loop-priority", "0", "--io-nice", "10"}, 10);
+  ASSERT_FALSE(r.health_end.is_null());
+  EXPECT_EQ(r.health_end.value("loop_scheduling", std::string("?")).rfind("normal", 0), 0u);
+  const double nominal = Number(r.health_end, "loop_period_nominal_ms");
+  ASSERT_GT(nominal, 0.0);
+  EXPECT_LT(Number(r.health_end, "loop_period_p50_ms"), 2.0 * nominal);
+  EXPECT_GT(Number(r.health_end, "loop_rate_hz"), 0.5 * 1e3 / nominal);
+  EXPECT_LT(Number(r.health_end, "loop_period_max_ms"), 2000.0);
   EXPECT_EQ(r.health_end.value("camera_delivery", std::string("?")), "when_ready");
 }
 
