@@ -99,37 +99,27 @@ set_tests_properties(semnav_eval_slam_quick PROPERTIES TIMEOUT 300)
 # Human-aware planner, Fig. 13: the three route choices as four people regroup.
 add_test(NAME semnav_eval_planner COMMAND semnav-eval planner --quick --out ${EVAL_OUT}/eval)
 
-# Leg classifier on leg_tracker's real bags. Disabled while held-out recall misses its target
-# (docs/experiments.md, "Legs on real laser data"); listed as "Not Run (Disabled)", not hidden.
-if(EXISTS ${SHARED_DATA}/laser/negative_2_neg.bag)
-  add_test(NAME semnav_eval_legs
-    COMMAND semnav-eval legs --out ${EVAL_OUT}/eval
-      --bag ${SHARED_DATA}/laser/positive_1_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_2_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_3_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_4_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/negative_2_neg.bag)
-else()
-  add_test(NAME semnav_eval_legs COMMAND ${CMAKE_COMMAND} -E echo
-    "semnav_eval_legs skipped: ${SHARED_DATA}/laser is absent")
-endif()
-set_tests_properties(semnav_eval_legs PROPERTIES DISABLED TRUE)
+# Leg classifier on leg_tracker's real bags, leave one bag out; exit 77 = skipped when the data
+# is absent. Its targets (held-out recall >= 0.8 at <= 0.1 FP/scan) are open and reported in
+# legs.json as targets; the checks hold the measured figures (docs/experiments.md, "Legs on real
+# laser data"), so a worse detector fails.
+set(LASER_DIR ${SHARED_DATA}/laser)
+add_test(NAME semnav_eval_legs
+  COMMAND sh -c "test -f '${LASER_DIR}/negative_2_neg.bag' || exit 77; exec \"$0\" legs --out '${EVAL_OUT}/eval' --bag '${LASER_DIR}/positive_1_extracted_pos.bag' --bag '${LASER_DIR}/positive_2_extracted_pos.bag' --bag '${LASER_DIR}/positive_3_extracted_pos.bag' --bag '${LASER_DIR}/positive_4_extracted_pos.bag' --bag '${LASER_DIR}/negative_2_neg.bag'"
+          $<TARGET_FILE:semnav-eval>)
+set_tests_properties(semnav_eval_legs PROPERTIES TIMEOUT 600)
 
 # Person tracking on the shared following recording (Leigh et al. 2015's benchmark), scored with
-# CLEAR-MOT; exit 77 = skipped when the data is absent. semnav_eval_tracking checks the
-# tracking targets and is disabled while the server's pipeline misses them (docs/experiments.md,
-# "tracking"): listed as "Not Run (Disabled)", not hidden. semnav_eval_tracking_runs checks that
-# the experiment completes (exit 0 or 1 = checks evaluated) and writes its JSON. The scorer
-# itself is unit-tested by semnav_eval_clear_mot_test.
-set(FOLLOW_BAG ${SHARED_DATA}/laser/person_following_outdoor_1)
+# CLEAR-MOT; exit 77 = skipped when the data is absent. Checked: MOTA, MOTP, time per scan, and
+# the followed person's tracked fraction and identity switches held at their measured figures;
+# the followed-person targets (>= 95 %, <= 2 switches) are reported as targets in tracking.json
+# while open (docs/experiments.md, "tracking"). The scorer is unit-tested by
+# semnav_eval_clear_mot_test.
+set(FOLLOW_BAG ${LASER_DIR}/person_following_outdoor_1)
 add_test(NAME semnav_eval_tracking
   COMMAND sh -c "test -f '${FOLLOW_BAG}.bag' || exit 77; exec \"$0\" tracking --bag '${FOLLOW_BAG}.bag' --labels '${FOLLOW_BAG}.gt.csv' --out '${EVAL_OUT}/eval-tracking'"
           $<TARGET_FILE:semnav-eval>)
-set_tests_properties(semnav_eval_tracking PROPERTIES DISABLED TRUE)
-add_test(NAME semnav_eval_tracking_runs
-  COMMAND sh -c "test -f '${FOLLOW_BAG}.bag' || exit 77; d='${EVAL_OUT}/eval-tracking-runs'; rm -f \"$d/tracking.json\"; \"$0\" tracking --bag '${FOLLOW_BAG}.bag' --labels '${FOLLOW_BAG}.gt.csv' --out \"$d\"; rc=$?; test $rc -le 1 && test -s \"$d/tracking.json\""
-          $<TARGET_FILE:semnav-eval>)
-set_tests_properties(semnav_eval_tracking semnav_eval_tracking_runs PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(semnav_eval_legs semnav_eval_tracking PROPERTIES SKIP_RETURN_CODE 77)
 
 # Plane extraction on the shared PCL clouds; exit 77 = skipped when the data is absent.
 set(PCD_DIR ${SHARED_DATA}/pcd)

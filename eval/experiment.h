@@ -32,6 +32,11 @@ struct Check {
 struct ExperimentResult {
   nlohmann::json json;               // written to DIR/<name>.json (checks are added)
   std::vector<Check> checks;
+  // Goals the experiment measures against but does not (yet) meet, reported as met / not met
+  // in the JSON ("targets") and the table without deciding the exit status. An experiment
+  // with targets also has checks that decide it: that its figures stay where they were
+  // measured, so a regression fails while a goal still open is visible, not a silent skip.
+  std::vector<Check> targets;
   std::vector<std::string> plots;    // paths of PNG files written
   std::vector<std::pair<std::string, std::string>> table;  // (quantity, value) rows printed
 };

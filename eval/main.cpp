@@ -77,12 +77,23 @@ bool FinishJson(semnav::eval::ExperimentResult& result) {
   }
   result.json["checks"] = checks;
   result.json["passed"] = passed;
+  if (!result.targets.empty()) {
+    nlohmann::json targets = nlohmann::json::array();
+    bool met = true;
+    for (const auto& t : result.targets) {
+      met = met && t.passed;
+      targets.push_back({{"name", t.name}, {"met", t.passed}, {"detail", t.detail}});
+    }
+    result.json["targets"] = targets;
+    result.json["targets_met"] = met;
+  }
   result.json["plots"] = result.plots;
   return passed;
 }
 
 void PrintReport(const semnav::eval::EvalContext& ctx, const std::string& name,
-                 const semnav::eval::ExperimentResult& result, const std::filesystem::path& json_path) {
+                 const semnav::eval::ExperimentResult& result,
+                 const std::filesystem::path& json_path) {
   std::size_t width = 10;
   for (const auto& [k, v] : result.table) width = std::max(width, k.size());
   std::cout << "semnav-eval " << name << " (seed " << ctx.seed << (ctx.quick ? ", quick" : "")
@@ -92,6 +103,10 @@ void PrintReport(const semnav::eval::EvalContext& ctx, const std::string& name,
   std::cout << "  checks:\n";
   for (const auto& c : result.checks)
     std::cout << "    [" << (c.passed ? "pass" : "FAIL") << "] " << c.name << ": " << c.detail
+              << "\n";
+  if (!result.targets.empty()) std::cout << "  targets (reported, not checked):\n";
+  for (const auto& t : result.targets)
+    std::cout << "    [" << (t.passed ? "met" : "NOT MET") << "] " << t.name << ": " << t.detail
               << "\n";
   std::cout << "  wrote " << json_path.string();
   for (const auto& p : result.plots) std::cout << ", " << p;
@@ -124,8 +139,8 @@ int main(int argc, char** argv) {
 
   auto result = exp->run(ctx);
   if (!result) {
-    std::cerr << "semnav-eval " << name << ": " << semnav::ErrorCodeName(result.error().code) << ": "
-              << result.error().message << "\n";
+    std::cerr << "semnav-eval " << name << ": " << semnav::ErrorCodeName(result.error().code)
+              << ": " << result.error().message << "\n";
     return 2;
   }
   const bool passed = FinishJson(*result);
