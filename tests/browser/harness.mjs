@@ -18,7 +18,12 @@ export const serverPath = flag('--server');
 export const artifacts = path.resolve(flag('--artifacts', path.join(os.tmpdir(), 'semnav-browser-artifacts')));
 export const webRoot = path.resolve(flag('--web-root', path.join(here, '..', '..', 'web_client')));
 export const chromiumPath = flag('--chromium', process.env.CHROMIUM || '/usr/bin/chromium');
-export const WAIT_MS = 20000;  // upper bound for waiting on something to appear (never an assertion)
+// Upper bound for waiting on the page or the server to answer (a click's effect, an API request's
+// answer drawn; never an assertion). Waits on simulated progress use waitSim.
+export const WAIT_MS = 20000;
+// Wall-clock safety net of waitSim: this long without any sim time passing is a hung server or
+// page (a loaded 2-core machine runs the simulation at 0.06-0.2x real time, never at 0).
+export const HANG_MS = 2 * 60 * 1000;
 
 fs.mkdirSync(artifacts, { recursive: true });
 export const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'semnav-browser-'));
@@ -135,6 +140,12 @@ export async function session(server, name, contextOptions, body) {
       await dumpTrace(page, `${name}-trace.jsonl`).catch(() => {});
     }
     if (context) await context.close().catch(() => {});
+    // How long the run was in sim time and wall time (the CTest TIMEOUTs allow for slow machines).
+    if (server.base) {
+      const h = await getJson(server.base, '/api/v1/health').catch(() => null);
+      const f = (v, n) => (v == null ? '?' : v.toFixed(n));
+      if (h) console.log(`server: ${f(h.sim_time, 1)} s of sim time in ${f(h.uptime_s, 1)} s of wall time (realtime factor ${f(h.realtime_factor, 2)} now)`);
+    }
     await server.stop();
   }
   finish(server.tail());
@@ -149,18 +160,82 @@ export function clientPoint(page, x, y) {
   }, { x, y });
 }
 
+// fetch, failing as a hung server when there is no answer within HANG_MS.
+async function fetchWithin(url, init = {}) {
+  try {
+    return await fetch(url, { ...init, signal: AbortSignal.timeout(HANG_MS) });
+  } catch (e) {
+    if (e.name !== 'TimeoutError') throw e;
+    throw new AssertionError(`hung: ${init.method || 'GET'} ${new URL(url).pathname} unanswered for ${HANG_MS / 1000} s ` +
+      '(the safety net, not a speed check)');
+  }
+}
+
 export async function getJson(base, p) {
-  const r = await fetch(base + p);
+  const r = await fetchWithin(base + p);
   check(r.ok, `GET ${p} answered ${r.status}`);
   return r.json();
 }
 
 export async function sendJson(base, method, p, body) {
-  const r = await fetch(base + p, {
+  const r = await fetchWithin(base + p, {
     method, headers: { 'Content-Type': 'application/json' }, body: body === undefined ? undefined : JSON.stringify(body),
   });
   const text = await r.text();
   return { status: r.status, ok: r.ok, body: text ? JSON.parse(text) : null };
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// ---- waiting in simulated time -----------------------------------------------------------------
+// Waits until pred(state, arg) is truthy and returns its value, or returns false once `simS`
+// seconds of sim time have passed without it. Simulated progress is bounded in simulated time: a
+// machine that runs the simulation slower than real time only makes the wait longer in wall time.
+// `on` is a page or a server's base URL:
+// - a page: pred runs in the page on window.semnav.lastState (the state the viewer shows; it may
+//   read the DOM too) and its value must be JSON. It is evaluated from its source with
+//   page.evaluate, polled from here: the viewer's Content-Security-Policy (no 'unsafe-eval')
+//   forbids building it with new Function inside a waitForFunction poll. It sees no variables of
+//   the test: pass them in `arg` (JSON).
+// - a base URL: pred runs here on GET /api/v1/state and may be async (e.g. fetch the landmarks).
+// HANG_MS of wall time in which no sim time passes fails the test as a hung server or page; a
+// server that exits fails it at once (Server).
+export async function waitSim(on, pred, simS, arg = null) {
+  const inPage = typeof on !== 'string';
+  const expr = inPage && `(async () => {
+    const s = window.semnav && window.semnav.lastState;
+    if (!s) return null;
+    const v = await (${pred.toString()})(s, ${JSON.stringify(arg)});
+    return { t: s.sim_time, v: v === undefined ? null : v };
+  })()`;
+  let t0 = null, t = null, moved = Date.now();
+  for (;;) {
+    let r = null;
+    if (inPage) {
+      r = await on.evaluate(expr);
+    } else {
+      const s = await getJson(on, '/api/v1/state');
+      r = { t: s.sim_time, v: await pred(s, arg) };
+    }
+    if (r) {
+      if (r.v) return r.v;
+      if (r.t !== t) moved = Date.now();
+      t = r.t;
+      if (t0 === null) t0 = t;
+      if (t - t0 > simS) return false;
+    }
+    if (Date.now() - moved > HANG_MS) throw new AssertionError(await hungMessage(inPage ? new URL(on.url()).origin : on, t, inPage));
+    await sleep(100);
+  }
+}
+
+// The failure of the safety net: the sim clock as last seen and as the server's health has it now.
+async function hungMessage(base, t, inPage) {
+  const h = await fetch(base + '/api/v1/health', { signal: AbortSignal.timeout(10000) }).then((r) => r.json())
+    .catch((e) => ({ error: `GET /api/v1/health: ${e.message}` }));
+  return `hung: no sim time passed ${inPage ? 'in the page ' : ''}for ${HANG_MS / 1000} s of wall time ` +
+    `(the safety net, not a speed check; last seen at t=${t == null ? '?' : t.toFixed(2)} s); the server's health: ` +
+    (h.error ? h.error : `sim_time ${h.sim_time}, realtime_factor ${h.realtime_factor}`);
 }
 
 // ---- browser helpers ---------------------------------------------------------------------------

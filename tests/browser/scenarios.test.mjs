@@ -11,16 +11,17 @@
 import path from 'node:path';
 import {
   artifacts, check, countPixels, flag, getJson, nextFrames, Server, session, startOrExit, startTrace, test, waitLive,
-  watchPage, WAIT_MS,
+  waitSim, watchPage, WAIT_MS,
 } from './harness.mjs';
 
 const which = flag('--scenario', 'table');
 // Sim seconds per wall second. The mapper keeps up (it drops frames it has no time for); the
 // scenarios wait in sim time, so a slower machine only makes a run take longer in wall time.
 const RTF = Number(flag('--realtime-factor', '2'));
-// The scenarios and this test wait in sim time; wall time only detects a hang (a loaded machine
-// runs the simulation slower than asked: the measured factor is printed).
-const HANG_MS = 15 * 60 * 1000;
+// The scenarios and this test wait in sim time (a loaded machine runs the simulation slower than
+// asked: the measured factor is printed). Each scenario's steps are bounded in sim time by the
+// page (sim.js); this bounds a whole scenario.
+const SCENARIO_SIM_S = 600;
 
 const TABLE = { x: 14.5, y: 4.8, z: 0.75 };  // lab_table_1 in sim/worlds/office.json
 const centroid = (hull) => ({ x: hull.reduce((a, v) => a + v[0], 0) / hull.length, y: hull.reduce((a, v) => a + v[1], 0) / hull.length });
@@ -76,44 +77,33 @@ async function runScenario(page, name) {
   const t0 = (await lastState(page)).sim_time;
   if (!(await page.evaluate(() => Array.isArray(window.__trace)))) await startTrace(page);
   await page.click(button);
-  const steps = [];
   const started = Date.now();
-  for (;;) {
-    const st = await page.$eval('#scenario-status', (el) => ({ state: el.dataset.state, text: el.textContent }));
-    if (steps[steps.length - 1] !== st.text) steps.push(st.text);
-    if (st.state !== 'running' && steps.length > 1) {
-      const simS = (await lastState(page)).sim_time - t0;
-      const rtf = (await getJson(base, '/api/v1/health')).realtime_factor;
-      console.log(`     ${name}: ${st.state} after ${simS.toFixed(1)} s sim, ${((Date.now() - started) / 1000).toFixed(1)} s wall ` +
-        `(realtime factor ${RTF} asked, ${rtf.toFixed(2)} measured)`);
-      for (const s of steps) console.log(`       | ${s}`);
-      return { ...st, steps, simS };
-    }
-    if (Date.now() - started > HANG_MS) {
-      await shot(page, `${name}-timeout`);
-      await page.click('#btn-scenario-cancel').catch(() => {});
-      check(false, `the "${name}" scenario did not end in time; last status: "${st.text}"`);
-    }
-    await page.waitForTimeout(100);
+  // The status lines the page shows, collected in the page at every poll.
+  await page.evaluate(() => { window.__scenarioSteps = []; });
+  const ended = () => {
+    const el = document.getElementById('scenario-status'), steps = window.__scenarioSteps;
+    if (steps[steps.length - 1] !== el.textContent) steps.push(el.textContent);
+    return el.dataset.state !== 'running' && steps.length > 1 ? { state: el.dataset.state, text: el.textContent, steps } : null;
+  };
+  const gaveUp = async (why) => {
+    await shot(page, `${name}-timeout`);
+    const st = await page.$eval('#scenario-status', (el) => el.textContent);
+    await page.click('#btn-scenario-cancel').catch(() => {});
+    return `the "${name}" scenario ${why}; last status: "${st}"`;
+  };
+  let r;
+  try {
+    r = await waitSim(page, ended, SCENARIO_SIM_S);
+  } catch (e) {
+    check(false, await gaveUp(`hung (${e.message})`));
   }
-}
-
-// Waits until pred(state) holds in the page or `simS` seconds of sim time passed; returns whether
-// it held.
-// Polled from here with page.evaluate of the predicate's source: the viewer's Content-Security-Policy
-// (no 'unsafe-eval') forbids building it with new Function inside a waitForFunction poll.
-async function waitSim(page, pred, simS, arg = null) {
-  const t0 = (await lastState(page)).sim_time;
-  const deadline = Date.now() + HANG_MS;
-  const expr = `(() => { const s = window.semnav.lastState;
-    if ((${pred.toString()})(s, ${JSON.stringify(arg)})) return { ok: true };
-    return s.sim_time - ${t0} > ${simS} ? { ok: false } : null; })()`;
-  for (;;) {
-    const r = await page.evaluate(expr);
-    if (r) return r.ok;
-    check(Date.now() < deadline, `waited ${HANG_MS} ms of wall time for ${simS} s of sim time`);
-    await page.waitForTimeout(100);
-  }
+  if (!r) check(false, await gaveUp(`did not end within ${SCENARIO_SIM_S} s of sim time`));
+  const simS = (await lastState(page)).sim_time - t0;
+  const rtf = (await getJson(base, '/api/v1/health')).realtime_factor;
+  console.log(`     ${name}: ${r.state} after ${simS.toFixed(1)} s sim, ${((Date.now() - started) / 1000).toFixed(1)} s wall ` +
+    `(realtime factor ${RTF} asked, ${rtf.toFixed(2)} measured)`);
+  for (const s of r.steps) console.log(`       | ${s}`);
+  return { ...r, simS };
 }
 
 // Every scenario button is disabled while one runs and enabled again after it.
@@ -164,7 +154,8 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
       // the labeling, and the open leaf would leave it no way out; not close to the table either,
       // where the robot would already stand about at its goal.
       await page.click('#btn-follow');
-      await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'executing', null, { timeout: WAIT_MS });
+      check(await waitSim(page, () => document.getElementById('task-status').dataset.state === 'executing', 15),
+        'the follow task is not executing 15 s of sim time after Follow me');
       await page.evaluate(() => fetch('/api/v1/sim/user/walk', {
         method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ to: [18.8, 2.0] }),
       }));
@@ -174,7 +165,8 @@ await session(server, `scenarios-${which}`, { viewport: { width: 1280, height: 8
       }, 30);
       check(away, 'the user did not lead the robot away from the table');
       await page.click('#btn-stop-task');
-      await page.waitForFunction(() => document.getElementById('task-status').dataset.state === 'canceled', null, { timeout: WAIT_MS });
+      check(await waitSim(page, () => document.getElementById('task-status').dataset.state === 'canceled', 10),
+        'the follow task is not canceled 10 s of sim time after Stop');
       const before = (await lastState(page)).robot.pose;
       const r = await runScenario(page, 'go_to_table');
       if (r.state !== 'done') await shot(page, 'go_to_table-failed');
