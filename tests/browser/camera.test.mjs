@@ -5,15 +5,16 @@
 //   node camera.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
 import path from 'node:path';
 import {
-  artifacts, check, countPixels, nextFrames, sendJson, Server, session, startOrExit, test, waitLive, watchPage, WAIT_MS,
+  artifacts, check, countPixels, nextFrames, sendJson, Server, session, startOrExit, test, waitLive, waitSim, watchPage,
+  WAIT_MS,
 } from './harness.mjs';
 
 const server = new Server('camera-test', ['--realtime-factor', '1']);
 const base = await startOrExit(server);
 const SIDE = { x: 2.5, y: -0.75 };  // beside the robot (start (2.0, 0.5) facing +x), to its right
-// Waits on simulated motion (the walk, the mast's turn): a loaded machine runs the simulation far
-// slower than real time (measured 0.1 with the API suites beside it), so allow more wall time.
-const SIM_WAIT_MS = 6 * WAIT_MS;
+// Simulated motion (the walk, the mast's turn) is waited for in sim time: the user walks 1.4 m at
+// 1 m/s; the mast turns 1.2 rad.
+const WALK_S = 10, PAN_S = 10;
 
 // The wedge's tint: the light blue of COLORS.fov over the light free cells.
 const isFovTint = ([r, g, b]) => b > 200 && b - r > 15 && g < b;
@@ -33,10 +34,10 @@ await session(server, 'camera', { viewport: { width: 1280, height: 800 } }, asyn
     await waitLive(page);
     const walk = await sendJson(base, 'POST', '/api/v1/sim/user/walk', { to: [SIDE.x, SIDE.y] });
     check(walk.ok, `sim walk answered ${walk.status}`);
-    await page.waitForFunction(({ x, y }) => {
-      const u = window.semnav.lastState.sim.people.find((p) => p.is_user);
+    check(await waitSim(page, (s, { x, y }) => {
+      const u = s.sim.people.find((p) => p.is_user);
       return Math.hypot(u.x - x, u.y - y) < 0.1 && Math.hypot(u.vx, u.vy) < 0.05;
-    }, SIDE, { timeout: SIM_WAIT_MS });
+    }, WALK_S, SIDE), `the user did not stop at (${SIDE.x}, ${SIDE.y}) within ${WALK_S} s of sim time`);
     await page.click('#center');
     for (let i = 0; i < 3; i++) await page.click('#zoom-in');
     await nextFrames(page);
@@ -54,10 +55,10 @@ await session(server, 'camera', { viewport: { width: 1280, height: 800 } }, asyn
     await page.click('#btn-label-plane');
     await page.waitForFunction(() => /point at the surface now/.test(document.getElementById('label-status').textContent),
       null, { timeout: WAIT_MS });
-    await page.waitForFunction((want) => {
-      const s = window.semnav.lastState;
-      return s.camera.aim_track !== null && Math.abs(s.robot.pose.theta + s.camera.pan - want) < 0.1;
-    }, toUser, { timeout: SIM_WAIT_MS });
+    const turned = await waitSim(page, (s, want) => s.camera.aim_track !== null && Math.abs(s.robot.pose.theta + s.camera.pan - want) < 0.1,
+      PAN_S, toUser);
+    check(turned, `the camera did not turn toward the user within ${PAN_S} s of sim time: ` +
+      `${JSON.stringify(await page.evaluate(() => window.semnav.lastState.camera))}`);
     await nextFrames(page);
     const s1 = await page.evaluate(() => window.semnav.lastState);
     const fov1 = await page.evaluate(() => window.semnav.cameraFov());
@@ -74,8 +75,8 @@ await session(server, 'camera', { viewport: { width: 1280, height: 800 } }, asyn
     const session = s1.labeling.find((l) => l.state === 'waiting');
     const cancel = await sendJson(base, 'POST', `/api/v1/labeling/${session.id}/cancel`);
     check(cancel.ok, `cancel answered ${cancel.status}`);
-    await page.waitForFunction(() => window.semnav.lastState.camera.pan === 0 && window.semnav.lastState.camera.aim_track === null,
-      null, { timeout: SIM_WAIT_MS });
+    check(await waitSim(page, (s) => s.camera.pan === 0 && s.camera.aim_track === null, PAN_S),
+      `the camera did not turn back within ${PAN_S} s of sim time after the session`);
     await nextFrames(page);
     const fov2 = await page.evaluate(() => window.semnav.cameraFov());
     const ahead2 = await tintAt(page, fov2, fov2.dir, 1.5);

@@ -11,7 +11,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import {
   artifacts, check, clientPoint, countPixels, getJson, nextFrames, robotSummary, Server, session, startOrExit, startTrace,
-  test, waitLive, watchPage, webRoot, WAIT_MS,
+  test, waitLive, waitSim, watchPage, webRoot, WAIT_MS,
 } from './harness.mjs';
 
 const TABLE = { x: 14.5, y: 4.8, z: 0.75, w: 1.6, d: 0.8 };  // lab_table_1 in sim/worlds/office.json
@@ -22,9 +22,15 @@ const IN_LAB = { x: 13.8, y: 2.6 };
 const AT_TABLE = { x: 13.7, y: 4.0 };
 const MIN_EXTENT = 1.0;                  // m, mapped table hull span before pointing at its centre
 const DOORWAY = { x: 13.45, y: 0.0 };    // corridor in front of door 214, where Go to starts
-const SIM_WAIT_MS = 6 * WAIT_MS;
 const POINT_S = 4;       // s, how long the simulated user holds a gesture (sim.js WALK_OPTIONS.point_duration)
-const POINT_TRIES = 3;   // gestures the user makes before giving up         // waits that depend on simulated walking (slow CI machines)
+const POINT_TRIES = 3;   // gestures the user makes before giving up
+// Bounds in sim time on what the simulation does (waitSim): a walk takes its route's length at
+// the user's 1 m/s, twice over, plus the page's 20 s give-up at a waypoint (sim.js WALK_OPTIONS.stall_s);
+// the robot following the user through a door; the camera mapping the table top (the page's
+// scenario allows 40 s); a task starting; a labeling session ending (it times out by itself 30 s
+// after it asked for the gesture); the go to driving to the table (it aborts by itself after 15 s
+// without getting closer).
+const WALK_SLACK_S = 20 + 10, FOLLOW_S = 60, MAPPED_S = 60, TASK_S = 15, LABELED_S = 40, GO_TO_S = 120;
 
 const server = new Server('fig3-test');
 const base = await startOrExit(server);
@@ -47,17 +53,19 @@ async function dragUserTo(page, to) {
   await page.mouse.up();
   await page.waitForFunction(() => window.semnav.walkRoute && window.semnav.walkRoute.length > 0, null, { timeout: WAIT_MS });
   const route = await page.evaluate(() => window.semnav.walkRoute.map((p) => ({ x: p.x, y: p.y })));
-  const seen = [];
-  const t0 = Date.now();
-  for (;;) {
-    const u = await userTruth(page);
-    seen.push({ x: u.x, y: u.y });
-    const walking = await page.evaluate(() => window.semnav.walkRoute !== null);
-    if (!walking) break;
-    check(Date.now() - t0 < SIM_WAIT_MS, `the user did not arrive at (${to.x}, ${to.y}) in time (at ${u.x.toFixed(2)}, ${u.y.toFixed(2)})`);
-    await page.waitForTimeout(150);
-  }
+  // The user's positions on the way, collected in the page at every poll until the walk ends.
+  let length = 0, prev = await userTruth(page);
+  for (const p of route) { length += Math.hypot(p.x - prev.x, p.y - prev.y); prev = p; }
+  const bound = 2 * length + WALK_SLACK_S;
+  await page.evaluate(() => { window.__walkSeen = []; });
+  const seen = await waitSim(page, (s) => {
+    const u = s.sim.people.find((p) => p.is_user);
+    window.__walkSeen.push({ x: u.x, y: u.y });
+    return window.semnav.walkRoute === null && window.__walkSeen;
+  }, bound);
   const u = await userTruth(page);
+  check(seen, `the user did not arrive at (${to.x}, ${to.y}) within ${bound.toFixed(0)} s of sim time for a ${length.toFixed(1)} m walk ` +
+    `(at ${u.x.toFixed(2)}, ${u.y.toFixed(2)})`);
   check(Math.hypot(u.x - to.x, u.y - to.y) < 0.5, `the user stopped at (${u.x.toFixed(2)}, ${u.y.toFixed(2)}), not at (${to.x}, ${to.y})`);
   return { route, seen };
 }
@@ -90,10 +98,10 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     await shot(page, '0-start');
     await startTrace(page);
     await page.click('#btn-follow');
-    await page.waitForFunction(() => {
+    check(await waitSim(page, () => {
       const el = document.getElementById('task-status');
       return el.dataset.type === 'follow' && el.dataset.state === 'executing' && /^Following person T\d+/.test(el.textContent);
-    }, null, { timeout: WAIT_MS });
+    }, TASK_S), `the page does not say "Following person" ${TASK_S} s of sim time after Follow me`);
     await shot(page, '1-following');
     check(problems.length === 0, problems.join('; '));
   });
@@ -109,11 +117,10 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     check(bad.length === 0, `the user walked through occupied cells at ${bad.slice(0, 5).join(', ')}`);
     // The user waits at the table for the robot, as a user leading it would: the robot, lagging
     // behind a fast walker (or waiting at the doorway), must come through the lab door in time.
-    await page.waitForFunction(() => {
-      const st = window.semnav.lastState;
-      const t = st && (st.tasks || [])[0];
+    await waitSim(page, (st) => {
+      const t = (st.tasks || [])[0];
       return !t || t.state !== 'executing' || st.robot.pose.y > 0.5;
-    }, null, { timeout: SIM_WAIT_MS }).catch(() => {});
+    }, FOLLOW_S);
     const s = await page.evaluate(() => window.semnav.lastState);
     const task = s.tasks[0];
     check(task.type === 'follow' && task.state === 'executing', `the follow task is ${task.state} (${task.reason})`);
@@ -121,14 +128,15 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     console.log(`     walked ${route.length} legs in ${(t1 - t0).toFixed(1)} s sim; robot ${d.toFixed(2)} m from the user; ${seen.length} positions, all on free cells`);
     check(s.robot.pose.y > 0.5, `the robot did not follow the user to the lab door (at ${s.robot.pose.x.toFixed(2)}, ${s.robot.pose.y.toFixed(2)})`);
     // The camera must have mapped (most of) the table top.
-    await page.waitForFunction(({ x, y, minExtent }) => {
+    const mapped = await waitSim(page, (st, { x, y, minExtent }) => {
       const sem = window.semnav.landmarks;
       return sem && sem.landmarks.some((l) => {
         if (!(l.kind === 'plane' && Math.abs(l.plane[2]) > 0.7 && Math.abs(l.plane[3]) > 0.1 && l.hull.length >= 3)) return false;
         const c = window.semnav.landmarkCenter(l), xs = l.hull.map((v) => v[0]);
         return Math.hypot(c.x - x, c.y - y) < 1.0 && Math.max(...xs) - Math.min(...xs) >= minExtent;
       });
-    }, { ...TABLE, minExtent: MIN_EXTENT }, { timeout: SIM_WAIT_MS }).catch(async (e) => {
+    }, MAPPED_S, { ...TABLE, minExtent: MIN_EXTENT });
+    if (!mapped) {
       await shot(page, '2-failed');
       const st = await page.evaluate(() => window.semnav.lastState);
       const lms = await page.evaluate(() => (window.semnav.landmarks || { landmarks: [] }).landmarks
@@ -138,8 +146,8 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
       console.log(`     robot ${JSON.stringify(st.robot)} camera ${JSON.stringify(st.camera)}\n     user ` +
         `${JSON.stringify(st.sim.people.find((p) => p.is_user))}\n     task ${JSON.stringify(st.tasks[0])}\n` +
         `     horizontal planes ${JSON.stringify(lms)}\n     mapping ${JSON.stringify(st.mapping || st.slam || null)}`);
-      throw e;
-    });
+      check(false, `the table top was not mapped ${MIN_EXTENT} m wide within ${MAPPED_S} s of sim time`);
+    }
     const sem = await page.evaluate(() => window.semnav.landmarks);
     table = sem.landmarks.filter(isSurface).find((l) => Math.hypot(centroid(l.hull).x - TABLE.x, centroid(l.hull).y - TABLE.y) < 1.0 &&
       Math.max(...l.hull.map((v) => v[0])) - Math.min(...l.hull.map((v) => v[0])) >= MIN_EXTENT);
@@ -159,8 +167,8 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     await dragUserTo(page, { x: c.x, y: TABLE.y - TABLE.d / 2 - 0.4 });
     // Like a person would, wait until the robot (following) has come to rest facing the user, so
     // its camera can see the pointing arm: the user inside the field of view, in skeleton range.
-    await page.waitForFunction(() => {
-      const s = window.semnav.lastState, cam = s.camera, p = s.robot.pose;
+    const facing = await waitSim(page, (s) => {
+      const cam = s.camera, p = s.robot.pose;
       const u = s.sim.people.find((q) => q.is_user);
       const ox = p.x + Math.cos(p.theta) * cam.x - Math.sin(p.theta) * cam.y, oy = p.y + Math.sin(p.theta) * cam.x + Math.cos(p.theta) * cam.y;
       const d = Math.hypot(u.x - ox, u.y - oy);
@@ -168,13 +176,14 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
       off = Math.atan2(Math.sin(off), Math.cos(off));
       return d > 0.8 && d < 4.0 && Math.abs(off) < cam.hfov / 2 - 0.15 && Math.abs(s.robot.velocity.linear) < 0.05 &&
         Math.abs(s.robot.velocity.angular) < 0.1;
-    }, null, { timeout: WAIT_MS }).catch(() => {
+    }, TASK_S + 5);
+    if (!facing) {
       // The labeling stop faces the centre of the group (user and table), which can leave the
       // user near the edge of the view (CI: 21 deg off the axis); the camera mast turns toward
       // the user once the labeling request waits, so a user labels anyway, as the page's
       // scenario does.
       console.log('     the robot is not squarely facing the user: labeling anyway (the camera turns toward them)');
-    });
+    }
     await page.fill('#label-text', 'Table');
     await page.click('#btn-label-plane');
     await page.waitForFunction(() => /point at the surface now/.test(document.getElementById('label-status').textContent),
@@ -190,16 +199,11 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
         await page.click('#btn-point');
         check(await page.isVisible('#map-hint'), 'no hint to click where to point');
         await page.mouse.click(at.x, at.y);
-        const t0 = await simTime(page);
-        const done = await page.waitForFunction(({ t0, wait }) => {
-          const el = document.getElementById('label-status');
-          return /labeled|no_target|no mapped|in time|which one/.test(el.textContent) ||
-            window.semnav.lastState.sim_time - t0 > wait;
-        }, { t0, wait: POINT_S + 4 }, { timeout: SIM_WAIT_MS }).then(() => page.evaluate(taken));
+        const done = await waitSim(page, taken, POINT_S + 4);
         if (done || k === POINT_TRIES) break;
         console.log(`     no gesture taken ${POINT_S + 4} s after pointing: pointing again (${k + 1} of ${POINT_TRIES})`);
       }
-      await page.waitForFunction(taken, null, { timeout: SIM_WAIT_MS });
+      check(await waitSim(page, taken, LABELED_S), `the labeling session did not end within ${LABELED_S} s of sim time after the last gesture`);
     } catch (e) {
       await shot(page, '3-failed');
       const s = await page.evaluate(() => window.semnav.lastState);
@@ -256,10 +260,10 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     // The user leads the robot back out to the corridor, then stops the following.
     await dragUserTo(page, DOORWAY);
     // The robot follows them out (round the table if the labeling stop parked it across it).
-    const followed = await page.waitForFunction(() => {
-      const s = window.semnav.lastState, u = s.sim.people.find((p) => p.is_user);
+    const followed = await waitSim(page, (s) => {
+      const u = s.sim.people.find((p) => p.is_user);
       return Math.hypot(u.x - s.robot.pose.x, u.y - s.robot.pose.y) < 2.5;
-    }, null, { timeout: SIM_WAIT_MS }).then(() => true, () => false);
+    }, FOLLOW_S);
     check(followed, `the robot did not follow the user back to the doorway: ${await robotSummary(page)}`);
     // The tag drawn at the table on the canvas, checked now that the user and the robot no
     // longer stand over it (their icons and the user's name are drawn on top: CI counted 10
@@ -290,29 +294,30 @@ await session(server, 'fig3', { viewport: { width: 1280, height: 800 } }, async 
     const start = await page.evaluate(() => window.semnav.lastState.robot.pose);
     await page.fill('#goto-label', 'Table');
     await page.click('#btn-goto');
-    await page.waitForFunction(() => /^Going to “Table”: [\d.]+ m to go/.test(document.getElementById('task-status').textContent),
-      null, { timeout: WAIT_MS });
+    check(await waitSim(page, () => /^Going to “Table”: [\d.]+ m to go/.test(document.getElementById('task-status').textContent), TASK_S),
+      `the task status does not say how far "Table" is ${TASK_S} s of sim time after Go to: "${await page.textContent('#task-status')}"`);
     const progress = await page.textContent('#task-status');
     console.log(`     ${progress}`);
     // Progress in plain words and as a bar: the ETA, and the bar filling as the robot drives.
-    await page.waitForFunction(() => /, arriving in about (a moment|\d+ (s|min))/.test(document.getElementById('task-status').textContent),
-      null, { timeout: WAIT_MS });
+    check(await waitSim(page, () => /, arriving in about (a moment|\d+ (s|min))/.test(document.getElementById('task-status').textContent), TASK_S),
+      `the task status gives no ETA ${TASK_S} s of sim time after Go to: "${await page.textContent('#task-status')}"`);
     const bar = () => page.evaluate(() => {
       const m = document.getElementById('task-meter');
       return m.hidden ? null : parseFloat(m.firstElementChild.style.width);
     });
     const bar0 = await bar();
     check(bar0 !== null && bar0 >= 0 && bar0 < 100, `the progress bar shows ${bar0}`);
-    await page.waitForFunction((b0) => {
+    check(await waitSim(page, (s, b0) => {
       const m = document.getElementById('task-meter');
       return ['succeeded', 'aborted', 'canceled'].includes(document.getElementById('task-status').dataset.state) ||
         (!m.hidden && parseFloat(m.firstElementChild.style.width) >= b0 + 20);
-    }, bar0, { timeout: SIM_WAIT_MS });
+    }, GO_TO_S, bar0), `the progress bar did not fill by 20 points from ${bar0}% within ${GO_TO_S} s of sim time`);
     console.log(`     progress bar ${bar0}% -> ${await bar()}%`);
     await shot(page, '4-going');
-    await page.waitForFunction(() => ['succeeded', 'aborted', 'canceled'].includes(document.getElementById('task-status').dataset.state),
-      null, { timeout: SIM_WAIT_MS });
+    const over = await waitSim(page, () => ['succeeded', 'aborted', 'canceled'].includes(document.getElementById('task-status').dataset.state),
+      GO_TO_S);
     const final = await page.textContent('#task-status');
+    check(over, `the go to did not end within ${GO_TO_S} s of sim time: "${final}"`);
     const s = await page.evaluate(() => window.semnav.lastState);
     const p = s.robot.pose;
     const xs = table.hull.map((v) => v[0]), ys = table.hull.map((v) => v[1]);

@@ -11,7 +11,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import {
   artifacts, check, countPixels, getJson, nextFrames, samplePixels, Server, session, startOrExit, test, tmp, waitLive,
-  watchPage, WAIT_MS,
+  waitSim, watchPage, WAIT_MS,
 } from './harness.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -25,6 +25,9 @@ const worldPath = path.join(tmp, 'table_scene.json');
 fs.writeFileSync(worldPath, JSON.stringify(world));
 
 const server = new Server('objects-test', ['--realtime-factor', '1', '--world', worldPath]);
+// A labeling session's outcome after the user's 4 s gesture, in sim time: the session ends by
+// itself (it gives up 30 s after asking for the gesture).
+const LABELED_S = 40;
 const base = await startOrExit(server);
 
 await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, async (page) => {
@@ -44,9 +47,10 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
     });
     check(r.ok, `sim point answered ${r.status}`);
     const done = /labeled|which one|no object|in time|could not/;
-    await page.waitForFunction((re) => new RegExp(re).test(document.getElementById('label-status').textContent),
-      done.source, { timeout: WAIT_MS });
+    const ended = await waitSim(page, (s, re) => new RegExp(re).test(document.getElementById('label-status').textContent),
+      LABELED_S, done.source);
     let status = await page.textContent('#label-status');
+    check(ended, `the labeling session did not end within ${LABELED_S} s of sim time after the gesture: "${status}"`);
     if (/which one/.test(status)) {
       const s = await page.evaluate(() => window.semnav.lastState.labeling[0]);
       const dist = (c) => Math.hypot(c.position[0] - target[0], c.position[1] - target[1]);
@@ -129,10 +133,10 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
         method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ target: between, duration: 4 }),
       });
       check(r.ok, `sim point answered ${r.status}`);
-      await page.waitForFunction((sid) => {
-        const s = (window.semnav.lastState.labeling || [])[0];
+      check(await waitSim(page, (st, sid) => {
+        const s = (st.labeling || [])[0];
         return s && s.id === sid && !['waiting', 'locating', 'committing'].includes(s.state);
-      }, id, { timeout: WAIT_MS });
+      }, LABELED_S, id), `labeling session ${id} did not end within ${LABELED_S} s of sim time after the gesture`);
       const s = await page.evaluate(() => window.semnav.lastState.labeling[0]);
       outcomes.push(s.state);
       if (s.state !== 'ambiguous') continue;  // labeled one can outright, or no object: try again

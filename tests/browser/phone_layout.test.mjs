@@ -7,15 +7,16 @@
 //   node phone_layout.test.mjs --server <semnav-server> --artifacts <dir> [--web-root <dir>]
 import path from 'node:path';
 import {
-  artifacts, check, clientPoint, getJson, nextFrames, sendJson, Server, session, startOrExit, test, waitLive, watchPage,
+  artifacts, check, clientPoint, getJson, nextFrames, sendJson, Server, session, sleep, startOrExit, test, waitLive, waitSim,
+  watchPage,
 } from './harness.mjs';
 
 const server = new Server('phone-layout', ['--realtime-factor', '1']);
 const base = await startOrExit(server);
 
-// Waits on conditions, never on a duration: these only catch a hang.
+// Waits on the page and the server answering, never on a duration: these only catch a hang.
+// (Simulated progress is waited for in sim time, waitSim.)
 const HANG_MS = 120000;
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 // Polls GET /api/v1/state until pred(state) holds.
 async function waitApiState(pred, what) {
@@ -99,13 +100,9 @@ await session(server, 'phone-layout', { viewport: { width: 412, height: 900 }, d
 
   await test('phone 412x900: the E-STOP is on screen, on top and engages, whatever is open and however far the page is scrolled', async () => {
     // A corridor wall line (mapped within the first keyframes) to open and to go to.
-    let line = null;
-    const deadline = Date.now() + HANG_MS;
-    while (!line) {
-      const lines = (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks;
-      line = lines.find((l) => Math.abs(l.line.to[1] - l.line.from[1]) < 0.1 && Math.hypot(l.line.to[0] - l.line.from[0], l.line.to[1] - l.line.from[1]) > 1.0);
-      if (!line) { check(Date.now() < deadline, 'hung waiting for a corridor wall line'); await sleep(100); }
-    }
+    const line = await waitSim(base, async () => (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks
+      .find((l) => Math.abs(l.line.to[1] - l.line.from[1]) < 0.1 && Math.hypot(l.line.to[0] - l.line.from[0], l.line.to[1] - l.line.from[1]) > 1.0), 60);
+    check(line, 'no corridor wall line was mapped within 60 s of sim time');
     const named = await sendJson(base, 'PATCH', `/api/v1/landmarks/${line.id}`, { label: 'Shape Corridor' });
     check(named.ok, `PATCH landmark ${line.id} answered ${named.status}`);
     await page.waitForFunction((id) => window.semnav.landmarks && window.semnav.landmarks.landmarks.some((l) => l.id === id && l.label === 'Shape Corridor'),

@@ -7,7 +7,7 @@
 import path from 'node:path';
 import {
   artifacts, check, checkRobotDrawn, clientPoint, controlProblems, getJson, layoutProblems, nextFrames, sendJson, Server, session,
-  startOrExit, test, waitLive, watchPage, WAIT_MS,
+  startOrExit, test, waitLive, waitSim, watchPage, WAIT_MS,
 } from './harness.mjs';
 
 const server = new Server('phone-test', ['--realtime-factor', '1']);
@@ -109,14 +109,10 @@ await session(server, 'phone', { viewport: { width: 390, height: 844 }, deviceSc
   });
 
   await test('phone: tapping a landmark shows its details; Rename (PATCH), Clear label and Go here work', async () => {
-    // A corridor wall line, mapped within the first keyframes.
-    let line = null;
-    for (let i = 0; i < 300 && !line; i++) {
-      const lines = (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks;
-      line = lines.find((l) => Math.abs(l.line.to[1] - l.line.from[1]) < 0.1 && Math.hypot(l.line.to[0] - l.line.from[0], l.line.to[1] - l.line.from[1]) > 1.0);
-      if (!line) await new Promise((r) => setTimeout(r, 100));
-    }
-    check(line, 'no corridor wall line was mapped');
+    // A corridor wall line, mapped within the first keyframes (bounded in sim time).
+    const line = await waitSim(base, async () => (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks
+      .find((l) => Math.abs(l.line.to[1] - l.line.from[1]) < 0.1 && Math.hypot(l.line.to[0] - l.line.from[0], l.line.to[1] - l.line.from[1]) > 1.0), 60);
+    check(line, 'no corridor wall line was mapped within 60 s of sim time');
     await page.waitForFunction((id) => window.semnav.landmarks && window.semnav.landmarks.landmarks.some((l) => l.id === id),
       line.id, { timeout: WAIT_MS });
     await page.click('#fit');

@@ -6,8 +6,15 @@
 import path from 'node:path';
 import {
   artifacts, check, checkRobotDrawn, countPixels, getJson, isDark, isLight, nextFrames, samplePixels, Server, session,
-  startOrExit, test, waitLive, watchPage, WAIT_MS,
+  startOrExit, test, waitLive, waitSim, watchPage, WAIT_MS,
 } from './harness.mjs';
+
+// Bounds in sim time on what the simulation does: the mapper mapping the corridor's planes and
+// wall lines (keyframes while the robot stands and follows), a labeling session after the user's
+// 4 s gesture (it ends by itself: labeled, nothing pointed at, or not in time), a follow or go to
+// task starting, a short go to ending (it aborts by itself after 15 s without getting closer).
+const MAPPED_S = 60, LABELED_S = 30, TASK_S = 15, GO_TO_S = 120;
+const HOLD_S = 1.5;  // s of sim time the forward button is held
 
 // Checks the grid is drawn y-up: occupied cells (whose vertically mirrored cell is free) are dark
 // on screen and the mirrored cells are light. Only cells on the canvas and >= 3 px wide are used.
@@ -120,25 +127,25 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     check(btn, 'forward button not visible');
     await page.mouse.move(btn.x + btn.width / 2, btn.y + btn.height / 2);
     await page.mouse.down();
-    // The state with the fastest forward command over the 1.5 s hold (the user stands 1.2 m in
-    // front: the gate stops the robot short of them before the hold ends when the loop keeps
-    // real time, so the last state's command is zero).
-    const during = await page.evaluate(async (ms) => {
-      let best = window.semnav.lastState;
-      const t0 = performance.now();
-      while (performance.now() - t0 < ms) {
-        const s = window.semnav.lastState;
-        if (s && s.command && (!best || s.command.linear > best.command.linear)) best = s;
-        await new Promise((r) => setTimeout(r, 20));
-      }
-      return best;
-    }, 1500);
+    // Held for HOLD_S of sim time (the page resends the command every 100 ms of wall time, as
+    // long as the button is down). The state with the fastest forward command over the hold,
+    // sampled in the page every 20 ms (the user stands 1.2 m in front: the gate stops the robot
+    // short of them before the hold ends, so the last state's command is zero).
+    const t0 = await page.evaluate(() => {
+      window.__hold = { best: window.semnav.lastState };
+      window.__hold.timer = setInterval(() => {
+        const s = window.semnav.lastState, h = window.__hold;
+        if (s && s.command && (!h.best || s.command.linear > h.best.command.linear)) h.best = s;
+      }, 20);
+      return window.semnav.lastState.sim_time;
+    });
+    const held = await waitSim(page, (s, a) => s.sim_time - a.t0 >= a.hold, HOLD_S + 1, { t0, hold: HOLD_S });
+    const during = await page.evaluate(() => { clearInterval(window.__hold.timer); return window.__hold.best; });
     await page.mouse.up();
+    check(held, `the forward button was not held for ${HOLD_S} s of sim time`);
     // Wait for the robot to come to rest after the zero command.
-    await page.waitForFunction((tick) => {
-      const s = window.semnav.lastState;
-      return s.tick > tick && Math.abs(s.command.linear) < 1e-9 && Math.abs(s.robot.velocity.linear) < 0.02;
-    }, during.tick, { timeout: WAIT_MS });
+    check(await waitSim(page, (s, tick) => s.tick > tick && Math.abs(s.command.linear) < 1e-9 && Math.abs(s.robot.velocity.linear) < 0.02,
+      5, during.tick), 'the robot did not come to rest within 5 s of sim time after the button was released');
     const after = await page.evaluate(() => window.semnav.lastState);
     const apiAfter = await getJson(base, '/api/v1/state');
     const p0 = before.robot.pose, p1 = after.robot.pose;
@@ -200,15 +207,15 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
 
   await test('desktop: Follow me follows the user with a planned path; Stop cancels', async () => {
     await page.click('#btn-follow');
-    await page.waitForFunction(() => {
-      const t = (window.semnav.lastState.tasks || [])[0];
+    check(await waitSim(page, (s) => {
+      const t = (s.tasks || [])[0];
       return t && t.type === 'follow' && t.state === 'executing' && t.feedback.target_person !== null &&
         (t.feedback.paths.planned_trajectory || []).length > 1;
-    }, null, { timeout: WAIT_MS });
-    await page.waitForFunction(() => {
+    }, TASK_S), `the follow task did not execute with a planned path within ${TASK_S} s of sim time`);
+    check(await waitSim(page, () => {
       const el = document.getElementById('task-status');
       return el.dataset.type === 'follow' && el.dataset.state === 'executing' && /^Following person T\d+/.test(el.textContent);
-    }, null, { timeout: WAIT_MS });
+    }, TASK_S), `the task status did not say "Following person" within ${TASK_S} s of sim time`);
     const t = await page.evaluate(() => window.semnav.lastState.tasks[0]);
     const people = await page.evaluate(() => window.semnav.lastState.people);
     check(people.some((p) => p.track_id === t.feedback.target_person),
@@ -235,10 +242,10 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
   });
 
   await test('desktop: the semantic map (plane hulls, wall lines) from the mapper is drawn', async () => {
-    await page.waitForFunction(() => {
+    check(await waitSim(page, () => {
       const m = window.semnav.landmarks;
       return m && (m.landmarks || []).some((l) => l.kind === 'plane' && l.hull.length >= 3);
-    }, null, { timeout: 4 * WAIT_MS });
+    }, MAPPED_S), `no plane landmark in the page within ${MAPPED_S} s of sim time`);
     const sem = await page.evaluate(() => window.semnav.landmarks);
     const api = await getJson(base, '/api/v1/landmarks');
     check(api.version >= sem.version, `page map version ${sem.version} is ahead of the API's ${api.version}`);
@@ -322,17 +329,13 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     // user: point at the wall 0.7 m past the opening's edge, on a mapped piece that spans it, so the
     // ray cannot pass through the doorway onto the floor seen behind it.
     const TX = 4.6;
-    let wall = null;
-    for (let i = 0; i < 200 && !wall; i++) {
-      for (const l of (await getJson(base, '/api/v1/landmarks?kind=plane')).landmarks) {
-        if (Math.abs(l.plane[1]) < 0.95 || l.hull.length < 3 || l.label) continue;
-        const xs = l.hull.map((v) => v[0]);
-        const cy = l.hull.reduce((a, v) => a + v[1], 0) / l.hull.length;
-        if (cy > 0.9 && Math.min(...xs) < TX - 0.3 && Math.max(...xs) > TX + 0.3) wall = l;
-      }
-      if (!wall) await new Promise((r) => setTimeout(r, 100));
-    }
-    check(wall, 'no unlabeled north wall plane spanning x = 4.6 mapped');
+    const wall = await waitSim(base, async () => (await getJson(base, '/api/v1/landmarks?kind=plane')).landmarks.findLast((l) => {
+      if (Math.abs(l.plane[1]) < 0.95 || l.hull.length < 3 || l.label) return false;
+      const xs = l.hull.map((v) => v[0]);
+      const cy = l.hull.reduce((a, v) => a + v[1], 0) / l.hull.length;
+      return cy > 0.9 && Math.min(...xs) < TX - 0.3 && Math.max(...xs) > TX + 0.3;
+    }), MAPPED_S);
+    check(wall, `no unlabeled north wall plane spanning x = 4.6 mapped within ${MAPPED_S} s of sim time`);
     const cx = TX;
     const cy = wall.hull.reduce((a, v) => a + v[1], 0) / wall.hull.length;
     await page.fill('#label-text', 'North Wall');
@@ -344,9 +347,10 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
       body: JSON.stringify({ target: [cx, cy, 1.0], duration: 4 }),
     });
     check(r.ok, `sim point answered ${r.status}`);
-    await page.waitForFunction(() => /labeled|no_target|no mapped|in time/.test(document.getElementById('label-status').textContent),
-      null, { timeout: WAIT_MS });
+    const ended = await waitSim(page, () => /labeled|no_target|no mapped|in time/.test(document.getElementById('label-status').textContent),
+      LABELED_S);
     const status = await page.textContent('#label-status');
+    check(ended, `the labeling session did not end within ${LABELED_S} s of sim time after the gesture: "${status}"`);
     console.log(`     ${status}`);
     await nextFrames(page);
     await page.screenshot({ path: path.join(artifacts, 'viewer-desktop-labeling.png') });
@@ -368,18 +372,18 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
 
   await test('desktop: Go to a labeled region draws both paths and arrives; Costs shows the layer', async () => {
     // Label the two corridor walls "Hallway" through the API (the labeling flow is tested elsewhere).
-    let north = null, south = null;
-    for (let i = 0; i < 200 && !(north && south); i++) {
-      const lines = (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks;
-      for (const l of lines) {
+    const walls = await waitSim(base, async () => {
+      let north = null, south = null;
+      for (const l of (await getJson(base, '/api/v1/landmarks?kind=line')).landmarks) {
         const [x0, y0] = l.line.from, [x1, y1] = l.line.to;
         if (Math.abs(y1 - y0) > 0.1 || Math.hypot(x1 - x0, y1 - y0) < 1.0) continue;
         if (y0 > 0.9 && y0 < 1.4 && !north) north = l;
         if (y0 < -0.9 && y0 > -1.4 && !south) south = l;
       }
-      if (!(north && south)) await new Promise((r) => setTimeout(r, 100));
-    }
-    check(north && south, 'corridor walls were not mapped');
+      return north && south && { north, south };
+    }, MAPPED_S);
+    check(walls, `the corridor walls were not mapped as lines within ${MAPPED_S} s of sim time`);
+    const { north, south } = walls;
     for (const l of [north, south]) {
       const r = await fetch(`${base}/api/v1/landmarks/${l.id}`, {
         method: 'PATCH', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify({ label: 'Hallway' }),
@@ -391,11 +395,11 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
       /Hallway \(2\)/.test(document.getElementById('goto-known').textContent), null, { timeout: WAIT_MS });
     await page.fill('#goto-label', 'Hallway');
     await page.click('#btn-goto');
-    await page.waitForFunction(() => {
-      const t = (window.semnav.lastState.tasks || [])[0];
+    check(await waitSim(page, (s) => {
+      const t = (s.tasks || [])[0];
       return t && t.type === 'go_to' && (t.feedback.paths.static_path || []).length > 1 &&
         (t.feedback.paths.dynamic_path || []).length > 1;
-    }, null, { timeout: WAIT_MS });
+    }, TASK_S), `the go_to task has no static and dynamic paths within ${TASK_S} s of sim time`);
     await page.click('#costs');
     await page.waitForFunction(() => window.semnav.costs && window.semnav.costs.width > 0, null, { timeout: WAIT_MS });
     await nextFrames(page);
@@ -492,9 +496,10 @@ await session(server, 'desktop', { viewport: { width: 1280, height: 800 } }, asy
     const status = await page.textContent('#task-status');
     // (The cost layer checks take a second or two: the short go to may have arrived by now.)
     check(/^(Planning a path to|Going to|Arrived at) “Hallway”/.test(status), `task status reads "${status}"`);
-    await page.waitForFunction(() => ['succeeded', 'aborted'].includes(document.getElementById('task-status').dataset.state),
-      null, { timeout: 4 * WAIT_MS });
+    const over = await waitSim(page, () => ['succeeded', 'aborted'].includes(document.getElementById('task-status').dataset.state),
+      GO_TO_S);
     const final = await page.textContent('#task-status');
+    check(over, `the go_to did not end within ${GO_TO_S} s of sim time: "${final}"`);
     console.log(`     ${final}`);
     check(final === 'Arrived at “Hallway”.', `go_to ended: "${final}"`);
     check(pageProblems.length === 0, pageProblems.join('; '));
