@@ -24,6 +24,8 @@ if(NODE_EXECUTABLE AND TARGET semnav-server)
       --server $<TARGET_FILE:semnav-server> --doc ${PROJECT_SOURCE_DIR}/docs/api.md
       --prism ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/.bin/prism --spec ${PROJECT_SOURCE_DIR}/openapi.yaml
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # Each command is bounded in the server's sim time (readme_curl.test.mjs kCommandSimS); the
+  # wall-clock net (2 min without sim time passing) only catches a hung server.
   set_tests_properties(api_readme_curl PROPERTIES
     TIMEOUT 600
     PASS_REGULAR_EXPRESSION "readme_curl: [1-9][0-9]* passed, 0 failed")
@@ -51,7 +53,9 @@ if(NODE_EXECUTABLE AND TARGET semnav-server)
       ${CMAKE_CURRENT_SOURCE_DIR}/stream.test.mjs
       --server $<TARGET_FILE:semnav-server> --spec ${PROJECT_SOURCE_DIR}/openapi.yaml
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # Its waits are in sim time; their wall-clock net (live_server.mjs kHangMs, 2 min without sim
+  # time passing) only catches a hung server, and stays under the TIMEOUT.
   set_tests_properties(api_contract_stream PROPERTIES
-    TIMEOUT 120
+    TIMEOUT 300
     PASS_REGULAR_EXPRESSION "stream: [1-9][0-9]* passed, 0 failed")
 endif()

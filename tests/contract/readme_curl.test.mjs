@@ -4,9 +4,10 @@
 // The sessions are the ```console blocks of the --doc file, in order, in one bash process (variables
 // carry over): a `$ ` line is a command, the lines under it up to the next command are what it
 // must print (`...` matches any text within a line), `# ` lines are comments. Each command must
-// exit 0 within the timeout. The server runs with its defaults on a free port and a fresh
-// database; BASE points at it. Before the first block the harness waits (bounded) for what a
-// user of `make run` waits for: a tracked person and a mapped plane. With --prism and --spec the
+// exit 0 within kCommandSimS of the server's sim time. The server runs with its defaults on a
+// free port and a fresh database; BASE points at it. Before the first block the harness waits
+// (bounded in sim time) for what a user of `make run` waits for: a tracked person and a mapped
+// plane. With --prism and --spec the
 // commands go through `prism proxy --errors` (openapi.yaml), so the documented requests and the
 // answers they get are checked against the contract too; any error Prism logs fails the run.
 //
@@ -17,10 +18,14 @@ import { readFileSync } from 'node:fs';
 import net from 'node:net';
 import { relative } from 'node:path';
 
-import { kStartupTimeoutMs, ParseArgs, StartServer } from './live_server.mjs';
+import { kStartupTimeoutMs, ParseArgs, SimBudget, StartServer, WaitSim } from './live_server.mjs';
 
 const args = ParseArgs(process.argv);
-const kCommandTimeoutMs = 120_000;  // a go_to on a loaded 2-core machine
+// Bounds in sim time (a loaded 2-core machine runs the simulation at 0.06-0.2x real time): a
+// command, the longest being the go_to session's poll until the robot arrives (it aborts by
+// itself after 15 s without getting closer); the office's first tracked person and mapped plane.
+const kCommandSimS = 120;
+const kOfficeSimS = 30;
 
 // The console blocks of a Markdown file as [{line, command, expected: [lines]}]; `name` is the
 // file's name for messages.
@@ -80,20 +85,17 @@ async function StartPrism(prism, spec, upstream) {
 
 function Sleep(ms) { return new Promise(r => setTimeout(r, ms)); }
 
-async function WaitForTheOffice(base) {
-  const deadline = Date.now() + kStartupTimeoutMs;
-  while (Date.now() < deadline) {
-    try {
-      const state = await (await fetch(`${base}/api/v1/state`)).json();
-      const map = await (await fetch(`${base}/api/v1/landmarks?kind=plane`)).json();
-      if (state.people?.length > 0 && map.landmarks?.length > 0) return;
-    } catch { /* not up yet */ }
-    await Sleep(200);
-  }
-  throw new Error('no tracked person and mapped plane within the startup timeout');
+async function WaitForTheOffice(server) {
+  const ready = await WaitSim(server, async () => {
+    const state = await (await fetch(`${server.base}/api/v1/state`)).json();
+    const map = await (await fetch(`${server.base}/api/v1/landmarks?kind=plane`)).json();
+    return state.people?.length > 0 && map.landmarks?.length > 0;
+  }, kOfficeSimS, 'a tracked person and a mapped plane');
+  if (!ready) throw new Error(`no tracked person and mapped plane within ${kOfficeSimS} s of sim time`);
 }
 
-// One bash process; Run(command) resolves to {output, rc}.
+// One bash process; Run(command, budget) resolves to {output, rc}, or to {output, rc: -1,
+// timedOut} with what went wrong once budget.Check() (polled while the command runs) says so.
 function Shell(env) {
   const bash = spawn('bash', ['--norc', '--noprofile'], { env, stdio: ['pipe', 'pipe', 'pipe'] });
   let buffer = '';
@@ -112,11 +114,22 @@ function Shell(env) {
   bash.stdout.on('data', onData);
   bash.stderr.on('data', onData);
   return {
-    Run(command, timeoutMs) {
+    Run(command, budget) {
       return new Promise(resolve => {
-        const timer = setTimeout(() => { waiting = null; resolve({ output: buffer, rc: -1, timedOut: true }); }, timeoutMs);
-        waiting = r => { clearTimeout(timer); resolve(r); };
+        let done = false;
+        waiting = r => { done = true; resolve(r); };
         bash.stdin.write(`{ ${command}\n} 2>&1; printf '\\n<<<readme-curl rc=%d>>>\\n' $?\n`);
+        (async () => {
+          while (!done) {
+            await Sleep(250);
+            const problem = done ? null : await budget.Check();
+            if (problem && !done) {
+              done = true;
+              waiting = null;
+              resolve({ output: buffer, rc: -1, timedOut: problem });
+            }
+          }
+        })();
       });
     },
     Close() { bash.kill('SIGKILL'); },
@@ -130,7 +143,7 @@ async function Main() {
   if (steps.length === 0) throw new Error('no ```console blocks in ' + args.doc);
   const server = await StartServer(args.server);
   const port = server.port;
-  const direct = `http://127.0.0.1:${port}`;
+  const direct = server.base;
   let passed = 0, failed = 0;
   const t0 = Date.now();
   let prism = null;
@@ -139,16 +152,18 @@ async function Main() {
       prism = await StartPrism(args.prism, args.spec, direct);
       console.log(`readme_curl: prism proxy on :${prism.port} up after ${((Date.now() - t0) / 1000).toFixed(1)} s`);
     }
-    await WaitForTheOffice(direct);
+    await WaitForTheOffice(server);
     console.log(`readme_curl: server on :${port}, office ready after ${((Date.now() - t0) / 1000).toFixed(1)} s`);
     const base = prism ? `http://127.0.0.1:${prism.port}` : direct;
     const shell = Shell({ ...process.env, BASE: base });
     for (const step of steps) {
       const s0 = Date.now();
-      const r = await shell.Run(step.command, kCommandTimeoutMs);
+      const budget = SimBudget(server, kCommandSimS);
+      await budget.Check();  // the sim time it starts at
+      const r = await shell.Run(step.command, budget);
       const actual = r.output.replace(/\n+$/, '').split('\n').filter((l, i, a) => !(a.length === 1 && l === ''));
       const problems = [];
-      if (r.timedOut) problems.push(`timed out after ${kCommandTimeoutMs / 1000} s`);
+      if (r.timedOut) problems.push(`did not end: ${r.timedOut}`);
       else if (r.rc !== 0) problems.push(`exit status ${r.rc}`);
       if (actual.length !== step.expected.length || !step.expected.every((e, i) => Matches(e, actual[i])))
         problems.push(`expected:\n    ${step.expected.join('\n    ')}\n  got:\n    ${actual.join('\n    ')}`);
@@ -156,14 +171,14 @@ async function Main() {
         await Sleep(100);  // Prism logs asynchronously
         for (const l of prism.log()) if (l.includes('\u2716') || l.includes('\u26a0')) problems.push('prism: ' + l);
       }
-      const secs = ((Date.now() - s0) / 1000).toFixed(1);
+      const secs = `${((Date.now() - s0) / 1000).toFixed(1)} s, ${budget.Elapsed().toFixed(1)} s sim`;
       if (problems.length) {
         ++failed;
-        console.log(`FAIL ${doc}:${step.line} (${secs} s) $ ${step.command}\n  ${problems.join('\n  ')}`);
+        console.log(`FAIL ${doc}:${step.line} (${secs}) $ ${step.command}\n  ${problems.join('\n  ')}`);
         if (r.timedOut) break;  // the shell is still busy: the rest cannot run
       } else {
         ++passed;
-        console.log(`ok   ${doc}:${step.line} (${secs} s) $ ${step.command}`);
+        console.log(`ok   ${doc}:${step.line} (${secs}) $ ${step.command}`);
       }
     }
     shell.Close();

@@ -7,7 +7,7 @@ import { readFileSync } from 'node:fs';
 import Ajv from 'ajv';
 import yaml from 'js-yaml';
 
-import { ParseArgs, StartServer } from './live_server.mjs';
+import { ParseArgs, StartServer, WaitSim } from './live_server.mjs';
 
 const args = ParseArgs(process.argv);
 const spec = yaml.load(readFileSync(args.spec, 'utf8'));
@@ -18,7 +18,10 @@ const validators = {
   state: ajv.compile({ $ref: 'openapi#/components/schemas/StateMessage' }),
   event: ajv.compile({ $ref: 'openapi#/components/schemas/EventMessage' }),
 };
-const Sleep = ms => new Promise(r => setTimeout(r, ms));
+// What the run must have seen; bounds in sim time on the tracker confirming the user, on the
+// follow task running and on the events of the commands arriving.
+const kNeeded = ['state', 'event estop_engaged', 'event task_update', 'event labeling_update'];
+const kTrackedSimS = 30, kEventsSimS = 10, kFollowSimS = 1;
 
 let passed = 0, failed = 0;
 const seen = {};  // type or event name -> count
@@ -43,25 +46,26 @@ try {
   };
   await new Promise((resolve, reject) => { ws.onopen = resolve; ws.onerror = () => reject(new Error('ws connect failed')); });
   // Let the tracker confirm the user, then make events of each kind.
-  for (let i = 0; i < 100; ++i) {
-    const s = await (await fetch(base + '/api/v1/state')).json();
-    if (s.people?.length) break;
-    await Sleep(100);
-  }
+  if (!await WaitSim(server, async () => (await (await fetch(base + '/api/v1/state')).json()).people?.length, kTrackedSimS,
+    'a tracked person')) console.log(`no tracked person within ${kTrackedSimS} s of sim time: following anyway`);
   await post('/api/v1/estop');
   await fetch(base + '/api/v1/estop', { method: 'DELETE' });
   const task = await post('/api/v1/tasks', { type: 'follow' });
-  await Sleep(1000);
+  // The follow task runs for a while (its state messages carry its feedback).
+  await WaitSim(server, () => false, kFollowSimS, 'the follow task to run');
   await post(`/api/v1/tasks/${task.id}/cancel`);
   const session = await post('/api/v1/labeling', { label: 'Stream Test' });
   await post(`/api/v1/labeling/${session.id}/cancel`);
-  await Sleep(1500);
+  // Until a message of each kind has come (checked below), and a few more states after.
+  await WaitSim(server, () => kNeeded.every(k => seen[k]), kEventsSimS, 'a message of each kind');
+  const states = seen.state ?? 0;
+  await WaitSim(server, () => (seen.state ?? 0) >= states + 3, kEventsSimS, 'three more states');
   ws.close();
 } finally {
   await server.Stop();
 }
 console.log('stream: messages by kind ' + JSON.stringify(seen));
-for (const need of ['state', 'event estop_engaged', 'event task_update', 'event labeling_update']) {
+for (const need of kNeeded) {
   if (seen[need]) ++passed;
   else { ++failed; console.log(`FAIL no "${need}" message seen`); }
 }
