@@ -251,12 +251,22 @@ export async function newContext(name, options) {
 }
 
 // Collects uncaught page errors and console errors; `allowed` matches expected console errors.
+// A task heartbeat the robot loop did not take within the API's command timeout (2 s of wall
+// time; a loaded machine's loop can miss it) is answered 503 and never runs. The page renews the
+// task every 0.5 s and ignores that answer (app.js keepTaskAlive), so it is no problem of the
+// page: heartbeats that stop coming show as the task aborting ("heartbeat lapsed"). The first is
+// logged.
+const isHeartbeat = (url) => /^\/api\/v1\/tasks\/\d+\/heartbeat$/.test(new URL(url).pathname);
+const LATE = /did not answer in time|answer did not come in time/;
+
 export function watchPage(page, label, allowed = /status of 409/) {
   const problems = [];
+  let late = 0;
   page.on('pageerror', (e) => problems.push(`${label}: uncaught ${e.message}`));
   page.on('console', (m) => {
     if (m.type() !== 'error' || allowed.test(m.text())) return;
     const url = m.location() && m.location().url;
+    if (url && /status of 503/.test(m.text()) && isHeartbeat(url)) return;  // its body is checked below
     problems.push(`${label}: console error ${m.text()}${url ? ` (${url})` : ''}`);
   });
   // A server error's body says why (e.g. 503 "robot loop did not answer in time"). Allowed as
@@ -266,6 +276,10 @@ export function watchPage(page, label, allowed = /status of 409/) {
     if (r.status() < 500 || allowed.test(logged)) return;
     let body = '';
     try { body = (await r.text()).slice(0, 300); } catch { /* page gone */ }
+    if (r.status() === 503 && isHeartbeat(r.url()) && LATE.test(body)) {
+      if (late++ === 0) console.log(`     ${label}: a heartbeat was answered 503 (the loop was late): ${body}`);
+      return;
+    }
     problems.push(`${label}: ${r.request().method()} ${new URL(r.url()).pathname} -> ${r.status()} ${body}`);
   });
   return problems;
