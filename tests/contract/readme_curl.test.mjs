@@ -18,7 +18,7 @@ import { readFileSync } from 'node:fs';
 import net from 'node:net';
 import { relative } from 'node:path';
 
-import { kStartupTimeoutMs, ParseArgs, SimBudget, StartServer, WaitSim } from './live_server.mjs';
+import { ParseArgs, SimBudget, StartServer, WaitSim } from './live_server.mjs';
 
 const args = ParseArgs(process.argv);
 // Bounds in sim time (a loaded 2-core machine runs the simulation at 0.06-0.2x real time): a
@@ -26,6 +26,9 @@ const args = ParseArgs(process.argv);
 // itself after 15 s without getting closer); the office's first tracked person and mapped plane.
 const kCommandSimS = 120;
 const kOfficeSimS = 30;
+// Prism's start (it loads the whole spec) in wall time: 8-18 s on a loaded 2-core machine, over
+// 60 s with two more busy processes beside it. Only catches a Prism that never starts.
+const kPrismStartupMs = 300_000;
 
 // The console blocks of a Markdown file as [{line, command, expected: [lines]}]; `name` is the
 // file's name for messages.
@@ -67,12 +70,13 @@ async function StartPrism(prism, spec, upstream) {
   child.stdout.on('data', d => { out += d; });
   child.stderr.on('data', d => { out += d; });
   await new Promise((resolve, reject) => {
-    const deadline = Date.now() + kStartupTimeoutMs;
+    const deadline = Date.now() + kPrismStartupMs;
     const poll = setInterval(() => {
       if (out.includes('Prism is listening')) { clearInterval(poll); resolve(); }
       else if (child.exitCode !== null || Date.now() > deadline) {
         clearInterval(poll);
-        reject(new Error('prism did not start; output:\n' + out));
+        child.kill('SIGTERM');
+        reject(new Error(`prism did not start (${child.exitCode !== null ? `exit code ${child.exitCode}` : `in ${kPrismStartupMs / 1000} s`}); output:\n` + out));
       }
     }, 50);
   });
@@ -97,7 +101,8 @@ async function WaitForTheOffice(server) {
 // One bash process; Run(command, budget) resolves to {output, rc}, or to {output, rc: -1,
 // timedOut} with what went wrong once budget.Check() (polled while the command runs) says so.
 function Shell(env) {
-  const bash = spawn('bash', ['--norc', '--noprofile'], { env, stdio: ['pipe', 'pipe', 'pipe'] });
+  // Its own process group, so that Close() also ends a command still running (one that did not end).
+  const bash = spawn('bash', ['--norc', '--noprofile'], { env, stdio: ['pipe', 'pipe', 'pipe'], detached: true });
   let buffer = '';
   let waiting = null;
   const onData = d => {
@@ -132,7 +137,7 @@ function Shell(env) {
         })();
       });
     },
-    Close() { bash.kill('SIGKILL'); },
+    Close() { process.kill(-bash.pid, 'SIGKILL'); },
   };
 }
 
