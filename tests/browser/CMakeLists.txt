@@ -16,24 +16,25 @@ if(TARGET semnav-server)
     endforeach()
     # The tests wait on simulated progress in sim time (harness.mjs waitSim); their wall-clock net
     # only catches a hung server (HANG_MS: 2 min without sim time passing). A loaded 2-core
-    # machine runs the simulation at 0.06-0.2x real time, so each TIMEOUT is about ten times the
-    # test's sim time at real time (each run prints it last: "server: N s of sim time in M s of
-    # wall time") and more than the net.
+    # machine runs the simulation at 0.06-0.2x real time ("Label the table" took 16 s of wall time
+    # per second of sim time there), so each TIMEOUT is about twenty times the test's sim time at
+    # real time (each run prints it last: "server: N s of sim time in M s of wall time") and more
+    # than the net.
     # The viewer: ~90 s of sim time.
-    set_tests_properties(browser_viewer PROPERTIES TIMEOUT 900)
+    set_tests_properties(browser_viewer PROPERTIES TIMEOUT 1800)
     # The Fig. 3 flow: follow, label the table by pointing, go to "Table" (~80 s of sim time).
-    set_tests_properties(browser_fig3 PROPERTIES TIMEOUT 900)
+    set_tests_properties(browser_fig3 PROPERTIES TIMEOUT 1600)
     # ~50 s of sim time over the two server runs.
-    set_tests_properties(browser_phone_reconnect PROPERTIES TIMEOUT 600)
+    set_tests_properties(browser_phone_reconnect PROPERTIES TIMEOUT 1000)
     # The phone at 412x900: the E-STOP bar on screen and working whatever is open and however far
     # the page scrolls, people's names on the map apart, the map tools off the map (~30 s of sim
     # time).
-    set_tests_properties(browser_phone_layout PROPERTIES TIMEOUT 400)
+    set_tests_properties(browser_phone_layout PROPERTIES TIMEOUT 600)
     # Label Object at the lab table (paper 4.3; ~50 s of sim time).
-    set_tests_properties(browser_objects PROPERTIES TIMEOUT 600)
+    set_tests_properties(browser_objects PROPERTIES TIMEOUT 1000)
     # The camera mast turns toward the user while a labeling session waits (the FOV wedge; ~20 s
     # of sim time).
-    set_tests_properties(browser_camera PROPERTIES TIMEOUT 300)
+    set_tests_properties(browser_camera PROPERTIES TIMEOUT 450)
     # The scenario buttons, each on a fresh server with the simulation sped up (sim seconds per
     # wall second): Label the table + Go to "Table", Door passing, Map the corridor.
     foreach(s table door tour)
@@ -48,12 +49,12 @@ if(TARGET semnav-server)
         PASS_REGULAR_EXPRESSION "browser: [1-9][0-9]* passed, 0 failed")
     endforeach()
     # Generous bounds are hang detectors, not speed assertions: on a loaded 2-core machine the
-    # simulation may run at a fifth of real time (measured 0.15-0.27 with 2 asked); the mapping
+    # simulation may run far slower than asked (measured 0.07-0.27 with 2 asked); the mapping
     # lockstep (--sim-mapping-lag 0.5, in the test) keeps the mapper's frames per sim second. The
-    # scenarios wait in sim time, the test's wall-clock net only catches a hung server (as above).
-    # Table: ~50 s of sim time; door, tour: ~35 s each.
-    set_tests_properties(browser_scenario_table PROPERTIES TIMEOUT 900)
-    set_tests_properties(browser_scenario_door browser_scenario_tour PROPERTIES TIMEOUT 600)
+    # scenarios wait in sim time, the test's wall-clock net only catches a hung server, and the
+    # TIMEOUTs are twenty times the sim time (as above): table ~50 s, door and tour ~35 s each.
+    set_tests_properties(browser_scenario_table PROPERTIES TIMEOUT 1000)
+    set_tests_properties(browser_scenario_door browser_scenario_tour PROPERTIES TIMEOUT 800)
     # The viewer against a server that requires its API token (the token prompt, #token= links).
     add_test(NAME browser_token
       COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/token.test.mjs

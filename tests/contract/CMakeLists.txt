@@ -25,9 +25,10 @@ if(NODE_EXECUTABLE AND TARGET semnav-server)
       --prism ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/.bin/prism --spec ${PROJECT_SOURCE_DIR}/openapi.yaml
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   # Each command is bounded in the server's sim time (readme_curl.test.mjs kCommandSimS); the
-  # wall-clock net (2 min without sim time passing) only catches a hung server.
+  # wall-clock nets only catch a hung server (2 min without sim time passing) or a Prism that
+  # never starts (5 min); ~20 s of sim time.
   set_tests_properties(api_readme_curl PROPERTIES
-    TIMEOUT 600
+    TIMEOUT 900
     PASS_REGULAR_EXPRESSION "readme_curl: [1-9][0-9]* passed, 0 failed")
 endif()
 
