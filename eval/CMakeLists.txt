@@ -67,6 +67,15 @@ target_link_libraries(semnav_eval_mot PUBLIC semnav_core)
 target_link_libraries(semnav-eval PRIVATE semnav_eval_mot)
 semnav_add_test(semnav_eval_clear_mot_test SOURCES clear_mot_test.cpp LIBS semnav_eval_mot)
 
+# The object separation test's expected outcome by numerical integration (`pointing`), with its
+# unit test.
+add_library(semnav_eval_pointing_prediction STATIC pointing_prediction.cpp)
+target_include_directories(semnav_eval_pointing_prediction PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(semnav_eval_pointing_prediction PUBLIC semnav_core)
+target_link_libraries(semnav-eval PRIVATE semnav_eval_pointing_prediction)
+semnav_add_test(semnav_eval_pointing_prediction_test SOURCES pointing_prediction_test.cpp
+  LIBS semnav_eval_pointing_prediction)
+
 # PCD loading for `planes` (PCL io only here; core takes plain point vectors).
 find_package(PCL REQUIRED COMPONENTS common io)
 target_link_libraries(semnav-eval PRIVATE ${PCL_LIBRARIES})
@@ -147,15 +156,13 @@ add_test(NAME semnav_eval_movingai
 set_tests_properties(semnav_eval_planes_sac semnav_eval_planes_organized semnav_eval_movingai
   PROPERTIES SKIP_RETURN_CODE 77)
 
-# Pointing, Fig. 10: the object separation test. Disabled while gestures above 4 cm are still
-# flagged ambiguous (docs/experiments.md, "Pointing"); semnav_eval_pointing_runs checks that the
-# experiment completes (exit 0 or 1 = checks evaluated) and writes its JSON.
+# Pointing, Fig. 10: the object separation test. One user as in the paper (intended can lower,
+# intended D_mah < 2), and users drawn from Table 2's population against the predicted fractions
+# of ambiguous and correctly resolved gestures per separation (docs/experiments.md, "Pointing");
+# ~15 s of CPU.
 add_test(NAME semnav_eval_pointing
   COMMAND semnav-eval pointing --quick --out ${EVAL_OUT}/eval-pointing)
-set_tests_properties(semnav_eval_pointing PROPERTIES DISABLED TRUE)
-add_test(NAME semnav_eval_pointing_runs
-  COMMAND sh -c "d='${EVAL_OUT}/eval-pointing-runs'; rm -f \"$d/pointing.json\"; \"$0\" pointing --quick --out \"$d\"; rc=$?; test $rc -le 1 && test -s \"$d/pointing.json\""
-          $<TARGET_FILE:semnav-eval>)
+set_tests_properties(semnav_eval_pointing PROPERTIES TIMEOUT 300)
 # The shipped pointing statistics are reproducible byte for byte from a full training run.
 add_test(NAME semnav_eval_train_pointing
   COMMAND semnav-eval train-pointing --out ${EVAL_OUT}/eval-train-pointing)

@@ -137,6 +137,7 @@ Status PlotLines(const std::vector<LineSeries>& series, const LinePlotOptions& o
     if (s.markers)
       for (size_t i = 0; i < s.x.size(); ++i)
         cv::circle(img, cv::Point(px(s.x[i], s.y[i])), 3, c, 1, cv::LINE_AA);
+    if (s.label.empty()) continue;  // no legend entry
     if (s.dashed)
       DashedLine(img, cv::Point2d(legend_x, 49), cv::Point2d(legend_x + 30, 49), c, 3, 9, 6);
     else

@@ -31,7 +31,7 @@ Status PlotPathsOnGrid(const OccupancyGrid& grid, const std::vector<PlotSeries>&
 // A line plot (x/y axes with ticks): one polyline per series, optionally dashed, with a
 // legend; horizontal reference lines (dotted grey) at y_refs.
 struct LineSeries {
-  std::string label;
+  std::string label;         // empty: no legend entry
   std::vector<double> x, y;  // same size
   unsigned char b = 0, g = 0, r = 0;
   bool dashed = false;

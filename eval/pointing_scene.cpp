@@ -54,12 +54,12 @@ Result<std::unique_ptr<sim::Simulator>> MakeSimulator(const sim::World& world,
 Result<std::optional<gesture::PointingGesture>> PointOnce(sim::Simulator* sim,
                                                           gesture::PointingDetector* detector,
                                                           const Eigen::Vector3d& target,
-                                                          sim::GestureAim* aim) {
+                                                          sim::GestureAim* aim, bool settle) {
   detector->Arm();
   sim->UserPoint(target, kPointDuration);
   const double t0 = sim->time();
   std::optional<gesture::PointingGesture> got;
-  while (sim->time() - t0 < kPointDuration + kRest) {
+  while (sim->time() - t0 < kPointDuration + kRest && (settle || !got)) {
     sim->Step();
     auto f = sim->TakeSkeletons();
     if (!f || got) continue;

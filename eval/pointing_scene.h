@@ -41,7 +41,7 @@ inline std::uint64_t TrainingUserSeed(std::uint64_t seed, int u) {
 inline bool IsTrainingUserSeed(std::uint64_t s) { return s >= kTrainingSeedBase; }
 // Population user u of a `pointing-population --seed S` run (a measurement of the simulated
 // population, never training): [kPopulationSeedBase, kTrainingSeedBase), above every
-// evaluation user of `semnav-eval pointing` (seeds ~2e4..2e5).
+// evaluation user of `semnav-eval pointing` (its seeds are below 5e8).
 constexpr std::uint64_t kPopulationSeedBase = 500'000'000;
 inline std::uint64_t PopulationUserSeed(std::uint64_t seed, int u) {
   return kPopulationSeedBase + 100'000 * seed + static_cast<std::uint64_t>(u);
@@ -75,11 +75,13 @@ Result<std::unique_ptr<sim::Simulator>> MakeSimulator(
 // One gesture as the robot perceives it: the detector is armed (a labeling request waits), the
 // user points at `target` (map) for kPointDuration and rests kRest; the first gesture the core
 // detector reports, in the map frame (the robot standing still at its true pose), or nullopt when
-// none fired. `aim` receives the simulated user's true aim errors of that gesture.
+// none fired. `aim` receives the simulated user's true aim errors of that gesture. `settle`:
+// step on to the end of the gesture and the rest after it, so the simulator can point again;
+// false: return as soon as the detector fires (a simulator used for one gesture only).
 Result<std::optional<gesture::PointingGesture>> PointOnce(sim::Simulator* sim,
                                                           gesture::PointingDetector* detector,
                                                           const Eigen::Vector3d& target,
-                                                          sim::GestureAim* aim);
+                                                          sim::GestureAim* aim, bool settle = true);
 
 // Gestures pointed and gestures the detector missed, of a PointAtEach block.
 struct GestureCounts {
