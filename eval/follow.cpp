@@ -2,8 +2,10 @@
 // and gait, each walk three laps (start -> far end of an L-shaped corridor -> back) while the robot
 // follows them with ONLY its own perception: simulator scans -> leg (front laser) and torso (back
 // laser) detectors -> PeopleTracker (robot pose = wheel odometry) -> FollowTask in a TaskManager ->
-// CommandGate -> simulated base. Ground truth is read only to score. When the task aborts with
-// "target lost" the following is re-initialized (as in the paper) and counted as a track loss.
+// CommandGate -> simulated base. Ground truth is read only to score. A track loss is either a
+// re-acquisition (the target's track was dropped and the task adopted the person's new track) or
+// a restart (the task aborted with "target lost" and the following was re-initialized, as in the
+// paper). Checked: at most kMaxLossesPerThreeLaps per subject per three laps (none in one lap).
 // --quick: two subjects, one lap.
 #include <chrono>
 #include <cmath>
@@ -80,13 +82,25 @@ std::vector<sim::ScriptAction> LapScript(const Subject& s, int laps) {
   return out;
 }
 
+// The paper's subjects were all followed to the end; its robot "occasionally" lost track (no
+// count). The bound checked: per subject, at most this many track losses in three laps, scaled
+// down to whole losses for fewer laps (floor(laps / 3): none in --quick's one lap).
+constexpr int kMaxLossesPerThreeLaps = 1;
+
+int MaxTrackLosses(int laps) { return kMaxLossesPerThreeLaps * laps / 3; }
+
+struct TrackLoss {
+  double t = 0;          // s, sim time
+  bool restart = false;  // true: the task aborted and following was re-initialized
+};
+
 struct RunResult {
   int id = 0;
   double distance_traversed = 0, avg_distance = 0, min_distance = 1e9;
-  int collisions = 0, track_losses = 0;
+  int collisions = 0, track_losses = 0, restarts = 0;
   double sim_time = 0;
   std::vector<double> t, d;                           // following distance over time
-  std::vector<double> loss_times;                     // s
+  std::vector<TrackLoss> losses;                      // in time order
   nlohmann::json contacts = nlohmann::json::array();  // where each contact event began
   bool finished = false;
 };
@@ -107,22 +121,34 @@ struct FollowLoop {
   tasks::TaskManager manager;
   follow::FollowTaskOptions fo;
   std::optional<std::uint64_t> task_id;
-  int reacq_done = 0;  // reacquisitions counted from finished tasks
+  int task_reacquisitions = 0;  // re-acquisitions of the current task already recorded
 };
 
-// (Re-)initialize following whenever no follow task runs.
-void RestartFollowIfIdle(FollowLoop& fl, const std::vector<people::Track>& tracks, double now, RunResult& r) {
-  if (fl.manager.Active()) return;
-  if (fl.task_id) {
-    const auto rec = fl.manager.Get(*fl.task_id);
-    if (rec && rec->state == tasks::TaskState::kAborted) {
-      ++r.track_losses;
-      r.loss_times.push_back(now);
-    }
-    if (rec && rec->feedback.values.count("reacquisitions"))
-      fl.reacq_done += static_cast<int>(rec->feedback.values.at("reacquisitions"));
+// The re-acquisitions task record `rec` reports that are not recorded yet, as losses at `now`.
+void RecordReacquisitions(const tasks::TaskRecord& rec, double now, FollowLoop& fl, RunResult& r) {
+  const auto it = rec.feedback.values.find("reacquisitions");
+  const int n = it == rec.feedback.values.end() ? 0 : static_cast<int>(it->second);
+  for (; fl.task_reacquisitions < n; ++fl.task_reacquisitions) r.losses.push_back({now, false});
+}
+
+// Records the follow task's track losses and (re-)initializes following whenever no follow task
+// runs.
+void RestartFollowIfIdle(FollowLoop& fl, const std::vector<people::Track>& tracks, double now,
+                         RunResult& r) {
+  if (const auto a = fl.manager.Active()) {
+    RecordReacquisitions(*a, now, fl, r);
+    return;
   }
-  if (!tracks.empty()) fl.task_id = fl.manager.Submit(std::make_unique<follow::FollowTask>(fl.fo), now);
+  if (fl.task_id) {
+    if (const auto rec = fl.manager.Get(*fl.task_id)) {
+      RecordReacquisitions(*rec, now, fl, r);
+      if (rec->state == tasks::TaskState::kAborted) r.losses.push_back({now, true});
+    }
+    fl.task_id.reset();
+    fl.task_reacquisitions = 0;
+  }
+  if (!tracks.empty())
+    fl.task_id = fl.manager.Submit(std::make_unique<follow::FollowTask>(fl.fo), now);
 }
 
 // Ground-truth scoring accumulated over the run.
@@ -198,11 +224,9 @@ Result<RunResult> RunSubject(const sim::World& base_world, const Subject& s, int
       break;
     }
   }
-  if (auto a = fl.manager.Active()) {
-    if (a->feedback.values.count("reacquisitions"))
-      fl.reacq_done += static_cast<int>(a->feedback.values.at("reacquisitions"));
-  }
-  r.track_losses += fl.reacq_done;
+  if (const auto a = fl.manager.Active()) RecordReacquisitions(*a, sim.time(), fl, r);
+  r.track_losses = static_cast<int>(r.losses.size());
+  for (const TrackLoss& l : r.losses) r.restarts += l.restart;
   r.avg_distance = sc.n ? sc.sum / sc.n : 0;
   r.collisions = sim.contact_count();
   r.sim_time = sim.time();
@@ -230,8 +254,8 @@ Status PlotDistance(const RunResult& r, const std::string& path) {
                 cv::Scalar(0, 0, 0));
   }
   cv::line(img, {L, Y(1.0)}, {W - R, Y(1.0)}, cv::Scalar(120, 200, 120), 1);
-  for (double lt : r.loss_times)
-    cv::line(img, {X(lt), T}, {X(lt), H - B}, cv::Scalar(60, 60, 230), 1);
+  for (const TrackLoss& l : r.losses)
+    cv::line(img, {X(l.t), T}, {X(l.t), H - B}, cv::Scalar(60, 60, 230), 1);
   std::vector<cv::Point> pts;
   for (size_t i = 0; i < r.t.size(); ++i) pts.push_back({X(r.t[i]), Y(std::min(r.d[i], dmax))});
   if (pts.size() > 1) cv::polylines(img, pts, false, cv::Scalar(180, 60, 20), 1, cv::LINE_AA);
@@ -272,24 +296,32 @@ struct FollowRuns {
   nlohmann::json js = nlohmann::json::array();
   std::vector<RunResult> runs;
   double total = 0, sum_avg = 0, sim_time = 0;
+  int track_losses = 0, restarts = 0;
 };
 
-Status RunSubjects(const sim::World& world, const std::vector<Subject>& chosen, int laps, std::uint64_t seed,
-                   FollowRuns& fr) {
+Status RunSubjects(const sim::World& world, const std::vector<Subject>& chosen, int laps,
+                   std::uint64_t seed, FollowRuns& fr) {
   const int subjects = static_cast<int>(chosen.size());
   for (int i = 0; i < subjects; ++i) {
     auto r = RunSubject(world, chosen[i], laps, seed);
     if (!r) return std::unexpected(r.error());
-    std::printf("  subject %d: %.1f m, avg %.2f m, min %.2f m, %d collisions, %d track losses%s\n",
-                r->id, r->distance_traversed, r->avg_distance, r->min_distance, r->collisions,
-                r->track_losses, r->finished ? "" : " (timed out)");
+    std::printf(
+        "  subject %d: %.1f m, avg %.2f m, min %.2f m, %d collisions, %d track losses (%d "
+        "restarts)%s\n",
+        r->id, r->distance_traversed, r->avg_distance, r->min_distance, r->collisions,
+        r->track_losses, r->restarts, r->finished ? "" : " (timed out)");
     std::fflush(stdout);
+    nlohmann::json losses = nlohmann::json::array();
+    for (const TrackLoss& l : r->losses)
+      losses.push_back({{"t", l.t}, {"kind", l.restart ? "restart" : "reacquisition"}});
     fr.js.push_back({{"id", r->id},
                      {"distance_traversed_m", r->distance_traversed},
                      {"avg_distance_m", r->avg_distance},
                      {"min_distance_m", r->min_distance},
                      {"collisions", r->collisions},
                      {"track_losses", r->track_losses},
+                     {"following_restarts", r->restarts},
+                     {"losses", losses},
                      {"sim_time_s", r->sim_time},
                      {"finished", r->finished},
                      {"contacts", r->contacts},
@@ -299,6 +331,8 @@ Status RunSubjects(const sim::World& world, const std::vector<Subject>& chosen, 
     fr.total += r->distance_traversed;
     fr.sum_avg += r->avg_distance;
     fr.sim_time += r->sim_time;
+    fr.track_losses += r->track_losses;
+    fr.restarts += r->restarts;
     fr.runs.push_back(std::move(*r));
   }
   return OkStatus();
@@ -310,16 +344,19 @@ std::string FmtFixed(double v, int prec) {
   return std::string(buf);
 }
 
-void AddFollowChecks(const FollowRuns& fr, double min_total, ExperimentResult& res) {
-  bool avg_ok = true, coll_ok = true, min_ok = true, fin_ok = true;
-  std::string avg_detail, min_detail;
+void AddFollowChecks(const FollowRuns& fr, double min_total, int laps, ExperimentResult& res) {
+  bool avg_ok = true, coll_ok = true, min_ok = true, fin_ok = true, loss_ok = true;
+  std::string avg_detail, min_detail, loss_detail;
+  const int max_losses = MaxTrackLosses(laps);
   for (const auto& r : fr.runs) {
     avg_ok = avg_ok && r.avg_distance >= 1.0 && r.avg_distance <= 1.3;
     coll_ok = coll_ok && r.collisions == 0;
     min_ok = min_ok && r.min_distance >= 0.5;
     fin_ok = fin_ok && r.finished;
+    loss_ok = loss_ok && r.track_losses <= max_losses;
     avg_detail += FmtFixed(r.avg_distance, 2) + " ";
     min_detail += FmtFixed(r.min_distance, 2) + " ";
+    loss_detail += std::to_string(r.track_losses) + " ";
   }
   res.checks.push_back({"avg_distance_1.0_to_1.3_m", avg_ok, "per subject: " + avg_detail});
   res.checks.push_back({"total_distance", fr.total >= min_total,
@@ -327,15 +364,22 @@ void AddFollowChecks(const FollowRuns& fr, double min_total, ExperimentResult& r
   res.checks.push_back({"zero_collisions", coll_ok, "sim contact events per subject"});
   res.checks.push_back({"min_distance_0.5_m", min_ok, "per subject: " + min_detail});
   res.checks.push_back({"every_course_finished", fin_ok, "subjects completed their laps"});
+  res.checks.push_back({"track_losses_within_bound", loss_ok,
+                        "per subject: " + loss_detail + "(at most " + std::to_string(max_losses) +
+                            " in " + std::to_string(laps) +
+                            " laps: " + std::to_string(kMaxLossesPerThreeLaps) + " per 3 laps)"});
 }
 
 void AddFollowTable(const FollowRuns& fr, double mean_avg, double wall, ExperimentResult& res) {
   res.table.push_back({"subject: dist traversed (m) / avg dist (m) / min (m) / losses", ""});
   for (const auto& r : fr.runs)
     res.table.push_back({"  subject " + std::to_string(r.id),
-                         FmtFixed(r.distance_traversed, 1) + " / " + FmtFixed(r.avg_distance, 2) + " / " +
-                             FmtFixed(r.min_distance, 2) + " / " + std::to_string(r.track_losses)});
+                         FmtFixed(r.distance_traversed, 1) + " / " + FmtFixed(r.avg_distance, 2) +
+                             " / " + FmtFixed(r.min_distance, 2) + " / " +
+                             std::to_string(r.track_losses)});
   res.table.push_back({"total distance (m)", FmtFixed(fr.total, 1)});
+  res.table.push_back({"track losses (of them restarts)",
+                       std::to_string(fr.track_losses) + " (" + std::to_string(fr.restarts) + ")"});
   res.table.push_back({"mean avg distance (m)", FmtFixed(mean_avg, 2)});
   res.table.push_back({"sim speed (x real time)", FmtFixed(fr.sim_time / std::max(wall, 1e-9), 1)});
   res.table.push_back({"detectors", kDetectorParams});
@@ -355,13 +399,14 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
   ExperimentResult res;
   FollowRuns fr;
   const auto wall0 = std::chrono::steady_clock::now();
-  if (auto s = RunSubjects(*world, *chosen, laps, ctx.seed, fr); !s) return std::unexpected(s.error());
+  if (auto s = RunSubjects(*world, *chosen, laps, ctx.seed, fr); !s)
+    return std::unexpected(s.error());
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   const double mean_avg = fr.sum_avg / subjects;
 
   const double min_total = ctx.quick || subjects < 7 ? 0.9 * subjects * laps * 60.0 : 1100.0;
-  AddFollowChecks(fr, min_total, res);
+  AddFollowChecks(fr, min_total, laps, res);
 
   std::filesystem::create_directories(ctx.out_dir);
   const std::string plot = (std::filesystem::path(ctx.out_dir) / "follow_distance.png").string();
@@ -377,6 +422,9 @@ Result<ExperimentResult> RunFollow(const EvalContext& ctx) {
               {"subjects", fr.js},
               {"mean_avg_distance_m", mean_avg},
               {"total_distance_m", fr.total},
+              {"track_losses", fr.track_losses},
+              {"following_restarts", fr.restarts},
+              {"max_track_losses_per_subject", MaxTrackLosses(laps)},
               {"sim_time_s", fr.sim_time},
               {"wall_time_s", wall},
               {"sim_speed_x_realtime", fr.sim_time / std::max(wall, 1e-9)}};
