@@ -166,6 +166,7 @@ add_test(NAME semnav_eval_pointing_population
 # Door signs (paper 3.2): detector, OCR and an office tour mapping every sign.
 add_test(NAME semnav_eval_signs COMMAND semnav-eval signs --quick --out ${EVAL_OUT}/eval-signs)
 set_tests_properties(semnav_eval_signs PROPERTIES TIMEOUT 600)
-# Context-aware following (paper 6.2): labeling stop and door passing, behaviours on and off.
+# Context-aware following (paper 6.2): labeling stop and door passing, behaviours on and off on
+# two seeds, compared on named measures (docs/experiments.md, "context").
 add_test(NAME semnav_eval_context COMMAND semnav-eval context --quick --out ${EVAL_OUT}/eval-context)
 set_tests_properties(semnav_eval_context PROPERTIES TIMEOUT 300)

@@ -1,19 +1,27 @@
 // semnav-eval context (paper §6.2, Tables 3 and 4, Figs. 15 and 16): context-aware following in
-// the simulated office, each scenario run with the behaviours on and off (same seed):
-//  * labeling: the user walks into the Robotics Lab, stops at the unlabeled lab_table_1, asks to
-//    label it (app) and points at a can on it. Measured (ground truth): the first time after the
-//    stop the robot's camera has the user's pointing arm (elbow and hand, while pointing) and the
-//    table top in its field of view, unoccluded; whether and when the label lands (LabelingManager
-//    with the robot's skeleton frames); the robot's pose then.
+// the simulated office, each scenario run with the behaviours on and off on the same seeds (same
+// user, same noise), and the two compared on named measures:
+//  * labeling: the user walks into the Robotics Lab, straight at the unlabeled lab_table_1 (the
+//    follower ends up right behind them, the paper's Fig. 14a; `diagonal=1`: from the side),
+//    stops, asks to label it (app) and, once the robot has completed its move, points at a can
+//    on it. Measured (ground truth): when the user could point; how long during the gesture the
+//    robot's camera has the user's pointing arm (elbow and hand) and the table top in its field
+//    of view, unoccluded, and when that first happens; whether and when the label lands on
+//    lab_table_1 (LabelingManager with the robot's skeleton frames).
 //  * door: the user walks to the spring door of the Conference Room, holds it open and points
 //    through it, waits, then walks in; the door closes behind them. Measured: when the robot
-//    passes the door (centre 0.4 m beyond the wall), whether it ever stands in the doorway after
-//    the user passed, the follow task's end (the deadlock without the behaviour: the door closes
-//    between robot and user, the track is lost).
-// The robot perceives with its own pipeline: laser leg/torso detectors -> tracker, skeleton
-// frames -> pointing detector (map frame via the robot pose) -> the follow task's semantic
-// context; the semantic map (table hulls, door signs) is the world's, as if mapped beforehand.
-// Localization is exact (odometry noise off): mapping and localization are evaluated by `slam`.
+//    passes the door (centre 0.4 m beyond the wall), how long it stands in the doorway after the
+//    user passed, and whether the pass succeeds (the robot through the door and the follow task
+//    still running: without the behaviour the door closes between robot and user, the track is
+//    lost).
+// The robot is the server's: laser leg/torso detectors -> tracker, skeleton frames -> pointing
+// detector -> the follow task's semantic context, the camera mast aimed at the user while a
+// labeling session waits (labeling::CameraAim, as the robot loop does; `camera_aim=0`: fixed). The
+// simulated users point with the server's Table 2 population (per_user_pointing); the robot's pose
+// is wheel odometry with the simulator's default noise, from the known start pose. The semantic map
+// (table hulls, door signs) is the world's, as if mapped beforehand (mapping is evaluated by
+// `slam`).
+// --quick: kQuickSeeds seeds, else kFullSeeds; the checks compare per-seed counts and means.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -27,6 +35,7 @@
 #include "semnav/core/control/command_gate.h"
 #include "semnav/core/follow/follow_task.h"
 #include "semnav/core/gesture/pointing.h"
+#include "semnav/core/labeling/camera_aim.h"
 #include "semnav/core/labeling/labeling_session.h"
 #include "semnav/core/tasks/task.h"
 #include "semnav/sim/simulator.h"
@@ -38,6 +47,10 @@ namespace {
 
 const std::string kDetectorParams = server::SimTaskInputs::kDetectorParams;
 const std::string kPointingStats = SEMNAV_CONFIG_DIR "/pointing_stats.txt";
+// Seeds per scenario and behaviour: ctx.seed, ctx.seed + 1, ... One seed is one user (the
+// pointing style drawn from the population) and one noise stream, the same for on and off.
+constexpr int kQuickSeeds = 2;
+constexpr int kFullSeeds = 10;
 
 sim::ScriptAction Walk(double x, double y, double v = 0.9) {
   sim::ScriptAction a;
@@ -49,13 +62,6 @@ sim::ScriptAction Walk(double x, double y, double v = 0.9) {
 sim::ScriptAction Wait(double d) {
   sim::ScriptAction a;
   a.type = sim::ScriptAction::Type::kWait;
-  a.duration = d;
-  return a;
-}
-sim::ScriptAction Point(const Eigen::Vector3d& t, double d) {
-  sim::ScriptAction a;
-  a.type = sim::ScriptAction::Type::kPoint;
-  a.target = t;
   a.duration = d;
   return a;
 }
@@ -78,9 +84,25 @@ const Eigen::Vector2d kStop(14.30, 3.75);          // where the user stops at th
 const Eigen::Vector2d kUserAtDoor(10.30, -0.30);   // where the user holds door_211
 const Eigen::Vector3d kDoorPoint(8.3, -2.6, 0.0);  // pointed at through the door
 constexpr double kHoldTime = 16.0;                 // s the user holds the door
-constexpr double kWallY = -1.2;                    // door_211's wall (centre line)
+// Labeling: the user asks to label 1 s after stopping at the table (the app), and points for
+// kPointTime once the robot has completed its move, as the paper's user does ("when the robot
+// completes its move to the goal position, the user labels the landmark"): when it has stood
+// still for kStillFor, at least kLookTime after the stop, or at kPatience after the stop.
+constexpr double kAskDelay = 1.0;    // s
+constexpr double kLookTime = 1.5;    // s
+constexpr double kStillFor = 1.0;    // s, |v| < 0.02 m/s and |w| < 0.05 rad/s (ground truth)
+constexpr double kPatience = 10.0;   // s
+constexpr double kPointTime = 4.0;   // s
+constexpr double kLeaveDelay = 2.0;  // s after the gesture the user leaves the way they came
+// The user's way from the lab's door (13.45, 0) to the table. Head-on (the default): the last
+// stretch runs straight at the table, so the follower stops right behind the user, as in the
+// paper's Fig. 14a. Diagonal (`diagonal=1`): the last stretch comes in at 50 degrees and the
+// follower stops behind the user's left shoulder.
+const std::vector<Eigen::Vector2d> kHeadOnWay = {{13.45, 0.0}, {13.45, 2.3}, {14.30, 2.3}};
+const std::vector<Eigen::Vector2d> kDiagonalWay = {{13.45, 0.0}, {13.45, 2.6}};
+constexpr double kWallY = -1.2;  // door_211's wall (centre line)
 
-sim::World MakeWorld(const sim::World& office, Kind kind) {
+sim::World MakeWorld(const sim::World& office, Kind kind, bool diagonal) {
   sim::World w = office;
   // Only the user and the two people in the conference room (no corridor walker).
   std::vector<sim::Person> people;
@@ -93,10 +115,13 @@ sim::World MakeWorld(const sim::World& office, Kind kind) {
     if (kind == Kind::kLabeling) {
       w.robot.start = {11.6, 0.0, 0.0};
       p.start = {12.8, 0.0, 0.0};
-      p.script = {
-          Wait(2.0),        Walk(13.45, 0.0), Walk(13.45, 2.6), Walk(kStop.x(), kStop.y(), 0.7),
-          Wait(6.0),        Point(kCan, 4.0), Wait(3.0),        Walk(13.45, 2.6),
-          Walk(13.45, 0.0), Walk(12.0, 0.0),  Wait(4.0)};
+      // The user walks to the table and waits there (the script's last action), points when
+      // the robot is ready and leaves (UserActs).
+      p.script = {Wait(2.0)};
+      for (const Eigen::Vector2d& q : diagonal ? kDiagonalWay : kHeadOnWay)
+        p.script.push_back(Walk(q.x(), q.y()));
+      p.script.push_back(Walk(kStop.x(), kStop.y(), 0.7));
+      p.script.push_back(Wait(kPatience + kPointTime + 60.0));
     } else {
       w.robot.start = {4.3, -0.3, 0.0};
       p.start = {5.5, -0.3, 0.0};
@@ -108,7 +133,7 @@ sim::World MakeWorld(const sim::World& office, Kind kind) {
                   Walk(9.45, -0.5),
                   Walk(9.45, -2.0),
                   Walk(10.0, -3.3),
-                  Wait(8.0)};
+                  Wait(5.0)};
     }
   }
   for (auto& d : w.doors) {
@@ -202,10 +227,18 @@ struct Sample {
 struct Run {
   Kind kind = Kind::kLabeling;
   bool aware = false;
-  double t_stop = -1;                // labeling: user stopped at the table; door: started holding
-  double t_both = -1;                // labeling: first time arm + table in view (after the stop)
-  double t_label = -1;               // labeling: label landed
-  std::string label_state = "none";  // final labeling session state
+  std::uint64_t seed = 0;
+  double t_stop = -1;                  // labeling: user stopped at the table; door: started holding
+  double t_both = -1;                  // labeling: first time arm + table in view while pointing
+  double pointing_s = 0;               // labeling: s the user pointed (after the stop)
+  double both_in_view_s = 0;           // labeling: s of those with arm + table in view
+  double t_point = -1;                 // labeling: the user started pointing
+  double still_s = 0;                  // labeling: s the robot has stood still
+  std::vector<Eigen::Vector2d> leave;  // labeling: the user's way back from the table
+  int leave_leg = 0;                   // labeling: legs of `leave` begun
+  double t_left = -1;                  // labeling: the user has left the table (end of `leave`)
+  double t_label = -1;                 // labeling: label landed
+  std::string label_state = "none";    // final labeling session state
   int label_landmark = -1;
   Pose2 pose_at_label, pose_final;
   double t_pass = -1;          // door: robot passed the door
@@ -224,21 +257,22 @@ struct Run {
 };
 
 // The skeleton frame of this step, if any: the armed detector's gestures go to the follow
-// task's context (odometry frame = map frame here), and `labeling` (labeling scenario) ticks.
+// task's context (the odometry frame is the robot's map frame here), and `labeling` (labeling
+// scenario) ticks.
 void ObserveSkeletons(sim::Simulator& sim, double now, const Odometry& odom,
                       labeling::LabelingManager* labeling,
                       const std::vector<slam::Landmark>& planes,
                       gesture::PointingDetector& detector, tasks::SemanticContext* semantic) {
   if (auto frame = sim.TakeSkeletons()) {
-    auto g = detector.Feed(*frame);
-    if (g && *g) {
-      Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
-      base.linear() =
-          Eigen::AngleAxisd(odom.pose.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      base.translation() = Eigen::Vector3d(odom.pose.x, odom.pose.y, 0.0);
-      const gesture::PointingGesture m = (*g)->Transformed(base);
-      semantic->pointing.push_back({m.stamp, m.head_hand.origin, m.head_hand.direction});
-    }
+    Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+    base.linear() = Eigen::AngleAxisd(odom.pose.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    base.translation() = Eigen::Vector3d(odom.pose.x, odom.pose.y, 0.0);
+    // In the map frame, as the robot loop feeds its context detector: a gesture held still in
+    // the room while the robot moves is one gesture.
+    auto g = detector.Feed(gesture::InWorldFrame(*frame, base));
+    if (g && *g)
+      semantic->pointing.push_back(
+          {(*g)->stamp, (*g)->head_hand.origin, (*g)->head_hand.direction});
     if (labeling) labeling->Tick(now, &*frame, odom.pose, planes);
   } else if (labeling) {
     labeling->Tick(now, nullptr, odom.pose, planes);
@@ -324,12 +358,30 @@ void ScoreDoor(const sim::Simulator& sim, const Pose2& p, const sim::PersonTruth
       if (d.name == "door_211" && d.closed) r->door_closed_at = now;
 }
 
+// The experiment's own settings (NAME=VALUE overrides beside the behaviours' options).
+struct ContextEvalOptions {
+  int seeds = 0;           // runs per scenario and behaviour; 0: kQuickSeeds / kFullSeeds
+  bool camera_aim = true;  // the mast aims at the user while a labeling session waits
+  bool diagonal = false;   // labeling: the user's diagonal way to the table (kDiagonalWay)
+};
+
 // Option overrides from the command line: NAME=VALUE (for parameter studies).
-Status ApplyOverrides(const std::vector<std::string>& args, follow::ContextOptions* o) {
+Status ApplyOverrides(const std::vector<std::string>& args, follow::ContextOptions* o,
+                      ContextEvalOptions* e) {
   auto parsed = ParseNumericOverrides(args);
   if (!parsed) return std::unexpected(parsed.error());
   for (const auto& [k, v] : *parsed) {
-    if (k == "labeling.p_space_margin")
+    if (k == "seeds") {
+      if (!(v >= 1 && v <= 100 && v == std::floor(v)))
+        return MakeError(ErrorCode::kInvalidArgument, "seeds must be an integer in 1..100");
+      e->seeds = static_cast<int>(v);
+    } else if (k == "camera_aim") {
+      if (v != 0 && v != 1) return MakeError(ErrorCode::kInvalidArgument, "camera_aim is 0 or 1");
+      e->camera_aim = v != 0;
+    } else if (k == "diagonal") {
+      if (v != 0 && v != 1) return MakeError(ErrorCode::kInvalidArgument, "diagonal is 0 or 1");
+      e->diagonal = v != 0;
+    } else if (k == "labeling.p_space_margin")
       o->labeling.p_space_margin = v;
     else if (k == "labeling.max_group_angle")
       o->labeling.max_group_angle = v;
@@ -347,12 +399,37 @@ Status ApplyOverrides(const std::vector<std::string>& args, follow::ContextOptio
   return o->Validate();
 }
 
-// The user's app: a labeling request one second after stopping at the table; a label the
-// session commits is marked on the semantic context (the eval's "storage" always succeeds).
+// Labeling: the user points at the can once the robot has completed its move (see kStillFor),
+// and kLeaveDelay after the gesture walks back the way they came (r->leave).
+void UserActs(sim::Simulator& sim, const sim::PersonTruth& user, double now, double dt, Run* r) {
+  if (r->t_stop < 0 || r->t_left >= 0) return;
+  if (r->t_point < 0) {
+    const Twist2 v = sim.true_velocity();
+    r->still_s = std::abs(v.linear) < 0.02 && std::abs(v.angular) < 0.05 ? r->still_s + dt : 0.0;
+    const bool ready = now >= r->t_stop + kLookTime && r->still_s >= kStillFor;
+    if (!ready && now < r->t_stop + kPatience) return;
+    sim.UserPoint(kCan, kPointTime);
+    r->t_point = now;
+    return;
+  }
+  if (now < r->t_point + kPointTime + kLeaveDelay) return;
+  const int n = static_cast<int>(r->leave.size());
+  if (r->leave_leg > 0 &&
+      (Eigen::Vector2d(user.pose.x, user.pose.y) - r->leave[r->leave_leg - 1]).norm() > 0.05)
+    return;  // still walking this leg
+  if (r->leave_leg == n) {
+    r->t_left = now;
+    return;
+  }
+  sim.SetUserGoal(r->leave[r->leave_leg++]);
+}
+
+// The user's app: a labeling request kAskDelay after stopping at the table; a label the session
+// commits is marked on the semantic context (the eval's "storage" always succeeds).
 Status TickUserApp(Kind kind, double now, const Pose2& robot, labeling::LabelingManager& labeling,
                    std::optional<std::uint64_t>* session, tasks::SemanticContext* semantic,
                    Run* r) {
-  if (kind == Kind::kLabeling && r->t_stop >= 0 && !*session && now >= r->t_stop + 1.0) {
+  if (kind == Kind::kLabeling && r->t_stop >= 0 && !*session && now >= r->t_stop + kAskDelay) {
     auto s = labeling.Start("lab table", "plane", now);
     if (!s) return std::unexpected(s.error());
     *session = s->id;
@@ -367,6 +444,25 @@ Status TickUserApp(Kind kind, double now, const Pose2& robot, labeling::Labeling
   return {};
 }
 
+// The camera mast as the robot loop aims it: at the followed user while a labeling session waits
+// for the gesture, else straight ahead.
+void AimCamera(const tasks::TaskManager& manager, const labeling::LabelingManager& labeling,
+               std::optional<std::uint64_t> session, const Pose2& robot,
+               const std::vector<people::Track>& tracks, double now, sim::Simulator& sim,
+               labeling::CameraAim& aim) {
+  labeling::CameraAimInput in;
+  in.stamp = now;
+  in.robot = robot;
+  in.mast = {sim.options().camera.mast_x, sim.options().camera.mast_y};
+  in.people = &tracks;
+  if (session)
+    if (const auto rec = labeling.Get(*session))
+      in.aim = rec->state == labeling::LabelingState::kWaiting;
+  if (const auto task = manager.Active(); task && task->type == "follow")
+    in.preferred_track = task->feedback.target_person;
+  sim.SetCameraPan(aim.Update(in));
+}
+
 // What a scenario's scoring needs to know of it.
 struct ScoringScene {
   Kind kind;
@@ -377,7 +473,8 @@ struct ScoringScene {
 };
 
 // Scoring from ground truth, each tick: the closest person, the user's stop, the trace every
-// 4th step, when arm and table were both in view, and the door passage.
+// 4th step, how long and from when arm and table were both in view while the user pointed, and
+// the door passage.
 void ScoreFromTruth(const sim::Simulator& sim, const tasks::TaskManager& manager,
                     const std::vector<sim::PersonTruth>& truth, const ScoringScene& scene,
                     double now, Run* r) {
@@ -399,9 +496,13 @@ void ScoreFromTruth(const sim::Simulator& sim, const tasks::TaskManager& manager
       if (auto it = a->feedback.strings.find("phase"); it != a->feedback.strings.end())
         phase = it->second;
     r->trace.push_back({now, p, user.pose, phase});
-    if (scene.kind == Kind::kLabeling && r->t_stop >= 0 && r->t_both < 0 && user.pointing &&
-        ArmAndTableVisible(sim, user, scene.user_index, *scene.table))
-      r->t_both = now;
+    if (scene.kind == Kind::kLabeling && r->t_stop >= 0 && user.pointing) {
+      r->pointing_s += 4 * scene.dt;
+      if (ArmAndTableVisible(sim, user, scene.user_index, *scene.table)) {
+        r->both_in_view_s += 4 * scene.dt;
+        if (r->t_both < 0) r->t_both = now;
+      }
+    }
   }
   if (scene.kind == Kind::kDoor) ScoreDoor(sim, p, user, now, scene.dt, r);
 }
@@ -420,13 +521,17 @@ void RecordEnd(const tasks::TaskManager& manager, const sim::Simulator& sim, Run
 
 Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::uint64_t seed,
                         std::shared_ptr<const gesture::PointingEstimator> estimator,
-                        const follow::ContextOptions& context) {
-  const sim::World world = MakeWorld(office, kind);
+                        const follow::ContextOptions& context,
+                        const ContextEvalOptions& eval_options) {
+  const sim::World world = MakeWorld(office, kind, eval_options.diagonal);
   sim::SimulatorOptions so;
   so.seed = seed * 10 + (kind == Kind::kDoor ? 1 : 0);
   so.enable_camera = false;  // the skeleton tracker runs without rendering RGB-D
   so.enable_skeletons = true;
-  so.odometry = {0, 0, 0, 0};
+  // The users the server simulates: each with a pointing style drawn from the Table 2 population
+  // (the user of a seed is the same with the behaviour on and off). Odometry keeps its default
+  // noise.
+  so.per_user_pointing = true;
   auto simr = sim::Simulator::Create(world, so);
   if (!simr) return std::unexpected(simr.error());
   sim::Simulator& sim = **simr;
@@ -453,6 +558,11 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
   detector->Arm();  // the follow task's gesture cue (door passing)
   auto labeling = labeling::LabelingManager::Create(estimator);
   if (!labeling) return std::unexpected(labeling.error());
+  labeling::CameraAimOptions aim_options;  // within the mast's range, as the robot loop does
+  aim_options.pan_min = std::max(aim_options.pan_min, so.camera.pan_min);
+  aim_options.pan_max = std::min(aim_options.pan_max, so.camera.pan_max);
+  auto aim = labeling::CameraAim::Create(aim_options);
+  if (!aim) return std::unexpected(aim.error());
 
   tasks::TaskManager manager;
   CommandGate gate;
@@ -465,10 +575,14 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
   Run r;
   r.kind = kind;
   r.aware = aware;
-  // Script indices: labeling: 4 = wait at the table (stopped), 5 = point; door: 2 = hold.
-  const int stop_action = kind == Kind::kLabeling ? 4 : 2;
-  const double max_time = kind == Kind::kLabeling ? 45.0 : 50.0;
+  r.seed = seed;
+  // Script indices: labeling: the last action = the wait at the table; door: 2 = the hold.
   const int n_actions = static_cast<int>(user_spec.script.size());
+  const int stop_action = kind == Kind::kLabeling ? n_actions - 1 : 2;
+  const std::vector<Eigen::Vector2d>& way = eval_options.diagonal ? kDiagonalWay : kHeadOnWay;
+  r.leave.assign(way.rbegin(), way.rend() - 1);  // back to the lab's door, then out
+  r.leave.push_back({13.45, 0.5});
+  const double max_time = kind == Kind::kLabeling ? 45.0 : 50.0;
   double done_at = -1;
   while (sim.time() < max_time) {
     sim.Step();
@@ -489,10 +603,15 @@ Result<Run> RunScenario(const sim::World& office, Kind kind, bool aware, std::ui
       task_id = manager.Submit(std::make_unique<follow::FollowTask>(fo), now);
     sim.SetCommand(gate.Filter(manager.Tick(ctx), now));
     RecordTask(manager, now, &r);
+    if (eval_options.camera_aim)
+      AimCamera(manager, *labeling, session, odom.pose, tracks, now, sim, *aim);
 
     const ScoringScene scene{kind, user_index, stop_action, table, so.dt};
     ScoreFromTruth(sim, manager, truth, scene, now, &r);
-    if (user.action_index >= n_actions && done_at < 0) done_at = now;
+    if (kind == Kind::kLabeling) UserActs(sim, user, now, so.dt, &r);
+    // Done: the door scenario's script has ended; the labeling user has left the table.
+    const bool done = kind == Kind::kLabeling ? r.t_left >= 0 : user.action_index >= n_actions;
+    if (done && done_at < 0) done_at = now;
     if (done_at >= 0 && now > done_at + 3.0) break;
   }
   RecordEnd(manager, sim, &r);
@@ -564,6 +683,7 @@ nlohmann::json RunJson(const Run& run, Kind kind, bool aware, const std::string&
   const Run* r = &run;
   nlohmann::json j = {{"scenario", kind == Kind::kLabeling ? "labeling" : "door"},
                       {"context_aware", aware},
+                      {"seed", r->seed},
                       {"task_state", r->task_state},
                       {"task_reason", r->task_reason},
                       {"task_end_s", r->task_end},
@@ -579,6 +699,9 @@ nlohmann::json RunJson(const Run& run, Kind kind, bool aware, const std::string&
     j["user_stop_s"] = r->t_stop;
     j["camera_saw_arm_and_table"] = r->t_both >= 0;
     j["arm_and_table_in_view_after_stop_s"] = r->t_both >= 0 ? r->t_both - r->t_stop : -1.0;
+    j["user_pointed_after_stop_s"] = r->t_point >= 0 ? r->t_point - r->t_stop : -1.0;
+    j["pointing_s"] = r->pointing_s;
+    j["arm_and_table_in_view_while_pointing_s"] = r->both_in_view_s;
     j["label_state"] = r->label_state;
     j["label_landed"] = r->t_label >= 0;
     j["label_after_stop_s"] = r->t_label >= 0 ? r->t_label - r->t_stop : -1.0;
@@ -603,62 +726,146 @@ std::string FmtFixed(double v, int prec = 2) {
   return std::string(buf);
 }
 
-// The four runs in order: labeling on/off, door on/off.
-struct ContextRuns {
-  const Run& lab_on;
-  const Run& lab_off;
-  const Run& door_on;
-  const Run& door_off;
-  double both_on, pass_on;  // arm+table in view / robot passed, after the user's stop (-1: never)
+// One scenario's measures with one behaviour setting, over the seeds. A run that never reaches a
+// time measure's event counts the whole run after the user's stop (labeling) or hold (door), so
+// failing is never faster than succeeding.
+struct Measures {
+  int runs = 0, collisions = 0;
+  // labeling
+  int saw = 0;            // runs with arm + table in view during the gesture
+  int labeled = 0;        // runs whose label landed on lab_table_1
+  double view_s = 0;      // mean s arm + table in view while the user pointed
+  double pointing_s = 0;  // mean s the user pointed
+  double point_s = 0;     // mean s from the stop to the gesture (waiting for the robot)
+  double label_s = 0;     // mean s from the stop to the label on lab_table_1
+  // door
+  int passed = 0;        // runs in which the robot passed the door
+  int succeeded = 0;     // passed, and the follow task did not end (the user still followed)
+  double pass_s = 0;     // mean s from the start of the hold to the robot's pass
+  double doorway_s = 0;  // mean s standing in the doorway after the user passed
+  double max_doorway_s = 0;
+  double max_pass_s = 0;  // the slowest run's pass
 };
 
-ContextRuns Summarize(const std::vector<Run>& all) {
-  const Run& lab_on = all[0];
-  const Run& door_on = all[2];
-  return {lab_on, all[1], door_on, all[3], lab_on.t_both >= 0 ? lab_on.t_both - lab_on.t_stop : -1,
-          door_on.t_pass >= 0 ? door_on.t_pass - door_on.t_stop : -1};
+bool LabeledTable(const Run& r) { return r.t_label >= 0 && r.label_landmark == 1; }
+
+Measures Measure(const std::vector<Run>& runs) {
+  Measures m;
+  for (const Run& r : runs) {
+    ++m.runs;
+    m.collisions += r.collisions;
+    const double after = r.sim_time - r.t_stop;  // the run after the stop / hold
+    if (r.kind == Kind::kLabeling) {
+      m.saw += r.t_both >= 0;
+      m.labeled += LabeledTable(r);
+      m.view_s += r.both_in_view_s;
+      m.pointing_s += r.pointing_s;
+      m.point_s += r.t_point >= 0 ? r.t_point - r.t_stop : after;
+      m.label_s += LabeledTable(r) ? r.t_label - r.t_stop : after;
+    } else {
+      const double pass = r.t_pass >= 0 ? r.t_pass - r.t_stop : after;
+      m.passed += r.t_pass >= 0;
+      m.succeeded += r.t_pass >= 0 && r.task_end < 0;
+      m.pass_s += pass;
+      m.max_pass_s = std::max(m.max_pass_s, pass);
+      m.doorway_s += r.doorway_stand_s;
+      m.max_doorway_s = std::max(m.max_doorway_s, r.doorway_stand_s);
+    }
+  }
+  const double n = std::max(m.runs, 1);
+  for (double* v : {&m.view_s, &m.pointing_s, &m.point_s, &m.label_s, &m.pass_s, &m.doorway_s})
+    *v /= n;
+  return m;
 }
 
-void AddContextChecks(const ContextRuns& c, ExperimentResult& res) {
+nlohmann::json MeasuresJson(const Measures& m, Kind kind) {
+  nlohmann::json j = {{"runs", m.runs}, {"collisions", m.collisions}};
+  if (kind == Kind::kLabeling) {
+    j["runs_arm_and_table_in_view"] = m.saw;
+    j["runs_labeled_lab_table_1"] = m.labeled;
+    j["mean_arm_and_table_in_view_while_pointing_s"] = m.view_s;
+    j["mean_pointing_s"] = m.pointing_s;
+    j["mean_gesture_after_stop_s"] = m.point_s;
+    j["mean_time_to_label_s"] = m.label_s;
+  } else {
+    j["runs_passed"] = m.passed;
+    j["runs_succeeded"] = m.succeeded;
+    j["mean_time_to_pass_s"] = m.pass_s;
+    j["max_time_to_pass_s"] = m.max_pass_s;
+    j["mean_doorway_standing_after_user_passed_s"] = m.doorway_s;
+    j["max_doorway_standing_after_user_passed_s"] = m.max_doorway_s;
+  }
+  return j;
+}
+
+// Behaviour on against off, per scenario.
+struct ContextMeasures {
+  Measures lab_on, lab_off, door_on, door_off;
+};
+
+std::string Count(int k, int n) { return std::to_string(k) + " / " + std::to_string(n); }
+
+void AddContextChecks(const ContextMeasures& c, ExperimentResult& res) {
   const auto fmt = [](double v) { return FmtFixed(v); };
-  const Run& lab_on = c.lab_on;
-  const Run& door_on = c.door_on;
-  res.checks.push_back({"labeling_on_sees_arm_and_table_within_10s",
-                        c.both_on >= 0 && c.both_on <= 10.0, "after " + fmt(c.both_on) + " s"});
-  res.checks.push_back({"labeling_on_label_lands",
-                        lab_on.t_label >= 0 && lab_on.label_landmark == 1,
-                        "state " + lab_on.label_state + ", landmark " +
-                            std::to_string(lab_on.label_landmark) + " (lab_table_1 = 1)"});
-  res.checks.push_back({"door_on_passes_within_20s", c.pass_on >= 0 && c.pass_on <= 20.0,
-                        "after " + fmt(c.pass_on) + " s of holding"});
-  res.checks.push_back({"door_on_never_stands_in_doorway_after_user_passed",
-                        door_on.t_user_passed >= 0 && door_on.doorway_stand_s == 0.0,
-                        fmt(door_on.doorway_stand_s) + " s"});
+  const auto vs = [&](double on, double off) {
+    return "on " + fmt(on) + " s, off " + fmt(off) + " s";
+  };
+  const Measures &lon = c.lab_on, &loff = c.lab_off, &don = c.door_on, &doff = c.door_off;
+  // The paper: the approach gives the robot "a better chance to perceive both the pointing
+  // gesture and the object/landmark of interest" -- in more runs, and longer, than plain following.
   res.checks.push_back(
-      {"zero_collisions_with_behaviour", lab_on.collisions == 0 && door_on.collisions == 0,
-       std::to_string(lab_on.collisions) + " / " + std::to_string(door_on.collisions)});
+      {"labeling_arm_and_table_seen_in_more_runs_on", lon.saw > loff.saw,
+       "on " + Count(lon.saw, lon.runs) + ", off " + Count(loff.saw, loff.runs) + " runs"});
+  res.checks.push_back({"labeling_arm_and_table_in_view_longer_on", lon.view_s > loff.view_s,
+                        "mean while pointing: " + vs(lon.view_s, loff.view_s) + " of " +
+                            fmt(lon.pointing_s) + " s"});
+  res.checks.push_back(
+      {"labeling_on_labels_lab_table_1_in_every_run", lon.labeled == lon.runs,
+       Count(lon.labeled, lon.runs) + " runs (off " + Count(loff.labeled, loff.runs) + ")"});
+  res.checks.push_back({"labeling_time_to_label_not_longer_on", lon.label_s <= loff.label_s,
+                        "mean after the stop: " + vs(lon.label_s, loff.label_s)});
+  res.checks.push_back({"door_on_passes_in_every_run_within_20s",
+                        don.passed == don.runs && don.max_pass_s <= 20.0,
+                        Count(don.passed, don.runs) + " runs, slowest " + fmt(don.max_pass_s) +
+                            " s after the hold (off " + Count(doff.passed, doff.runs) + ")"});
+  res.checks.push_back({"door_time_to_pass_shorter_on", don.pass_s < doff.pass_s,
+                        "mean after the hold: " + vs(don.pass_s, doff.pass_s)});
+  res.checks.push_back(
+      {"door_on_never_stands_in_doorway_after_user_passed",
+       don.max_doorway_s == 0.0 && don.doorway_s < doff.doorway_s,
+       "mean " + vs(don.doorway_s, doff.doorway_s) + ", max on " + fmt(don.max_doorway_s) + " s"});
+  res.checks.push_back({"door_on_succeeds_in_every_run_and_more_than_off",
+                        don.succeeded == don.runs && don.succeeded > doff.succeeded,
+                        "on " + Count(don.succeeded, don.runs) + ", off " +
+                            Count(doff.succeeded, doff.runs) + " runs"});
+  res.checks.push_back({"zero_collisions_with_behaviour",
+                        lon.collisions == 0 && don.collisions == 0,
+                        std::to_string(lon.collisions) + " / " + std::to_string(don.collisions)});
 }
 
-std::vector<std::pair<std::string, std::string>> ContextTable(const ContextRuns& c, double wall) {
-  const auto& fmt = FmtFixed;
-  const Run& lab_on = c.lab_on;
-  const Run& lab_off = c.lab_off;
-  const Run& door_on = c.door_on;
-  const Run& door_off = c.door_off;
-  return {{"labeling on: arm+table in view after stop (s)", fmt(c.both_on, 2)},
-          {"labeling on: label landed after stop (s)",
-           lab_on.t_label >= 0 ? fmt(lab_on.t_label - lab_on.t_stop, 2)
-                               : "no (" + lab_on.label_state + ")"},
-          {"labeling on: pose at label", fmt(lab_on.pose_at_label.x, 2) + ", " +
-                                             fmt(lab_on.pose_at_label.y, 2) + ", " +
-                                             fmt(lab_on.pose_at_label.theta, 2)},
-          {"labeling off: camera saw arm+table", lab_off.t_both >= 0 ? "yes" : "no"},
-          {"labeling off: label", lab_off.label_state},
-          {"door on: robot passed after hold start (s)", fmt(c.pass_on, 2)},
-          {"door on: doorway standing after user passed (s)", fmt(door_on.doorway_stand_s, 2)},
-          {"door off: robot passed", door_off.t_pass >= 0 ? "yes" : "no (deadlock)"},
-          {"door off: task", door_off.task_state + " " + door_off.task_reason},
-          {"wall time (s)", fmt(wall, 1)}};
+std::vector<std::pair<std::string, std::string>> ContextTable(const ContextMeasures& c,
+                                                              double wall) {
+  const auto fmt = [](double v) { return FmtFixed(v); };
+  const auto pair = [&](double on, double off) { return fmt(on) + " / " + fmt(off); };
+  const Measures &lon = c.lab_on, &loff = c.lab_off, &don = c.door_on, &doff = c.door_off;
+  return {{"runs per scenario and behaviour (seeds)", std::to_string(lon.runs)},
+          {"behaviour on / off:", ""},
+          {"labeling: runs with arm+table in view",
+           Count(lon.saw, lon.runs) + "  /  " + Count(loff.saw, loff.runs)},
+          {"labeling: mean s arm+table in view while pointing", pair(lon.view_s, loff.view_s)},
+          {"labeling: runs labeling lab_table_1",
+           Count(lon.labeled, lon.runs) + "  /  " + Count(loff.labeled, loff.runs)},
+          {"labeling: mean gesture start after stop (s)", pair(lon.point_s, loff.point_s)},
+          {"labeling: mean time to label after stop (s)", pair(lon.label_s, loff.label_s)},
+          {"door: runs the robot passed",
+           Count(don.passed, don.runs) + "  /  " + Count(doff.passed, doff.runs)},
+          {"door: mean time to pass after hold (s)", pair(don.pass_s, doff.pass_s)},
+          {"door: mean s in doorway after user passed", pair(don.doorway_s, doff.doorway_s)},
+          {"door: runs succeeded (passed, still following)",
+           Count(don.succeeded, don.runs) + "  /  " + Count(doff.succeeded, doff.runs)},
+          {"collisions", std::to_string(lon.collisions + don.collisions) + " / " +
+                             std::to_string(loff.collisions + doff.collisions)},
+          {"wall time (s)", FmtFixed(wall, 1)}};
 }
 
 }  // namespace
@@ -672,7 +879,12 @@ Result<ExperimentResult> RunContext(const EvalContext& ctx) {
   if (!est) return std::unexpected(est.error());
   auto estimator = std::make_shared<const gesture::PointingEstimator>(std::move(*est));
   follow::ContextOptions context;
-  if (auto st = ApplyOverrides(ctx.args, &context); !st) return std::unexpected(st.error());
+  ContextEvalOptions eval_options;
+  if (auto st = ApplyOverrides(ctx.args, &context, &eval_options); !st)
+    return std::unexpected(st.error());
+  const int seeds = eval_options.seeds > 0 ? eval_options.seeds
+                    : ctx.quick            ? kQuickSeeds
+                                           : kFullSeeds;
 
   const auto wall0 = std::chrono::steady_clock::now();
   std::filesystem::create_directories(ctx.out_dir);
@@ -682,34 +894,52 @@ Result<ExperimentResult> RunContext(const EvalContext& ctx) {
   }();
   ExperimentResult res;
   nlohmann::json runs = nlohmann::json::array();
-  std::vector<Run> all;
-  for (Kind kind : {Kind::kLabeling, Kind::kDoor})
-    for (bool aware : {true, false}) {
-      auto r = RunScenario(*office, kind, aware, ctx.seed, estimator, context);
-      if (!r) return std::unexpected(r.error());
-      const std::string name =
-          std::string(kind == Kind::kLabeling ? "labeling" : "door") + "_" + (aware ? "on" : "off");
-      const std::string png =
-          (std::filesystem::path(ctx.out_dir) / ("context_" + name + ".png")).string();
-      if (auto s = PlotRun(*r, office_grid, png); !s) return std::unexpected(s.error());
-      res.plots.push_back(png);
-      nlohmann::json j = RunJson(*r, kind, aware, png);
-      std::printf("  %s: %s\n", name.c_str(), j.dump().substr(0, 400).c_str());
-      std::fflush(stdout);
-      runs.push_back(j);
-      all.push_back(std::move(*r));
-    }
+  std::vector<Run> by_arm[2][2];  // [kind][aware]
+  for (int k = 0; k < seeds; ++k) {
+    const std::uint64_t seed = ctx.seed + k;
+    for (Kind kind : {Kind::kLabeling, Kind::kDoor})
+      for (bool aware : {true, false}) {
+        auto r = RunScenario(*office, kind, aware, seed, estimator, context, eval_options);
+        if (!r) return std::unexpected(r.error());
+        const std::string name = std::string(kind == Kind::kLabeling ? "labeling" : "door") + "_" +
+                                 (aware ? "on" : "off");
+        std::string png;  // the first seed's runs are plotted
+        if (k == 0) {
+          png = (std::filesystem::path(ctx.out_dir) / ("context_" + name + ".png")).string();
+          if (auto s = PlotRun(*r, office_grid, png); !s) return std::unexpected(s.error());
+          res.plots.push_back(png);
+        }
+        nlohmann::json j = RunJson(*r, kind, aware, png);
+        std::printf("  seed %llu %s: %s\n", static_cast<unsigned long long>(seed), name.c_str(),
+                    j.dump().substr(0, 300).c_str());
+        std::fflush(stdout);
+        runs.push_back(j);
+        by_arm[kind == Kind::kDoor][aware].push_back(std::move(*r));
+      }
+  }
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  const ContextRuns c = Summarize(all);
+  const ContextMeasures c{Measure(by_arm[0][1]), Measure(by_arm[0][0]), Measure(by_arm[1][1]),
+                          Measure(by_arm[1][0])};
   AddContextChecks(c, res);
 
   res.json = {{"experiment", "context"},
               {"seed", ctx.seed},
+              {"seeds", seeds},
               {"quick", ctx.quick},
               {"world", "office (embedded), Dana removed"},
-              {"localization", "exact (odometry noise off)"},
+              {"pointing_users", "per-user styles drawn from the Table 2 population"},
+              {"localization", "wheel odometry with the simulator's default noise"},
+              {"camera_aim", eval_options.camera_aim},
+              {"labeling_way", eval_options.diagonal ? "diagonal" : "head-on"},
               {"overrides", ctx.args},
+              {"measures",
+               {{"labeling",
+                 {{"on", MeasuresJson(c.lab_on, Kind::kLabeling)},
+                  {"off", MeasuresJson(c.lab_off, Kind::kLabeling)}}},
+                {"door",
+                 {{"on", MeasuresJson(c.door_on, Kind::kDoor)},
+                  {"off", MeasuresJson(c.door_off, Kind::kDoor)}}}}},
               {"runs", runs},
               {"wall_time_s", wall}};
   res.table = ContextTable(c, wall);
