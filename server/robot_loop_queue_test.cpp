@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "robot_loop.h"
+#include "robot_loop_testing.h"
 #include "semnav/api/http_server.h"
 #include "test_client.h"
 
@@ -102,14 +103,6 @@ PeoplePipeline MakePeople() {
   return std::move(*p);
 }
 
-// Waits (bounded) until the loop's robot clock passes `t`.
-void WaitRobotTime(const RobotLoop& loop, double t) {
-  const auto deadline = Clock::now() + std::chrono::seconds(30);
-  while (loop.Snapshot()->sim_time < t && Clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  ASSERT_GE(loop.Snapshot()->sim_time, t);
-}
-
 struct Fixture {
   std::shared_ptr<Stall> stall = std::make_shared<Stall>();
   StallableRobot* robot = nullptr;
@@ -154,7 +147,7 @@ TEST(RobotLoopQueue, CommandAnsweredNotInTimeNeverRunsLater) {
   EXPECT_EQ(release.status, 503) << release.body;
   EXPECT_NE(release.body.find("did not answer in time"), std::string::npos) << release.body;
   f.stall->Set(false);
-  WaitRobotTime(*f.loop, f.loop->Snapshot()->sim_time + 0.5);
+  testing::WaitSimTime(*f.loop, f.loop->Snapshot()->sim_time + 0.5);
   EXPECT_TRUE(f.loop->Snapshot()->estop_engaged)
       << "the e-stop release the client was told failed ran later";
   EXPECT_EQ(f.robot->moving_commands(), 0);
@@ -172,7 +165,7 @@ TEST(RobotLoopQueue, MotionCommandNeverRunsLate) {
   const auto r = drive.get();
   ASSERT_FALSE(r.has_value()) << "a cmd_vel 1 s late was executed";
   EXPECT_EQ(r.error().code, ErrorCode::kUnavailable);
-  WaitRobotTime(*f.loop, f.loop->Snapshot()->sim_time + 0.5);
+  testing::WaitSimTime(*f.loop, f.loop->Snapshot()->sim_time + 0.5);
   EXPECT_EQ(f.robot->moving_commands(), 0);
   // A fresh one runs.
   EXPECT_TRUE(f.loop->Submit(api::CmdVel{{0.3, 0.0}}).get().has_value());

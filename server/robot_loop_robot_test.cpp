@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "robot_loop.h"
+#include "robot_loop_testing.h"
 
 namespace semnav::server {
 namespace {
@@ -95,14 +96,6 @@ PeoplePipeline MakePeople() {
   return std::move(*p);
 }
 
-// Waits (wall clock, bounded) until the loop's robot clock passes `t`.
-void WaitRobotTime(const RobotLoop& loop, double t) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (loop.Snapshot()->sim_time < t && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  ASSERT_GE(loop.Snapshot()->sim_time, t);
-}
-
 TEST(RobotLoopOnARobot, NoSimulatorNoTruthNoMapAndTheHealthRobotBlock) {
   auto robot = std::make_unique<ScriptedRobot>(/*stepped=*/true);
   RobotLoopOptions opt;
@@ -110,7 +103,7 @@ TEST(RobotLoopOnARobot, NoSimulatorNoTruthNoMapAndTheHealthRobotBlock) {
   RobotLoop loop(std::move(robot), MakePeople(), nullptr, opt);
   EXPECT_EQ(loop.Map(), nullptr);  // the robot has no static map and no --map was given
   loop.Start();
-  WaitRobotTime(loop, 1.0);
+  testing::WaitSimTime(loop, 1.0);
   const auto s = loop.Snapshot();
   EXPECT_FALSE(s->simulated);
   EXPECT_EQ(s->sim, nullptr);
@@ -156,10 +149,10 @@ TEST(RobotLoopOnARobot, ALiveRobotTicksOnItsOwnClockAndStaleScansStopIt) {
   RobotLoop loop(std::move(owned), MakePeople(), nullptr, opt);
   EXPECT_DOUBLE_EQ(loop.Health().loop_period_nominal_ms, 50.0);
   loop.Start();
-  WaitRobotTime(loop, 0.5);
+  testing::WaitSimTime(loop, 0.5);
   const std::uint64_t ticks0 = loop.Snapshot()->tick;
   const double t0 = loop.Snapshot()->sim_time;
-  WaitRobotTime(loop, t0 + 1.0);
+  testing::WaitSimTime(loop, t0 + 1.0);
   // About 20 ticks per robot second (fewer on a starved machine), not thousands: the loop
   // waits for the robot's clock.
   const double ticks = static_cast<double>(loop.Snapshot()->tick - ticks0);
@@ -168,7 +161,7 @@ TEST(RobotLoopOnARobot, ALiveRobotTicksOnItsOwnClockAndStaleScansStopIt) {
 
   // Driving while the scans arrive: the command reaches the robot.
   ASSERT_TRUE(loop.Submit(api::CmdVel{{0.2, 0.0}}).get().has_value());
-  WaitRobotTime(loop, loop.Snapshot()->sim_time + 0.2);
+  testing::WaitSimTime(loop, loop.Snapshot()->sim_time + 0.2);
   EXPECT_GT(robot->moving_commands(), 0);
   // The scans stop: within the gate's laser age the command is zero and the state says why.
   robot->scans_until = loop.Snapshot()->sim_time;

@@ -15,6 +15,7 @@
 #include <optional>
 #include <thread>
 
+#include "robot_loop_testing.h"
 #include "semnav/sim/world.h"
 
 namespace semnav::server {
@@ -35,13 +36,8 @@ server::PeoplePipeline MakePeople() {
   return std::move(*p);
 }
 
-// Waits (wall clock, bounded) until the loop's sim time passes `t`.
-void WaitSimTime(const RobotLoop& loop, double t) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-  while (loop.Snapshot()->sim_time < t && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  ASSERT_GE(loop.Snapshot()->sim_time, t);
-}
+using testing::kHangTimeout;
+using testing::WaitSimTime;
 
 TEST(RobotLoop, DeadmanStopsTheRobotAndEmitsAnEvent) {
   RobotLoopOptions opt;
@@ -110,17 +106,23 @@ TEST(RobotLoopOptions, MappingLockstepLagMustBeFiniteAndNonNegative) {
   }
 }
 
+// Paced at 5x, the loop never runs ahead of 5 sim seconds per wall second: a slow machine only
+// makes it slower, so the bound is on the wall time 5 s of simulated time take at least (1 s,
+// less the 0.2 s the loop may catch up in a burst after falling behind, less slack), never on
+// how fast it gets there.
 TEST(RobotLoop, PacesToTheRealtimeFactor) {
   RobotLoopOptions opt;
   opt.realtime_factor = 5.0;
   RobotLoop loop(MakeSim(), MakePeople(), nullptr, opt);
+  const auto start = std::chrono::steady_clock::now();
   loop.Start();
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  const double t = loop.Snapshot()->sim_time;
+  WaitSimTime(loop, 5.0);
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const api::HealthInfo h = loop.Health();
   loop.Stop();
-  // 0.4 s wall at 5x is 2 s of sim time; generous bounds (this is pacing, not speed).
-  EXPECT_GT(t, 0.5);
-  EXPECT_LT(t, 3.0);
+  EXPECT_GE(wall, 0.7) << "5 s of simulated time in " << wall << " s of wall time: faster than 5x";
+  EXPECT_NEAR(h.loop_period_nominal_ms, 25.0 / 5.0, 1e-9);  // the 25 ms tick, paced at 5x
 }
 
 // Camera frames rendered by the camera-driver thread reach the semantic mapper in both delivery
@@ -148,8 +150,9 @@ TEST(RobotLoop, CameraDriverFramesReachTheMapper) {
     WaitSimTime(loop, 1.05);
     if (delivery == FrameDelivery::kWhenReady) {
       // The loop does not wait for the renderer (a niced thread on a busy machine may not have
-      // finished a frame yet): wait, bounded, for a frame to reach the mapper.
-      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      // finished a frame yet): wait for a frame to reach the mapper (the safety net only
+      // catches a hang; the check below fails without one).
+      const auto deadline = std::chrono::steady_clock::now() + kHangTimeout;
       while (mapping->Snapshot()->keyframes == 0 && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
@@ -191,7 +194,7 @@ TEST(MappingWorker, AFrameWhoseStageThrowsIsSkippedAndMappingGoesOn) {
   ASSERT_TRUE(mapper.has_value()) << mapper.error().message;
   MappingWorker& w = **mapper;
   w.Start();
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  const auto deadline = std::chrono::steady_clock::now() + kHangTimeout;
   while ((*sim)->time() < 8.0 && std::chrono::steady_clock::now() < deadline) {
     (*sim)->SetCommand({0.0, 0.5});  // turning in place (the user stands in front): a keyframe
                                      // every 0.5 s
@@ -203,6 +206,7 @@ TEST(MappingWorker, AFrameWhoseStageThrowsIsSkippedAndMappingGoesOn) {
     }
   }
   w.Stop();
+  ASSERT_GE((*sim)->time(), 8.0) << "the lockstep mapping hangs (wall-clock safety net)";
   EXPECT_EQ(w.FailedFrames(), 1u);
   EXPECT_GE(sink_calls.load(), 2);
   EXPECT_GE(w.Snapshot()->keyframes, 3u);
@@ -232,7 +236,8 @@ TEST(RobotLoop, GoToPoseDrivesIntoTheLabWithoutContact) {
   const std::uint64_t id = reply->task->id;
   std::optional<tasks::TaskRecord> last;
   bool saw_paths = false;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  // Bounded at 150 s of simulated time; the wall-clock safety net only catches a hung loop.
+  const auto deadline = std::chrono::steady_clock::now() + kHangTimeout;
   while (std::chrono::steady_clock::now() < deadline) {
     const auto snap = loop.Snapshot();
     if (snap->sim_time > 150.0) break;
@@ -259,6 +264,9 @@ TEST(RobotLoop, GoToPoseDrivesIntoTheLabWithoutContact) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
+  ASSERT_LT(std::chrono::steady_clock::now(), deadline)
+      << "the go_to neither ended nor ran out of simulated time within the wall-clock safety net: "
+         "the loop hangs";
   const auto snap = loop.Snapshot();
   loop.Stop();
   ASSERT_TRUE(last.has_value());
@@ -434,7 +442,8 @@ TEST(RobotLoop, GoToPastTheStandingUserIsNotHeldByTheGate) {
   std::optional<tasks::TaskRecord> last;
   double min_user = std::numeric_limits<double>::infinity();
   double held = 0.0, prev = t0;  // s of sim time the gate zeroed a moving request
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  // Bounded at 30 s of simulated time; the wall-clock safety net only catches a hung loop.
+  const auto deadline = std::chrono::steady_clock::now() + kHangTimeout;
   while (std::chrono::steady_clock::now() < deadline) {
     const auto snap = loop.Snapshot();
     for (const auto& t : snap->tasks)
@@ -449,6 +458,9 @@ TEST(RobotLoop, GoToPastTheStandingUserIsNotHeldByTheGate) {
     if ((last && tasks::IsTerminal(last->state)) || snap->sim_time > t0 + 30.0) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
+  ASSERT_LT(std::chrono::steady_clock::now(), deadline)
+      << "the go_to neither ended nor ran out of simulated time within the wall-clock safety net: "
+         "the loop hangs";
   const auto snap = loop.Snapshot();
   loop.Stop();
   ASSERT_TRUE(last.has_value());

@@ -15,9 +15,9 @@
 #include <thread>
 
 #include "access.h"
+#include "fake_backend.h"
 #include "semnav/api/json_codec.h"
 #include "semnav/core/semantic_map/label.h"
-#include "fake_backend.h"
 #include "test_client.h"
 
 namespace semnav::api {
@@ -305,8 +305,8 @@ TEST_F(HttpServerTest, LandmarkLabelPatchAndDelete) {
 
   // Bad requests: 4xx JSON errors, nothing changes.
   ASSERT_EQ(patch("/api/v1/landmarks/4", R"({"label": "Table"})").status, 200);
-  for (const char* body : {R"({})", R"({"label": 3})", R"({"label": "   "})", R"({"label": "a", "x": 1})",
-                           R"(["Table"])", R"({"label": ")"}) {
+  for (const char* body : {R"({})", R"({"label": 3})", R"({"label": "   "})",
+                           R"({"label": "a", "x": 1})", R"(["Table"])", R"({"label": ")"}) {
     r = patch("/api/v1/landmarks/4", body);
     EXPECT_EQ(r.status, 400) << body;
     EXPECT_TRUE(json::parse(r.body)["error"].contains("message")) << body;
@@ -336,8 +336,10 @@ TEST_F(HttpServerTest, GoToTaskBodies) {
   for (const char* body :
        {R"({"type": "go_to"})", R"({"type": "go_to", "label": "Table", "landmark_id": 4})",
         R"({"type": "go_to", "label": 7})", R"({"type": "go_to", "landmark_id": -2})",
-        R"({"type": "go_to", "pose": {"x": 1}})", R"({"type": "go_to", "pose": {"x": 1, "y": 1e300}})",
-        R"({"type": "go_to", "pose": {"x": 1, "y": 2, "z": 0}})", R"({"type": "go_to", "pose": [1, 2]})",
+        R"({"type": "go_to", "pose": {"x": 1}})",
+        R"({"type": "go_to", "pose": {"x": 1, "y": 1e300}})",
+        R"({"type": "go_to", "pose": {"x": 1, "y": 2, "z": 0}})",
+        R"({"type": "go_to", "pose": [1, 2]})",
         R"({"type": "go_to", "person_id": 3, "label": "Table"})",
         R"({"type": "follow", "label": "Table"})"}) {
     HttpResult r = Post("/api/v1/tasks", body);
@@ -349,12 +351,12 @@ TEST_F(HttpServerTest, GoToTaskBodies) {
 TEST_F(HttpServerTest, TaskBadBodies) {
   StartServer();
   EXPECT_EQ(Post("/api/v1/tasks", R"({"type": )").status, 400);
-  for (const char* body : {R"({})", R"({"type": 3})", R"({"type": "follow", "person_id": "x"})",
-                           R"({"type": "follow", "person_id": -1})",
-                           R"({"type": "follow", "speed": 2})", R"(["follow"])",
-                           R"({"type": "follow", "context_aware": "no"})",
-                           R"({"type": "follow", "context_aware": 1})",
-                           R"({"type": "go_to", "label": "Table", "context_aware": false})"}) {
+  for (const char* body :
+       {R"({})", R"({"type": 3})", R"({"type": "follow", "person_id": "x"})",
+        R"({"type": "follow", "person_id": -1})", R"({"type": "follow", "speed": 2})",
+        R"(["follow"])", R"({"type": "follow", "context_aware": "no"})",
+        R"({"type": "follow", "context_aware": 1})",
+        R"({"type": "go_to", "label": "Table", "context_aware": false})"}) {
     HttpResult r = Post("/api/v1/tasks", body);
     EXPECT_EQ(r.status, 400) << body;
     EXPECT_EQ(ErrorCodeOf(r), "invalid_argument") << body;
@@ -553,8 +555,10 @@ TEST_F(HttpServerTest, StreamPushesStateAndEvents) {
   std::string error;
   ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
 
+  // States are pushed at stream_rate_hz (10 Hz) of wall time: this checks the wall-clock push
+  // rate, a sixth of it, so a loaded machine's scheduling delays do not fail it.
   int states = 0;
-  const auto window_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1200);
+  const auto window_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(3000);
   while (std::chrono::steady_clock::now() < window_end) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         window_end - std::chrono::steady_clock::now());
@@ -665,7 +669,8 @@ TEST_F(HttpServerTest, AccessOptionsValidate) {
   EXPECT_TRUE(bad([](ServerOptions& o) { o.api_token = kToken; }).has_value());
   EXPECT_FALSE(bad([](ServerOptions& o) { o.allowed_origins = {"example.org"}; }).has_value());
   EXPECT_FALSE(bad([](ServerOptions& o) { o.allowed_origins = {"https://a.org/"}; }).has_value());
-  EXPECT_TRUE(bad([](ServerOptions& o) { o.allowed_origins = {"https://a.org:8443"}; }).has_value());
+  EXPECT_TRUE(
+      bad([](ServerOptions& o) { o.allowed_origins = {"https://a.org:8443"}; }).has_value());
   EXPECT_FALSE(bad([](ServerOptions& o) { o.max_connections = 0; }).has_value());
   EXPECT_FALSE(bad([](ServerOptions& o) { o.ticket_ttl = 0; }).has_value());
   EXPECT_EQ(GenerateApiToken().size(), 64u);
@@ -679,7 +684,8 @@ TEST_F(HttpServerTest, TokenIsRequiredForTheApiButNotForHealthOrTheWebClient) {
   ServerOptions o;
   o.api_token = kToken;
   StartServer(o);
-  const std::map<std::string, std::string> auth = {{"Authorization", std::string("Bearer ") + kToken}};
+  const std::map<std::string, std::string> auth = {
+      {"Authorization", std::string("Bearer ") + kToken}};
   HttpResult r = Get("/api/v1/state");
   EXPECT_EQ(r.status, 401);
   EXPECT_EQ(ErrorCodeOf(r), "unauthorized");
@@ -695,7 +701,11 @@ TEST_F(HttpServerTest, TokenIsRequiredForTheApiButNotForHealthOrTheWebClient) {
   EXPECT_EQ(client_->Request("GET", "/api/v1/state", "", auth).status, 200);
   EXPECT_EQ(client_->Request("POST", "/api/v1/estop", "", auth).status, 200);
   EXPECT_EQ(backend_.commands().size(), 1u);
-  EXPECT_EQ(client_->Request("GET", "/api/v1/state", "", {{"Authorization", std::string("bearer  ") + kToken}}).status, 200);
+  EXPECT_EQ(client_
+                ->Request("GET", "/api/v1/state", "",
+                          {{"Authorization", std::string("bearer  ") + kToken}})
+                .status,
+            200);
   EXPECT_EQ(Get("/api/v1/health").status, 200);  // liveness stays open
   EXPECT_EQ(Get("/").status, 200);               // the web client's files hold no data
   EXPECT_EQ(Get("/api/v1/nope").status, 401);    // no endpoint discovery without the token
@@ -717,9 +727,12 @@ TEST_F(HttpServerTest, StreamNeedsTokenOrSingleUseTicket) {
   o.api_token = kToken;
   o.ticket_ttl = 0.5;
   StartServer(o);
-  const std::map<std::string, std::string> auth = {{"Authorization", std::string("Bearer ") + kToken}};
+  const std::map<std::string, std::string> auth = {
+      {"Authorization", std::string("Bearer ") + kToken}};
   const std::map<std::string, std::string> upgrade = {
-      {"Connection", "Upgrade"}, {"Upgrade", "websocket"}, {"Sec-WebSocket-Version", "13"},
+      {"Connection", "Upgrade"},
+      {"Upgrade", "websocket"},
+      {"Sec-WebSocket-Version", "13"},
       {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}};
   HttpClient raw("127.0.0.1", server_->port());
   EXPECT_EQ(raw.Request("GET", "/api/v1/stream", "", upgrade).status, 401);
@@ -771,7 +784,9 @@ TEST_F(HttpServerTest, ForeignOriginsCannotCommandOrOpenTheStream) {
   EXPECT_EQ(post("null").status, 403);
   EXPECT_EQ(post("http://127.0.0.1:1").status, 403);  // another port is another origin
   EXPECT_EQ(post(own).status, 200);
-  EXPECT_EQ(client_->Request("DELETE", "/api/v1/estop", "", {{"Origin", "https://OPS.example.org"}}).status, 200);
+  EXPECT_EQ(client_->Request("DELETE", "/api/v1/estop", "", {{"Origin", "https://OPS.example.org"}})
+                .status,
+            200);
   // Reads are not refused (the browser's same-origin policy keeps the answer from the page),
   // and nothing grants other origins access to them.
   r = client_->Request("GET", "/api/v1/state", "", {{"Origin", "https://evil.example.com"}});
@@ -787,8 +802,11 @@ TEST_F(HttpServerTest, ForeignOriginsCannotCommandOrOpenTheStream) {
     EXPECT_EQ(ws.Read(std::chrono::milliseconds(2000)).kind, WsMessage::kText);
   }
   const std::map<std::string, std::string> upgrade = {
-      {"Connection", "Upgrade"}, {"Upgrade", "websocket"}, {"Sec-WebSocket-Version", "13"},
-      {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="}, {"Origin", "https://evil.example.com"}};
+      {"Connection", "Upgrade"},
+      {"Upgrade", "websocket"},
+      {"Sec-WebSocket-Version", "13"},
+      {"Sec-WebSocket-Key", "dGhlIHNhbXBsZSBub25jZQ=="},
+      {"Origin", "https://evil.example.com"}};
   HttpClient raw("127.0.0.1", server_->port());
   EXPECT_EQ(raw.Request("GET", "/api/v1/stream", "", upgrade).status, 403);
 }

@@ -6,7 +6,9 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
   target_include_directories(semnav_test_server_process PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(semnav_test_server_process PRIVATE
     SEMNAV_SERVER_PATH="$<TARGET_FILE:semnav-server>")
-  target_link_libraries(semnav_test_server_process PUBLIC Threads::Threads)
+  # WaitSim reads the server's clock over HTTP.
+  target_link_libraries(semnav_test_server_process PUBLIC Threads::Threads
+                        PRIVATE semnav_api_test_client nlohmann_json::nlohmann_json)
   add_dependencies(semnav_test_server_process semnav-server)
 
   semnav_add_test(semnav_api_live_test
@@ -59,7 +61,9 @@ if(TARGET semnav_api_live_test)
   set_tests_properties(api_contract_prism PROPERTIES
     ENVIRONMENT "SEMNAV_PRISM=${SEMNAV_PRISM};SEMNAV_OPENAPI=${PROJECT_SOURCE_DIR}/openapi.yaml"
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    TIMEOUT 600)
+    # The whole suite (~2 min here); above WaitSim's 10 min wall-clock safety net, so a hang
+    # fails with its message, not the timeout.
+    TIMEOUT 1800)
 endif()
 
 # Token life cycle and access policy against the real binary (non-loopback bind, token file).

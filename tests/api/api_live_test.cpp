@@ -26,6 +26,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -45,13 +46,12 @@ using semnav::api::testing::HttpClient;
 using semnav::api::testing::HttpResult;
 using semnav::api::testing::WsClient;
 using semnav::api::testing::WsMessage;
+using semnav::testing::kExitTimeout;
 using semnav::testing::ServerProcess;
+using semnav::testing::SimWait;
 using Clock = std::chrono::steady_clock;
 
 constexpr auto kStartupTimeout = std::chrono::seconds(60);  // a loaded 2-core build machine
-// A clean SIGTERM exit takes well under a second when idle; this bound only detects a hang (a
-// loaded CI machine running the Prism and browser suites beside this one took over 2 s).
-constexpr auto kExitTimeout = std::chrono::milliseconds(10000);
 
 // A free TCP port on 127.0.0.1 now (bound to 0, read, closed); 0 on failure.
 std::uint16_t FreePort() {
@@ -228,12 +228,38 @@ class ContractEnvironment : public ::testing::Environment {
     ::testing::AddGlobalTestEnvironment(new ContractEnvironment);
 
 // The suite's server (semnav::testing::ServerProcess): in contract mode on the fixed port
-// Prism proxies to, else on a free one; `world_path` non-empty: --world FILE.
+// Prism proxies to, else on a free one; `world_path` non-empty: --world FILE. In mapping lockstep
+// (--sim-mapping-lag 0.5): a machine too slow for real time slows the simulated world instead of
+// mapping less of it, so the tests can bound mapping, like all simulated progress, in simulated
+// time (semnav::testing::WaitSim).
 std::string StartServer(ServerProcess& server, const std::string& db_path = "",
                         const std::string& world_path = "") {
-  std::vector<std::string> extra;
-  if (!world_path.empty()) extra = {"--world", world_path};
+  std::vector<std::string> extra = {"--sim-mapping-lag", "0.5"};
+  if (!world_path.empty()) extra.insert(extra.end(), {"--world", world_path});
   return server.Start(db_path, extra, g_prism ? g_prism->server_port() : 0);
+}
+
+// Simulated-time budgets (s) of the waits below: what the simulated motion needs plus slack
+// (measured in mapping lockstep, in brackets).
+constexpr double kUserWalkSpeed = 1.0;        // m/s, the simulated user's walking speed
+constexpr double kFirstLandmarksSimS = 10.0;  // the first keyframes' planes and lines [0.5]
+constexpr double kGoToHallwaySimS = 30.0;     // the go_to to the corridor's centroid [4.7]
+constexpr double kLabelingSimS = 15.0;        // a 4 s pointing gesture, locate, commit [1-2]
+constexpr double kDoorSwingSimS = 10.0;       // the spring door swings shut or open [0-0.8]
+constexpr double kMastPanSimS = 10.0;         // the mast turns (<= 1.5 rad/s) to its aim [0.8]
+
+// Waits until labeling session `id` leaves the in-progress states (bounded: kLabelingSimS of
+// simulated time); the last answer.
+json AwaitSession(ServerProcess& server, HttpClient& c, const std::string& id) {
+  json s;
+  const SimWait ended = semnav::testing::WaitSim(server, kLabelingSimS, [&] {
+    HttpResult r = c.Request("GET", "/api/v1/labeling/" + id);
+    s = json::parse(r.body, nullptr, false);
+    const std::string st = s.is_object() ? s.value("state", "") : "";
+    return st != "waiting" && st != "locating" && st != "committing";
+  });
+  EXPECT_TRUE(ended) << "labeling session " << id << " did not end: " << ended.failure;
+  return s;
 }
 
 class ApiLiveTest : public ::testing::Test {
@@ -287,13 +313,19 @@ class ApiLiveTest : public ::testing::Test {
     EXPECT_FALSE(j.is_discarded()) << r.body;
     return j;
   }
-  // The state once the tracker has confirmed someone (bounded: 3 s wall).
+  // semnav::testing::WaitSim on this test's server.
+  SimWait WaitSim(double sim_budget, const std::function<bool()>& done) {
+    return semnav::testing::WaitSim(server_, sim_budget, done);
+  }
+  // The state once the tracker has confirmed someone: the user standing 1.2 m in front of the
+  // robot is confirmed within a second of simulated time (bounded: 10 s).
   json WaitForTrackedPerson() {
-    json s = GetJson("/api/v1/state");
-    for (int i = 0; i < 150 && s["people"].empty(); ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    json s;
+    const SimWait w = WaitSim(10.0, [&] {
       s = GetJson("/api/v1/state");
-    }
+      return !s["people"].empty();
+    });
+    EXPECT_TRUE(w) << "no tracked person: " << w.failure;
     return s;
   }
   // The simulated user in a state (null when the state has none).
@@ -363,13 +395,13 @@ TEST_F(ApiLiveTest, HealthStateMap) {
   EXPECT_TRUE(s["people"].is_array());
   EXPECT_TRUE(s["sim"].is_object());  // the built-in office is simulated
   EXPECT_FALSE(s.contains("scan"));
-  // The first scan arrives with the robot loop's first laser tick: poll briefly (bounded).
-  json with_scan = GetJson("/api/v1/state?scan=1");
-  for (int i = 0; i < 100 && !with_scan["scan"].is_object(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  // The first scan arrives with the robot loop's first laser tick (25 ms of simulated time).
+  json with_scan;
+  const SimWait scanned = WaitSim(5.0, [&] {
     with_scan = GetJson("/api/v1/state?scan=1");
-  }
-  ASSERT_TRUE(with_scan["scan"].is_object());
+    return with_scan["scan"].is_object();
+  });
+  ASSERT_TRUE(scanned) << "no scan in the state: " << scanned.failure;
   EXPECT_GT(with_scan["scan"]["ranges"].size(), 0u);
   // Motion safety: the gate's verdict; with fresh scans nothing stops the idle robot.
   const json& safety = with_scan["safety"];
@@ -501,17 +533,22 @@ TEST_F(ApiLiveTest, ServesTheViewer) {
 }
 
 TEST_F(ApiLiveTest, CmdVelMovesTheRobot) {
-  // Driven for 1.2 s of sim time (wall time only bounds it): a loaded machine runs the
-  // simulation slower than real time (1.2 s of wall time can move the robot only millimetres).
+  // Driven for 1.2 s of sim time, a command every 100 ms of wall time (as the app's joystick
+  // sends them; the deadman lapses after 0.5 s of robot time without one): a loaded machine runs
+  // the simulation slower than real time (1.2 s of wall time can move the robot only millimetres).
   const json s0 = GetJson("/api/v1/state");
   const json before = s0["robot"]["pose"];
   const double t0 = s0["sim_time"].get<double>();
-  const auto end = Clock::now() + std::chrono::seconds(20);
-  while (Clock::now() < end && GetJson("/api/v1/state")["sim_time"].get<double>() < t0 + 1.2) {
-    HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.3, "angular": 0.3})");
-    ASSERT_EQ(r.status, 200) << r.body;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
+  const SimWait driven = semnav::testing::WaitSim(
+      server_, 5.0,
+      [&] {
+        if (GetJson("/api/v1/state")["sim_time"].get<double>() >= t0 + 1.2) return true;
+        HttpResult r = Post("/api/v1/cmd_vel", R"({"linear": 0.3, "angular": 0.3})");
+        EXPECT_EQ(r.status, 200) << r.body;
+        return r.status != 200;
+      },
+      std::chrono::milliseconds(100));
+  ASSERT_TRUE(driven) << driven.failure;
   const json after = GetJson("/api/v1/state")["robot"]["pose"];
   const double moved = std::hypot(after["x"].get<double>() - before["x"].get<double>(),
                                   after["y"].get<double>() - before["y"].get<double>());
@@ -527,12 +564,9 @@ TEST_F(ApiLiveTest, EstopBlocksCmdVelUntilReleased) {
   EXPECT_EQ(r.status, 409) << r.body;
   EXPECT_EQ(CodeOf(r), "failed_precondition");
   // The snapshot follows on the next tick.
-  bool engaged_seen = false;
-  for (int i = 0; i < 100 && !engaged_seen; ++i) {
-    engaged_seen = GetJson("/api/v1/state")["estop"]["engaged"] == true;
-    if (!engaged_seen) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  EXPECT_TRUE(engaged_seen);
+  const SimWait engaged_seen =
+      WaitSim(5.0, [&] { return GetJson("/api/v1/state")["estop"]["engaged"] == true; });
+  EXPECT_TRUE(engaged_seen) << "the state does not show the e-stop: " << engaged_seen.failure;
   r = client_->Request("DELETE", "/api/v1/estop");
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(json::parse(r.body)["engaged"], false);
@@ -544,8 +578,11 @@ TEST_F(ApiLiveTest, StreamPushesStateAndEvents) {
   WsClient ws("127.0.0.1", server_.port());
   std::string error;
   ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
+  // States are pushed at stream_rate_hz (10 Hz) of wall time whatever the simulation's pace (the
+  // newest one again if the loop has not ticked): this checks the wall-clock push rate, a sixth
+  // of it, so a loaded machine's scheduling delays do not fail it.
   int states = 0;
-  const auto window_end = Clock::now() + std::chrono::milliseconds(1200);
+  const auto window_end = Clock::now() + std::chrono::milliseconds(3000);
   while (Clock::now() < window_end) {
     const auto left =
         std::chrono::duration_cast<std::chrono::milliseconds>(window_end - Clock::now());
@@ -584,9 +621,8 @@ TEST_F(ApiLiveTest, FollowTaskTracksTheUserAndCancels) {
   WsClient ws("127.0.0.1", server_.port());
   std::string error;
   ASSERT_TRUE(ws.Connect("/api/v1/stream", &error)) << error;
-  // Wait (bounded) until the tracker has confirmed someone.
   json s = WaitForTrackedPerson();
-  ASSERT_FALSE(s["people"].empty()) << "no tracked person after 3 s";
+  ASSERT_FALSE(s["people"].empty()) << "no tracked person";
 
   HttpResult r = Post("/api/v1/tasks", R"({"type": "follow"})");
   ASSERT_EQ(r.status, 202) << r.body;
@@ -594,11 +630,12 @@ TEST_F(ApiLiveTest, FollowTaskTracksTheUserAndCancels) {
   EXPECT_EQ(created["state"], "accepted");
   const std::string path = "/api/v1/tasks/" + std::to_string(created["id"].get<std::uint64_t>());
 
-  json t = GetJson(path);
-  for (int i = 0; i < 150 && t["state"] != "executing"; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  json t;
+  const SimWait executing = WaitSim(5.0, [&] {  // the loop's next tick starts it
     t = GetJson(path);
-  }
+    return t["state"] != "accepted";
+  });
+  ASSERT_TRUE(executing) << executing.failure;
   ASSERT_EQ(t["state"], "executing") << t.dump();
   EXPECT_EQ(t["heartbeat"], true);  // the app must keep renewing a follow task
   HttpResult hb = Post(path + "/heartbeat", "");
@@ -634,23 +671,22 @@ TEST_F(ApiLiveTest, FollowTaskTracksTheUserAndCancels) {
   EXPECT_EQ(Post("/api/v1/tasks", R"({"type": "teleport"})").status, 400);
 }
 
-// A follow task whose app stops pinging aborts "heartbeat lapsed" after 2 s (robot clock; the
-// test server runs at real time); one started with "heartbeat": false does not.
+// A follow task whose app stops pinging aborts "heartbeat lapsed" after 2 s (robot clock); one
+// started with "heartbeat": false does not.
 TEST_F(ApiLiveTest, FollowWithoutHeartbeatLapses) {
   json s = WaitForTrackedPerson();
-  ASSERT_FALSE(s["people"].empty()) << "no tracked person after 3 s";
+  ASSERT_FALSE(s["people"].empty()) << "no tracked person";
   HttpResult r = Post("/api/v1/tasks", R"({"type": "follow"})");
   ASSERT_EQ(r.status, 202) << r.body;
   const std::string path =
       "/api/v1/tasks/" + std::to_string(json::parse(r.body)["id"].get<std::uint64_t>());
-  // 2 s of robot time; bounded by 30 s of wall time (a loaded machine runs the sim slower).
-  json t = GetJson(path);
-  const auto deadline = Clock::now() + std::chrono::seconds(30);
-  while (t["state"] != "aborted" && Clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  // 2 s of robot time without a heartbeat (bounded: 10 s).
+  json t;
+  const SimWait lapsed = WaitSim(10.0, [&] {
     t = GetJson(path);
-  }
-  ASSERT_EQ(t["state"], "aborted") << t.dump();
+    return t["state"] == "aborted";
+  });
+  ASSERT_TRUE(lapsed) << lapsed.failure << ": " << t.dump();
   EXPECT_EQ(t["reason"], "heartbeat lapsed");
   EXPECT_GE(t["updated"].get<double>() - t["created"].get<double>(), 2.0);
   r = Post(path + "/heartbeat", "");
@@ -663,9 +699,9 @@ TEST_F(ApiLiveTest, FollowWithoutHeartbeatLapses) {
   const std::string scripted =
       "/api/v1/tasks/" + std::to_string(json::parse(r.body)["id"].get<std::uint64_t>());
   const double since = GetJson(scripted)["created"].get<double>();
-  const auto later = Clock::now() + std::chrono::seconds(30);
-  while (GetJson("/api/v1/state")["sim_time"].get<double>() < since + 2.5 && Clock::now() < later)
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const SimWait past_the_lapse = WaitSim(
+      10.0, [&] { return GetJson("/api/v1/state")["sim_time"].get<double>() >= since + 2.5; });
+  ASSERT_TRUE(past_the_lapse) << past_the_lapse.failure;
   t = GetJson(scripted);
   EXPECT_NE(t["reason"], "heartbeat lapsed") << t.dump();
   if (t["state"] == "executing" || t["state"] == "accepted")
@@ -678,12 +714,12 @@ TEST_F(ApiLiveTest, FollowWithoutHeartbeatLapses) {
 // Semantic mapping runs in the live server: plane and wall-line landmarks appear from the
 // simulated camera and laser, each retrievable by id.
 TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
-  json m = GetJson("/api/v1/landmarks");
-  for (int i = 0; i < 300 && m["landmarks"].empty(); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  json m;
+  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
     m = GetJson("/api/v1/landmarks");
-  }
-  ASSERT_FALSE(m["landmarks"].empty()) << "no landmark after 15 s";
+    return !m["landmarks"].empty();
+  });
+  ASSERT_TRUE(mapped) << "no landmark: " << mapped.failure;
   EXPECT_GE(m["keyframes"].get<int>(), 1);
   EXPECT_FALSE(m["trajectory"].empty());
   bool plane = false;
@@ -708,12 +744,12 @@ TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
 // The semantic map persists: a server restarted on the same database serves the same landmarks
 // (ids and geometry) before it has seen anything new.
 TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
-  json m = GetJson("/api/v1/landmarks");
-  for (int i = 0; i < 300 && m["landmarks"].size() < 3; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  json m;
+  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
     m = GetJson("/api/v1/landmarks");
-  }
-  ASSERT_GE(m["landmarks"].size(), 3u) << "too few landmarks after 15 s";
+    return m["landmarks"].size() >= 3;
+  });
+  ASSERT_TRUE(mapped) << "fewer than 3 landmarks: " << mapped.failure << ": " << m.dump();
   // Labels (paper §4.3): committed before the 2xx, visible at once, kept across the restart.
   const int first = m["landmarks"][0]["id"].get<int>(),
             second_id = m["landmarks"][1]["id"].get<int>();
@@ -766,7 +802,7 @@ TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
 // the robot drives there. Unknown names are a 404 that lists the known labels.
 TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
   json north, south;  // wall lines on either side of the corridor (y ~ +1.15 and -1.15)
-  for (int i = 0; i < 400 && (north.is_null() || south.is_null()); ++i) {
+  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
     const json all = GetJson("/api/v1/landmarks?kind=line");
     for (const auto& l : all["landmarks"]) {
       const double y0 = l["line"]["from"][1].get<double>(), y1 = l["line"]["to"][1].get<double>();
@@ -776,10 +812,9 @@ TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
       if (y0 > 0.9 && y0 < 1.4 && north.is_null()) north = l;
       if (y0 < -0.9 && y0 > -1.4 && south.is_null()) south = l;
     }
-    if (north.is_null() || south.is_null())
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_FALSE(north.is_null() || south.is_null()) << "corridor walls not mapped within 20 s";
+    return !north.is_null() && !south.is_null();
+  });
+  ASSERT_TRUE(mapped) << "corridor walls not mapped: " << mapped.failure;
   for (const json* l : {&north, &south}) {
     const std::string id = std::to_string((*l)["id"].get<int>());
     ASSERT_EQ(client_
@@ -798,11 +833,11 @@ TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
   ASSERT_EQ(r.status, 202) << r.body;
   const std::string task = std::to_string(json::parse(r.body)["id"].get<int>());
   json t;
-  for (int i = 0; i < 1200; ++i) {  // <= 60 s at 1x
+  const SimWait ended = WaitSim(kGoToHallwaySimS, [&] {
     t = GetJson("/api/v1/tasks/" + task);
-    if (t["state"] == "succeeded" || t["state"] == "aborted" || t["state"] == "canceled") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+    return t["state"] == "succeeded" || t["state"] == "aborted" || t["state"] == "canceled";
+  });
+  ASSERT_TRUE(ended) << "go_to did not end: " << ended.failure << ": " << t.dump();
   ASSERT_EQ(t["state"], "succeeded") << t["reason"] << " " << t["feedback"]["text"];
   EXPECT_EQ(t["reason"], "arrived");
   EXPECT_NE(t["feedback"]["text"].get<std::string>().find("region"), std::string::npos)
@@ -838,7 +873,7 @@ TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
 // ends `labeled`); bad requests are 4xx.
 TEST_F(ApiLiveTest, LabelingByPointingLabelsThePlane) {
   json wall;
-  for (int i = 0; i < 400 && wall.is_null(); ++i) {
+  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
     const json all = GetJson("/api/v1/landmarks?kind=plane");
     for (const auto& l : all["landmarks"]) {
       // The corridor's north wall (y ~ 1.2), seen from the start.
@@ -848,9 +883,9 @@ TEST_F(ApiLiveTest, LabelingByPointingLabelsThePlane) {
         if (y > 0.9) wall = l;
       }
     }
-    if (wall.is_null()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_FALSE(wall.is_null()) << "north wall not mapped within 20 s";
+    return !wall.is_null();
+  });
+  ASSERT_TRUE(mapped) << "north wall not mapped: " << mapped.failure;
   double cx = 0, cy = 0;
   for (const auto& v : wall["hull"]) {
     cx += v[0].get<double>() / wall["hull"].size();
@@ -873,13 +908,7 @@ TEST_F(ApiLiveTest, LabelingByPointingLabelsThePlane) {
   char point[160];
   std::snprintf(point, sizeof point, R"({"target": [%.3f, %.3f, 1.0], "duration": 4})", cx, cy);
   ASSERT_EQ(Post("/api/v1/sim/user/point", point).status, 200);
-  json session;
-  for (int i = 0; i < 300; ++i) {  // <= 15 s
-    session = GetJson("/api/v1/labeling/" + id);
-    const std::string st = session["state"];
-    if (st != "waiting" && st != "committing") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+  json session = AwaitSession(server_, *client_, id);
   ASSERT_EQ(session["state"], "labeled") << session.dump();
   EXPECT_EQ(session["landmark_id"], wall["id"]) << session.dump();
   EXPECT_FALSE(session["ray"].is_null());
@@ -899,11 +928,11 @@ TEST_F(ApiLiveTest, SimUserHoldsTheSpringDoorOpen) {
   };
   json s = GetJson("/api/v1/state");
   ASSERT_TRUE(door211(s).is_object()) << s["sim"].dump();
-  for (int i = 0; i < 200 && !door211(s)["closed"].get<bool>(); ++i) {  // it starts open
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const SimWait closed = WaitSim(kDoorSwingSimS, [&] {  // it starts open
     s = GetJson("/api/v1/state");
-  }
-  EXPECT_TRUE(door211(s)["closed"].get<bool>()) << "the spring door closes while nobody holds it";
+    return door211(s)["closed"].get<bool>();
+  });
+  EXPECT_TRUE(closed) << "the spring door closes while nobody holds it: " << closed.failure;
   HttpResult r = Post("/api/v1/sim/user/hold_door", R"({"door": "door_211", "duration": 5})");
   EXPECT_EQ(r.status, 409) << r.body;  // the user starts far from it
   EXPECT_NE(r.body.find("failed_precondition"), std::string::npos) << r.body;
@@ -911,35 +940,34 @@ TEST_F(ApiLiveTest, SimUserHoldsTheSpringDoorOpen) {
   EXPECT_EQ(r.status, 404) << r.body;
   ASSERT_EQ(Post("/api/v1/sim/user/walk", R"({"to": [10.3, -0.3]})").status, 200);
   json user;
-  for (int i = 0; i < 600; ++i) {  // <= 30 s wall (9 m at 1 m/s in sim time)
+  const SimWait walked = WaitSim(9.0 / kUserWalkSpeed + 5.0, [&] {  // 9 m
     s = GetJson("/api/v1/state");
     user = SimUser(s);
-    if (std::hypot(user["x"].get<double>() - 10.3, user["y"].get<double>() + 0.3) < 0.05) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_LT(std::hypot(user["x"].get<double>() - 10.3, user["y"].get<double>() + 0.3), 0.05)
-      << user.dump();
+    return std::hypot(user["x"].get<double>() - 10.3, user["y"].get<double>() + 0.3) < 0.05;
+  });
+  ASSERT_TRUE(walked) << "the user did not walk to the door: " << walked.failure << ": "
+                      << user.dump();
   r = Post(
       "/api/v1/sim/user/hold_door",
       R"({"door": "door_211", "duration": 30, "point": [8.3, -2.6, 0.0], "point_duration": 2})");
   ASSERT_EQ(r.status, 200) << r.body;
   json d;
-  for (int i = 0; i < 200; ++i) {  // the leaf swings open
+  const SimWait opened = WaitSim(kDoorSwingSimS, [&] {  // the leaf swings open
     s = GetJson("/api/v1/state");
     d = door211(s);
-    if (d["held"].get<bool>() && !d["closed"].get<bool>()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+    return d["held"].get<bool>() && !d["closed"].get<bool>();
+  });
+  EXPECT_TRUE(opened) << opened.failure;
   EXPECT_TRUE(d["held"].get<bool>()) << d.dump();
   EXPECT_FALSE(d["closed"].get<bool>()) << d.dump();
   EXPECT_EQ(SimUser(s)["holding_door"], "door_211") << s["sim"].dump();
   // Walking ends the hold; the spring closes the door.
   ASSERT_EQ(Post("/api/v1/sim/user/walk", R"({"to": [11.5, -0.3]})").status, 200);
-  for (int i = 0; i < 300; ++i) {
+  const SimWait closed_again = WaitSim(kDoorSwingSimS, [&] {
     d = door211(GetJson("/api/v1/state"));
-    if (d["closed"].get<bool>()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+    return d["closed"].get<bool>();
+  });
+  EXPECT_TRUE(closed_again) << closed_again.failure;
   EXPECT_FALSE(d["held"].get<bool>()) << d.dump();
   EXPECT_TRUE(d["closed"].get<bool>()) << d.dump();
 }
@@ -956,16 +984,14 @@ TEST_F(ApiLiveTest, CameraPansTowardTheUserWhileLabelingWaits) {
   // The user (1.2 m in front) walks to the robot's right.
   ASSERT_EQ(Post("/api/v1/sim/user/walk", R"({"to": [2.5, -0.75]})").status, 200);
   json user;
-  for (int i = 0; i < 300; ++i) {  // <= 15 s
+  const SimWait walked = WaitSim(1.5 / kUserWalkSpeed + 5.0, [&] {  // 1.5 m, then standing
     s = GetJson("/api/v1/state");
     user = SimUser(s);
-    if (std::hypot(user["x"].get<double>() - 2.5, user["y"].get<double>() + 0.75) < 0.1 &&
-        std::hypot(user["vx"].get<double>(), user["vy"].get<double>()) < 0.05)
-      break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_LT(std::hypot(user["x"].get<double>() - 2.5, user["y"].get<double>() + 0.75), 0.1)
-      << user.dump();
+    return std::hypot(user["x"].get<double>() - 2.5, user["y"].get<double>() + 0.75) < 0.1 &&
+           std::hypot(user["vx"].get<double>(), user["vy"].get<double>()) < 0.05;
+  });
+  ASSERT_TRUE(walked) << "the user did not step beside the robot: " << walked.failure << ": "
+                      << user.dump();
   EXPECT_NEAR(s["camera"]["pan"].get<double>(), 0.0, 1e-6) << "the mast turned without a session";
   // The bearing of the user from the mast, in the robot's frame (the robot stands still).
   const auto bearing = [](const json& st, const json& u) {
@@ -986,7 +1012,7 @@ TEST_F(ApiLiveTest, CameraPansTowardTheUserWhileLabelingWaits) {
   const std::string id = std::to_string(json::parse(r.body)["id"].get<int>());
   double pan = 0.0, yaw = 0.0, worst_step = 0.0, last_time = 0.0;
   json aim;
-  for (int i = 0; i < 200; ++i) {  // <= 10 s
+  const SimWait panned = WaitSim(kMastPanSimS, [&] {
     s = GetJson("/api/v1/state");
     const double p = s["camera"]["pan"].get<double>();
     const double t = s["sim_time"].get<double>();
@@ -996,9 +1022,9 @@ TEST_F(ApiLiveTest, CameraPansTowardTheUserWhileLabelingWaits) {
     last_time = t;
     yaw = s["camera"]["yaw"].get<double>();
     aim = s["camera"]["aim_track"];
-    if (std::abs(pan - want) < 0.1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+    return std::abs(pan - want) < 0.1;
+  });
+  EXPECT_TRUE(panned) << "the mast did not turn to the user: " << panned.failure;
   EXPECT_NEAR(pan, want, 0.1) << s["camera"].dump();
   EXPECT_NEAR(yaw, pan, 1e-3) << "the field of view does not follow the pan";
   EXPECT_LE(worst_step, 1.5 + 0.1) << "rad/s: faster than the aim's rate limit";
@@ -1030,11 +1056,11 @@ TEST_F(ApiLiveTest, CameraPansTowardTheUserWhileLabelingWaits) {
   }
   // The session ends: the mast turns back to straight ahead.
   ASSERT_EQ(Post("/api/v1/labeling/" + id + "/cancel", "").status, 200);
-  for (int i = 0; i < 200; ++i) {  // <= 10 s
+  const SimWait back = WaitSim(kMastPanSimS, [&] {
     s = GetJson("/api/v1/state");
-    if (std::abs(s["camera"]["pan"].get<double>()) < 1e-6) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+    return std::abs(s["camera"]["pan"].get<double>()) < 1e-6;
+  });
+  EXPECT_TRUE(back) << "the mast did not turn back: " << back.failure;
   EXPECT_NEAR(s["camera"]["pan"].get<double>(), 0.0, 1e-6) << s["camera"].dump();
   EXPECT_TRUE(s["camera"]["aim_track"].is_null());
 }
@@ -1057,20 +1083,6 @@ std::string TableSceneWorld(const std::filesystem::path& dir) {
   return path;
 }
 
-// Waits (<= 20 s) until labeling session `id` leaves the in-progress states.
-json AwaitSession(ApiLiveTest* t, HttpClient& c, const std::string& id) {
-  json s;
-  for (int i = 0; i < 400; ++i) {
-    HttpResult r = c.Request("GET", "/api/v1/labeling/" + id);
-    s = json::parse(r.body, nullptr, false);
-    const std::string st = s.value("state", "");
-    if (st != "waiting" && st != "locating" && st != "committing") break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  (void)t;
-  return s;
-}
-
 // The labeling scenario through the API (paper §4.3, Fig. 3, Fig. 5): at the lab table the
 // user labels the table top "Table" by pointing (a horizontal plane, not a wall) and then the can
 // can_1 "Can" with "Label Object": the table plane is removed, the cans clustered, the pointed one
@@ -1081,7 +1093,7 @@ json AwaitSession(ApiLiveTest* t, HttpClient& c, const std::string& id) {
 TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
   // This test runs its own server in the table scene.
   client_.reset();
-  ASSERT_EQ(server_.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
+  ASSERT_EQ(server_.Terminate(kExitTimeout), std::optional<int>(0));
   terminated_ = true;
   ServerProcess first;
   char tmpl[] = "/tmp/semnav_api_scene_XXXXXX";
@@ -1102,23 +1114,23 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
 
   // 1. "Table": the lab table's top (z = 0.75) mapped from the first keyframe.
   json table, planes;
-  for (int i = 0; i < 900 && table.is_null(); ++i) {  // the first keyframe: seconds on a loaded CI
+  const SimWait mapped = semnav::testing::WaitSim(first, kFirstLandmarksSimS, [&] {
     planes = get("/api/v1/landmarks?kind=plane");
     for (const auto& l : planes["landmarks"]) {
       if (std::abs(l["plane"][2].get<double>()) > 0.95 &&
           std::abs(std::abs(l["plane"][3].get<double>()) - 0.75) < 0.05)
         table = l;
     }
-    if (table.is_null()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_FALSE(table.is_null()) << "lab table top not mapped within 45 s: " << planes.dump();
+    return !table.is_null();
+  });
+  ASSERT_TRUE(mapped) << "lab table top not mapped: " << mapped.failure << ": " << planes.dump();
   HttpResult r = post("/api/v1/labeling", R"({"label": "Table", "kind": "plane"})");
   ASSERT_EQ(r.status, 202) << r.body;
   std::string id = std::to_string(json::parse(r.body)["id"].get<int>());
   ASSERT_EQ(
       post("/api/v1/sim/user/point", R"({"target": [14.6, 4.6, 0.75], "duration": 4})").status,
       200);
-  json session = AwaitSession(this, c, id);
+  json session = AwaitSession(first, c, id);
   ASSERT_EQ(session["state"], "labeled") << session.dump();
   EXPECT_EQ(session["landmark_id"], table["id"]) << session.dump();
   const json tables = get("/api/v1/landmarks?label=Table");
@@ -1138,7 +1150,7 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
   std::snprintf(point, sizeof point, R"({"target": [%.3f, %.3f, %.3f], "duration": 4})", can_x,
                 can_y, can_z);
   ASSERT_EQ(post("/api/v1/sim/user/point", point).status, 200);
-  session = AwaitSession(this, c, id);
+  session = AwaitSession(first, c, id);
   if (session["state"] == "ambiguous") {
     // The user answers the dialog with the can they meant.
     ASSERT_GE(session["candidates"].size(), 2u) << session.dump();
@@ -1154,7 +1166,7 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
     r = post("/api/v1/labeling/" + id + "/confirm",
              "{\"candidate_id\": " + std::to_string(best) + "}");
     ASSERT_EQ(r.status, 200) << r.body;
-    session = AwaitSession(this, c, id);
+    session = AwaitSession(first, c, id);
   }
   ASSERT_EQ(session["state"], "labeled") << session.dump();
   ASSERT_TRUE(session["landmark_id"].is_number()) << session.dump();
@@ -1179,7 +1191,7 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
   if (task.contains("id")) {
     post("/api/v1/tasks/" + std::to_string(task["id"].get<int>()) + "/cancel", "");
   }
-  ASSERT_EQ(first.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
+  ASSERT_EQ(first.Terminate(kExitTimeout), std::optional<int>(0));
 
   // 3. Restart on the same database: the object landmark and its model come back.
   ServerProcess second;
@@ -1195,7 +1207,7 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
   EXPECT_EQ(back["object"]["box"], obj["object"]["box"]);
   HttpResult t = c2.Request("GET", "/api/v1/landmarks?label=Table");
   EXPECT_EQ(json::parse(t.body)["landmarks"].size(), 1u) << t.body;
-  EXPECT_EQ(second.Terminate(std::chrono::milliseconds(2000)), std::optional<int>(0));
+  EXPECT_EQ(second.Terminate(kExitTimeout), std::optional<int>(0));
   std::filesystem::remove_all(dir);
 }
 

@@ -36,6 +36,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using semnav::api::testing::HttpClient;
 using semnav::api::testing::HttpResult;
+using semnav::testing::kExitTimeout;
 using semnav::testing::ServerProcess;
 using Clock = std::chrono::steady_clock;
 
@@ -140,7 +141,7 @@ TEST(DurabilityTest, CorruptDatabaseRefusesToStart) {
   ASSERT_TRUE((*salvaged)->Close());
   ServerProcess server;
   ASSERT_EQ(server.Start(recovered, {"--no-camera"}), "");
-  EXPECT_EQ(server.Terminate(std::chrono::milliseconds(5000)), std::optional<int>(0));
+  EXPECT_EQ(server.Terminate(kExitTimeout), std::optional<int>(0));
 }
 
 // A write that cannot be stored is a JSON 5xx, not a crash, and changes nothing: another process
@@ -178,7 +179,7 @@ TEST(DurabilityTest, LockedDatabaseAnswers503AndChangesNothing) {
 
   ASSERT_EQ(patch("Pantry").status, 200);  // the server keeps serving and writing
   EXPECT_EQ(served_label(), "Pantry");
-  EXPECT_EQ(server.Terminate(std::chrono::milliseconds(5000)), std::optional<int>(0));
+  EXPECT_EQ(server.Terminate(kExitTimeout), std::optional<int>(0));
   auto file = semnav::storage::Database::Open(db);
   ASSERT_TRUE(file) << file.error().message;
   auto stored = (*file)->LoadLandmarks("office");
@@ -327,7 +328,7 @@ TEST(DurabilityTest, AcknowledgedLabelWritesSurviveSigkill) {
     if (::testing::Test::HasFailure()) return;
   }
   verify(*client, std::nullopt);
-  EXPECT_EQ(server.Terminate(std::chrono::milliseconds(5000)), std::optional<int>(0));
+  EXPECT_EQ(server.Terminate(kExitTimeout), std::optional<int>(0));
 
   // The file itself, as the next process sees it: checks pass, every label is the expected one.
   auto file = semnav::storage::Database::Open(db);
@@ -463,7 +464,7 @@ TEST(DurabilityTest, ExportImportRoundTripKeepsEveryLabel) {
             << " x " << original["height"] << "), grid.yaml " << yaml.body.size() << " bytes\n";
   { std::ofstream(dir / "grid.pgm", std::ios::binary) << pgm.body; }
   { std::ofstream(dir / "grid.yaml", std::ios::binary) << yaml.body; }
-  ASSERT_EQ(server.Terminate(std::chrono::milliseconds(5000)), std::optional<int>(0));
+  ASSERT_EQ(server.Terminate(kExitTimeout), std::optional<int>(0));
 
   // Re-import: same database, the exported ROS map as the metric map.
   ASSERT_EQ(server.Start(db, {"--map", (dir / "grid.yaml").string()}), "");
@@ -497,7 +498,7 @@ TEST(DurabilityTest, ExportImportRoundTripKeepsEveryLabel) {
             after[id] == f["properties"]["label"];
   }
   EXPECT_EQ(kept, static_cast<int>(labels.size()));
-  EXPECT_EQ(server.Terminate(std::chrono::milliseconds(5000)), std::optional<int>(0));
+  EXPECT_EQ(server.Terminate(kExitTimeout), std::optional<int>(0));
 
   // Bad map files: exit 2, the message names the file and the fault; the database is not touched.
   {

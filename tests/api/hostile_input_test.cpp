@@ -26,7 +26,9 @@ namespace {
 using nlohmann::json;
 using semnav::api::testing::HttpClient;
 using semnav::api::testing::HttpResult;
+using semnav::testing::kExitTimeout;
 using semnav::testing::ServerProcess;
+using semnav::testing::SimWait;
 
 struct Endpoint {
   std::string method, target;
@@ -114,12 +116,13 @@ std::string PostHuge(std::uint16_t port, const std::string& method, const std::s
 class ApiHostileInputTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_EQ(server_.Start(), "");
+    // Mapping lockstep: the first landmark is bounded in simulated time however slow the machine.
+    ASSERT_EQ(server_.Start("", {"--sim-mapping-lag", "0.5"}), "");
     client_ = std::make_unique<HttpClient>("127.0.0.1", server_.port());
   }
   void TearDown() override {
     client_.reset();
-    EXPECT_EQ(server_.Terminate(std::chrono::seconds(10)), std::optional<int>(0));
+    EXPECT_EQ(server_.Terminate(kExitTimeout), std::optional<int>(0));
   }
 
   HttpResult Send(const std::string& method, const std::string& target, const std::string& body) {
@@ -152,12 +155,12 @@ class ApiHostileInputTest : public ::testing::Test {
 TEST_F(ApiHostileInputTest, EveryEndpointAnswers4xxAndTheLabelSurvives) {
   // A label first (it must be intact after the sweep).
   json m;
-  for (int i = 0; i < 300; ++i) {
+  // The first keyframe's landmarks (half a second of simulated time; bounded: 10 s).
+  const SimWait mapped = semnav::testing::WaitSim(server_, 10.0, [&] {
     m = json::parse(Send("GET", "/api/v1/landmarks", "").body, nullptr, false);
-    if (m.is_object() && !m["landmarks"].empty()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(m.is_object() && !m["landmarks"].empty()) << "no landmark after 15 s";
+    return m.is_object() && !m["landmarks"].empty();
+  });
+  ASSERT_TRUE(mapped) << "no landmark: " << mapped.failure;
   const int id = m["landmarks"][0]["id"].get<int>();
   const std::string lm = "/api/v1/landmarks/" + std::to_string(id);
   const HttpResult labeled = Send("PATCH", lm, R"({"label": "Kitchen"})");

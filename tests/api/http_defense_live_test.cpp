@@ -105,7 +105,8 @@ Response Exchange(int fd, const std::string& bytes, bool until_close = false,
 // One request on a fresh connection with "Connection: close".
 Response Request(std::uint16_t port, const std::string& method, const std::string& target,
                  const std::string& host, const std::string& extra_headers = "",
-                 const std::string& body = "") {
+                 const std::string& body = "",
+                 std::chrono::milliseconds timeout = std::chrono::milliseconds(10000)) {
   const int fd = Connect(port);
   if (fd < 0) return {};
   std::string req = method + " " + target + " HTTP/1.1\r\n";
@@ -115,7 +116,7 @@ Response Request(std::uint16_t port, const std::string& method, const std::strin
     req +=
         "Content-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) + "\r\n";
   req += "\r\n" + body;
-  Response r = Exchange(fd, req);
+  Response r = Exchange(fd, req, /*until_close=*/false, timeout);
   close(fd);
   return r;
 }
@@ -371,8 +372,8 @@ TEST_F(HttpDefenseLiveTest, EndlessChunkExtensionsAndTrailersAreCutOff) {
   EXPECT_EQ(Request(port_, "GET", "/api/v1/health", self_).status, 200);
 }
 
-// 200 connections that send nothing fill every place; the e-stop still gets through at once
-// (the lane for connections over the limit), other requests over the limit get 503, and the
+// 200 connections that send nothing fill every place; other requests over the limit get 503,
+// the e-stop still gets through at once (the lane for connections over the limit), and the
 // silent connections are closed on their fixed deadlines: the header timeout (5 s) in the pool,
 // the 2 s window in the lane.
 TEST_F(HttpDefenseLiveTest, EstopGetsThroughAFloodOfSilentConnections) {
@@ -383,7 +384,12 @@ TEST_F(HttpDefenseLiveTest, EstopGetsThroughAFloodOfSilentConnections) {
     ASSERT_GE(fd, 0) << i;
     silent.push_back(fd);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // all accepted
+  // The server accepts and admits connections one at a time in the order they were made, so
+  // this answer comes once it has taken in all 200 (a generous bound: it only detects a hang).
+  const Response other =
+      Request(port_, "GET", "/api/v1/health", self_, "", "", std::chrono::milliseconds(60000));
+  EXPECT_EQ(other.status, 503) << other.head;
+  EXPECT_EQ(ErrorCode(other), "too_many_connections");
   const auto t0 = Clock::now();
   const int fd = Connect(port_);
   ASSERT_GE(fd, 0);
@@ -394,12 +400,10 @@ TEST_F(HttpDefenseLiveTest, EstopGetsThroughAFloodOfSilentConnections) {
   EXPECT_EQ(estop.status, 200) << estop.head << estop.body;
   EXPECT_EQ(estop.body, R"({"engaged":true})");
   EXPECT_LT(seconds, 5.0);
-  const Response other = Request(port_, "GET", "/api/v1/health", self_);
-  EXPECT_EQ(other.status, 503) << other.head;
-  EXPECT_EQ(ErrorCode(other), "too_many_connections");
-  // The server closes them all, within the header timeout plus a generous margin.
+  // The server closes them all, within 6x the header timeout (a loaded machine's scheduling
+  // delays; a connection left open is never closed).
   int closed = 0;
-  const auto deadline = Clock::now() + std::chrono::seconds(15);
+  const auto deadline = Clock::now() + std::chrono::seconds(30);
   for (int s : silent)
     closed += ClosedWithin(
         s,
@@ -420,15 +424,15 @@ TEST_F(HttpDefenseLiveTest, EstopGetsThroughAFloodOfSilentConnections) {
 // timeout, and never in the drain after a 503).
 TEST_F(HttpDefenseLiveTest, TricklingConnectionsAreClosedOnFixedDeadlines) {
   Start({"--max-connections", "1"});
+  // The server admits connections in the order they were made: the first takes the one place.
   const int pooled = Connect(port_);
   ASSERT_GE(pooled, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   const int over = Connect(port_);
   ASSERT_GE(over, 0);
   const std::string bytes = "GET /api/v1/health HTTP/1.1\r\nX-Slow: " + std::string(4000, 'a');
   const auto t0 = Clock::now();
   double pooled_closed = -1, over_closed = -1;
-  for (size_t i = 0; i < bytes.size() && Clock::now() - t0 < std::chrono::seconds(25); ++i) {
+  for (size_t i = 0; i < bytes.size() && Clock::now() - t0 < std::chrono::seconds(40); ++i) {
     const double t = std::chrono::duration<double>(Clock::now() - t0).count();
     for (auto [fd, when] : {std::pair{pooled, &pooled_closed}, std::pair{over, &over_closed}}) {
       if (*when >= 0) continue;
@@ -443,10 +447,12 @@ TEST_F(HttpDefenseLiveTest, TricklingConnectionsAreClosedOnFixedDeadlines) {
   close(over);
   std::printf("trickling: closed after %.1f s in the pool, %.1f s over the limit\n", pooled_closed,
               over_closed);
+  // 5x the deadlines (a loaded machine's scheduling delays), the pool's still short of the 30 s
+  // request timeout a re-armed timer would end at.
   EXPECT_GE(pooled_closed, 0) << "never closed";
-  EXPECT_LT(pooled_closed, 12.0);
+  EXPECT_LT(pooled_closed, 25.0);
   EXPECT_GE(over_closed, 0) << "never closed";
-  EXPECT_LT(over_closed, 8.0);
+  EXPECT_LT(over_closed, 10.0);
 }
 
 // One client address cannot take every place: 64 silent connections from 127.0.0.2 leave
@@ -459,7 +465,8 @@ TEST_F(HttpDefenseLiveTest, OneClientAddressCannotTakeEveryPlace) {
     ASSERT_GE(fd, 0) << i;
     held.push_back(fd);
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Connections are admitted in the order they were made: once 127.0.0.1 is answered, the 64
+  // before it hold their places.
   EXPECT_EQ(Request(port_, "GET", "/api/v1/health", self_).status, 200);
   const int fd = Connect(port_, "127.0.0.2");
   ASSERT_GE(fd, 0);

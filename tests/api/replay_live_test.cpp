@@ -15,7 +15,13 @@ namespace {
 
 using json = nlohmann::json;
 using semnav::api::testing::HttpClient;
+using semnav::testing::kExitTimeout;
 using semnav::testing::ServerProcess;
+using Clock = std::chrono::steady_clock;
+
+// How long the unpaced replay may go without progress (health robot.progress) before the test
+// calls it hung: its progress is CPU-bound, so no bound on the whole replay fits every machine.
+constexpr auto kStallTimeout = std::chrono::minutes(2);
 
 const std::string kOutdoor = "../shared/data/laser/person_following_outdoor_1.bag";
 
@@ -27,6 +33,7 @@ json Get(HttpClient& http, const std::string& target) {
 }
 
 bool HasNote(const json& robot, const std::string& part) {
+  if (!robot.is_object() || !robot.contains("notes")) return false;
   for (const auto& n : robot["notes"])
     if (n.get<std::string>().find(part) != std::string::npos) return true;
   return false;
@@ -41,15 +48,27 @@ TEST(ReplayLive, OutdoorBagThroughTheServer) {
   EXPECT_NE(server.output().find("replaying " + kOutdoor), std::string::npos) << server.output();
   HttpClient http("127.0.0.1", server.port());
 
-  // Unpaced, the 12 minutes of scans take seconds; bounded by a minute of wall time.
+  // Unpaced, the 12 minutes of scans take seconds of CPU; the wait fails only when the replay
+  // stops progressing for kStallTimeout of wall time, or the server exits.
   json robot;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (std::chrono::steady_clock::now() < deadline) {
-    robot = Get(http, "/api/v1/health")["robot"];
+  double progress = -1.0;
+  auto progressed = Clock::now();
+  while (Clock::now() - progressed < kStallTimeout) {
+    ASSERT_TRUE(server.Alive()) << "the server exited (" << server.exit_status() << ")";
+    const json health = Get(http, "/api/v1/health");
+    if (health.is_object()) robot = health["robot"];
     if (HasNote(robot, "bag ended")) break;
+    if (robot.is_object() && robot["progress"].is_number() &&
+        robot["progress"].get<double>() > progress) {
+      progress = robot["progress"].get<double>();
+      progressed = Clock::now();
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  ASSERT_TRUE(HasNote(robot, "bag ended")) << robot.dump(1);
+  ASSERT_TRUE(HasNote(robot, "bag ended"))
+      << "the replay made no progress for "
+      << std::chrono::duration_cast<std::chrono::seconds>(kStallTimeout).count()
+      << " s of wall time (hung): " << robot.dump(1);
   EXPECT_EQ(robot["backend"], "replay");
   EXPECT_EQ(robot["link"], "bag " + kOutdoor);
   EXPECT_EQ(robot["commands_executed"], false);
@@ -71,7 +90,7 @@ TEST(ReplayLive, OutdoorBagThroughTheServer) {
                          {{"content-type", "application/json"}})
                 .status,
             404);
-  EXPECT_EQ(server.Terminate(std::chrono::seconds(10)), 0);
+  EXPECT_EQ(server.Terminate(kExitTimeout), 0);
 }
 
 TEST(ReplayLive, FlagErrors) {

@@ -10,7 +10,10 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <regex>
+
+#include "test_client.h"
 
 namespace semnav::testing {
 namespace {
@@ -122,6 +125,17 @@ std::optional<int> ServerProcess::Terminate(std::chrono::milliseconds timeout) {
   return std::nullopt;
 }
 
+bool ServerProcess::Alive() {
+  if (pid_ <= 0) return false;
+  int status = 0;
+  if (waitpid(pid_, &status, WNOHANG) != pid_) return true;
+  exit_status_ = WIFEXITED(status) ? "exit code " + std::to_string(WEXITSTATUS(status))
+                                   : "signal " + std::to_string(WTERMSIG(status));
+  pid_ = -1;
+  Reset();
+  return false;
+}
+
 void ServerProcess::Kill() {
   if (pid_ > 0) {
     kill(pid_, SIGKILL);
@@ -140,6 +154,66 @@ void ServerProcess::Reset() {
 void ServerProcess::Drain() {
   char buf[4096];
   while (read(fd_, buf, sizeof buf) > 0) {
+  }
+}
+
+SimWait WaitSim(ServerProcess& server, double sim_budget, const std::function<bool()>& done,
+                std::chrono::milliseconds poll) {
+  const auto exited = [&server]() -> std::string {
+    return server.Alive() ? "" : "the server exited (" + server.exit_status() + ")";
+  };
+  return WaitSim("127.0.0.1", server.port(), exited, sim_budget, done, poll);
+}
+
+SimWait WaitSim(const std::string& host, std::uint16_t port,
+                const std::function<std::string()>& exited, double sim_budget,
+                const std::function<bool()>& done, std::chrono::milliseconds poll) {
+  SimWait w;
+  api::testing::HttpClient clock(host, port);
+  std::optional<double> start;  // sim_time at the first reading
+  std::string clock_error;
+  const auto wall_start = Clock::now();
+  const auto wall_s = [&] {
+    return std::chrono::duration<double>(Clock::now() - wall_start).count();
+  };
+  const auto fail = [&](const std::string& why) {
+    char when[160];
+    std::snprintf(when, sizeof when, " (after %.1f s of simulated time, %.1f s of wall time)",
+                  w.sim_s, wall_s());
+    w.failure = why + when;
+    w.wall_s = wall_s();
+    return w;
+  };
+  for (;;) {
+    if (const std::string gone = exited(); !gone.empty()) return fail(gone);
+    const api::testing::HttpResult r = clock.Request("GET", "/api/v1/health");
+    const nlohmann::json h = nlohmann::json::parse(r.body, nullptr, false);
+    if (r.ok && r.status == 200 && h.is_object() && h["sim_time"].is_number()) {
+      const double now = h["sim_time"].get<double>();
+      if (!start) start = now;
+      w.sim_s = now - *start;
+    } else {
+      clock_error = r.ok ? "health answered " + std::to_string(r.status) : r.error;
+    }
+    if (done()) {
+      w.ok = true;
+      w.wall_s = wall_s();
+      return w;
+    }
+    if (start && w.sim_s > sim_budget) {
+      char budget[96];
+      std::snprintf(budget, sizeof budget, "not within %.1f s of simulated time", sim_budget);
+      return fail(budget);
+    }
+    if (Clock::now() - wall_start > kHangTimeout) {
+      char why[160];
+      std::snprintf(why, sizeof why,
+                    "the wall-clock safety net (%lld s) ran out before %.1f s of simulated time "
+                    "had passed: the server hangs",
+                    static_cast<long long>(std::chrono::seconds(kHangTimeout).count()), sim_budget);
+      return fail(why + (clock_error.empty() ? "" : "; last clock error: " + clock_error));
+    }
+    std::this_thread::sleep_for(poll);
   }
 }
 

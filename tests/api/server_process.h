@@ -7,12 +7,24 @@
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 namespace semnav::testing {
+
+// How long a test waits for the server to exit after SIGTERM. A clean exit takes well under a
+// second when idle; this bound only detects a hang (a loaded CI machine running other suites
+// beside the live tests took over 2 s).
+inline constexpr std::chrono::milliseconds kExitTimeout{10000};
+
+// The wall-clock safety net of WaitSim: at 0.06x real time (the slowest a loaded 2-core CI
+// machine was seen to run the simulation) the live tests' largest budget, 30 s of simulated
+// time, takes 500 s. It only catches a server that answers but whose clock stands still or
+// crawls (a hang); the bound of the behaviour under test is the wait's simulated-time budget.
+inline constexpr std::chrono::minutes kHangTimeout{10};
 
 class ServerProcess {
  public:
@@ -33,6 +45,9 @@ class ServerProcess {
   // SIGKILL and reap (no cleanup runs in the server: a crash).
   void Kill();
   bool running() const { return pid_ > 0; }
+  // False once the child has exited (reaped here; exit_status() says how), true while it runs.
+  bool Alive();
+  const std::string& exit_status() const { return exit_status_; }  // "exit code N", "signal N"
   pid_t pid() const { return pid_; }  // the child's pid (-1 when not running)
 
   std::uint16_t port() const { return port_; }
@@ -52,8 +67,33 @@ class ServerProcess {
   int fd_ = -1;
   std::uint16_t port_ = 0;
   std::string output_;
+  std::string exit_status_;
   std::thread drain_;
 };
+
+// What a wait on the simulated clock ended with.
+struct SimWait {
+  bool ok = false;      // the condition held
+  double sim_s = 0.0;   // simulated seconds from the first clock reading to the last
+  double wall_s = 0.0;  // wall seconds the wait took
+  std::string failure;  // when !ok: what ended the wait (for the test's failure message)
+  explicit operator bool() const { return ok; }
+};
+
+// Polls `done` every `poll` of wall time until it returns true, bounded in simulated time: it
+// fails once the server's sim_time (GET /api/v1/health on a connection of its own; no token
+// needed) has advanced `sim_budget` seconds since the wait began with `done` still false. It also
+// fails at once when the server process has exited, and after kHangTimeout of wall time whatever
+// the clock did; the failure text says which. The clock is read before each `done` call, so a
+// condition that holds at the deadline's reading still counts.
+SimWait WaitSim(ServerProcess& server, double sim_budget, const std::function<bool()>& done,
+                std::chrono::milliseconds poll = std::chrono::milliseconds(50));
+// The same for a server at host:port that this process may not have started: `exited` returns
+// why it is gone ("" while it runs).
+SimWait WaitSim(const std::string& host, std::uint16_t port,
+                const std::function<std::string()>& exited, double sim_budget,
+                const std::function<bool()>& done,
+                std::chrono::milliseconds poll = std::chrono::milliseconds(50));
 
 // A fresh temporary directory /tmp/semnav_<prefix>_XXXXXX, removed with the object.
 class TempDir {

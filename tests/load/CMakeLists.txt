@@ -8,7 +8,8 @@ if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_
   target_include_directories(semnav_load_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                              ${PROJECT_SOURCE_DIR}/core/include)
   target_link_libraries(semnav_load_client PUBLIC semnav_api_test_client
-                        nlohmann_json::nlohmann_json Threads::Threads PRIVATE Boost::headers)
+                        nlohmann_json::nlohmann_json Threads::Threads
+                        PRIVATE semnav_test_server_process Boost::headers)
 
   add_executable(semnav_load load_main.cpp)
   target_link_libraries(semnav_load PRIVATE semnav_load_client semnav_test_server_process)

@@ -9,10 +9,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <stop_token>
 #include <thread>
 
+#include "server_process.h"
 #include "test_client.h"
 
 namespace semnav::load {
@@ -94,8 +96,8 @@ Status ScenarioOptions::Validate() const {
     return MakeError(ErrorCode::kInvalidArgument, "leg_reached must be > 0 m");
   if (!std::isfinite(sample_period) || sample_period < 0.05 || sample_period > 60.0)
     return MakeError(ErrorCode::kInvalidArgument, "sample_period must be in [0.05, 60] s");
-  if (!std::isfinite(setup_timeout) || setup_timeout <= 0.0 || setup_timeout > 600.0)
-    return MakeError(ErrorCode::kInvalidArgument, "setup_timeout must be in (0, 600] s");
+  if (!std::isfinite(setup_sim_timeout) || setup_sim_timeout <= 0.0 || setup_sim_timeout > 600.0)
+    return MakeError(ErrorCode::kInvalidArgument, "setup_sim_timeout must be in (0, 600] s");
   if (!std::isfinite(heartbeat_period) || heartbeat_period < 0.05 || heartbeat_period > 1.5)
     return MakeError(ErrorCode::kInvalidArgument,
                      "heartbeat_period must be in [0.05, 1.5] s (the task lapses after 2 s)");
@@ -156,19 +158,27 @@ double ReadLoadAverage() {
 
 namespace {
 
-// 1. A tracked person in front of the robot (the user, 1.2 m ahead at the start).
-Status WaitForTrackedPerson(HttpClient& http, Clock::time_point setup_deadline) {
-  for (;;) {
-    const auto s = GetJson(http, "/api/v1/state");
-    if (s && (*s)["people"].is_array() && !(*s)["people"].empty()) break;
-    if (Clock::now() > setup_deadline)
-      return MakeError(ErrorCode::kUnavailable, "no tracked person within the setup timeout");
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
+// Waits for `done`, bounded by options.setup_sim_timeout of the server's simulated time (and the
+// wall-clock safety net that catches a hung server); `what` names the wait in the error.
+Status WaitSetup(const std::string& host, std::uint16_t port, pid_t pid,
+                 const ScenarioOptions& options, const std::string& what,
+                 const std::function<bool()>& done) {
+  const auto exited = [pid]() -> std::string {
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string line;
+    if (!std::getline(stat, line)) return "the server process is gone";
+    const auto close = line.rfind(')');  // the state follows the name
+    if (close != std::string::npos && close + 2 < line.size() && line[close + 2] == 'Z')
+      return "the server process exited";
+    return "";
+  };
+  const semnav::testing::SimWait w =
+      semnav::testing::WaitSim(host, port, exited, options.setup_sim_timeout, done);
+  if (!w) return MakeError(ErrorCode::kUnavailable, what + ": " + w.failure);
   return OkStatus();
 }
 
-// 2. Follow: submits the task, returns its id.
+// Follow: submits the task, returns its id.
 Result<std::uint64_t> SubmitFollow(HttpClient& http) {
   const HttpResult created = PostJson(http, "/api/v1/tasks", {{"type", "follow"}});
   if (!created.ok || created.status != 202)
@@ -183,7 +193,8 @@ Result<std::uint64_t> SubmitFollow(HttpClient& http) {
 
 // The app's heartbeat loop (runs on its own thread and connection until stop is requested).
 void HeartbeatLoop(std::stop_token stop, const std::string& host, std::uint16_t port,
-                   const std::string& task_path, const ScenarioOptions& options, ScenarioReport& report) {
+                   const std::string& task_path, const ScenarioOptions& options,
+                   ScenarioReport& report) {
   HttpClient app(host, port);
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(options.heartbeat_period));
@@ -205,24 +216,9 @@ void HeartbeatLoop(std::stop_token stop, const std::string& host, std::uint16_t 
   }
 }
 
-// Waits until the follow task executes.
-Status WaitExecuting(HttpClient& http, const std::string& task_path, Clock::time_point setup_deadline) {
-  for (;;) {
-    const auto t = GetJson(http, task_path);
-    if (t && (*t)["state"] == "executing") break;
-    if (t && (*t)["state"] != "accepted")
-      return MakeError(ErrorCode::kFailedPrecondition,
-                       "follow task ended before the run: " + t->dump());
-    if (Clock::now() > setup_deadline)
-      return MakeError(ErrorCode::kFailedPrecondition, "follow task not executing in time");
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return OkStatus();
-}
-
 // The sampler thread: RSS peak, robot travel, and the user's route leg by leg, until done.
-void SampleLoop(HttpClient& http, pid_t pid, const ScenarioOptions& options, const std::atomic<bool>& done,
-                ScenarioReport& report) {
+void SampleLoop(HttpClient& http, pid_t pid, const ScenarioOptions& options,
+                const std::atomic<bool>& done, ScenarioReport& report) {
   std::size_t leg = 0;
   std::optional<std::array<double, 2>> last_robot;
   auto send_leg = [&] {
@@ -283,11 +279,19 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
   ScenarioReport report;
   HttpClient http(host, port);
-  const auto setup_deadline =
-      Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                         std::chrono::duration<double>(options.setup_timeout));
+  const auto wait = [&](const std::string& what, const std::function<bool()>& done) {
+    return WaitSetup(host, port, pid, options, what, done);
+  };
 
-  if (auto s = WaitForTrackedPerson(http, setup_deadline); !s) return std::unexpected(s.error());
+  // 1. A tracked person in front of the robot (the user, 1.2 m ahead at the start).
+  if (auto s = wait("no tracked person",
+                    [&] {
+                      const auto st = GetJson(http, "/api/v1/state");
+                      return st && (*st)["people"].is_array() && !(*st)["people"].empty();
+                    });
+      !s)
+    return std::unexpected(s.error());
+  // 2. Follow.
   const auto task_id = SubmitFollow(http);
   if (!task_id) return std::unexpected(task_id.error());
   report.task_id = *task_id;
@@ -295,8 +299,20 @@ Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, 
   // The app's heartbeat, from now on (the task lapses 2 s after its creation without one), on
   // its own connection so the samples and the load cannot delay it. Stops with the run (the
   // jthread's destructor asks it to stop and joins it on every return path).
-  std::jthread heartbeat([&](std::stop_token stop) { HeartbeatLoop(stop, host, port, task_path, options, report); });
-  if (auto s = WaitExecuting(http, task_path, setup_deadline); !s) return std::unexpected(s.error());
+  std::jthread heartbeat(
+      [&](std::stop_token stop) { HeartbeatLoop(stop, host, port, task_path, options, report); });
+  json task;
+  if (auto s = wait("follow task not executing",
+                    [&] {
+                      const auto t = GetJson(http, task_path);
+                      if (t) task = *t;
+                      return t && (*t)["state"] != "accepted";
+                    });
+      !s)
+    return std::unexpected(s.error());
+  if (task["state"] != "executing")
+    return MakeError(ErrorCode::kFailedPrecondition,
+                     "follow task ended before the run: " + task.dump());
 
   // 3. The baseline, then the load; the user walks the route leg by leg meanwhile.
   report.health_start = GetJson(http, "/api/v1/health").value_or(json());

@@ -22,9 +22,12 @@ struct ScenarioOptions {
   // Where the simulated user walks while followed, leg by leg (m, map frame; the office's
   // corridor east, then north).
   std::vector<std::array<double, 2>> user_route = {{20.4, -0.2}, {20.8, 12.0}};
-  double leg_reached = 0.5;     // m from a leg's end at which the user gets the next leg
-  double sample_period = 0.5;   // s between health/state/RSS samples during the run
-  double setup_timeout = 30.0;  // s to see a tracked person and the follow task executing
+  double leg_reached = 0.5;    // m from a leg's end at which the user gets the next leg
+  double sample_period = 0.5;  // s between health/state/RSS samples during the run
+  // s of simulated time (the server's sim_time) to see a tracked person and the follow task
+  // executing: the user standing in front is tracked within about a second, the task starts at
+  // the next tick. A wall-clock safety net (semnav::testing::kHangTimeout) only catches a hang.
+  double setup_sim_timeout = 20.0;
   // s between the follow task's heartbeats (POST /api/v1/tasks/{id}/heartbeat), sent from the
   // task's creation to the end of the run on a connection of their own: the scenario stands in
   // for the phone app that asked the robot to follow its user, and that app must keep renewing
@@ -63,7 +66,7 @@ double ReadLoadAverage();
 
 // Sets up the follow task on the server at host:port (process `pid`, for RSS), runs the load and
 // returns the figures. kUnavailable / kFailedPrecondition when the set-up fails (no person
-// tracked, task not executing within setup_timeout).
+// tracked, task not executing within setup_sim_timeout, the server gone).
 Result<ScenarioReport> RunScenario(const std::string& host, std::uint16_t port, pid_t pid,
                                    const ScenarioOptions& options);
 
