@@ -209,7 +209,7 @@ SimWait WaitSim(const std::string& host, std::uint16_t port,
       char why[160];
       std::snprintf(why, sizeof why,
                     "the wall-clock safety net (%lld s) ran out before %.1f s of simulated time "
-                    "had passed: the server hangs",
+                    "had passed: the server hangs or crawls",
                     static_cast<long long>(std::chrono::seconds(kHangTimeout).count()), sim_budget);
       return fail(why + (clock_error.empty() ? "" : "; last clock error: " + clock_error));
     }
