@@ -7,8 +7,8 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
   target_compile_definitions(semnav_test_server_process PRIVATE
     SEMNAV_SERVER_PATH="$<TARGET_FILE:semnav-server>")
   # WaitSim reads the server's clock over HTTP.
-  target_link_libraries(semnav_test_server_process PUBLIC Threads::Threads
-                        PRIVATE semnav_api_test_client nlohmann_json::nlohmann_json)
+  target_link_libraries(semnav_test_server_process PUBLIC Threads::Threads semnav_api_test_client
+                        nlohmann_json::nlohmann_json)
   add_dependencies(semnav_test_server_process semnav-server)
 
   semnav_add_test(semnav_api_live_test

@@ -228,25 +228,23 @@ class ContractEnvironment : public ::testing::Environment {
     ::testing::AddGlobalTestEnvironment(new ContractEnvironment);
 
 // The suite's server (semnav::testing::ServerProcess): in contract mode on the fixed port
-// Prism proxies to, else on a free one; `world_path` non-empty: --world FILE. In mapping lockstep
-// (--sim-mapping-lag 0.5): a machine too slow for real time slows the simulated world instead of
-// mapping less of it, so the tests can bound mapping, like all simulated progress, in simulated
-// time (semnav::testing::WaitSim).
+// Prism proxies to, else on a free one; `world_path` non-empty: --world FILE.
 std::string StartServer(ServerProcess& server, const std::string& db_path = "",
                         const std::string& world_path = "") {
-  std::vector<std::string> extra = {"--sim-mapping-lag", "0.5"};
-  if (!world_path.empty()) extra.insert(extra.end(), {"--world", world_path});
+  std::vector<std::string> extra;
+  if (!world_path.empty()) extra = {"--world", world_path};
   return server.Start(db_path, extra, g_prism ? g_prism->server_port() : 0);
 }
 
 // Simulated-time budgets (s) of the waits below: what the simulated motion needs plus slack
-// (measured in mapping lockstep, in brackets).
-constexpr double kUserWalkSpeed = 1.0;        // m/s, the simulated user's walking speed
-constexpr double kFirstLandmarksSimS = 10.0;  // the first keyframes' planes and lines [0.5]
-constexpr double kGoToHallwaySimS = 30.0;     // the go_to to the corridor's centroid [4.7]
-constexpr double kLabelingSimS = 15.0;        // a 4 s pointing gesture, locate, commit [1-2]
-constexpr double kDoorSwingSimS = 10.0;       // the spring door swings shut or open [0-0.8]
-constexpr double kMastPanSimS = 10.0;         // the mast turns (<= 1.5 rad/s) to its aim [0.8]
+// (measured, in brackets). Mapping has none: it is CPU-bound (WaitFirstKeyframe).
+constexpr double kUserWalkSpeed = 1.0;     // m/s, the simulated user's walking speed
+constexpr double kGoToHallwaySimS = 30.0;  // the go_to to the corridor's centroid [4.7]
+// A 4 s pointing gesture, then the session locates the target (an object: segmented in a
+// camera frame, CPU-bound work the budget leaves room for) and commits [1-4].
+constexpr double kLabelingSimS = 30.0;
+constexpr double kDoorSwingSimS = 10.0;  // the spring door swings shut or open [0-0.8]
+constexpr double kMastPanSimS = 10.0;    // the mast turns (<= 1.5 rad/s) to its aim [0.8]
 
 // Waits until labeling session `id` leaves the in-progress states (bounded: kLabelingSimS of
 // simulated time); the last answer.
@@ -313,9 +311,12 @@ class ApiLiveTest : public ::testing::Test {
     EXPECT_FALSE(j.is_discarded()) << r.body;
     return j;
   }
-  // semnav::testing::WaitSim on this test's server.
+  // semnav::testing::WaitSim and WaitFirstKeyframe on this test's server.
   SimWait WaitSim(double sim_budget, const std::function<bool()>& done) {
     return semnav::testing::WaitSim(server_, sim_budget, done);
+  }
+  SimWait WaitFirstKeyframe(HttpClient& http, json* landmarks, const std::string& query = "") {
+    return semnav::testing::WaitFirstKeyframe(server_, http, landmarks, query);
   }
   // The state once the tracker has confirmed someone: the user standing 1.2 m in front of the
   // robot is confirmed within a second of simulated time (bounded: 10 s).
@@ -715,12 +716,9 @@ TEST_F(ApiLiveTest, FollowWithoutHeartbeatLapses) {
 // simulated camera and laser, each retrievable by id.
 TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
   json m;
-  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
-    m = GetJson("/api/v1/landmarks");
-    return !m["landmarks"].empty();
-  });
-  ASSERT_TRUE(mapped) << "no landmark: " << mapped.failure;
-  EXPECT_GE(m["keyframes"].get<int>(), 1);
+  const SimWait mapped = WaitFirstKeyframe(*client_, &m);
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  ASSERT_FALSE(m["landmarks"].empty()) << "the first keyframe mapped nothing: " << m.dump();
   EXPECT_FALSE(m["trajectory"].empty());
   bool plane = false;
   for (const auto& l : m["landmarks"]) {
@@ -745,11 +743,9 @@ TEST_F(ApiLiveTest, LandmarksAppearFromTheMapper) {
 // (ids and geometry) before it has seen anything new.
 TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
   json m;
-  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
-    m = GetJson("/api/v1/landmarks");
-    return m["landmarks"].size() >= 3;
-  });
-  ASSERT_TRUE(mapped) << "fewer than 3 landmarks: " << mapped.failure << ": " << m.dump();
+  const SimWait mapped = WaitFirstKeyframe(*client_, &m);
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  ASSERT_GE(m["landmarks"].size(), 3u) << "too few landmarks in the first keyframe: " << m.dump();
   // Labels (paper §4.3): committed before the 2xx, visible at once, kept across the restart.
   const int first = m["landmarks"][0]["id"].get<int>(),
             second_id = m["landmarks"][1]["id"].get<int>();
@@ -801,20 +797,19 @@ TEST_F(ApiLiveTest, RestartedServerHasTheSameMap) {
 // case-insensitive); the goal is the centroid of the floor-projected convex hull of both walls and
 // the robot drives there. Unknown names are a 404 that lists the known labels.
 TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
-  json north, south;  // wall lines on either side of the corridor (y ~ +1.15 and -1.15)
-  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
-    const json all = GetJson("/api/v1/landmarks?kind=line");
-    for (const auto& l : all["landmarks"]) {
-      const double y0 = l["line"]["from"][1].get<double>(), y1 = l["line"]["to"][1].get<double>();
-      const double len = std::hypot(
-          l["line"]["to"][0].get<double>() - l["line"]["from"][0].get<double>(), y1 - y0);
-      if (std::abs(y1 - y0) > 0.1 || len < 1.0) continue;  // not along the corridor
-      if (y0 > 0.9 && y0 < 1.4 && north.is_null()) north = l;
-      if (y0 < -0.9 && y0 > -1.4 && south.is_null()) south = l;
-    }
-    return !north.is_null() && !south.is_null();
-  });
-  ASSERT_TRUE(mapped) << "corridor walls not mapped: " << mapped.failure;
+  json all, north, south;  // wall lines on either side of the corridor (y ~ +1.15 and -1.15)
+  const SimWait mapped = WaitFirstKeyframe(*client_, &all, "?kind=line");
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  for (const auto& l : all["landmarks"]) {
+    const double y0 = l["line"]["from"][1].get<double>(), y1 = l["line"]["to"][1].get<double>();
+    const double len =
+        std::hypot(l["line"]["to"][0].get<double>() - l["line"]["from"][0].get<double>(), y1 - y0);
+    if (std::abs(y1 - y0) > 0.1 || len < 1.0) continue;  // not along the corridor
+    if (y0 > 0.9 && y0 < 1.4 && north.is_null()) north = l;
+    if (y0 < -0.9 && y0 > -1.4 && south.is_null()) south = l;
+  }
+  ASSERT_FALSE(north.is_null() || south.is_null())
+      << "corridor walls not in the first keyframe: " << all.dump();
   for (const json* l : {&north, &south}) {
     const std::string id = std::to_string((*l)["id"].get<int>());
     ASSERT_EQ(client_
@@ -872,20 +867,18 @@ TEST_F(ApiLiveTest, GoToLabeledRegionArrives) {
 // user point at a mapped wall, and the label lands on that wall (committed before the session
 // ends `labeled`); bad requests are 4xx.
 TEST_F(ApiLiveTest, LabelingByPointingLabelsThePlane) {
-  json wall;
-  const SimWait mapped = WaitSim(kFirstLandmarksSimS, [&] {
-    const json all = GetJson("/api/v1/landmarks?kind=plane");
-    for (const auto& l : all["landmarks"]) {
-      // The corridor's north wall (y ~ 1.2), seen from the start.
-      if (std::abs(l["plane"][1].get<double>()) > 0.95 && l["hull"].size() >= 3) {
-        double y = 0;
-        for (const auto& v : l["hull"]) y += v[1].get<double>() / l["hull"].size();
-        if (y > 0.9) wall = l;
-      }
+  json all, wall;
+  const SimWait mapped = WaitFirstKeyframe(*client_, &all, "?kind=plane");
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  for (const auto& l : all["landmarks"]) {
+    // The corridor's north wall (y ~ 1.2), seen from the start.
+    if (std::abs(l["plane"][1].get<double>()) > 0.95 && l["hull"].size() >= 3) {
+      double y = 0;
+      for (const auto& v : l["hull"]) y += v[1].get<double>() / l["hull"].size();
+      if (y > 0.9) wall = l;
     }
-    return !wall.is_null();
-  });
-  ASSERT_TRUE(mapped) << "north wall not mapped: " << mapped.failure;
+  }
+  ASSERT_FALSE(wall.is_null()) << "north wall not in the first keyframe: " << all.dump();
   double cx = 0, cy = 0;
   for (const auto& v : wall["hull"]) {
     cx += v[0].get<double>() / wall["hull"].size();
@@ -1114,16 +1107,14 @@ TEST_F(ApiLiveTest, LabelsTheTableAndACanByPointingAndKeepsThemAcrossARestart) {
 
   // 1. "Table": the lab table's top (z = 0.75) mapped from the first keyframe.
   json table, planes;
-  const SimWait mapped = semnav::testing::WaitSim(first, kFirstLandmarksSimS, [&] {
-    planes = get("/api/v1/landmarks?kind=plane");
-    for (const auto& l : planes["landmarks"]) {
-      if (std::abs(l["plane"][2].get<double>()) > 0.95 &&
-          std::abs(std::abs(l["plane"][3].get<double>()) - 0.75) < 0.05)
-        table = l;
-    }
-    return !table.is_null();
-  });
-  ASSERT_TRUE(mapped) << "lab table top not mapped: " << mapped.failure << ": " << planes.dump();
+  const SimWait mapped = semnav::testing::WaitFirstKeyframe(first, c, &planes, "?kind=plane");
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  for (const auto& l : planes["landmarks"]) {
+    if (std::abs(l["plane"][2].get<double>()) > 0.95 &&
+        std::abs(std::abs(l["plane"][3].get<double>()) - 0.75) < 0.05)
+      table = l;
+  }
+  ASSERT_FALSE(table.is_null()) << "lab table top not in the first keyframe: " << planes.dump();
   HttpResult r = post("/api/v1/labeling", R"({"label": "Table", "kind": "plane"})");
   ASSERT_EQ(r.status, 202) << r.body;
   std::string id = std::to_string(json::parse(r.body)["id"].get<int>());

@@ -116,8 +116,7 @@ std::string PostHuge(std::uint16_t port, const std::string& method, const std::s
 class ApiHostileInputTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    // Mapping lockstep: the first landmark is bounded in simulated time however slow the machine.
-    ASSERT_EQ(server_.Start("", {"--sim-mapping-lag", "0.5"}), "");
+    ASSERT_EQ(server_.Start(), "");
     client_ = std::make_unique<HttpClient>("127.0.0.1", server_.port());
   }
   void TearDown() override {
@@ -155,12 +154,9 @@ class ApiHostileInputTest : public ::testing::Test {
 TEST_F(ApiHostileInputTest, EveryEndpointAnswers4xxAndTheLabelSurvives) {
   // A label first (it must be intact after the sweep).
   json m;
-  // The first keyframe's landmarks (half a second of simulated time; bounded: 10 s).
-  const SimWait mapped = semnav::testing::WaitSim(server_, 10.0, [&] {
-    m = json::parse(Send("GET", "/api/v1/landmarks", "").body, nullptr, false);
-    return m.is_object() && !m["landmarks"].empty();
-  });
-  ASSERT_TRUE(mapped) << "no landmark: " << mapped.failure;
+  const SimWait mapped = semnav::testing::WaitFirstKeyframe(server_, *client_, &m);
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  ASSERT_FALSE(m["landmarks"].empty()) << "the first keyframe mapped nothing: " << m.dump();
   const int id = m["landmarks"][0]["id"].get<int>();
   const std::string lm = "/api/v1/landmarks/" + std::to_string(id);
   const HttpResult labeled = Send("PATCH", lm, R"({"label": "Kitchen"})");

@@ -13,8 +13,6 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 
-#include "test_client.h"
-
 namespace semnav::testing {
 namespace {
 
@@ -207,14 +205,29 @@ SimWait WaitSim(const std::string& host, std::uint16_t port,
     }
     if (Clock::now() - wall_start > kHangTimeout) {
       char why[160];
-      std::snprintf(why, sizeof why,
-                    "the wall-clock safety net (%lld s) ran out before %.1f s of simulated time "
-                    "had passed: the server hangs or crawls",
-                    static_cast<long long>(std::chrono::seconds(kHangTimeout).count()), sim_budget);
-      return fail(why + (clock_error.empty() ? "" : "; last clock error: " + clock_error));
+      std::snprintf(why, sizeof why, "the wall-clock safety net (%lld s) ran out",
+                    static_cast<long long>(std::chrono::seconds(kHangTimeout).count()));
+      std::string text = why;
+      if (sim_budget != kNoSimBound) {
+        std::snprintf(why, sizeof why, " before %.1f s of simulated time had passed", sim_budget);
+        text += why;
+      }
+      text += ": the server hangs or crawls";
+      return fail(text + (clock_error.empty() ? "" : "; last clock error: " + clock_error));
     }
     std::this_thread::sleep_for(poll);
   }
+}
+
+SimWait WaitFirstKeyframe(ServerProcess& server, api::testing::HttpClient& http,
+                          nlohmann::json* landmarks, const std::string& query) {
+  return WaitSim(server, kNoSimBound, [&] {
+    const api::testing::HttpResult r = http.Request("GET", "/api/v1/landmarks" + query);
+    *landmarks = nlohmann::json::parse(r.body, nullptr, false);
+    const nlohmann::json& m = *landmarks;
+    return r.status == 200 && m.is_object() && m.contains("keyframes") &&
+           m["keyframes"].is_number() && m["keyframes"].get<int>() >= 1;
+  });
 }
 
 int ConnectLoopback(std::uint16_t port, const char* source) {

@@ -8,10 +8,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "test_client.h"
 
 namespace semnav::testing {
 
@@ -22,8 +26,9 @@ inline constexpr std::chrono::milliseconds kExitTimeout{10000};
 
 // The wall-clock safety net of WaitSim: at 0.06x real time (the slowest a loaded 2-core CI
 // machine was seen to run the simulation) the live tests' largest budget, 30 s of simulated
-// time, takes 500 s. It only catches a server that answers but whose clock stands still or
-// crawls (a hang); the bound of the behaviour under test is the wait's simulated-time budget.
+// time, takes 500 s; the mapper's first keyframe took 10 s on a machine loaded 14-fold. It only
+// catches a server that answers but whose clock stands still or crawls, or whose mapper never
+// maps (a hang); the bound of the behaviour under test is the wait's simulated-time budget.
 inline constexpr std::chrono::minutes kHangTimeout{10};
 
 class ServerProcess {
@@ -85,7 +90,9 @@ struct SimWait {
 // needed) has advanced `sim_budget` seconds since the wait began with `done` still false. It also
 // fails at once when the server process has exited, and after kHangTimeout of wall time whatever
 // the clock did; the failure text says which. The clock is read before each `done` call, so a
-// condition that holds at the deadline's reading still counts.
+// condition that holds at the deadline's reading still counts. `sim_budget` kNoSimBound: a wait
+// on work that no clock bounds (CPU-bound, like mapping), ended by the safety net only.
+inline constexpr double kNoSimBound = std::numeric_limits<double>::infinity();
 SimWait WaitSim(ServerProcess& server, double sim_budget, const std::function<bool()>& done,
                 std::chrono::milliseconds poll = std::chrono::milliseconds(50));
 // The same for a server at host:port that this process may not have started: `exited` returns
@@ -94,6 +101,13 @@ SimWait WaitSim(const std::string& host, std::uint16_t port,
                 const std::function<std::string()>& exited, double sim_budget,
                 const std::function<bool()>& done,
                 std::chrono::milliseconds poll = std::chrono::milliseconds(50));
+
+// Waits until the mapper has published its first keyframe (while the robot stands still, that
+// keyframe is all it maps), reading GET /api/v1/landmarks`query` (e.g. "?kind=line") through
+// `http`; `*landmarks` is the last answer. Mapping is CPU-bound, so no clock bounds the wait:
+// WaitSim with kNoSimBound.
+SimWait WaitFirstKeyframe(ServerProcess& server, api::testing::HttpClient& http,
+                          nlohmann::json* landmarks, const std::string& query = "");
 
 // A fresh temporary directory /tmp/semnav_<prefix>_XXXXXX, removed with the object.
 class TempDir {
