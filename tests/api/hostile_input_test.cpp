@@ -26,7 +26,9 @@ namespace {
 using nlohmann::json;
 using semnav::api::testing::HttpClient;
 using semnav::api::testing::HttpResult;
+using semnav::testing::kExitTimeout;
 using semnav::testing::ServerProcess;
+using semnav::testing::SimWait;
 
 struct Endpoint {
   std::string method, target;
@@ -119,7 +121,7 @@ class ApiHostileInputTest : public ::testing::Test {
   }
   void TearDown() override {
     client_.reset();
-    EXPECT_EQ(server_.Terminate(std::chrono::seconds(10)), std::optional<int>(0));
+    EXPECT_EQ(server_.Terminate(kExitTimeout), std::optional<int>(0));
   }
 
   HttpResult Send(const std::string& method, const std::string& target, const std::string& body) {
@@ -152,12 +154,9 @@ class ApiHostileInputTest : public ::testing::Test {
 TEST_F(ApiHostileInputTest, EveryEndpointAnswers4xxAndTheLabelSurvives) {
   // A label first (it must be intact after the sweep).
   json m;
-  for (int i = 0; i < 300; ++i) {
-    m = json::parse(Send("GET", "/api/v1/landmarks", "").body, nullptr, false);
-    if (m.is_object() && !m["landmarks"].empty()) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(m.is_object() && !m["landmarks"].empty()) << "no landmark after 15 s";
+  const SimWait mapped = semnav::testing::WaitFirstKeyframe(server_, *client_, &m);
+  ASSERT_TRUE(mapped) << "no keyframe: " << mapped.failure;
+  ASSERT_FALSE(m["landmarks"].empty()) << "the first keyframe mapped nothing: " << m.dump();
   const int id = m["landmarks"][0]["id"].get<int>();
   const std::string lm = "/api/v1/landmarks/" + std::to_string(id);
   const HttpResult labeled = Send("PATCH", lm, R"({"label": "Kitchen"})");
