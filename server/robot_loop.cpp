@@ -100,6 +100,7 @@ RobotLoop::RobotLoop(std::unique_ptr<robot::Robot> robot, PeoplePipeline people,
   for (std::size_t i = 0; i < kStageCount; ++i)
     stage_stats_.push_back(std::make_unique<LoopStats>(options.loop_stats));
   robot_view_ = RobotViewOf(robot_->Health());
+  sim_time_.store(robot_->Now());  // commands queued before the first tick age from here
   if (auto m = robot_->StaticMap()) map_ = std::make_shared<const OccupancyGrid>(std::move(*m));
   if (const auto cam = robot_->camera()) {
     has_camera_ = true;
@@ -186,7 +187,8 @@ std::shared_ptr<const OccupancyGrid> RobotLoop::Map() const { return map_; }
 std::future<Result<api::CommandReply>> RobotLoop::Submit(api::Command command,
                                                          std::shared_ptr<api::CommandClaim> claim) {
   const bool estop = std::holds_alternative<api::EngageEstop>(command);
-  Pending p{std::move(command), {}, std::move(claim), std::chrono::steady_clock::now()};
+  Pending p{std::move(command), {}, std::move(claim), std::chrono::steady_clock::now(),
+            sim_time_.load()};
   auto fut = p.done.get_future();
   if (!running_.load()) {
     p.done.set_value(MakeError(ErrorCode::kUnavailable, "the robot loop is not running"));
@@ -207,16 +209,18 @@ std::future<Result<api::CommandReply>> RobotLoop::Submit(api::Command command,
 Result<api::CommandReply> RobotLoop::ExecuteQueued(Pending& p) {
   const bool motion = std::holds_alternative<api::CmdVel>(p.command) ||
                       std::holds_alternative<api::StartTask>(p.command);
-  const double waited =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - p.queued).count();
+  // Robot time since the tick before Submit (one period more than the queueing itself at most).
+  const double waited = sim_time_.load() - p.queued_robot_time;
   // A motion command that waited too long is refused whether or not its client still waits.
   if (motion && waited > options_.max_motion_command_age) {
     if (!p.claim || p.claim->Cancel()) {
-      char text[160];
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - p.queued).count();
+      char text[200];
       std::snprintf(text, sizeof text,
-                    "the command waited %.2f s for the robot loop (limit %.2f s for motion "
-                    "commands) and was not executed",
-                    waited, options_.max_motion_command_age);
+                    "the command waited %.2f s of robot time (%.2f s of wall time) for the robot "
+                    "loop (limit %.2f s for motion commands) and was not executed",
+                    waited, wall, options_.max_motion_command_age);
       return MakeError(ErrorCode::kUnavailable, text);
     }
   }

@@ -58,8 +58,11 @@ struct RobotLoopOptions {
   // API commands waiting for the next tick; more are answered kUnavailable at once (an e-stop
   // engage is always queued).
   std::size_t max_queued_commands = 64;
-  // Wall s a motion command (cmd_vel, a task start) may wait in the queue; an older one is
-  // answered kUnavailable and never runs (a late motion command drives from a stale intent).
+  // s of robot time a motion command (cmd_vel, a task start) may wait in the queue; an older
+  // one is answered kUnavailable and never runs (a late motion command drives from a stale
+  // intent). Robot time is the world's time: a live robot's clock runs with the wall clock, so a
+  // loop that is late by 0.5 s refuses the command; a simulator slowed down by a loaded machine
+  // also slows the world, so the same wall-clock wait is not stale there.
   double max_motion_command_age = 0.5;
   // Label writes (PATCH/DELETE of a landmark's label, a labeling session's commit) run on one
   // thread of their own with this many queued at most; more are answered kUnavailable at once.
@@ -153,6 +156,7 @@ class RobotLoop final : public api::Backend {
     std::promise<Result<api::CommandReply>> done;
     std::shared_ptr<api::CommandClaim> claim;  // null: never canceled
     std::chrono::steady_clock::time_point queued;
+    double queued_robot_time = 0.0;  // s, the loop's robot clock at the last tick before Submit
   };
   // The answer for a queued command: its result, or why it was not run (canceled, too late).
   Result<api::CommandReply> ExecuteQueued(Pending& pending);

@@ -65,7 +65,11 @@ struct Unstall {
 // is sent.
 class StallableRobot final : public robot::Robot {
  public:
-  explicit StallableRobot(std::shared_ptr<Stall> stall) : stall_(std::move(stall)) {}
+  // `live_clock`: the clock runs on while a step is held, as a live robot's does (the world
+  // moves on while the loop is late); otherwise it is a simulator's, advanced by one period
+  // per step whatever the wall time.
+  StallableRobot(std::shared_ptr<Stall> stall, bool live_clock)
+      : stall_(std::move(stall)), live_clock_(live_clock) {}
   std::string name() const override { return "stallable"; }
   double Now() const override { return now_.load(); }
   double period() const override { return 0.05; }
@@ -80,8 +84,11 @@ class StallableRobot final : public robot::Robot {
     if (c.linear != 0.0 || c.angular != 0.0) moving_commands_.fetch_add(1);
   }
   void Step() override {
+    const auto start = std::chrono::steady_clock::now();
     stall_->WaitWhileStalled();
-    now_.store(now_.load() + period());
+    const double held =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    now_.store(now_.load() + (live_clock_ ? std::max(period(), held) : period()));
   }
   robot::RobotHealth Health() const override {
     robot::RobotHealth h;
@@ -93,6 +100,7 @@ class StallableRobot final : public robot::Robot {
 
  private:
   std::shared_ptr<Stall> stall_;
+  bool live_clock_ = false;
   std::atomic<double> now_{0.0};
   std::atomic<int> moving_commands_{0};
 };
@@ -108,8 +116,8 @@ struct Fixture {
   StallableRobot* robot = nullptr;
   std::unique_ptr<RobotLoop> loop;
 
-  explicit Fixture(RobotLoopOptions opt = {}) {
-    auto r = std::make_unique<StallableRobot>(stall);
+  explicit Fixture(RobotLoopOptions opt = {}, bool live_clock = false) {
+    auto r = std::make_unique<StallableRobot>(stall, live_clock);
     robot = r.get();
     opt.realtime_factor = 1.0;  // paced: 20 Hz
     loop = std::make_unique<RobotLoop>(std::move(r), MakePeople(), nullptr, opt);
@@ -154,9 +162,10 @@ TEST(RobotLoopQueue, CommandAnsweredNotInTimeNeverRunsLater) {
 }
 
 // Without any client timeout, a cmd_vel that waited longer than max_motion_command_age for the
-// loop is refused, never executed: the robot does not move on a stale intent.
+// loop is refused, never executed: the robot does not move on a stale intent. The robot's clock
+// is live: the world moved on for the 1 s the loop was late.
 TEST(RobotLoopQueue, MotionCommandNeverRunsLate) {
-  Fixture f;  // max_motion_command_age 0.5 s
+  Fixture f({}, /*live_clock=*/true);  // max_motion_command_age 0.5 s
   f.Hold();
   auto drive = f.loop->Submit(api::CmdVel{{0.3, 0.0}});
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // > 0.5 s in the queue
@@ -169,6 +178,19 @@ TEST(RobotLoopQueue, MotionCommandNeverRunsLate) {
   EXPECT_EQ(f.robot->moving_commands(), 0);
   // A fresh one runs.
   EXPECT_TRUE(f.loop->Submit(api::CmdVel{{0.3, 0.0}}).get().has_value());
+}
+
+// A simulator slowed down by a loaded machine: the loop is 1 s of wall time late, but the
+// simulated world advanced by one period only, so the intent is not stale and the command runs.
+TEST(RobotLoopQueue, MotionCommandOfASlowSimulatorRuns) {
+  Fixture f;  // a simulator's clock: one period per step
+  f.Hold();
+  auto drive = f.loop->Submit(api::CmdVel{{0.3, 0.0}});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // > 0.5 s of wall time
+  f.stall->Set(false);
+  ASSERT_EQ(drive.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  const auto r = drive.get();
+  EXPECT_TRUE(r.has_value()) << r.error().message;
 }
 
 // A stalled loop queues at most max_queued_commands; more are answered at once, and an e-stop
