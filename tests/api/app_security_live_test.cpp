@@ -270,21 +270,36 @@ TEST(AppSecurityLive, LabelWriteFloodOnALockedDatabaseStallsNoOtherRequest) {
                           << slowest_read << " s";
   EXPECT_LT(slowest_read, 3.0);
   int refused_at_once = 0;
+  // A write the label writer had started when its client's time ran out is answered "may have
+  // taken effect": its outcome is unknown to the client (it fails here while the lock is held).
+  int outcome_unknown = 0;
   for (int i = 0; i < kWriters; ++i) {
     EXPECT_EQ(results[i].status, 503) << results[i].body;
     EXPECT_LT(seconds[i], 10.0) << results[i].body;
     if (results[i].body.find("too many label writes") != std::string::npos) ++refused_at_once;
+    if (results[i].body.find("may have taken effect") != std::string::npos) ++outcome_unknown;
   }
   EXPECT_GT(refused_at_once, 0) << "the label-write queue is not bounded";
   std::cout << "label flood: " << refused_at_once << " of " << kWriters
-            << " refused at once (queue full); slowest GET /state " << slowest_read << " s\n";
+            << " refused at once (queue full), " << outcome_unknown
+            << " with an unknown outcome; slowest GET /state " << slowest_read << " s\n";
 
+  // A started write still waiting for the lock fails within its busy timeout (1.5 s): hold the
+  // lock beyond it, so that only a write whose client was told "may have taken effect" and that
+  // a loaded machine kept from failing for 3 s more can still land after the unlock.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
   ASSERT_EQ(sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr), SQLITE_OK);
-  // The writes answered 503 never ran: the label is still the acknowledged one.
+  // The writes answered "not executed" or "too many" never ran: the label is still the
+  // acknowledged one.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const json served =
       json::parse(client.Request("GET", "/api/v1/landmarks/0").body, nullptr, false);
-  EXPECT_EQ(served.value("label", "?"), "Kitchen");
+  const std::string label = served.value("label", "?");
+  if (outcome_unknown == 0)
+    EXPECT_EQ(label, "Kitchen");
+  else
+    EXPECT_TRUE(label == "Kitchen" || label == "Flood")
+        << label << " (" << outcome_unknown << " writes answered 'may have taken effect')";
   EXPECT_EQ(patch(client, "Pantry").status, 200);  // and writing works again
   EXPECT_EQ(server.Terminate(std::chrono::milliseconds(10000)), std::optional<int>(0));
 }

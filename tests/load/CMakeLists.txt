@@ -39,7 +39,8 @@ if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_
   set_tests_properties(semnav_load_loop_rate PROPERTIES TIMEOUT 180
                        SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   # The same without real-time scheduling (--loop-priority 0, --io-nice 10), where a robot
-  # computer refuses SCHED_FIFO: median period < 2x nominal and mean rate > half of nominal.
+  # computer refuses SCHED_FIFO: the rate at least half of the loop's fair share of the machine
+  # (cores / load average, over its CPU per tick) or of nominal, if lower.
   add_test(NAME semnav_load_loop_rate_normal COMMAND semnav_load_smoke_test
            --gtest_filter=LoadSmoke.RobotLoopKeepsItsRateWithoutRealTime)
   set_tests_properties(semnav_load_loop_rate_normal PROPERTIES TIMEOUT 180)
