@@ -7,14 +7,16 @@ cd "$(dirname "$0")/.."
 
 PKGS=(build-essential cmake ccache pkg-config
       libeigen3-dev libceres-dev libpcl-dev libopencv-dev libboost-dev nlohmann-json3-dev
-      libsqlite3-dev sqlite3 libyaml-cpp-dev libicu-dev libgtest-dev libgmock-dev libbenchmark-dev
+      libsqlite3-dev sqlite3 libpq-dev libyaml-cpp-dev libicu-dev libgtest-dev libgmock-dev
+      libbenchmark-dev
       librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev
       libroscpp-dev libnav-msgs-dev libvisualization-msgs-dev libtf2-msgs-dev
       ros-core python3-sensor-msgs python3-geometry-msgs python3-nav-msgs
       python3-tf2-msgs python3-visualization-msgs
       libtesseract-dev tesseract-ocr-eng)
 if [[ "${1:-}" == "--test" ]]; then
-  PKGS+=(chromium nodejs npm curl jq)
+  # postgresql: the storage and fleet tests start a throw-away PostgreSQL server of their own.
+  PKGS+=(chromium nodejs npm curl jq postgresql)
 fi
 
 missing=()

@@ -35,7 +35,7 @@
 #include "semnav/robot/sim_robot.h"
 #include "semnav/sim/simulator.h"
 #include "semnav/sim/world.h"
-#include "semnav/storage/database.h"
+#include "semnav/storage/map_store.h"
 #include "semnav/storage/migrations.h"
 
 namespace {
@@ -68,7 +68,11 @@ Options:
   --host ADDR             address to listen on (default 127.0.0.1)
   --port N                TCP port for HTTP and WebSocket; 0 picks a free port and prints it
                           (default 8080)
-  --db FILE               SQLite database (default ./data/semnav.db; created if missing)
+  --db FILE | URL         where the semantic map is stored: a path is an SQLite file (one
+                          robot; default ./data/semnav.db, created if missing), a
+                          postgresql://[user[:password]@]host[:port]/dbname URL a PostgreSQL
+                          database several robots share (its schema is created or migrated at
+                          start). Any other SCHEME://... is refused.
   --db-busy-timeout S     how long a database write waits for a lock held by another process
                           before it fails with 503 and changes nothing (default 1 s; keep it
                           below the 2 s API command timeout)
@@ -97,7 +101,8 @@ Options:
   --pointing-stats FILE   pointing-gesture error statistics (paper Table 2) for labeling
                           (default: the source tree's config/pointing_stats.txt; its
                           hand_frame record selects the estimator's hand frame)
-  --token-file FILE       API token file (default: the --db path + ".token"). With a --host
+  --token-file FILE       API token file (default: the --db path + ".token"; needed with a
+                          postgresql:// --db). With a --host
                           other than 127.0.0.1, ::1 or localhost the API needs the token: it is
                           generated at the first start, stored with mode 0600 and printed once
                           if stdout is a terminal (else only the file's path is printed). A
@@ -269,7 +274,13 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
       {"--world", Text(&Flags::world)},
       {"--host", Text(&Flags::host)},
       {"--port", Number(&Flags::port, 0, 65535, "--port must be an integer in 0..65535")},
-      {"--db", Text(&Flags::db)},
+      {"--db",
+       [](std::string_view v, Flags* f) -> std::optional<std::string> {
+         f->db = std::string(v);
+         if (auto where = semnav::storage::ParseDatabaseLocation(f->db); !where)
+           return "--db " + where.error().message;
+         return std::nullopt;
+       }},
       {"--db-busy-timeout", Number(&Flags::db_busy_timeout, 0.0, 3600.0,
                                    "--db-busy-timeout must be a number of seconds in [0, 3600]")},
       {"--map", Text(&Flags::map)},
@@ -525,7 +536,7 @@ OrMessage<semnav::server::RobotLoopOptions> LoopOptions(const Flags& flags,
   else if (flags.camera_frames == "next-tick")
     loop_options.camera_delivery = semnav::server::FrameDelivery::kNextTick;
   loop_options.world_name = world_name;
-  loop_options.database_path = flags.db;
+  loop_options.database_path = semnav::storage::DescribeDatabaseLocation(flags.db);
   if (auto s = loop_options.Validate(); !s) return std::unexpected(s.error().message);
   return loop_options;
 }
@@ -533,15 +544,15 @@ OrMessage<semnav::server::RobotLoopOptions> LoopOptions(const Flags& flags,
 // Semantic mapping (it needs the camera; null without): the landmarks stored for this world come
 // back, and landmark changes are stored as they happen.
 OrMessage<std::unique_ptr<semnav::server::MappingWorker>> MakeMapper(
-    const Flags& flags, semnav::storage::Database* database, const std::string& world_name) {
+    const Flags& flags, semnav::storage::MapStore* database, const std::string& world_name) {
   using namespace semnav;
   if (!flags.camera) return nullptr;
   // The map of a previous run of this world comes back (same map frame: the robot's start).
   auto stored = database->LoadLandmarks(world_name);
   if (!stored) return std::unexpected("cannot load the stored map: " + stored.error().message);
   if (!stored->empty())
-    std::cout << "semnav-server: restored " << stored->size() << " landmarks from " << flags.db
-              << std::endl;
+    std::cout << "semnav-server: restored " << stored->size() << " landmarks from "
+              << database->description() << std::endl;
   auto worker = server::MappingWorker::Create(
       {},
       [database, world_name](const std::vector<slam::Landmark>& changed, double) {
@@ -587,6 +598,13 @@ OrMessage<semnav::api::ServerOptions> HttpOptions(const Flags& flags, std::strin
   http_options.max_connections = flags.max_connections;
   http_options.io_nice = flags.io_nice;
   if (flags.require_token || !api::IsLoopbackHost(flags.host)) {
+    const bool url = semnav::storage::ParseDatabaseLocation(flags.db)
+                         .value_or(semnav::storage::DatabaseLocation{})
+                         .backend != semnav::storage::Backend::kSqlite;
+    if (url && !flags.token_file)
+      return std::unexpected(
+          "the API needs a token here and --db is a database server: give --token-file FILE "
+          "(the default, the --db path + \".token\", is for an SQLite file)");
     const std::string token_file = flags.token_file.value_or(flags.db + ".token");
     bool created = false;
     auto token = LoadOrCreateToken(token_file, &created);
@@ -613,7 +631,7 @@ OrMessage<semnav::api::ServerOptions> HttpOptions(const Flags& flags, std::strin
 // database. The exit code.
 int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::ServerOptions& options,
                       const std::string& token_note, const Flags& flags,
-                      const std::string& world_name, semnav::storage::Database& db,
+                      const std::string& world_name, semnav::storage::MapStore& db,
                       const sigset_t& stop_signals) {
   using namespace semnav;
   loop.Start();
@@ -626,8 +644,8 @@ int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::Server
   std::cout << "semnav-server listening on http://" << flags.host << ":" << (*http)->port() << "/"
             << std::endl;
   std::cout << "semnav-server: viewer at http://" << flags.host << ":" << (*http)->port()
-            << "/  (world '" << world_name << "', database " << flags.db << ", Ctrl-C stops)"
-            << std::endl;
+            << "/  (world '" << world_name << "', database " << db.description()
+            << ", Ctrl-C stops)" << std::endl;
   if (!token_note.empty()) std::cout << token_note << std::endl;
 
   int sig = 0;
@@ -638,7 +656,9 @@ int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::Server
   loop.Stop();
   if (auto s = db.Close(); !s) {
     std::cerr << "semnav-server: closing the database: " << s.error().message
-              << " (committed data is kept in the -wal file)\n";
+              << (db.backend() == storage::Backend::kSqlite
+                      ? " (committed data is kept in the -wal file)\n"
+                      : "\n");
   }
   std::cout << "semnav-server: stopped, database closed" << std::endl;
   return 0;
@@ -665,10 +685,14 @@ int main(int argc, char** argv) {
 
   storage::DatabaseOptions db_options;
   db_options.busy_timeout = flags.db_busy_timeout;
-  auto db = storage::Database::Open(flags.db, db_options);
-  if (!db && db.error().code == ErrorCode::kCorrupt)
+  auto db = storage::OpenMapStore(flags.db, db_options);
+  const auto where = storage::ParseDatabaseLocation(flags.db);  // checked by ParseFlags
+  if (!db && db.error().code == ErrorCode::kCorrupt && where &&
+      where->backend == storage::Backend::kSqlite)
     return RefuseCorruptDatabase(flags.db, db.error());
-  if (!db) return Fail("cannot open database '" + flags.db + "': " + db.error().message);
+  if (!db)
+    return Fail("cannot open database '" + storage::DescribeDatabaseLocation(flags.db) +
+                "': " + db.error().message);
 
   auto loop_options = LoopOptions(flags, world_name);
   if (!loop_options) return Fail(loop_options.error());

@@ -1,18 +1,30 @@
-# semnav_storage: persistence in SQLite. Allowed dependencies: semnav_core, SQLite3.
+# semnav_storage: persistence in SQLite (one robot) or PostgreSQL (a fleet sharing one map).
+# Allowed dependencies: semnav_core, SQLite3, libpq.
 find_package(SQLite3 REQUIRED)
+find_package(PostgreSQL REQUIRED)  # libpq (Debian: libpq-dev)
 
 add_library(semnav_storage
   src/database.cpp
+  src/landmark_codec.cpp
+  src/map_store.cpp
   src/migrations.cpp
+  src/pg_database.cpp
   src/sqlite_util.cpp
 )
 target_include_directories(semnav_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(semnav_storage PUBLIC semnav_core PRIVATE SQLite::SQLite3)
+target_link_libraries(semnav_storage PUBLIC semnav_core PRIVATE SQLite::SQLite3 PostgreSQL::PostgreSQL)
 target_compile_definitions(semnav_storage PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}")
 
+if(SEMNAV_BUILD_TESTS)
+  # A throw-away PostgreSQL server for tests (initdb + pg_ctl in a temporary folder).
+  add_library(semnav_pg_test_server STATIC testing/pg_test_server.cpp)
+  target_include_directories(semnav_pg_test_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/testing)
+  target_link_libraries(semnav_pg_test_server PUBLIC semnav_core PRIVATE PostgreSQL::PostgreSQL)
+endif()
+
 semnav_add_test(semnav_storage_test
-  SOURCES src/database_test.cpp
-  LIBS semnav_storage SQLite::SQLite3)
+  SOURCES src/database_test.cpp src/map_store_test.cpp
+  LIBS semnav_storage semnav_pg_test_server SQLite::SQLite3 PostgreSQL::PostgreSQL)
 if(TARGET semnav_storage_test)
   # The test drives the internal migration runner with deliberately broken scripts.
   target_include_directories(semnav_storage_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

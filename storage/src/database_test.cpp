@@ -14,6 +14,7 @@
 
 #include "semnav/storage/migrations.h"
 #include "sqlite_util.h"
+#include "store_test_support.h"
 
 namespace semnav::storage {
 namespace {
@@ -44,27 +45,6 @@ class DatabaseTest : public ::testing::Test {
 
   fs::path dir_;
 };
-
-OccupancyGrid MakeGrid(int w, int h, unsigned seed) {
-  OccupancyGrid g;
-  g.resolution = 0.05;
-  g.origin = Eigen::Vector2d(-3.25, 1.125);
-  g.width = w;
-  g.height = h;
-  std::mt19937 rng(seed);
-  const std::int8_t values[] = {OccupancyGrid::kFree, OccupancyGrid::kOccupied, OccupancyGrid::kUnknown, 37};
-  for (int i = 0; i < w * h; ++i) g.cells.push_back(values[rng() % 4]);
-  return g;
-}
-
-void ExpectSameGrid(const OccupancyGrid& a, const OccupancyGrid& b) {
-  EXPECT_EQ(a.resolution, b.resolution);
-  EXPECT_EQ(a.origin.x(), b.origin.x());
-  EXPECT_EQ(a.origin.y(), b.origin.y());
-  EXPECT_EQ(a.width, b.width);
-  EXPECT_EQ(a.height, b.height);
-  EXPECT_EQ(a.cells, b.cells);
-}
 
 TEST(DatabaseOptionsTest, Validate) {
   EXPECT_TRUE(DatabaseOptions{}.Validate());
@@ -128,72 +108,6 @@ TEST_F(DatabaseTest, WalModeIsOn) {
   auto ok = (*db)->IntegrityCheck();
   ASSERT_TRUE(ok);
   EXPECT_EQ(*ok, "ok");
-}
-
-TEST_F(DatabaseTest, MapRoundTripIsExact) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  auto none = (*db)->LoadOccupancyMap("office");
-  ASSERT_TRUE(none);
-  EXPECT_FALSE(none->has_value());
-  EXPECT_FALSE((*db)->MapUpdatedAt("office")->has_value());
-
-  const OccupancyGrid g = MakeGrid(123, 77, 1);
-  ASSERT_TRUE((*db)->SaveOccupancyMap("office", g));
-  auto loaded = (*db)->LoadOccupancyMap("office");
-  ASSERT_TRUE(loaded) << loaded.error().message;
-  ASSERT_TRUE(loaded->has_value());
-  ExpectSameGrid(**loaded, g);
-  EXPECT_TRUE((*db)->MapUpdatedAt("office")->has_value());
-  // Other worlds are independent.
-  EXPECT_FALSE((*db)->LoadOccupancyMap("lab")->has_value());
-}
-
-TEST_F(DatabaseTest, SaveReplacesExistingMap) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  ASSERT_TRUE((*db)->SaveOccupancyMap("office", MakeGrid(10, 10, 1)));
-  const OccupancyGrid g2 = MakeGrid(20, 5, 2);
-  ASSERT_TRUE((*db)->SaveOccupancyMap("office", g2));
-  auto loaded = (*db)->LoadOccupancyMap("office");
-  ASSERT_TRUE(loaded && loaded->has_value());
-  ExpectSameGrid(**loaded, g2);
-}
-
-TEST_F(DatabaseTest, EmptyGridRoundTrips) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  OccupancyGrid g;
-  ASSERT_TRUE((*db)->SaveOccupancyMap("empty", g));
-  auto loaded = (*db)->LoadOccupancyMap("empty");
-  ASSERT_TRUE(loaded && loaded->has_value()) << (loaded ? "" : loaded.error().message);
-  ExpectSameGrid(**loaded, g);
-}
-
-TEST_F(DatabaseTest, InvalidGridIsRejectedAndKeepsOldData) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  const OccupancyGrid good = MakeGrid(8, 4, 3);
-  ASSERT_TRUE((*db)->SaveOccupancyMap("office", good));
-
-  OccupancyGrid bad = good;
-  bad.cells.pop_back();
-  EXPECT_EQ((*db)->SaveOccupancyMap("office", bad).error().code, ErrorCode::kInvalidArgument);
-  bad = good;
-  bad.resolution = 0.0;
-  EXPECT_EQ((*db)->SaveOccupancyMap("office", bad).error().code, ErrorCode::kInvalidArgument);
-  bad = good;
-  bad.origin.x() = std::numeric_limits<double>::infinity();
-  EXPECT_EQ((*db)->SaveOccupancyMap("office", bad).error().code, ErrorCode::kInvalidArgument);
-  bad = good;
-  bad.width = -8;
-  bad.height = -4;
-  EXPECT_EQ((*db)->SaveOccupancyMap("office", bad).error().code, ErrorCode::kInvalidArgument);
-  EXPECT_EQ((*db)->SaveOccupancyMap("", good).error().code, ErrorCode::kInvalidArgument);
-
-  auto loaded = (*db)->LoadOccupancyMap("office");
-  ASSERT_TRUE(loaded && loaded->has_value());
-  ExpectSameGrid(**loaded, good);
 }
 
 TEST_F(DatabaseTest, ReopenKeepsData) {
@@ -360,216 +274,6 @@ TEST_F(DatabaseTest, BlobSizeMismatchIsCorrupt) {
   EXPECT_NE(loaded.error().message.find("expected width*height"), std::string::npos);
 }
 
-TEST_F(DatabaseTest, TwoConnectionsSeeEachOthersCommits) {
-  auto a = Database::Open(Path());
-  auto b = Database::Open(Path());
-  ASSERT_TRUE(a && b);
-  const OccupancyGrid g = MakeGrid(7, 9, 8);
-  ASSERT_TRUE((*a)->SaveOccupancyMap("office", g));
-  auto loaded = (*b)->LoadOccupancyMap("office");
-  ASSERT_TRUE(loaded && loaded->has_value());
-  ExpectSameGrid(**loaded, g);
-}
-
-// ---- Landmarks (schema v2) ----
-
-std::vector<double> ToVec(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
-
-slam::Landmark MakePlane(int id) {
-  slam::Landmark l;
-  l.id = id;
-  l.kind = slam::LandmarkKind::kPlane;
-  l.plane = Eigen::Vector4d(0.0, -0.6, 0.8, -0.0).normalized();
-  l.plane[3] = 1.0 / 3.0 + id;
-  l.hull = {{1.0 / 3.0, -2.5, 0.7}, {1e-300, 4.9406564584124654e-324, -0.0}, {12345.678901234567, 7.0, -1e17}};
-  l.covariance_diag = Eigen::Vector4d(1e-6, 2.5e-5, std::nextafter(1.0, 2.0), 0.01);
-  l.first_seen = 12.125 + id;
-  l.last_seen = 99.0 / 7.0 + id;
-  l.observations = 17 + id;
-  return l;
-}
-
-slam::Landmark MakeLine(int id) {
-  slam::Landmark l;
-  l.id = id;
-  l.kind = slam::LandmarkKind::kLine;
-  l.line_from = Eigen::Vector2d(-1.0 / 7.0, 2.0);
-  l.line_to = Eigen::Vector2d(3.0, 0.1 + id);
-  l.line_alpha = -3.0;
-  l.line_range = 2.718281828459045;
-  l.covariance_diag = Eigen::Vector2d(3e-4, 1e-3);
-  l.first_seen = 1.0;
-  l.last_seen = 2.0;
-  l.observations = 3;
-  return l;
-}
-
-slam::Landmark MakePoint(int id) {
-  slam::Landmark l;
-  l.id = id;
-  l.kind = slam::LandmarkKind::kPoint;
-  l.point = Eigen::Vector3d(4.5, -0.1, 1.6);
-  // covariance_diag left empty (before the first covariance computation)
-  l.first_seen = 5.0;
-  l.last_seen = 5.0;
-  l.observations = 1;
-  l.label = "door 3.14";
-  return l;
-}
-
-void ExpectSameLandmark(const slam::Landmark& a, const slam::Landmark& b) {
-  SCOPED_TRACE("landmark " + std::to_string(a.id));
-  EXPECT_EQ(a.id, b.id);
-  EXPECT_EQ(a.kind, b.kind);
-  for (int k = 0; k < 4; ++k) EXPECT_EQ(std::bit_cast<std::uint64_t>(a.plane[k]), std::bit_cast<std::uint64_t>(b.plane[k]));
-  ASSERT_EQ(a.hull.size(), b.hull.size());
-  for (std::size_t i = 0; i < a.hull.size(); ++i) {
-    for (int k = 0; k < 3; ++k) {
-      EXPECT_EQ(std::bit_cast<std::uint64_t>(a.hull[i][k]), std::bit_cast<std::uint64_t>(b.hull[i][k]));
-    }
-  }
-  EXPECT_EQ(a.line_from.x(), b.line_from.x());
-  EXPECT_EQ(a.line_from.y(), b.line_from.y());
-  EXPECT_EQ(a.line_to.x(), b.line_to.x());
-  EXPECT_EQ(a.line_to.y(), b.line_to.y());
-  EXPECT_EQ(a.line_alpha, b.line_alpha);
-  EXPECT_EQ(a.line_range, b.line_range);
-  EXPECT_EQ(a.point.x(), b.point.x());
-  EXPECT_EQ(a.point.y(), b.point.y());
-  EXPECT_EQ(a.point.z(), b.point.z());
-  EXPECT_EQ(ToVec(a.covariance_diag), ToVec(b.covariance_diag));
-  EXPECT_EQ(a.first_seen, b.first_seen);
-  EXPECT_EQ(a.last_seen, b.last_seen);
-  EXPECT_EQ(a.observations, b.observations);
-  EXPECT_EQ(a.label, b.label);
-}
-
-void ExpectSameLandmarks(const std::vector<slam::Landmark>& a, const std::vector<slam::Landmark>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) ExpectSameLandmark(a[i], b[i]);
-}
-
-std::vector<slam::Landmark> Load(Database& db, const std::string& world) {
-  auto r = db.LoadLandmarks(world);
-  EXPECT_TRUE(r) << r.error().message;
-  return r ? *r : std::vector<slam::Landmark>{};
-}
-
-TEST_F(DatabaseTest, LandmarkRoundTripIsExact) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  EXPECT_TRUE(Load(**db, "office").empty());
-  // Saved out of id order; loaded ordered by id.
-  const std::vector<slam::Landmark> in = {MakePoint(7), MakePlane(2), MakeLine(5)};
-  ASSERT_TRUE((*db)->SaveLandmarks("office", in)) ;
-  const auto out = Load(**db, "office");
-  ExpectSameLandmarks(out, {in[1], in[2], in[0]});
-  ASSERT_EQ(out.size(), 3u);
-  EXPECT_TRUE(std::signbit(out[0].hull[1].z()));  // -0.0 survives
-  EXPECT_EQ(out[0].hull[1].y(), 4.9406564584124654e-324);  // denormal survives
-  // A plane with an empty hull, and other worlds are independent.
-  slam::Landmark bare = MakePlane(0);
-  bare.hull.clear();
-  bare.covariance_diag.resize(0);
-  ASSERT_TRUE((*db)->SaveLandmarks("lab", {bare}));
-  ExpectSameLandmarks(Load(**db, "lab"), {bare});
-  EXPECT_EQ(Load(**db, "office").size(), 3u);
-  EXPECT_EQ((*db)->LoadLandmarks("").error().code, ErrorCode::kInvalidArgument);
-}
-
-TEST_F(DatabaseTest, LandmarkUpsertUpdatesAndRemoves) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), MakeLine(2), MakePoint(3)}));
-  ASSERT_TRUE((*db)->SaveLandmarks("lab", {MakePlane(1)}));
-
-  slam::Landmark grown = MakePlane(1);
-  grown.hull.push_back({9.0, 9.5, 0.7});
-  grown.plane[3] = -4.25;
-  grown.covariance_diag *= 0.5;
-  grown.last_seen = 200.0;
-  grown.observations = 40;
-  slam::Landmark moved = MakeLine(2);
-  moved.line_to = Eigen::Vector2d(8.0, -8.0);
-  // Update 1 and 2, add 4, remove 3 and a never-stored id.
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {grown, moved, MakePoint(4)}, {3, 1000}));
-  ExpectSameLandmarks(Load(**db, "office"), {grown, moved, MakePoint(4)});
-  // Removal only.
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {}, {2, 4}));
-  ExpectSameLandmarks(Load(**db, "office"), {grown});
-  // The other world's landmark 1 is untouched.
-  ExpectSameLandmarks(Load(**db, "lab"), {MakePlane(1)});
-  // A landmark may change kind; the old kind's columns are cleared.
-  slam::Landmark now_point = MakePoint(1);
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {now_point}));
-  ExpectSameLandmarks(Load(**db, "office"), {now_point});
-}
-
-TEST_F(DatabaseTest, InvalidLandmarkBatchChangesNothing) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  const std::vector<slam::Landmark> initial = {MakePlane(1), MakeLine(2)};
-  ASSERT_TRUE((*db)->SaveLandmarks("office", initial));
-
-  slam::Landmark update = MakePlane(1);
-  update.observations = 99;
-  const auto expect_rejected = [&](const slam::Landmark& bad, const char* what) {
-    SCOPED_TRACE(what);
-    auto s = (*db)->SaveLandmarks("office", {update, MakePoint(3), bad}, {2});
-    ASSERT_FALSE(s);
-    EXPECT_EQ(s.error().code, ErrorCode::kInvalidArgument) << s.error().message;
-    ExpectSameLandmarks(Load(**db, "office"), initial);
-  };
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double inf = std::numeric_limits<double>::infinity();
-  slam::Landmark b = MakePlane(4);
-  b.plane[2] = nan;
-  expect_rejected(b, "nan plane");
-  b = MakePlane(4);
-  b.hull[1].x() = inf;
-  expect_rejected(b, "inf hull vertex");
-  b = MakePlane(4);
-  b.covariance_diag = Eigen::Vector3d(1, 1, 1);
-  expect_rejected(b, "plane covariance of size 3");
-  b = MakeLine(4);
-  b.covariance_diag[1] = nan;
-  expect_rejected(b, "nan covariance");
-  b = MakeLine(4);
-  b.line_alpha = inf;
-  expect_rejected(b, "inf line");
-  b = MakeLine(4);
-  b.hull = {{0, 0, 0}};
-  expect_rejected(b, "line with a hull");
-  b = MakePoint(4);
-  b.point.z() = nan;
-  expect_rejected(b, "nan point");
-  b = MakePoint(4);
-  b.last_seen = nan;
-  expect_rejected(b, "nan stamp");
-  b = MakePoint(4);
-  b.observations = -1;
-  expect_rejected(b, "negative observations");
-  b = MakePoint(-4);
-  expect_rejected(b, "negative id");
-  b = MakePoint(3);
-  expect_rejected(b, "duplicate id in the batch");
-  b = MakePoint(2);
-  expect_rejected(b, "id both saved and removed");
-  b = MakePoint(4);
-  b.label = " padded ";
-  expect_rejected(b, "untrimmed label");
-  b = MakePoint(4);
-  b.label = "bad \xff utf8";
-  expect_rejected(b, "invalid utf-8 label");
-  b = MakePlane(4);
-  b.hull.assign(100001, Eigen::Vector3d(1, 2, 3));
-  expect_rejected(b, "huge hull");
-
-  EXPECT_EQ((*db)->SaveLandmarks("", {MakePoint(4)}).error().code, ErrorCode::kInvalidArgument);
-  EXPECT_EQ((*db)->SaveLandmarks("office", {}, {-1}).error().code, ErrorCode::kInvalidArgument);
-  ExpectSameLandmarks(Load(**db, "office"), initial);
-}
-
 TEST_F(DatabaseTest, LandmarkBatchFailingInSqliteRollsBack) {
   const std::vector<slam::Landmark> initial = {MakePlane(1), MakeLine(2)};
   {
@@ -592,51 +296,6 @@ TEST_F(DatabaseTest, LandmarkBatchFailingInSqliteRollsBack) {
   // The connection is usable afterwards (no transaction left open).
   ASSERT_TRUE((*db)->SaveLandmarks("office", {update}, {2}));
   ExpectSameLandmarks(Load(**db, "office"), {update});
-}
-
-TEST_F(DatabaseTest, LandmarkLabels) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), MakePoint(2)}));
-
-  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 1, "  \tkitchen table \n"));
-  EXPECT_EQ(Load(**db, "office")[0].label, "kitchen table");
-  const std::string utf8 = "B\xc3\xbcro \xe2\x80\x94 \xe4\xbc\x9a\xe8\xad\xb0\xe5\xae\xa4 \xf0\x9f\x9a\xaa";
-  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 2, utf8));
-  EXPECT_EQ(Load(**db, "office")[1].label, utf8);
-  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 2, std::string(128, 'x')));
-  EXPECT_EQ(Load(**db, "office")[1].label, std::string(128, 'x'));
-
-  EXPECT_EQ((*db)->SetLandmarkLabel("office", 3, "desk").error().code, ErrorCode::kNotFound);
-  EXPECT_EQ((*db)->SetLandmarkLabel("lab", 1, "desk").error().code, ErrorCode::kNotFound);
-  for (const std::string& bad : {std::string(""), std::string(" \t\n "), std::string(129, 'x'),
-                                std::string("\xff"), std::string("\xc0\xaf"), std::string("a\xe2\x80"),
-                                std::string("\xed\xa0\x80"), std::string("tab\there"),
-                                std::string("nul\0x", 5)}) {
-    EXPECT_EQ((*db)->SetLandmarkLabel("office", 1, bad).error().code, ErrorCode::kInvalidArgument) << bad;
-  }
-  EXPECT_EQ((*db)->SetLandmarkLabel("", 1, "desk").error().code, ErrorCode::kInvalidArgument);
-  EXPECT_EQ(Load(**db, "office")[0].label, "kitchen table");
-
-  // Removing a label: the landmark stays, unlabeled; unknown ids are kNotFound.
-  ASSERT_TRUE((*db)->ClearLandmarkLabel("office", 2));
-  EXPECT_EQ(Load(**db, "office")[1].label, "");
-  EXPECT_EQ(Load(**db, "office").size(), 2u);
-  EXPECT_TRUE((*db)->ClearLandmarkLabel("office", 2));  // already unlabeled: fine
-  EXPECT_EQ((*db)->ClearLandmarkLabel("office", 3).error().code, ErrorCode::kNotFound);
-  EXPECT_EQ((*db)->ClearLandmarkLabel("", 1).error().code, ErrorCode::kInvalidArgument);
-  EXPECT_EQ(Load(**db, "office")[0].label, "kitchen table");
-
-  // A SLAM save (empty label) keeps the user's label; a non-empty label replaces it.
-  slam::Landmark again = MakePlane(1);
-  again.observations = 50;
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {again}));
-  auto loaded = Load(**db, "office");
-  EXPECT_EQ(loaded[0].label, "kitchen table");
-  EXPECT_EQ(loaded[0].observations, 50);
-  again.label = "dining table";
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {again}));
-  EXPECT_EQ(Load(**db, "office")[0].label, "dining table");
 }
 
 // Label writes take the write lock up front (BEGIN IMMEDIATE): while another connection holds
@@ -898,161 +557,35 @@ TEST_F(DatabaseTest, CorruptLandmarkRowsAreCorrupt) {
   ExpectSameLandmarks(Load(**db, "office"), initial);
 }
 
-TEST_F(DatabaseTest, DoorSignRoundTripKeepsPointTextAndLabel) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  slam::Landmark l = MakePoint(4);
-  l.kind = slam::LandmarkKind::kDoorSign;
-  l.text = "214 Robotics Lab";
-  l.label = "214 Robotics Lab";
-  l.covariance_diag = Eigen::Vector3d(1e-4, 2e-4, 3e-4);
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {l}));
-  auto out = Load(**db, "office");
-  ASSERT_EQ(out.size(), 1u);
-  ExpectSameLandmark(out[0], l);
-  EXPECT_EQ(out[0].text, "214 Robotics Lab");
-  // A user label does not change the text; a text on another kind is refused.
-  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 4, "Lab"));
-  out = Load(**db, "office");
-  EXPECT_EQ(out[0].label, "Lab");
-  EXPECT_EQ(out[0].text, "214 Robotics Lab");
-  slam::Landmark p = MakePoint(5);
-  p.text = "x";
-  EXPECT_EQ((*db)->SaveLandmarks("office", {p}).error().code, ErrorCode::kInvalidArgument);
-}
-
-TEST_F(DatabaseTest, ClosedDatabaseLandmarkCallsFail) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  (*db)->Close();
-  EXPECT_EQ((*db)->SaveLandmarks("office", {MakePlane(1)}).error().code, ErrorCode::kFailedPrecondition);
-  EXPECT_EQ((*db)->LoadLandmarks("office").error().code, ErrorCode::kFailedPrecondition);
-  EXPECT_EQ((*db)->SetLandmarkLabel("office", 1, "x").error().code, ErrorCode::kFailedPrecondition);
-}
-
-// ---- Object landmarks (schema v3, paper 4.3): the ORB model in object_models -----------------
-
-slam::Landmark MakeObject(int id) {
-  slam::Landmark l;
-  l.id = id;
-  l.kind = slam::LandmarkKind::kObject;
-  l.point = {14.31, 4.83, 0.81};
-  l.label = "Can";
-  l.first_seen = l.last_seen = 12.5;
-  l.observations = 1;
-  auto m = std::make_shared<semantic_map::ObjectModel>();
-  m->label = "Can";
-  m->stamp = 12.5;
-  m->image_width = 640;
-  m->image_height = 480;
-  m->roi = {273, 323, 322, 397};
-  for (int k = 0; k < 40; ++k) {
-    m->keypoints.push_back(
-        {280.25f + k, 330.5f + 0.5f * k, 31.f * (1 + k % 3), 3.5f * k, 1e-4f * (k + 1), k % 4});
+// A file written by a build of schema `version` (>= 2), holding landmark 4 of 'office', a
+// point labeled "Lamp".
+void WriteFileWithLamp(const std::string& path, int version) {
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+    auto v = internal::ApplyMigrations(raw, Migrations().first(version));
+    sqlite3_close(raw);
+    ASSERT_TRUE(v) << v.error().message;
+    ASSERT_EQ(*v, version);
   }
-  m->descriptor_rows = 40;
-  m->descriptor_cols = 32;
-  for (int k = 0; k < 40 * 32; ++k)
-    m->descriptors.push_back(static_cast<std::uint8_t>((k * 37) % 256));
-  m->centroid = l.point;
-  m->min = {14.28, 4.81, 0.765};
-  m->max = {14.34, 4.85, 0.872};
-  l.object = m;
-  return l;
-}
-
-TEST_F(DatabaseTest, ObjectLandmarkRoundTripsWithItsModelAndIsRemovedWithIt) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db) << db.error().message;
-  const slam::Landmark obj = MakeObject(1000000);
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), obj}));
-  auto loaded = (*db)->LoadLandmarks("office");
-  ASSERT_TRUE(loaded) << loaded.error().message;
-  ASSERT_EQ(loaded->size(), 2u);
-  const slam::Landmark& l = (*loaded)[1];
-  EXPECT_EQ(l.kind, slam::LandmarkKind::kObject);
-  EXPECT_EQ(l.id, 1000000);
-  EXPECT_EQ(l.label, "Can");
-  EXPECT_EQ(l.point, obj.point);
-  ASSERT_NE(l.object, nullptr);
-  EXPECT_EQ((*loaded)[0].object, nullptr);
-  const auto& a = *l.object;
-  const auto& b = *obj.object;
-  EXPECT_EQ(a.descriptors, b.descriptors);
-  EXPECT_EQ(a.descriptor_rows, b.descriptor_rows);
-  EXPECT_EQ(a.descriptor_cols, b.descriptor_cols);
-  EXPECT_EQ(a.image_width, 640);
-  EXPECT_EQ(a.image_height, 480);
-  EXPECT_EQ(a.roi.u0, b.roi.u0);
-  EXPECT_EQ(a.roi.v1, b.roi.v1);
-  EXPECT_EQ(a.min, b.min);
-  EXPECT_EQ(a.max, b.max);
-  EXPECT_EQ(a.centroid, obj.point);
-  EXPECT_EQ(a.stamp, b.stamp);
-  ASSERT_EQ(a.keypoints.size(), b.keypoints.size());
-  for (size_t k = 0; k < a.keypoints.size(); ++k) {
-    EXPECT_EQ(a.keypoints[k].x, b.keypoints[k].x);
-    EXPECT_EQ(a.keypoints[k].y, b.keypoints[k].y);
-    EXPECT_EQ(a.keypoints[k].size, b.keypoints[k].size);
-    EXPECT_EQ(a.keypoints[k].angle, b.keypoints[k].angle);
-    EXPECT_EQ(a.keypoints[k].response, b.keypoints[k].response);
-    EXPECT_EQ(a.keypoints[k].octave, b.keypoints[k].octave);
-  }
-  // Labels change like any landmark's.
-  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 1000000, "Coke Can"));
-  EXPECT_EQ(Load(**db, "office")[1].label, "Coke Can");
-  // Removing the landmark removes its model (ON DELETE CASCADE).
-  ASSERT_TRUE((*db)->SaveLandmarks("office", {}, {1000000}));
-  EXPECT_EQ(Load(**db, "office").size(), 1u);
-  (*db)->Close();
   sqlite3* raw = nullptr;
-  ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT count(*) FROM object_models", -1, &st, nullptr),
-            SQLITE_OK);
-  ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
-  EXPECT_EQ(sqlite3_column_int(st, 0), 0);
-  sqlite3_finalize(st);
+  ASSERT_EQ(sqlite3_open(path.c_str(), &raw), SQLITE_OK);
+  const int rc = sqlite3_exec(
+      raw,
+      "INSERT INTO landmarks (world, id, kind, point_x, point_y, point_z, covariance_diag, label, "
+      "first_seen, last_seen, observations, updated_at) VALUES ('office', 4, 'point', 1, 2, 3, "
+      "X'', 'Lamp', 0, 1, 2, 't');",
+      nullptr, nullptr, nullptr);
   sqlite3_close(raw);
-}
-
-TEST_F(DatabaseTest, InvalidObjectLandmarksAreRejectedBeforeWriting) {
-  auto db = Database::Open(Path());
-  ASSERT_TRUE(db);
-  slam::Landmark no_model = MakeObject(5);
-  no_model.object.reset();
-  EXPECT_EQ((*db)->SaveLandmarks("office", {MakePlane(1), no_model}).error().code,
-            ErrorCode::kInvalidArgument);
-  slam::Landmark bad = MakeObject(5);
-  auto m = std::make_shared<semantic_map::ObjectModel>(*bad.object);
-  m->descriptors.pop_back();
-  bad.object = m;
-  EXPECT_EQ((*db)->SaveLandmarks("office", {bad}).error().code, ErrorCode::kInvalidArgument);
-  slam::Landmark plane_with_model = MakePlane(2);
-  plane_with_model.object = MakeObject(2).object;
-  EXPECT_EQ((*db)->SaveLandmarks("office", {plane_with_model}).error().code,
-            ErrorCode::kInvalidArgument);
-  EXPECT_TRUE(Load(**db, "office").empty());  // nothing written
+  ASSERT_EQ(rc, SQLITE_OK);
 }
 
 TEST_F(DatabaseTest, MigratesVersion2FileKeepingItsLandmarks) {
   fs::create_directories(dir_);
-  {
-    sqlite3* raw = nullptr;
-    ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
-    auto v = internal::ApplyMigrations(raw, Migrations().first(2));
-    ASSERT_TRUE(v) << v.error().message;
-    EXPECT_EQ(*v, 2);
-    sqlite3_close(raw);
-  }
-  RawExec(
-      Path(),
-      "INSERT INTO landmarks (world, id, kind, point_x, point_y, point_z, covariance_diag, label, "
-      "first_seen, last_seen, observations, updated_at) VALUES ('office', 4, 'point', 1, 2, 3, "
-      "X'', 'Lamp', 0, 1, 2, 't');");
+  WriteFileWithLamp(Path(), 2);
   auto db = Database::Open(Path());
   ASSERT_TRUE(db) << db.error().message;
-  EXPECT_EQ((*db)->schema_version(), 3);
+  EXPECT_EQ((*db)->schema_version(), kSchemaVersion);
   auto before = Load(**db, "office");
   ASSERT_EQ(before.size(), 1u);
   EXPECT_EQ(before[0].label, "Lamp");
@@ -1062,6 +595,21 @@ TEST_F(DatabaseTest, MigratesVersion2FileKeepingItsLandmarks) {
   EXPECT_EQ(after[0].label, "Lamp");
   ASSERT_NE(after[1].object, nullptr);
   EXPECT_EQ(after[1].object->keypoints.size(), 40u);
+}
+
+// v4 adds the landmarks' row versions in place: a v3 file's rows start at 1 and keep their
+// labels, and the next update counts from there.
+TEST_F(DatabaseTest, MigratesVersion3FileAddingRowVersions) {
+  fs::create_directories(dir_);
+  WriteFileWithLamp(Path(), 3);
+  auto db = Database::Open(Path());
+  ASSERT_TRUE(db) << db.error().message;
+  EXPECT_EQ((*db)->schema_version(), 4);
+  EXPECT_EQ((*db)->LandmarkRowVersion("office", 4).value(), 1);
+  EXPECT_EQ(Load(**db, "office").at(0).label, "Lamp");
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 4, "Floor lamp"));
+  EXPECT_EQ((*db)->LandmarkRowVersion("office", 4).value(), 2);
+  EXPECT_EQ((*db)->QuickCheck().value_or("?"), "ok");
 }
 
 }  // namespace

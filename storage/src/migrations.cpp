@@ -99,15 +99,123 @@ CREATE TABLE object_models (
 ) STRICT;
 )sql";
 
-constexpr std::array<Migration, 3> kMigrations = {{
-    {1, "meta and occupancy maps", kV1},
-    {2, "semantic map landmarks", kV2},
-    {3, "object models of object landmarks", kV3},
+// v4: a row version per landmark: 1 when the row is written first, +1 on every committed
+// update (SaveLandmarks' upsert, a label set or cleared), so no update is lost unnoticed.
+constexpr const char* kV4 = R"sql(
+ALTER TABLE landmarks ADD COLUMN row_version INTEGER NOT NULL DEFAULT 1 CHECK (row_version >= 1);
+)sql";
+
+constexpr const char* kV1Name = "meta and occupancy maps";
+constexpr const char* kV2Name = "semantic map landmarks";
+constexpr const char* kV3Name = "object models of object landmarks";
+constexpr const char* kV4Name = "landmark row versions";
+
+constexpr std::array<Migration, 4> kMigrations = {{
+    {1, kV1Name, kV1},
+    {2, kV2Name, kV2},
+    {3, kV3Name, kV3},
+    {4, kV4Name, kV4},
 }};
 static_assert(kMigrations.size() == kSchemaVersion, "kSchemaVersion must match the list");
+
+// PostgreSQL: the same tables, versions and meaning, in PostgreSQL's types (REAL -> DOUBLE
+// PRECISION, BLOB -> BYTEA). Timestamps stay ISO-8601 UTC text, as in SQLite.
+constexpr const char* kPgV1 = R"sql(
+CREATE TABLE meta (
+  key   TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+);
+INSERT INTO meta (key, value)
+  VALUES ('created_at', to_char(clock_timestamp() AT TIME ZONE 'UTC',
+                                'YYYY-MM-DD"T"HH24:MI:SS.MS"Z"'));
+CREATE TABLE maps (
+  world      TEXT PRIMARY KEY CHECK (length(world) > 0),
+  resolution DOUBLE PRECISION NOT NULL CHECK (resolution > 0),
+  origin_x   DOUBLE PRECISION NOT NULL,
+  origin_y   DOUBLE PRECISION NOT NULL,
+  width      INTEGER NOT NULL CHECK (width >= 0),
+  height     INTEGER NOT NULL CHECK (height >= 0),
+  cells      BYTEA NOT NULL,
+  updated_at TEXT NOT NULL
+);
+)sql";
+
+constexpr const char* kPgV2 = R"sql(
+CREATE TABLE landmarks (
+  world           TEXT NOT NULL CHECK (length(world) > 0),
+  id              INTEGER NOT NULL CHECK (id >= 0),
+  kind            TEXT NOT NULL CHECK (kind IN ('plane', 'line', 'point', 'door_sign', 'object')),
+  plane_a         DOUBLE PRECISION,
+  plane_b         DOUBLE PRECISION,
+  plane_c         DOUBLE PRECISION,
+  plane_d         DOUBLE PRECISION,
+  hull            BYTEA CHECK (hull IS NULL OR length(hull) % 24 = 0),
+  line_from_x     DOUBLE PRECISION,
+  line_from_y     DOUBLE PRECISION,
+  line_to_x       DOUBLE PRECISION,
+  line_to_y       DOUBLE PRECISION,
+  line_alpha      DOUBLE PRECISION,
+  line_range      DOUBLE PRECISION,
+  point_x         DOUBLE PRECISION,
+  point_y         DOUBLE PRECISION,
+  point_z         DOUBLE PRECISION,
+  covariance_diag BYTEA NOT NULL CHECK (length(covariance_diag) % 8 = 0),
+  label           TEXT NOT NULL DEFAULT '',
+  text            TEXT,
+  first_seen      DOUBLE PRECISION NOT NULL,
+  last_seen       DOUBLE PRECISION NOT NULL,
+  observations    INTEGER NOT NULL CHECK (observations >= 0),
+  updated_at      TEXT NOT NULL,
+  PRIMARY KEY (world, id),
+  CHECK (kind <> 'plane' OR (plane_a IS NOT NULL AND plane_b IS NOT NULL AND plane_c IS NOT NULL
+                             AND plane_d IS NOT NULL AND hull IS NOT NULL)),
+  CHECK (kind <> 'line' OR (line_from_x IS NOT NULL AND line_from_y IS NOT NULL
+                            AND line_to_x IS NOT NULL AND line_to_y IS NOT NULL
+                            AND line_alpha IS NOT NULL AND line_range IS NOT NULL)),
+  CHECK (kind <> 'point' OR (point_x IS NOT NULL AND point_y IS NOT NULL AND point_z IS NOT NULL))
+);
+CREATE INDEX landmarks_world_label ON landmarks (world, label);
+)sql";
+
+constexpr const char* kPgV3 = R"sql(
+CREATE TABLE object_models (
+  world           TEXT NOT NULL,
+  id              INTEGER NOT NULL,
+  descriptor_type TEXT NOT NULL CHECK (length(descriptor_type) > 0),
+  image_width     INTEGER NOT NULL CHECK (image_width > 0),
+  image_height    INTEGER NOT NULL CHECK (image_height > 0),
+  roi_u0          INTEGER NOT NULL,
+  roi_v0          INTEGER NOT NULL,
+  roi_u1          INTEGER NOT NULL,
+  roi_v1          INTEGER NOT NULL,
+  descriptor_rows INTEGER NOT NULL CHECK (descriptor_rows >= 0),
+  descriptor_cols INTEGER NOT NULL CHECK (descriptor_cols >= 0),
+  keypoints       BYTEA NOT NULL,
+  descriptors     BYTEA NOT NULL,
+  box             BYTEA NOT NULL CHECK (length(box) = 48),
+  stamp           DOUBLE PRECISION NOT NULL,
+  PRIMARY KEY (world, id),
+  FOREIGN KEY (world, id) REFERENCES landmarks (world, id) ON DELETE CASCADE,
+  CHECK (length(keypoints) = 24 * descriptor_rows),
+  CHECK (length(descriptors) = descriptor_rows * descriptor_cols)
+);
+)sql";
+
+constexpr const char* kPgV4 = R"sql(
+ALTER TABLE landmarks ADD COLUMN row_version BIGINT NOT NULL DEFAULT 1 CHECK (row_version >= 1);
+)sql";
+
+constexpr std::array<Migration, 4> kPostgresMigrations = {{
+    {1, kV1Name, kPgV1},
+    {2, kV2Name, kPgV2},
+    {3, kV3Name, kPgV3},
+    {4, kV4Name, kPgV4},
+}};
+static_assert(kPostgresMigrations.size() == kSchemaVersion, "kSchemaVersion must match the list");
 
 }  // namespace
 
 std::span<const Migration> Migrations() { return kMigrations; }
+std::span<const Migration> PostgresMigrations() { return kPostgresMigrations; }
 
 }  // namespace semnav::storage

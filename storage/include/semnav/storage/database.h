@@ -13,27 +13,14 @@
 #include "semnav/core/slam/semantic_slam.h"
 #include "semnav/core/status.h"
 #include "semnav/core/types.h"
+#include "semnav/storage/map_store.h"
 
 struct sqlite3;
 
 namespace semnav::storage {
 
-// The check Open runs before using a file.
-enum class StartupCheck {
-  kQuick,  // PRAGMA quick_check: O(N); pages, b-trees, records, CHECK / NOT NULL constraints
-  kFull,   // PRAGMA integrity_check: O(N log N); also UNIQUE constraints and index contents
-  kNone,   // none (tools that must open a damaged file to read what is left)
-};
-
-struct DatabaseOptions {
-  bool create_if_missing = true;  // create the file (and parent directories) if it is missing
-  double busy_timeout = 5.0;      // s, how long to wait for a lock held by another connection
-  StartupCheck startup_check = StartupCheck::kQuick;
-
-  Status Validate() const;
-};
-
-class Database {
+// The SQLite backend of MapStore: one file per robot.
+class Database : public MapStore {
  public:
   // Opens `path` (creating parent dirs and the file if allowed), sets journal_mode=WAL,
   // synchronous=FULL, foreign_keys=ON and the busy timeout, runs the startup check (PRAGMA
@@ -46,22 +33,26 @@ class Database {
   // (locked by another connection for longer than busy_timeout).
   static Result<std::unique_ptr<Database>> Open(const std::string& path,
                                                 const DatabaseOptions& options = {});
-  ~Database();  // Close(), ignoring a failed checkpoint (the WAL is replayed on the next Open)
+  // Close(), ignoring a failed checkpoint (the WAL is replayed on the next Open).
+  ~Database() override;
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
 
-  int schema_version() const;  // PRAGMA user_version after migrations
+  Backend backend() const override { return Backend::kSqlite; }
+  std::string description() const override { return path_; }
+  int schema_version() const override;  // PRAGMA user_version after migrations
   const std::string& path() const;
-  bool is_open() const;
+  bool is_open() const override;
 
   // Inserts or replaces the map of `world_name` in one transaction; updated_at is SQLite's UTC
   // clock. kInvalidArgument if the name is empty or the grid is inconsistent
   // (cells.size() != width*height, resolution <= 0, non-finite origin).
-  Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid);
+  Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid) override;
   // The stored map, or nullopt if none. kCorrupt if the stored row is inconsistent.
-  Result<std::optional<OccupancyGrid>> LoadOccupancyMap(const std::string& world_name) const;
+  Result<std::optional<OccupancyGrid>> LoadOccupancyMap(
+      const std::string& world_name) const override;
   // ISO-8601 UTC time of the last save of `world_name`, or nullopt if none.
-  Result<std::optional<std::string>> MapUpdatedAt(const std::string& world_name) const;
+  Result<std::optional<std::string>> MapUpdatedAt(const std::string& world_name) const override;
 
   // Semantic map (table `landmarks`, schema v2; object models in `object_models`, v3). Upserts
   // `landmarks` of `world` and deletes the ids in `removed` (absent ids are ignored), all in ONE
@@ -75,21 +66,26 @@ class Database {
   // model (or another kind has one), or a non-empty label is not a valid label (see
   // SetLandmarkLabel; it must already be trimmed).
   Status SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
-                       const std::vector<int>& removed = {});
+                       const std::vector<int>& removed) override;
+  using MapStore::SaveLandmarks;
   // All landmarks of `world` ordered by id (empty if none). kCorrupt if a stored row is
   // inconsistent (bad blob length, non-finite value, missing column of its kind);
   // Object landmarks come with their model (kCorrupt if its row is missing or inconsistent).
-  Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const;
+  Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
   // Sets the label of landmark `id` of `world`. The label is trimmed of ASCII whitespace and
   // must then be 1..128 bytes of valid UTF-8 without control characters (kInvalidArgument).
   // kNotFound if the landmark does not exist.
-  Status SetLandmarkLabel(const std::string& world, int id, const std::string& label);
+  Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) override;
   // Removes the label of landmark `id` of `world` (a no-op if it has none). kNotFound if the
   // landmark does not exist.
-  Status ClearLandmarkLabel(const std::string& world, int id);
+  Status ClearLandmarkLabel(const std::string& world, int id) override;
+  Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
+                                                         int id) const override;
 
   // A value of the `meta` table (e.g. "created_at", "semnav_version"), or nullopt.
-  Result<std::optional<std::string>> GetMeta(const std::string& key) const;
+  // nullptr: only this process writes the file.
+  Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override { return nullptr; }
+  Result<std::optional<std::string>> GetMeta(const std::string& key) const override;
 
   // "ok", or the problems PRAGMA integrity_check reports, one per line.
   Result<std::string> IntegrityCheck() const;
@@ -101,7 +97,7 @@ class Database {
   // Checkpoints the WAL into the main file and closes. Idempotent; afterwards every call
   // returns kFailedPrecondition. An error (e.g. kUnavailable: another connection is reading)
   // means only that the WAL file stays; every committed write is kept.
-  Status Close();
+  Status Close() override;
 
  private:
   Database(std::string path, sqlite3* db, int schema_version);

@@ -13,9 +13,12 @@ struct Migration {
   const char* sql;      // one or more statements, run inside one transaction
 };
 
-// All migrations, ordered by version, versions 1..kSchemaVersion without gaps.
+// All migrations, ordered by version, versions 1..kSchemaVersion without gaps: SQLite's
+// (PRAGMA user_version) and PostgreSQL's (table schema_version), the same versions with the same
+// names and meaning in each backend's SQL.
 std::span<const Migration> Migrations();
+std::span<const Migration> PostgresMigrations();
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 }  // namespace semnav::storage

@@ -1,0 +1,129 @@
+// The semantic map's storage behind one interface, with two backends: an SQLite file (one
+// robot, the default; storage::Database) and a PostgreSQL database (robots sharing one map;
+// storage::PgDatabase). Callers open a store with OpenMapStore from the --db value and never
+// learn which backend they hold. See storage/README.md.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "semnav/core/slam/semantic_slam.h"
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
+
+namespace semnav::storage {
+
+// The check Open runs before using an SQLite file (PostgreSQL checks its own pages).
+enum class StartupCheck {
+  kQuick,  // PRAGMA quick_check: O(N); pages, b-trees, records, CHECK / NOT NULL constraints
+  kFull,   // PRAGMA integrity_check: O(N log N); also UNIQUE constraints and index contents
+  kNone,   // none (tools that must open a damaged file to read what is left)
+};
+
+struct DatabaseOptions {
+  bool create_if_missing = true;  // SQLite: create the file (and parent directories) if missing
+  double busy_timeout = 5.0;      // s, how long to wait for a lock held by another connection
+                                  // (SQLite busy timeout; PostgreSQL lock_timeout)
+  StartupCheck startup_check = StartupCheck::kQuick;  // SQLite only
+  double connect_timeout = 10.0;  // s, PostgreSQL: how long to wait for the server (>= 2, libpq's
+                                  // minimum; a URL's own connect_timeout wins)
+  int max_retries = 5;  // PostgreSQL: how often a write that lost a deadlock or serialization
+                        // conflict to another robot's transaction is re-run (0..100)
+
+  Status Validate() const;
+};
+
+enum class Backend { kSqlite, kPostgres };
+
+// Where a --db value points: a plain path (or SQLite's ":memory:" / "file:" URI) is an SQLite
+// file; postgresql://... or postgres://... a PostgreSQL database (libpq's URI form).
+struct DatabaseLocation {
+  Backend backend = Backend::kSqlite;
+  std::string target;  // the path, or the libpq connection URI
+};
+// kInvalidArgument for an empty value, or a value of the form SCHEME://... with a scheme other
+// than postgresql / postgres (a URL is never taken for a file path), naming the forms accepted.
+Result<DatabaseLocation> ParseDatabaseLocation(const std::string& value);
+// A --db value as it may be shown (messages, health): a PostgreSQL URL without its password.
+std::string DescribeDatabaseLocation(const std::string& value);
+
+// A landmark change committed to a shared database: landmark `id` of `world` was written (its
+// geometry, its label) or removed. Read the landmark back for what changed.
+struct LandmarkChange {
+  std::string world;
+  int id = 0;
+};
+
+// The landmark changes committed on one database by any connection (any robot), as they commit.
+class ChangeFeed {
+ public:
+  virtual ~ChangeFeed() = default;
+  // Waits up to `timeout` s (0..60) for changes and returns those that arrived, in commit order
+  // (empty when none did). kUnavailable when the connection to the database is lost (changes
+  // committed meanwhile are not replayed: reload the landmarks), kInvalidArgument for a bad
+  // timeout.
+  virtual Result<std::vector<LandmarkChange>> Wait(double timeout) = 0;
+};
+
+// The semantic map store: the occupancy map of each world, its landmarks (with their labels,
+// door-sign texts and object models) and a row version per landmark. Every write is one
+// transaction; a successful return means it is committed durably. Thread-safe.
+class MapStore {
+ public:
+  virtual ~MapStore() = default;
+
+  virtual Backend backend() const = 0;
+  // What to show people: the file's path, or the URL without its password.
+  virtual std::string description() const = 0;
+  virtual int schema_version() const = 0;  // after migrations; kSchemaVersion
+  virtual bool is_open() const = 0;
+
+  // Inserts or replaces the map of `world_name`. kInvalidArgument if the name is empty or the
+  // grid is inconsistent (cells.size() != width*height, resolution <= 0, non-finite origin).
+  virtual Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid) = 0;
+  // The stored map, or nullopt if none. kCorrupt if the stored row is inconsistent.
+  virtual Result<std::optional<OccupancyGrid>> LoadOccupancyMap(
+      const std::string& world_name) const = 0;
+  // ISO-8601 UTC time of the last save of `world_name`, or nullopt if none.
+  virtual Result<std::optional<std::string>> MapUpdatedAt(const std::string& world_name) const = 0;
+
+  // Upserts `landmarks` of `world` and deletes the ids in `removed`, all in ONE transaction;
+  // each upsert of an existing row adds 1 to its row version. An empty label keeps the stored
+  // one. The checks (kInvalidArgument, nothing written) are storage::Database's.
+  virtual Status SaveLandmarks(const std::string& world,
+                               const std::vector<slam::Landmark>& landmarks,
+                               const std::vector<int>& removed) = 0;
+  Status SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks) {
+    return SaveLandmarks(world, landmarks, {});
+  }
+  // All landmarks of `world` ordered by id. kCorrupt if a stored row is inconsistent.
+  virtual Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const = 0;
+  // Sets the (trimmed, validated) label of landmark `id`, adding 1 to its row version.
+  // kInvalidArgument for a bad label, kNotFound if the landmark does not exist.
+  virtual Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) = 0;
+  // Removes the label of landmark `id` (adding 1 to its row version). kNotFound if absent.
+  virtual Status ClearLandmarkLabel(const std::string& world, int id) = 0;
+  // The row version of landmark `id` (1 when written first, +1 per committed update), or nullopt.
+  virtual Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
+                                                                 int id) const = 0;
+
+  // A feed of the landmark changes committed on this database, this store's own included; nullptr
+  // for a database only this process writes (SQLite: one robot per file).
+  virtual Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const = 0;
+
+  // A value of the `meta` table ("created_at", "semnav_version"), or nullopt.
+  virtual Result<std::optional<std::string>> GetMeta(const std::string& key) const = 0;
+
+  // Closes the connection. Idempotent; afterwards every call returns kFailedPrecondition.
+  virtual Status Close() = 0;
+};
+
+// Opens the store a --db value names (ParseDatabaseLocation), creating or migrating its schema
+// to kSchemaVersion. The errors of ParseDatabaseLocation, Database::Open and PgDatabase::Open.
+Result<std::unique_ptr<MapStore>> OpenMapStore(const std::string& location,
+                                               const DatabaseOptions& options = {});
+
+}  // namespace semnav::storage

@@ -1,0 +1,87 @@
+// The PostgreSQL backend of MapStore (internal: callers open it through OpenMapStore with a
+// postgresql:// URL). One libpq connection per store, serialized by a mutex; every write is one
+// transaction (READ COMMITTED; a row's upsert locks it, so concurrent writers of one landmark
+// queue up and each sees the other's committed row), re-run when it loses a deadlock or
+// serialization conflict. See storage/README.md.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "semnav/storage/map_store.h"
+#include "semnav/storage/migrations.h"
+
+struct pg_conn;
+
+namespace semnav::storage {
+
+class PgDatabase : public MapStore {
+ public:
+  // Connects to `uri` (libpq's postgresql:// form), sets lock_timeout = busy_timeout and
+  // synchronous_commit = on, and applies the forward migrations up to kSchemaVersion, each in its
+  // own transaction under an advisory lock (two robots starting at once migrate once).
+  // Errors: kInvalidArgument (bad options or URL), kUnavailable (the server cannot be reached or
+  // refuses the login), kFailedPrecondition (the database's schema is newer than this build).
+  static Result<std::unique_ptr<PgDatabase>> Open(const std::string& uri,
+                                                  const DatabaseOptions& options = {});
+  // Open with a given migration list (tests: a failing migration must leave the version as it
+  // was).
+  static Result<std::unique_ptr<PgDatabase>> OpenWithMigrations(
+      const std::string& uri, const DatabaseOptions& options,
+      std::span<const Migration> migrations);
+  ~PgDatabase() override;
+  PgDatabase(const PgDatabase&) = delete;
+  PgDatabase& operator=(const PgDatabase&) = delete;
+
+  Backend backend() const override { return Backend::kPostgres; }
+  std::string description() const override { return description_; }
+  int schema_version() const override { return schema_version_; }
+  bool is_open() const override;
+
+  Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid) override;
+  Result<std::optional<OccupancyGrid>> LoadOccupancyMap(
+      const std::string& world_name) const override;
+  Result<std::optional<std::string>> MapUpdatedAt(const std::string& world_name) const override;
+  Status SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+                       const std::vector<int>& removed) override;
+  using MapStore::SaveLandmarks;
+  Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
+  Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) override;
+  Status ClearLandmarkLabel(const std::string& world, int id) override;
+  Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
+                                                         int id) const override;
+  // A connection of its own LISTENing on channel semnav_landmarks; every write (SaveLandmarks'
+  // upserts and removals, a label set or cleared) notifies it with "ID WORLD" when it commits.
+  Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override;
+  Result<std::optional<std::string>> GetMeta(const std::string& key) const override;
+  Status Close() override;
+
+ private:
+  PgDatabase(pg_conn* conn, std::string uri, std::string description, int schema_version,
+             int max_retries, double connect_timeout);
+  // Runs `body` between BEGIN (`begin`) and COMMIT; rolls back on any failure and re-runs the
+  // whole transaction (at most max_retries_ times) when it lost a deadlock or serialization
+  // conflict. Caller holds mu_.
+  Status InTransaction(const std::string& what, const std::function<Status()>& body,
+                       const char* begin = "BEGIN") const;
+  Status WriteLabel(const std::string& world, int id, const std::string& label);
+
+  pg_conn* conn_ = nullptr;
+  std::string uri_;  // with its password: never shown (description_ is)
+  std::string description_;
+  double connect_timeout_ = 10.0;
+  int schema_version_ = 0;
+  int max_retries_ = 0;
+  mutable std::mutex mu_;  // serializes use of the connection (one transaction at a time)
+};
+
+// The URL with its password left out (what may be printed or reported in health).
+std::string RedactPostgresUri(const std::string& uri);
+
+}  // namespace semnav::storage

@@ -1,0 +1,65 @@
+// The --db forms of a real semnav-server: a path is an SQLite file, a postgresql:// URL selects
+// PostgreSQL, any other SCHEME://... is refused at start (exit 2, like any bad flag) and nothing
+// is created for it in the working directory.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "server_process.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using semnav::testing::RunServerToExit;
+using semnav::testing::ServerProcess;
+using semnav::testing::TempDir;
+
+TEST(FleetDbFlagTest, UnknownSchemeIsRefusedAndCreatesNothing) {
+  for (const std::string url : {"mysql://host/semnav", "sqlite://robot.db", "http://db/x"}) {
+    SCOPED_TRACE(url);
+    const std::string scheme = url.substr(0, url.find("://") + 3);
+    const auto run =
+        RunServerToExit({"--port", "0", "--no-camera", "--db", url}, std::chrono::seconds(30));
+    ASSERT_TRUE(run.code.has_value()) << run.output;
+    EXPECT_EQ(*run.code, 2) << run.output;
+    EXPECT_NE(run.output.find("--db unknown database scheme '" + scheme + "'"), std::string::npos)
+        << run.output;
+    EXPECT_NE(run.output.find("postgresql://"), std::string::npos) << run.output;  // the forms
+    EXPECT_FALSE(fs::exists(url.substr(0, url.find("://") + 1))) << "a folder was created";
+  }
+}
+
+// The URL is taken for PostgreSQL, not for a path: an unreachable server fails the start with
+// the connection error (exit 2), the message shows the URL without its password, and no folder
+// "postgresql:" appears.
+TEST(FleetDbFlagTest, PostgresUrlSelectsPostgres) {
+  const std::string url = "postgresql://robot:s3cret@127.0.0.1:1/fleet";  // nothing on port 1
+  const auto run =
+      RunServerToExit({"--port", "0", "--no-camera", "--db", url}, std::chrono::seconds(60));
+  ASSERT_TRUE(run.code.has_value()) << run.output;
+  EXPECT_EQ(*run.code, 2) << run.output;
+  EXPECT_NE(run.output.find("cannot open database 'postgresql://robot@127.0.0.1:1/fleet'"),
+            std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("cannot connect"), std::string::npos) << run.output;
+  EXPECT_EQ(run.output.find("s3cret"), std::string::npos) << run.output;
+  EXPECT_FALSE(fs::exists("postgresql:"));
+}
+
+// A path, even one with a colon in a file name, is an SQLite file.
+TEST(FleetDbFlagTest, PlainPathStaysSqlite) {
+  TempDir dir("fleet_db");
+  const std::string db = (dir / "robot:1.db").string();
+  ServerProcess server;
+  ASSERT_EQ(server.Start(db, {"--no-camera"}), "");
+  EXPECT_EQ(server.Terminate(std::chrono::seconds(30)), 0);
+  std::ifstream in(db, std::ios::binary);
+  char header[16] = {};
+  ASSERT_TRUE(in.read(header, sizeof header)) << db << " was not created";
+  EXPECT_EQ(std::string(header, 15), "SQLite format 3");
+}
+
+}  // namespace
