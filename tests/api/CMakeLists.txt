@@ -39,10 +39,12 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
     SOURCES durability_test.cpp
     LIBS semnav_test_server_process semnav_api_test_client semnav_storage SQLite::SQLite3
          nlohmann_json::nlohmann_json)
-  # The --db forms: SQLite path, postgresql:// URL, unknown schemes refused.
+  # The --db forms: SQLite path, postgresql:// URL, unknown schemes refused; a server on a
+  # throw-away PostgreSQL server.
   semnav_add_test(semnav_fleet_live_test
     SOURCES fleet_live_test.cpp
-    LIBS semnav_test_server_process)
+    LIBS semnav_test_server_process semnav_api_test_client semnav_storage semnav_pg_test_server
+         nlohmann_json::nlohmann_json)
   add_dependencies(semnav_fleet_live_test semnav-server)
   # The application-level defences: blank token files, the token on a terminal only, health
   # without paths, a label-write flood on a locked database.

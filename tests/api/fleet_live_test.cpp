@@ -1,14 +1,20 @@
 // The --db forms of a real semnav-server: a path is an SQLite file, a postgresql:// URL selects
 // PostgreSQL, any other SCHEME://... is refused at start (exit 2, like any bad flag) and nothing
-// is created for it in the working directory.
+// is created for it in the working directory. And a server on a real PostgreSQL server (started
+// by the test, storage/testing/pg_test_server.h) stores its map there and starts again on it.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
+#include "pg_test_server.h"
+#include "semnav/storage/map_store.h"
+#include "semnav/storage/migrations.h"
 #include "server_process.h"
+#include "test_client.h"
 
 namespace {
 
@@ -60,6 +66,42 @@ TEST(FleetDbFlagTest, PlainPathStaysSqlite) {
   char header[16] = {};
   ASSERT_TRUE(in.read(header, sizeof header)) << db << " was not created";
   EXPECT_EQ(std::string(header, 15), "SQLite format 3");
+}
+
+// The server opens PostgreSQL through the same store interface: it migrates the empty database,
+// reports the URL without its password in health, stores the world's occupancy map there, and a
+// second start on the migrated database works.
+TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
+  auto pg = semnav::testing::PgTestServer::Start();
+  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
+  ASSERT_TRUE(pg) << pg.error().message;
+  ASSERT_TRUE((*pg)->CreateDatabase("fleet"));
+  const std::string port = std::to_string((*pg)->port());
+  // trust authentication on the test server: the password is never asked for, only hidden.
+  const std::string url = "postgresql://postgres:s3cret@127.0.0.1:" + port + "/fleet";
+  const std::string shown = "postgresql://postgres@127.0.0.1:" + port + "/fleet";
+  for (int start = 0; start < 2; ++start) {
+    SCOPED_TRACE("start " + std::to_string(start + 1));
+    ServerProcess server;
+    ASSERT_EQ(server.Start(url, {"--no-camera"}), "");
+    EXPECT_EQ(server.output().find("s3cret"), std::string::npos) << server.output();
+    semnav::api::testing::HttpClient http("127.0.0.1", server.port());
+    const auto health = http.Request("GET", "/api/v1/health");
+    ASSERT_EQ(health.status, 200) << health.body;
+    EXPECT_EQ(nlohmann::json::parse(health.body)["database"], shown) << health.body;
+    EXPECT_EQ(health.body.find("s3cret"), std::string::npos);
+    EXPECT_EQ(server.Terminate(std::chrono::seconds(30)), 0);
+  }
+  auto store = semnav::storage::OpenMapStore(url);
+  ASSERT_TRUE(store) << store.error().message;
+  EXPECT_EQ((*store)->backend(), semnav::storage::Backend::kPostgres);
+  EXPECT_EQ((*store)->schema_version(), semnav::storage::kSchemaVersion);
+  auto map = (*store)->LoadOccupancyMap("office");
+  ASSERT_TRUE(map) << map.error().message;
+  ASSERT_TRUE(map->has_value()) << "the server stored no occupancy map";
+  EXPECT_GT((*map)->width, 0);
+  EXPECT_TRUE((*store)->Close());
+  EXPECT_TRUE((*pg)->Stop());
 }
 
 }  // namespace
