@@ -37,6 +37,7 @@
 #include "semnav/sim/world.h"
 #include "semnav/storage/map_store.h"
 #include "semnav/storage/migrations.h"
+#include "shared_map_follower.h"
 
 namespace {
 
@@ -632,7 +633,7 @@ OrMessage<semnav::api::ServerOptions> HttpOptions(const Flags& flags, std::strin
 int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::ServerOptions& options,
                       const std::string& token_note, const Flags& flags,
                       const std::string& world_name, semnav::storage::MapStore& db,
-                      const sigset_t& stop_signals) {
+                      semnav::server::SharedMapFollower* follower, const sigset_t& stop_signals) {
   using namespace semnav;
   loop.Start();
   auto http = api::HttpServer::Start(loop, options);
@@ -653,6 +654,7 @@ int ServeUntilStopped(semnav::server::RobotLoop& loop, const semnav::api::Server
   std::cout << "semnav-server: stopping (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")"
             << std::endl;
   (*http)->Stop();
+  if (follower != nullptr) follower->Stop();
   loop.Stop();
   if (auto s = db.Close(); !s) {
     std::cerr << "semnav-server: closing the database: " << s.error().message
@@ -701,6 +703,7 @@ int main(int argc, char** argv) {
   auto mapper = MakeMapper(flags, db->get(), world_name);
   if (!mapper) return Fail(mapper.error());
   const bool mapping = *mapper != nullptr;
+  server::MappingWorker* worker = mapper->get();  // owned by the loop from here on
   server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper),
                          *loop_options);
   // Interactive labeling needs the semantic map (camera) and the pointing statistics.
@@ -728,8 +731,17 @@ int main(int argc, char** argv) {
               << std::endl;
   }
 
+  // On a shared database (PostgreSQL), the labels other robots write show on this one's map.
+  std::unique_ptr<server::SharedMapFollower> follower;
+  if (worker != nullptr) {
+    auto f = server::SharedMapFollower::Start(**db, world_name, *worker);
+    if (!f) return Fail("cannot follow the shared map: " + f.error().message);
+    follower = std::move(*f);
+  }
+
   std::string token_note;
   auto http_options = HttpOptions(flags, &token_note);
   if (!http_options) return Fail(http_options.error());
-  return ServeUntilStopped(loop, *http_options, token_note, flags, world_name, **db, stop_signals);
+  return ServeUntilStopped(loop, *http_options, token_note, flags, world_name, **db, follower.get(),
+                           stop_signals);
 }

@@ -243,6 +243,16 @@ void MappingWorker::ApplyLabels(std::vector<slam::Landmark>& landmarks) const {
 }
 
 Result<slam::Landmark> MappingWorker::SetLabel(int id, const std::optional<std::string>& label) {
+  return PublishLabel(id, label, /*persist=*/true);
+}
+
+Result<slam::Landmark> MappingWorker::ApplyStoredLabel(int id,
+                                                       const std::optional<std::string>& label) {
+  return PublishLabel(id, label, /*persist=*/false);
+}
+
+Result<slam::Landmark> MappingWorker::PublishLabel(int id, const std::optional<std::string>& label,
+                                                   bool persist) {
   std::optional<std::string> normalized;
   if (label) {
     auto n = semantic_map::NormalizeLabel(*label);
@@ -256,7 +266,7 @@ Result<slam::Landmark> MappingWorker::SetLabel(int id, const std::optional<std::
                          [&](const slam::Landmark& l) { return l.id == id; });
   if (it == s->landmarks.end())
     return MakeError(ErrorCode::kNotFound, "no landmark with id " + std::to_string(id));
-  if (label_sink_) {
+  if (persist && label_sink_) {
     if (auto st = label_sink_(id, normalized); !st) return std::unexpected(st.error());
   }
   labels_[id] = normalized.value_or("");

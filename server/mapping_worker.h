@@ -104,6 +104,9 @@ class MappingWorker {
   // overlay applied to every snapshot. kNotFound for an unknown id, kInvalidArgument for a bad
   // label, the sink's error if storing fails (nothing changes then).
   Result<slam::Landmark> SetLabel(int id, const std::optional<std::string>& label);
+  // Any thread. The same for a label already stored by someone else (another robot on a shared
+  // database): published without going through the LabelSink.
+  Result<slam::Landmark> ApplyStoredLabel(int id, const std::optional<std::string>& label);
 
   // Any thread. Adds an object landmark (kind kObject) for `model` (map frame; its label, which
   // must be valid, becomes the landmark's label): a new id, point = the model's centroid,
@@ -118,6 +121,9 @@ class MappingWorker {
   void ComposeLandmarks(std::vector<slam::Landmark>& landmarks) const;  // publish_mutex_ held
   void Run();
   void ApplyLabels(std::vector<slam::Landmark>& landmarks) const;  // publish_mutex_ held
+  // SetLabel / ApplyStoredLabel: through the LabelSink first when `persist`.
+  Result<slam::Landmark> PublishLabel(int id, const std::optional<std::string>& label,
+                                      bool persist);
   void ObserveSigns(const RgbdFrame& frame, const LaserScan* scan);  // worker thread
   // One frame: odometry, signs, then (on a keyframe) planes, lines, SLAM and the publication.
   // `stage` names the step running, for the report when one throws.

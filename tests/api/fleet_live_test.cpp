@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 
 #include "pg_test_server.h"
@@ -101,6 +102,63 @@ TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
   ASSERT_TRUE(map->has_value()) << "the server stored no occupancy map";
   EXPECT_GT((*map)->width, 0);
   EXPECT_TRUE((*store)->Close());
+  EXPECT_TRUE((*pg)->Stop());
+}
+
+// Two robots on one PostgreSQL: robot B starts on the map robot A stored (its landmarks
+// restored), a label taught on A reaches B's API through LISTEN/NOTIFY within a bound of
+// simulated time, and B's go_to {"label": ...} accepts it.
+TEST(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
+  auto pg = semnav::testing::PgTestServer::Start();
+  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
+  ASSERT_TRUE(pg) << pg.error().message;
+  auto url = (*pg)->CreateDatabase("building");
+  ASSERT_TRUE(url) << url.error().message;
+  using nlohmann::json;
+  // Starts `robot` on the shared database and waits for its first keyframe; its landmarks.
+  const auto start_mapped = [&](ServerProcess& robot, const std::string& name) {
+    json map;
+    EXPECT_EQ(robot.Start(*url), "") << name;
+    if (!robot.running()) return map;
+    semnav::api::testing::HttpClient http("127.0.0.1", robot.port());
+    const auto mapped = semnav::testing::WaitFirstKeyframe(robot, http, &map);
+    EXPECT_TRUE(mapped) << name << " mapped nothing: " << mapped.failure;
+    return map;
+  };
+  ServerProcess a, b;
+  const json map_a = start_mapped(a, "robot A");
+  const json map_b = start_mapped(b, "robot B");
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  semnav::api::testing::HttpClient http_a("127.0.0.1", a.port());
+  semnav::api::testing::HttpClient http_b("127.0.0.1", b.port());
+  // A plane on both robots' maps (B restored A's landmarks from the shared database).
+  std::set<int> on_b;
+  for (const auto& l : map_b["landmarks"]) on_b.insert(l["id"].get<int>());
+  int id = -1;
+  for (const auto& l : map_a["landmarks"])
+    if (l["kind"] == "plane" && on_b.count(l["id"].get<int>())) id = l["id"].get<int>();
+  ASSERT_GE(id, 0) << "no plane on both maps: A " << map_a.dump() << " B " << map_b.dump();
+  const std::string target = "/api/v1/landmarks/" + std::to_string(id);
+  const auto taught = http_a.Request("PATCH", target, R"({"label": "Table"})",
+                                     {{"Content-Type", "application/json"}});
+  ASSERT_EQ(taught.status, 200) << taught.body;
+  json seen;
+  const auto arrived = semnav::testing::WaitSim(b, 5.0, [&] {
+    const auto r = http_b.Request("GET", target);
+    seen = json::parse(r.body, nullptr, false);
+    return r.status == 200 && seen.value("label", "") == "Table";
+  });
+  ASSERT_TRUE(arrived) << "the label did not reach robot B: " << arrived.failure << ": "
+                       << seen.dump();
+  const auto go = http_b.Request("POST", "/api/v1/tasks", R"({"type": "go_to", "label": "Table"})",
+                                 {{"Content-Type", "application/json"}});
+  EXPECT_EQ(go.status, 202) << go.body;
+  const json task = json::parse(go.body, nullptr, false);
+  if (task.contains("id"))
+    http_b.Request("POST", "/api/v1/tasks/" + std::to_string(task["id"].get<int>()) + "/cancel", "",
+                   {{"Content-Type", "application/json"}});
+  EXPECT_EQ(b.Terminate(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(a.Terminate(std::chrono::seconds(30)), 0);
   EXPECT_TRUE((*pg)->Stop());
 }
 

@@ -1,0 +1,72 @@
+#include "shared_map_follower.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <set>
+
+namespace semnav::server {
+
+Status SharedMapFollowerOptions::Validate() const {
+  if (!std::isfinite(poll) || poll < 0.01 || poll > 5.0)
+    return MakeError(ErrorCode::kInvalidArgument, "poll must be in [0.01, 5] s");
+  return OkStatus();
+}
+
+Result<std::unique_ptr<SharedMapFollower>> SharedMapFollower::Start(
+    storage::MapStore& store, std::string world, MappingWorker& worker,
+    const SharedMapFollowerOptions& o) {
+  if (auto s = o.Validate(); !s) return std::unexpected(s.error());
+  auto feed = store.WatchLandmarks();
+  if (!feed) return std::unexpected(feed.error());
+  if (*feed == nullptr) return nullptr;
+  std::unique_ptr<SharedMapFollower> f(new SharedMapFollower());
+  f->store_ = &store;
+  f->world_ = std::move(world);
+  f->worker_ = &worker;
+  f->options_ = o;
+  f->feed_ = std::move(*feed);
+  f->thread_ = std::thread([p = f.get()] { p->Run(); });
+  return f;
+}
+
+SharedMapFollower::~SharedMapFollower() { Stop(); }
+
+void SharedMapFollower::Stop() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+void SharedMapFollower::Run() {
+  while (!stop_) {
+    auto changes = feed_->Wait(options_.poll);
+    if (!changes) {  // the feed's connection is gone
+      std::cerr << "semnav-server: shared map: " << changes.error().message
+                << " (other robots' labels are no longer followed)\n";
+      return;
+    }
+    std::set<int> ids;
+    for (const auto& c : *changes)
+      if (c.world == world_) ids.insert(c.id);
+    if (ids.empty()) continue;
+    auto stored = store_->LoadLandmarks(world_);
+    if (!stored) {
+      std::cerr << "semnav-server: shared map: cannot read the changed landmarks: "
+                << stored.error().message << "\n";
+      continue;
+    }
+    const auto mine = worker_->Snapshot();
+    for (int id : ids) {
+      const auto s = std::find_if(stored->begin(), stored->end(),
+                                  [&](const slam::Landmark& l) { return l.id == id; });
+      if (s == stored->end()) continue;  // removed: each robot's SLAM owns its geometry
+      const auto m = std::find_if(mine->landmarks.begin(), mine->landmarks.end(),
+                                  [&](const slam::Landmark& l) { return l.id == id; });
+      if (m == mine->landmarks.end() || m->label == s->label) continue;
+      const auto label = s->label.empty() ? std::nullopt : std::optional<std::string>(s->label);
+      (void)worker_->ApplyStoredLabel(id, label);  // kNotFound if it went meanwhile: nothing to do
+    }
+  }
+}
+
+}  // namespace semnav::server
