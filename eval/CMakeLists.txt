@@ -99,21 +99,24 @@ set_tests_properties(semnav_eval_slam_quick PROPERTIES TIMEOUT 300)
 # Human-aware planner, Fig. 13: the three route choices as four people regroup.
 add_test(NAME semnav_eval_planner COMMAND semnav-eval planner --quick --out ${EVAL_OUT}/eval)
 
-# Leg classifier on leg_tracker's real bags. Disabled while held-out recall misses its target
-# (docs/experiments.md, "Legs on real laser data"); listed as "Not Run (Disabled)", not hidden.
-if(EXISTS ${SHARED_DATA}/laser/negative_2_neg.bag)
-  add_test(NAME semnav_eval_legs
-    COMMAND semnav-eval legs --out ${EVAL_OUT}/eval
-      --bag ${SHARED_DATA}/laser/positive_1_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_2_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_3_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/positive_4_extracted_pos.bag
-      --bag ${SHARED_DATA}/laser/negative_2_neg.bag)
-else()
-  add_test(NAME semnav_eval_legs COMMAND ${CMAKE_COMMAND} -E echo
-    "semnav_eval_legs skipped: ${SHARED_DATA}/laser is absent")
-endif()
-set_tests_properties(semnav_eval_legs PROPERTIES DISABLED TRUE)
+# Leg classifier on leg_tracker's real bags; exit 77 = skipped when the data is absent. Disabled
+# while held-out recall misses its target (docs/experiments.md, "Legs on real laser data");
+# listed as "Not Run (Disabled)", not hidden.
+set(LEG_BAGS ${SHARED_DATA}/laser/positive_1_extracted_pos.bag
+  ${SHARED_DATA}/laser/positive_2_extracted_pos.bag
+  ${SHARED_DATA}/laser/positive_3_extracted_pos.bag
+  ${SHARED_DATA}/laser/positive_4_extracted_pos.bag)
+set(LEG_NEGATIVE_BAG ${SHARED_DATA}/laser/negative_2_neg.bag)
+add_test(NAME semnav_eval_legs
+  COMMAND sh -c "for b in \"$@\"; do test -f \"$b\" || exit 77; done; exec \"$0\" legs --out '${EVAL_OUT}/eval' \"$@\""
+          $<TARGET_FILE:semnav-eval> ${LEG_BAGS} ${LEG_NEGATIVE_BAG})
+set_tests_properties(semnav_eval_legs PROPERTIES DISABLED TRUE SKIP_RETURN_CODE 77)
+# The shipped config/legs_forest.yml.gz is reproducible byte for byte: train-legs on the four
+# positive bags (its default) must write it exactly (~20 s); 77 = the bags are absent.
+add_test(NAME semnav_eval_train_legs
+  COMMAND sh -c "for b in \"$@\"; do test -f \"$b\" || exit 77; done; exec \"$0\" train-legs --out '${EVAL_OUT}/eval-train-legs'"
+          $<TARGET_FILE:semnav-eval> ${LEG_BAGS})
+set_tests_properties(semnav_eval_train_legs PROPERTIES SKIP_RETURN_CODE 77)
 
 # Person tracking on the shared following recording (Leigh et al. 2015's benchmark), scored with
 # CLEAR-MOT; exit 77 = skipped when the data is absent. semnav_eval_tracking checks the

@@ -48,6 +48,15 @@ struct Experiment {
 Result<std::vector<std::pair<std::string, double>>> ParseNumericOverrides(
     const std::vector<std::string>& args);
 
+// The bytes of the file at `path`; empty when it cannot be read.
+std::string ReadFileBytes(const std::string& path);
+
+// The check that a shipped file, config/<name>, is byte for byte what this run wrote: `shipped`
+// is the shipped file's content read before the run wrote anything (`--out config` overwrites
+// it), `written` the content the run wrote; `refresh` is the command that makes it.
+Check ShippedFileCheck(const std::string& name, const std::string& shipped,
+                       const std::string& written, const std::string& refresh);
+
 // All experiments, in the order `semnav-eval --list` prints them.
 const std::vector<Experiment>& Experiments();
 

@@ -1,9 +1,31 @@
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 #include "eval/experiment.h"
 
 namespace semnav::eval {
+
+std::string ReadFileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return {};
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Check ShippedFileCheck(const std::string& name, const std::string& shipped,
+                       const std::string& written, const std::string& refresh) {
+  if (shipped == written)
+    return {"shipped config/" + name + " is this run's output", true, "identical"};
+  std::string detail = shipped.empty()
+                           ? "config/" + name + " is absent or empty"
+                           : "differs (" + std::to_string(shipped.size()) + " bytes shipped, " +
+                                 std::to_string(written.size()) + " written)";
+  return {"shipped config/" + name + " is this run's output", false,
+          detail + ": refresh with `" + refresh + "`"};
+}
 
 Result<std::vector<std::pair<std::string, double>>> ParseNumericOverrides(
     const std::vector<std::string>& args) {

@@ -5,7 +5,10 @@
 //   semnav-eval train-legs [--bag FILE]...  trains the shipped model on every positive bag given
 //       (default: ../shared/data/laser/positive_*.bag) and writes DIR/legs_forest.yml.gz
 //       (`--out config` refreshes config/legs_forest.yml.gz). Bags whose name contains "neg" are
-//       never trained on.
+//       never trained on. On the default bags the shipped file must be this run's output byte
+//       for byte: the training is deterministic (bags in name order, the simulated background
+//       from fixed seeds, cv::RTrees from LegForestOptions::seed; the same bytes on one OpenCV
+//       thread), and zlib writes its gzip header without a time stamp.
 //   semnav-eval legs [--bag FILE]...  (0) audit of the data: labels in the scan's frame, labels
 //       reproduced as our cluster centroids (they are leg_tracker's cluster centroids of the same
 //       scan), scan geometry = sim::LegTrackerScanner(), scanner motion; (1)
@@ -415,6 +418,7 @@ Result<ExperimentResult> RunTrainLegs(const EvalContext& ctx) {
   if (!forest) return std::unexpected(forest.error());
   std::filesystem::create_directories(ctx.out_dir);
   const std::string path = (std::filesystem::path(ctx.out_dir) / "legs_forest.yml.gz").string();
+  const std::string shipped = ReadFileBytes(kShippedLegForest);  // before `--out config` writes
   if (auto st = forest->Save(path); !st) return std::unexpected(st.error());
   auto loaded = people::LegForest::Load(path);  // what ships is what was checked
   if (!loaded) return std::unexpected(loaded.error());
@@ -429,6 +433,9 @@ Result<ExperimentResult> RunTrainLegs(const EvalContext& ctx) {
       {"out-of-bag leg-cluster recall", Fmt(report["oob_positive_cluster_recall"])},
       {"model", path + " (" + std::to_string(report["model_bytes"].get<long>()) + " bytes)"}};
   res.checks.push_back({"model reloads", true, path});
+  if (ctx.args.empty())  // the shipped model's bags
+    res.checks.push_back(ShippedFileCheck("legs_forest.yml.gz", shipped, ReadFileBytes(path),
+                                          "semnav-eval train-legs --out config"));
   return res;
 }
 

@@ -24,7 +24,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "eval/experiment.h"
 #include "eval/pointing_scene.h"
@@ -44,14 +43,6 @@ using gesture::PointingMethod;
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr int kTrainingUsers = 6;
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return {};
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 std::string StatsFileName(HandFrameReference f) {
   return f == HandFrameReference::kGravity ? "pointing_stats.txt" : "pointing_stats_sensor_z.txt";
@@ -187,7 +178,7 @@ Status WriteTable(const EvalContext& ctx, int f, const gesture::PointingStatsTab
     return std::unexpected(e.error());
   const std::string name = StatsFileName(kFrames[f]);
   const std::string path = (std::filesystem::path(ctx.out_dir) / name).string();
-  const std::string shipped = ReadFile(SEMNAV_CONFIG_DIR "/" + name);
+  const std::string shipped = ReadFileBytes(SEMNAV_CONFIG_DIR "/" + name);
   {
     std::ofstream out(path);
     out << text;
@@ -196,11 +187,8 @@ Status WriteTable(const EvalContext& ctx, int f, const gesture::PointingStatsTab
   const char* fname = gesture::HandFrameReferenceName(kFrames[f]);
   res->json["tables"][fname] = {{"file", path}, {"categories", cats}};
   if (!ctx.quick)
-    res->checks.push_back({std::string("shipped config/") + name + " is this run's output",
-                           shipped == text,
-                           shipped == text ? "identical"
-                                           : "differs: refresh with `semnav-eval train-pointing "
-                                             "--out config`"});
+    res->checks.push_back(
+        ShippedFileCheck(name, shipped, text, "semnav-eval train-pointing --out config"));
   for (const auto& c : table.categories) {
     if (c.name != "target_2" && c.name != "all_targets") continue;
     for (PointingMethod m : gesture::kPointingMethods) {
