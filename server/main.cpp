@@ -75,6 +75,9 @@ Options:
   --map FILE.yaml         ROS map_server map (YAML + PGM image) to use as the metric map for
                           planning instead of the world's occupancy (e.g. one exported from
                           GET /api/v1/map/grid.yaml and grid.pgm); stored in the database
+  --simulate-map X,Y,YAW  with --map and the simulator: simulate that map instead of a world:
+                          its occupied and unknown cells are walls (2.5 m), no people, the
+                          robot starting at X,Y (m) heading YAW (rad) in the map frame
   --realtime-factor X     simulation speed in sim seconds per wall second (default 1.0;
                           0 = as fast as possible); --world, --realtime-factor, --sim-mapping-lag,
                           --seed and --camera-frames are the simulator's, refused with --robot ros
@@ -136,6 +139,7 @@ struct Flags {
   int port = 8080;
   std::string db = "data/semnav.db";
   std::optional<std::string> map;
+  std::optional<semnav::Pose2> simulate_map;  // --simulate-map: the robot's start on the map
   // s; below the API's 2 s command timeout, so a locked database answers "nothing changed"
   // rather than a timeout whose outcome is unknown.
   double db_busy_timeout = 1.0;
@@ -273,6 +277,20 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
       {"--db-busy-timeout", Number(&Flags::db_busy_timeout, 0.0, 3600.0,
                                    "--db-busy-timeout must be a number of seconds in [0, 3600]")},
       {"--map", Text(&Flags::map)},
+      {"--simulate-map",
+       [](std::string_view v, Flags* f) -> std::optional<std::string> {
+         semnav::Pose2 start;
+         double* xyz[3] = {&start.x, &start.y, &start.theta};
+         for (int k = 0; k < 3; ++k) {
+           const auto comma = k < 2 ? v.find(',') : std::string_view::npos;
+           if ((k < 2 && comma == std::string_view::npos) ||
+               !ParseNumber(v.substr(0, comma), xyz[k]))
+             return "--simulate-map must be X,Y,YAW (m, m, rad)";
+           v = k < 2 ? v.substr(comma + 1) : std::string_view();
+         }
+         f->simulate_map = start;
+         return std::nullopt;
+       }},
       {"--realtime-factor",
        Number(&Flags::realtime_factor, 0.0, kMaxDouble, "--realtime-factor must be a number >= 0")},
       {"--sim-mapping-lag", Number(&Flags::sim_mapping_lag, 0.0, 60.0,
@@ -363,6 +381,11 @@ std::optional<int> ParseFlags(int argc, char** argv, Flags* f) {
   } else if (f->robot == "sim" && f->ros_config) {
     return Fail("--ros-config needs --robot ros or --robot replay (see --help)");
   }
+  if (f->simulate_map) {
+    if (f->robot != "sim") return Fail("--simulate-map is the simulator's (--robot sim)");
+    if (!f->map) return Fail("--simulate-map needs --map FILE.yaml, the map it simulates");
+    if (f->world) return Fail("--simulate-map and --world both give the simulated world");
+  }
   if (auto bad = CheckLiveRobotFlags(*f)) return Fail(*bad);
   return std::nullopt;
 }
@@ -443,12 +466,26 @@ sigset_t BlockStopSignals() {
 template <class T>
 using OrMessage = std::expected<T, std::string>;
 
-// The simulated robot in the --world (or built-in) world; `*world_name` is the world's name.
+// The world to simulate: --simulate-map's map (`map`, loaded from --map), the --world file or
+// the built-in office.
+semnav::Result<semnav::sim::World> SimulatedWorld(const Flags& flags,
+                                                  const semnav::OccupancyGrid* map) {
+  using namespace semnav;
+  if (flags.simulate_map && map) {
+    sim::GridWorldOptions o;
+    o.name = std::filesystem::path(*flags.map).stem().string();
+    o.robot_start = *flags.simulate_map;
+    return sim::WorldFromOccupancyGrid(*map, o);
+  }
+  return flags.world ? sim::LoadWorldFile(*flags.world) : sim::ParseWorld(sim::DefaultWorldJson());
+}
+
+// The simulated robot in the world of SimulatedWorld; `*world_name` is the world's name.
 OrMessage<std::unique_ptr<semnav::sim::Simulator>> MakeSimulator(const Flags& flags,
+                                                                 const semnav::OccupancyGrid* map,
                                                                  std::string* world_name) {
   using namespace semnav;
-  auto world =
-      flags.world ? sim::LoadWorldFile(*flags.world) : sim::ParseWorld(sim::DefaultWorldJson());
+  auto world = SimulatedWorld(flags, map);
   if (!world) return std::unexpected("cannot load world: " + world.error().message);
   *world_name = world->name;
 
@@ -506,10 +543,11 @@ OrMessage<std::unique_ptr<semnav::robot::Robot>> MakeLiveRobot(const Flags& flag
 }
 
 OrMessage<std::unique_ptr<semnav::robot::Robot>> MakeRobot(const Flags& flags,
+                                                           const semnav::OccupancyGrid* map,
                                                            std::string* world_name) {
   if (flags.robot == "replay") return MakeReplay(flags, world_name);
   if (flags.robot == "ros") return MakeLiveRobot(flags, world_name);
-  auto simulator = MakeSimulator(flags, world_name);
+  auto simulator = MakeSimulator(flags, map, world_name);
   if (!simulator) return std::unexpected(simulator.error());
   return std::make_unique<semnav::robot::SimRobot>(std::move(*simulator));
 }
@@ -652,16 +690,16 @@ int main(int argc, char** argv) {
   if (auto code = ParseFlags(argc, argv, &flags)) return *code;
   const sigset_t stop_signals = BlockStopSignals();
 
-  std::string world_name;
-  auto robot = MakeRobot(flags, &world_name);
-  if (!robot) return Fail(robot.error());
-
   std::optional<OccupancyGrid> imported_map;
   if (flags.map) {
     auto grid = mapio::LoadRosMap(*flags.map);
     if (!grid) return Fail("cannot load --map " + *flags.map + ": " + grid.error().message);
     imported_map = std::move(*grid);
   }
+
+  std::string world_name;
+  auto robot = MakeRobot(flags, imported_map ? &*imported_map : nullptr, &world_name);
+  if (!robot) return Fail(robot.error());
 
   storage::DatabaseOptions db_options;
   db_options.busy_timeout = flags.db_busy_timeout;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -458,6 +459,96 @@ Result<World> LoadWorldFile(const std::string& path) {
   ss << in.rdbuf();
   if (in.bad()) return MakeError(ErrorCode::kIo, "cannot read world file '" + path + "'");
   return ParseWorld(ss.str());
+}
+
+Status GridWorldOptions::Validate() const {
+  const auto bad = [](const std::string& m) {
+    return MakeError(ErrorCode::kInvalidArgument, "grid world: " + m);
+  };
+  if (name.empty()) return bad("name must not be empty");
+  if (!std::isfinite(robot_start.x) || !std::isfinite(robot_start.y) ||
+      !std::isfinite(robot_start.theta))
+    return bad("robot_start must be finite");
+  if (!(robot_radius > 0 && robot_radius <= 10)) return bad("robot_radius must be in (0, 10] m");
+  if (!(wall_height > 0 && wall_height <= 100)) return bad("wall_height must be in (0, 100] m");
+  if (occupied_threshold < 1 || occupied_threshold > 100)
+    return bad("occupied_threshold must be in 1..100");
+  if (max_walls < 1) return bad("max_walls must be >= 1");
+  return OkStatus();
+}
+
+Result<World> WorldFromOccupancyGrid(const OccupancyGrid& grid, const GridWorldOptions& o) {
+  SEMNAV_TRY(o.Validate());
+  const auto bad = [](const std::string& m) {
+    return MakeError(ErrorCode::kInvalidArgument, "grid world: " + m);
+  };
+  if (!(std::isfinite(grid.resolution) && grid.resolution > 0) || !grid.origin.allFinite() ||
+      grid.width <= 0 || grid.height <= 0 ||
+      grid.cells.size() != static_cast<std::size_t>(grid.width) * grid.height)
+    return bad("the grid is empty or inconsistent");
+  const auto wall = [&](int col, int row) {
+    const std::int8_t v = grid.At(col, row);
+    return v == OccupancyGrid::kUnknown ? o.unknown_is_wall : v >= o.occupied_threshold;
+  };
+  World w;
+  w.name = o.name;
+  w.robot.start = o.robot_start;
+  w.robot.radius = o.robot_radius;
+  const double res = grid.resolution;
+  // A box of wall cells [c0, c1) x [r0, r1) as a wall along x: the centre line at mid height of
+  // the box, as thick as the box is tall (walls are exact boxes, no end extension).
+  const auto emit = [&](int c0, int c1, int r0, int r1) {
+    const double y = grid.origin.y() + 0.5 * (r0 + r1) * res;
+    Wall box;
+    box.from = {grid.origin.x() + c0 * res, y};
+    box.to = {grid.origin.x() + c1 * res, y};
+    box.thickness = (r1 - r0) * res;
+    box.height = o.wall_height;
+    w.walls.push_back(box);
+  };
+  // Runs of wall cells per row; a run that repeats exactly in the next row extends its box.
+  std::map<std::pair<int, int>, int> open;  // (c0, c1) -> first row
+  for (int row = 0; row <= grid.height; ++row) {
+    std::map<std::pair<int, int>, int> next;
+    for (int col = 0; row < grid.height && col < grid.width;) {
+      if (!wall(col, row)) {
+        ++col;
+        continue;
+      }
+      const int c0 = col;
+      while (col < grid.width && wall(col, row)) ++col;
+      const auto run = std::make_pair(c0, col);
+      const auto it = open.find(run);
+      next[run] = it == open.end() ? row : it->second;
+    }
+    for (const auto& [run, r0] : open)
+      if (!next.count(run)) emit(run.first, run.second, r0, row);
+    if (w.walls.size() > o.max_walls)
+      return bad("the grid makes more than " + std::to_string(o.max_walls) + " wall boxes");
+    open = std::move(next);
+  }
+  // The start: on the grid, on a floor cell, no wall cell within the robot's radius.
+  const Eigen::Vector2d start(o.robot_start.x, o.robot_start.y);
+  const Eigen::Vector2i cell = grid.CellOf(start);
+  if (!grid.InBounds(cell.x(), cell.y()))
+    return bad("robot_start (" + Shown(start.x()) + ", " + Shown(start.y()) + ") is off the grid");
+  const int reach = static_cast<int>(std::ceil(o.robot_radius / res)) + 1;
+  for (int row = std::max(0, cell.y() - reach); row <= std::min(grid.height - 1, cell.y() + reach);
+       ++row)
+    for (int col = std::max(0, cell.x() - reach); col <= std::min(grid.width - 1, cell.x() + reach);
+         ++col) {
+      if (!wall(col, row)) continue;
+      const Eigen::Vector2d lo = grid.origin + res * Eigen::Vector2d(col, row);
+      const Eigen::Vector2d nearest = start.cwiseMax(lo).cwiseMin(lo + Eigen::Vector2d(res, res));
+      if ((nearest - start).norm() < o.robot_radius) {
+        const Eigen::Vector2d c = grid.CellCenter(col, row);
+        return bad("robot_start (" + Shown(start.x()) + ", " + Shown(start.y()) + ") is within " +
+                   Shown(o.robot_radius) + " m of the wall cell at (" + Shown(c.x()) + ", " +
+                   Shown(c.y()) + ")");
+      }
+    }
+  SEMNAV_TRY(CheckExtent(w));
+  return w;
 }
 
 }  // namespace semnav::sim

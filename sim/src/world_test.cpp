@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
+
+#include "semnav/sim/simulator.h"
 
 namespace semnav::sim {
 namespace {
@@ -148,6 +151,109 @@ TEST(WorldTest, MissingFileIsIoError) {
   EXPECT_EQ(w.error().code, ErrorCode::kIo);
   auto ok = LoadWorldFile(SEMNAV_SIM_OFFICE_JSON_PATH);
   EXPECT_TRUE(ok.has_value());
+}
+
+// A 12 x 10 grid of 0.5 m cells, origin (-1, -2): a wall ring round the border, a 2 x 3 block
+// of wall cells, one unknown cell and one cell of occupancy 40 (below the threshold: floor).
+OccupancyGrid RingGrid() {
+  OccupancyGrid g;
+  g.resolution = 0.5;
+  g.origin = {-1.0, -2.0};
+  g.width = 12;
+  g.height = 10;
+  g.cells.assign(static_cast<size_t>(g.width * g.height), OccupancyGrid::kFree);
+  const auto set = [&](int col, int row, std::int8_t v) { g.cells[row * g.width + col] = v; };
+  for (int c = 0; c < g.width; ++c) set(c, 0, 100), set(c, g.height - 1, 100);
+  for (int r = 0; r < g.height; ++r) set(0, r, 100), set(g.width - 1, r, 100);
+  for (int r = 5; r < 8; ++r)
+    for (int c = 7; c < 9; ++c) set(c, r, 100);
+  set(2, 7, OccupancyGrid::kUnknown);
+  set(3, 2, 40);
+  return g;
+}
+
+// True if p lies inside the box of wall w (walls are exact boxes about their centre line).
+bool InWall(const Wall& w, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = (w.to - w.from).normalized();
+  const double along = (p - w.from).dot(d),
+               across = std::abs(d.x() * (p - w.from).y() - d.y() * (p - w.from).x());
+  return along > 0 && along < (w.to - w.from).norm() && across < 0.5 * w.thickness;
+}
+
+GridWorldOptions StartAt(double x, double y) {
+  GridWorldOptions o;
+  o.robot_start = {x, y, 0.0};
+  return o;
+}
+
+TEST(GridWorldTest, WallBoxesCoverExactlyTheWallCells) {
+  const OccupancyGrid g = RingGrid();
+  for (bool unknown_is_wall : {true, false}) {
+    GridWorldOptions o = StartAt(1.0, 0.0);
+    o.unknown_is_wall = unknown_is_wall;
+    auto w = WorldFromOccupancyGrid(g, o);
+    ASSERT_TRUE(w.has_value()) << w.error().message;
+    EXPECT_EQ(w->name, "map");
+    EXPECT_EQ(w->robot.start.x, 1.0);
+    EXPECT_TRUE(w->people.empty());
+    for (const Wall& wall : w->walls) EXPECT_EQ(wall.height, o.wall_height);
+    // Rows 0 and 9 are one box each, each side column one box over rows 1-8 (the same run in
+    // every row), the block one box (3 rows of the same run), the unknown cell one.
+    EXPECT_EQ(w->walls.size(), 2u + 2u + 1u + (unknown_is_wall ? 1u : 0u));
+    for (int r = 0; r < g.height; ++r)
+      for (int c = 0; c < g.width; ++c) {
+        const std::int8_t v = g.At(c, r);
+        const bool wall = v == OccupancyGrid::kUnknown ? unknown_is_wall : v >= 65;
+        int inside = 0;
+        for (const Wall& box : w->walls) inside += InWall(box, g.CellCenter(c, r));
+        EXPECT_EQ(inside, wall ? 1 : 0) << "cell " << c << ", " << r;
+      }
+  }
+}
+
+TEST(GridWorldTest, StartMustBeClearFloorOnTheGrid) {
+  const OccupancyGrid g = RingGrid();
+  const auto message = [&](double x, double y) {
+    auto w = WorldFromOccupancyGrid(g, StartAt(x, y));
+    EXPECT_FALSE(w.has_value()) << x << ", " << y;
+    return w ? std::string() : w.error().message;
+  };
+  EXPECT_NE(message(20.0, 0.0).find("off the grid"), std::string::npos);
+  EXPECT_NE(message(2.8, 0.8).find("of the wall cell at (2.75, 0.75)"), std::string::npos);
+  EXPECT_NE(message(-0.3, 0.0).find("within 0.3 m of the wall cell"), std::string::npos);
+  // 0.35 m from the block's edge at x = 2.5: clear of it, and of the border.
+  EXPECT_TRUE(WorldFromOccupancyGrid(g, StartAt(2.15, 0.75)).has_value());
+  GridWorldOptions o = StartAt(1.0, 0.0);
+  o.max_walls = 5;
+  auto w = WorldFromOccupancyGrid(g, o);
+  ASSERT_FALSE(w.has_value());
+  EXPECT_NE(w.error().message.find("more than 5 wall boxes"), std::string::npos);
+  o = StartAt(1.0, 0.0);
+  o.wall_height = 0.0;
+  EXPECT_FALSE(WorldFromOccupancyGrid(g, o).has_value());
+  OccupancyGrid broken = g;
+  broken.cells.pop_back();
+  EXPECT_FALSE(WorldFromOccupancyGrid(broken, StartAt(1.0, 0.0)).has_value());
+}
+
+// The simulator on a grid world: its lasers see the wall cells where the grid has them.
+TEST(GridWorldTest, SimulatorLaserSeesTheWallCells) {
+  auto w = WorldFromOccupancyGrid(RingGrid(), StartAt(1.0, 1.0));
+  ASSERT_TRUE(w.has_value()) << w.error().message;
+  SimulatorOptions so = SimulatorOptions::Noiseless();
+  so.enable_camera = false;
+  auto sim = Simulator::Create(std::move(*w), so);
+  ASSERT_TRUE(sim.has_value()) << sim.error().message;
+  (*sim)->Step();
+  auto scan = (*sim)->TakeFrontScan();
+  ASSERT_TRUE(scan.has_value());
+  const auto range = [&](double angle) {
+    return scan->ranges.at(
+        static_cast<size_t>(std::lround((angle - scan->angle_min) / scan->angle_increment)));
+  };
+  EXPECT_NEAR(range(0.0), 1.5, 1e-4);        // ahead: the block's face at x = 2.5
+  EXPECT_NEAR(range(M_PI / 2), 1.5, 1e-4);   // left: the border row 9 starts at y = 2.5
+  EXPECT_NEAR(range(-M_PI / 2), 2.5, 1e-4);  // right: row 0 ends at y = -1.5
 }
 
 }  // namespace

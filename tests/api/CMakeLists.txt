@@ -32,6 +32,13 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
     SOURCES replay_live_test.cpp
     LIBS semnav_test_server_process semnav_api_test_client nlohmann_json::nlohmann_json)
   add_dependencies(semnav_replay_live_test semnav-server)
+  # Real ROS maps (../shared/data/maps) with --map and --simulate-map: the served map, a go_to
+  # pose planned on its free cells and driven to, bounded in sim time.
+  semnav_add_test(semnav_map_live_test
+    SOURCES map_live_test.cpp
+    LIBS semnav_test_server_process semnav_api_test_client semnav_mapio
+         nlohmann_json::nlohmann_json)
+  add_dependencies(semnav_map_live_test semnav-server)
   # Durability: corrupt-file refusal and the SIGKILL crash test (~40 s).
   semnav_add_test(semnav_durability_test
     SOURCES durability_test.cpp

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -149,5 +150,30 @@ Result<World> ParseWorld(std::string_view json_text);
 Result<World> LoadWorldFile(const std::string& path);
 // The default office world (sim/worlds/office.json, embedded at build time).
 std::string_view DefaultWorldJson();
+
+// How WorldFromOccupancyGrid turns a metric map into a world.
+struct GridWorldOptions {
+  std::string name = "map";   // the world's name (the site its semantic map is stored under)
+  Pose2 robot_start;          // m, m, rad: map frame; must be clear of every wall cell
+  double robot_radius = 0.3;  // m, the base footprint circle (RobotSpec::radius)
+  double wall_height = 2.5;   // m, every wall cell's height
+  // Cells with an occupancy >= this (0..100) are walls; map_server's default occupied_thresh
+  // (0.65) as a percentage.
+  int occupied_threshold = 65;
+  // true: unknown cells (-1) are walls too, so the simulated robot neither drives nor sees into
+  // space the map never saw (a gap in a mapped wall stays closed); false: open floor.
+  bool unknown_is_wall = true;
+  std::size_t max_walls = 200000;  // refuse grids that decompose into more wall boxes than this
+
+  Status Validate() const;  // kInvalidArgument naming the field
+};
+
+// A world made of an occupancy grid, e.g. a ROS map_server map: every wall cell (see
+// GridWorldOptions) becomes part of an axis-aligned wall box (runs of wall cells along a row,
+// stacked over the rows where the same run repeats), covering exactly the wall cells; no tables,
+// doors, objects or people; the robot at options.robot_start. kInvalidArgument for an
+// inconsistent grid, invalid options, a start off the grid or within robot_radius of a wall
+// cell, more than max_walls boxes, or a world larger than the simulator takes.
+Result<World> WorldFromOccupancyGrid(const OccupancyGrid& grid, const GridWorldOptions& options);
 
 }  // namespace semnav::sim
