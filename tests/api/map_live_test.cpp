@@ -169,17 +169,16 @@ void DriveOnMap(const MapDrive& d) {
 // apart, made for a robot of about 0.1 m radius. For this 0.3 m robot the gaps between the
 // pillars and the passages round them leave 0.37-0.42 m from their middle to a wall cell, and
 // the people tracker takes every pillar for a person (a 0.3 m body DWA keeps clear of): drives
-// among the pillars stall and abort "blocked" (measured: 4 of 5 runs 1.15 m south along
-// x = -1.85, 0.63 m from the west pillars' edge; west pocket to north band, 1 of 1). So the drive
-// stays in the west pocket, 0.88 m from the pillars: facing east, it turns, drives 1 m south and
-// ends facing west (~8 s of sim time).
+// among the pillars stall (measured: to the north band or the east side 2 of 2, 1.15 m south
+// 0.63 m from the west pillars 5 of 8). So the drive stays in the west pocket, 0.88 m from the
+// pillars: facing east, it turns, drives 1 m south and ends facing west (~8 s of sim time).
 TEST(MapLive, Tb3SandboxGoToPose) {
   DriveOnMap({"tb3_sandbox", -2.1, 0.5, 0.0, -2.1, -0.5, 3.14, 30.0});
 }
 
 // The depot: a 30 x 15 m warehouse with shelves and pillars; from the south-west corner to the
-// middle between the pillar rows, round the north-west corner of a shelf that blocks the
-// straight line (~20 m, ~32 s of sim time).
+// middle between the pillar rows, round the pillar at (7.5, 4) that blocks the straight line
+// (~20 m, ~32 s of sim time).
 TEST(MapLive, DepotGoToPose) { DriveOnMap({"depot", 2.0, 2.0, 0.0, 21.0, 8.75, 0.0, 90.0}); }
 
 // The flag's refusals: exit 2 with the reason, before anything runs.
