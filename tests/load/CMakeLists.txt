@@ -8,7 +8,8 @@ if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_
   target_include_directories(semnav_load_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                              ${PROJECT_SOURCE_DIR}/core/include)
   target_link_libraries(semnav_load_client PUBLIC semnav_api_test_client
-                        nlohmann_json::nlohmann_json Threads::Threads PRIVATE Boost::headers)
+                        nlohmann_json::nlohmann_json Threads::Threads
+                        PRIVATE semnav_test_server_process Boost::headers)
 
   add_executable(semnav_load load_main.cpp)
   target_link_libraries(semnav_load PRIVATE semnav_load_client semnav_test_server_process)
@@ -37,4 +38,10 @@ if(TARGET semnav-server AND TARGET semnav_test_server_process AND TARGET semnav_
            --gtest_filter=LoadSmoke.RobotLoopKeepsItsRate)
   set_tests_properties(semnav_load_loop_rate PROPERTIES TIMEOUT 180
                        SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  # The same without real-time scheduling (--loop-priority 0, --io-nice 10), where a robot
+  # computer refuses SCHED_FIFO: the rate at least half of the loop's fair share of the machine
+  # (cores / load average, over its CPU per tick) or of nominal, if lower.
+  add_test(NAME semnav_load_loop_rate_normal COMMAND semnav_load_smoke_test
+           --gtest_filter=LoadSmoke.RobotLoopKeepsItsRateWithoutRealTime)
+  set_tests_properties(semnav_load_loop_rate_normal PROPERTIES TIMEOUT 180)
 endif()

@@ -4,13 +4,16 @@
 // dropped) rather than buffered, and the robot loop alive. Speeds are printed, not asserted;
 // the 60 s measurement is the semnav_load program (docs/operations.md "Load test").
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <thread>
 #include <utility>
@@ -27,7 +30,10 @@ double Number(const nlohmann::json& h, const char* key) {
 }
 
 // Starts a server, runs the 10 s scenario, prints the figures and keeps them as JSON.
-ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>& server_args = {}) {
+// `client_nice` > 0 runs the load client's threads that much nicer than the server, as a robot's
+// clients run on other machines; the server keeps its own priority.
+ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>& server_args = {},
+                        int client_nice = 0) {
   testing::ServerProcess server;
   const std::string started = server.Start("", server_args);
   EXPECT_EQ(started, "");
@@ -43,7 +49,14 @@ ScenarioReport RunSmoke(const std::string& name, const std::vector<std::string>&
   o.load.rest_connections = 3;
   o.load.rest_rate = 40.0;
   o.user_route = {{10.0, 0.0}};  // along the corridor, away from the robot
-  auto r = RunScenario("127.0.0.1", server.port(), server.pid(), o);
+  std::optional<Result<ScenarioReport>> run;
+  // The client's threads inherit the niceness of the thread that starts them (Linux: per thread).
+  std::thread client([&] {
+    if (client_nice > 0) setpriority(PRIO_PROCESS, 0, client_nice);
+    run.emplace(RunScenario("127.0.0.1", server.port(), server.pid(), o));
+  });
+  client.join();
+  auto& r = *run;
   EXPECT_TRUE(r.has_value()) << r.error().message;
   if (!r) return {};
   std::cout << FormatReport(*r);
@@ -167,7 +180,8 @@ TEST(LoadSmoke, FiftySubscribersAndRestWhileFollowing) {
 // nominal 25 ms and the p99 below 2x, with the loop as a robot runs it: camera frames rendered
 // on the camera-driver thread (the default) and real-time scheduling of the control loop
 // (--loop-priority 20). Where SCHED_FIFO is refused (no CAP_SYS_NICE) the check is skipped, not
-// passed: normal scheduling measured p99 64-77 ms at load average 5-9 (docs/operations.md "Load test").
+// passed: normal scheduling measured p99 64-77 ms at load average 5-9 (docs/operations.md "Load
+// test").
 TEST(LoadSmoke, RobotLoopKeepsItsRate) {
   const ScenarioReport r = RunSmoke("loop_rate", {"--loop-priority", "20"});
   ASSERT_FALSE(r.health_end.is_null());
@@ -178,6 +192,42 @@ TEST(LoadSmoke, RobotLoopKeepsItsRate) {
   ASSERT_GT(nominal, 0.0);
   EXPECT_LT(Number(r.health_end, "loop_period_max_ms"), 10.0 * nominal);
   EXPECT_LT(Number(r.health_end, "loop_period_p99_ms"), 2.0 * nominal);
+  EXPECT_EQ(r.health_end.value("camera_delivery", std::string("?")), "when_ready");
+}
+
+// The robot loop's rate under the load without real-time scheduling, as on a robot computer
+// that refuses SCHED_FIFO (no CAP_SYS_NICE), with the measures semnav has there: the API's io
+// threads niced (--io-nice 10) so the loop wins over serving clients, and the load client niced
+// as clients on other machines would be. Under normal scheduling the loop gets a fair share of
+// the machine, no more: with load average L on C cores a runnable thread gets about C / L of a
+// core, so a tick of c s of CPU can run at most (C / L) / c times a second. The check is that
+// the loop is not starved below half of that (or of its nominal rate, if lower), and that no
+// period exceeds 2 s. Measured on the shared 2-core machine: load 4-7.5, 25.3-28.9 ticks/s of 40
+// (fair share >= 40); load 20, 18.9 ticks/s against a fair share of 16.7 (docs/operations.md
+// "Load test"). Holding the period itself takes SCHED_FIFO (RobotLoopKeepsItsRate).
+double LoadAverage() {
+  double one_minute = 0.0;
+  std::ifstream("/proc/loadavg") >> one_minute;
+  return one_minute;
+}
+
+TEST(LoadSmoke, RobotLoopKeepsItsRateWithoutRealTime) {
+  const ScenarioReport r =
+      RunSmoke("loop_rate_normal", {"--loop-priority", "0", "--io-nice", "10"}, 10);
+  ASSERT_FALSE(r.health_end.is_null());
+  EXPECT_EQ(r.health_end.value("loop_scheduling", std::string("?")).rfind("normal", 0), 0u);
+  const double nominal = Number(r.health_end, "loop_period_nominal_ms");
+  const double cpu = Number(r.health_end, "loop_cpu_p50_ms");
+  ASSERT_GT(nominal, 0.0);
+  ASSERT_GT(cpu, 0.0);
+  const double cores = std::max(1u, std::thread::hardware_concurrency());
+  const double load = LoadAverage();
+  const double share = cores / std::max(load, cores);  // of one core
+  const double fair_rate = std::min(1e3 / nominal, share * 1e3 / cpu);
+  std::cout << "load average " << load << " on " << cores << " cores: fair-share rate " << fair_rate
+            << " Hz\n";
+  EXPECT_GT(Number(r.health_end, "loop_rate_hz"), 0.5 * fair_rate);
+  EXPECT_LT(Number(r.health_end, "loop_period_max_ms"), 2000.0);
   EXPECT_EQ(r.health_end.value("camera_delivery", std::string("?")), "when_ready");
 }
 
