@@ -96,9 +96,10 @@ add_test(NAME semnav_eval_list COMMAND semnav-eval --list)
 set_tests_properties(semnav_eval_list PROPERTIES PASS_REGULAR_EXPRESSION "smoke")
 # The simulator end to end with every sensor: speed and odometry drift.
 add_test(NAME semnav_eval_smoke COMMAND semnav-eval smoke --quick --out ${EVAL_OUT}/eval)
-# Laser people detectors: a quick retraining checked on held-out simulated scans.
+# Laser people detectors: the full training run (seed 1, ~10 s of CPU) checked on held-out
+# simulated scans, and writing the shipped config/people_detectors.txt byte for byte.
 add_test(NAME semnav_eval_train_detectors
-  COMMAND semnav-eval train-detectors --quick --out ${EVAL_OUT}/eval)
+  COMMAND semnav-eval train-detectors --out ${EVAL_OUT}/eval-train-detectors)
 # Person following, Table 1 (2 subjects, 1 lap).
 add_test(NAME semnav_eval_follow_quick
   COMMAND semnav-eval follow --quick --out ${EVAL_OUT}/eval-follow)
@@ -167,9 +168,15 @@ add_test(NAME semnav_eval_train_pointing
 add_test(NAME semnav_eval_pointing_population
   COMMAND semnav-eval pointing-population --quick --out ${EVAL_OUT}/eval-pointing-population)
 
+# The shipped config/sign_detector.yml is reproducible byte for byte: the full train-signs run
+# (seed 1) must write it exactly and pass its held-out checks (~7 min of CPU, 9 min of wall time
+# at a load average of ~5). The longest tests: COST starts them first, beside the others.
+add_test(NAME semnav_eval_train_signs
+  COMMAND semnav-eval train-signs --out ${EVAL_OUT}/eval-train-signs)
+set_tests_properties(semnav_eval_train_signs PROPERTIES TIMEOUT 3600 COST 1000)
 # Door signs (paper 3.2): detector, OCR and an office tour mapping every sign.
 add_test(NAME semnav_eval_signs COMMAND semnav-eval signs --quick --out ${EVAL_OUT}/eval-signs)
-set_tests_properties(semnav_eval_signs PROPERTIES TIMEOUT 600)
+set_tests_properties(semnav_eval_signs PROPERTIES TIMEOUT 900 COST 500)
 # Context-aware following (paper 6.2): labeling stop and door passing, behaviours on and off on
 # two seeds, compared on named measures (docs/experiments.md, "context").
 add_test(NAME semnav_eval_context COMMAND semnav-eval context --quick --out ${EVAL_OUT}/eval-context)

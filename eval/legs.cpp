@@ -74,7 +74,7 @@ constexpr FoldBaseline kFoldBaselines[] = {{"positive_1_extracted_pos", 0.0802, 
                                            {"positive_2_extracted_pos", 0.138, 0.522},
                                            {"positive_3_extracted_pos", 0.155, 0.253},
                                            {"positive_4_extracted_pos", 0.448, 1.17}};
-constexpr double kShippedNegativeFpPerScan = 0.439;  // the shipped model on negative_2
+constexpr double kShippedNegativeFpPerScan = 0.30;  // the shipped model on negative_2
 const FoldBaseline* FindFoldBaseline(const std::string& bag) {
   for (const auto& b : kFoldBaselines)
     if (bag == b.held_out) return &b;

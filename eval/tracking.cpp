@@ -65,7 +65,7 @@ constexpr double kMaxMsPerScan = 1.0;  // ms, the benchmark's real-time budget
 
 // The server pipeline's figures on the shared following recording as last measured, the floor
 // its regression checks hold while the followed-person targets above are still open (reported
-// as targets, not checked): the followed person tracked in 0.898 of the labelled scans with 8
+// as targets, not checked): the followed person tracked in 0.920 of the labelled scans with 8
 // identity switches. The margins (-0.02, +2) absorb a changed tie-break, not a worse tracker.
 struct RecordingBaseline {
   const char* stem;  // bag file name without .bag
@@ -73,7 +73,7 @@ struct RecordingBaseline {
   double target_tracked;
   long target_id_switches;
 };
-constexpr RecordingBaseline kBaselines[] = {{"person_following_outdoor_1", 7170, 0.878, 10}};
+constexpr RecordingBaseline kBaselines[] = {{"person_following_outdoor_1", 7170, 0.900, 10}};
 // A label is recorded after its scan and before the next one (the benchmark's annotation tool).
 constexpr double kMinLabelsBetweenScans = 0.99;
 

@@ -1,7 +1,8 @@
 // semnav-eval train-detectors: trains the laser leg and torso detectors (paper §4.1) on simulated
 // scans labelled by simulator ground truth, writes the parameter file (DIR/people_detectors.txt;
 // `--out config` refreshes the shipped config/people_detectors.txt) and train-detectors.json,
-// and reports precision/recall on HELD-OUT scans of a different world and seed.
+// and reports precision/recall on HELD-OUT scans of a different world and seed. The full run
+// (not --quick) at seed 1 must write the shipped file byte for byte (the simulator is seeded).
 //   training: sim/worlds/people_hall.json (8 people walking/standing/turning, tables, poles),
 //             seed = --seed, robot turning in place at the hall centre
 //   held-out: the office world (sim/worlds/office.json, built in), seed = --seed + 1000, robot
@@ -40,7 +41,8 @@ using Sample = FeatureSample;
 constexpr bool kFullCovariance = true;
 
 // Per-person visibility in a scan: number of returns near the person's legs / torso.
-int ReturnsNear(const LaserScan& scan, const Pose2& robot, const Eigen::Vector2d& c, double radius) {
+int ReturnsNear(const LaserScan& scan, const Pose2& robot, const Eigen::Vector2d& c,
+                double radius) {
   int n = 0;
   const Pose2 sensor = Compose(robot, scan.mount);
   for (size_t i = 0; i < scan.ranges.size(); ++i) {
@@ -58,15 +60,16 @@ struct PrCounts {
   double precision() const { return tp + fp ? double(tp) / (tp + fp) : 1.0; }
   double recall() const { return truth ? double(tp) / truth : 1.0; }
   nlohmann::json Json() const {
-    return {{"true_positives", tp}, {"false_positives", fp}, {"false_negatives", fn},
+    return {{"true_positives", tp},    {"false_positives", fp},    {"false_negatives", fn},
             {"visible_people", truth}, {"precision", precision()}, {"recall", recall()}};
   }
 };
 
 // Greedy nearest matching of detections (map frame) to visible people; detections near an
 // invisible (occluded) person are neither true nor false positives.
-void ScorePeople(const std::vector<Eigen::Vector2d>& dets, const std::vector<Eigen::Vector2d>& people,
-                 const std::vector<bool>& visible, double gate, PrCounts* c) {
+void ScorePeople(const std::vector<Eigen::Vector2d>& dets,
+                 const std::vector<Eigen::Vector2d>& people, const std::vector<bool>& visible,
+                 double gate, PrCounts* c) {
   std::vector<bool> used(people.size(), false);
   for (const auto& d : dets) {
     int best = -1;
@@ -143,9 +146,11 @@ struct TrainScan {
 // accept -> pair legs / single-leg fallback) is run on the TRAINING scans for candidate
 // thresholds (quantiles of the training positives' scores) and the one maximizing the smaller of
 // person-level precision and recall on the training world is kept. Nothing held-out is used.
-Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt, const FeatureModel& model,
+Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt,
+                                       const FeatureModel& model,
                                        const std::vector<Sample>& samples,
-                                       const std::vector<TrainScan>& scans, nlohmann::json* report) {
+                                       const std::vector<TrainScan>& scans,
+                                       nlohmann::json* report) {
   std::vector<double> pos;
   for (const auto& s : samples)
     if (s.positive) pos.push_back(model.Score(s.f));
@@ -162,9 +167,11 @@ Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt, co
     for (const auto& sc : scans) {
       std::vector<people::LegCandidate> acc;
       for (const auto& c : sc.candidates)
-        if (m.Score(c.feature_vector) <= t) acc.push_back(c), acc.back().score = m.Score(c.feature_vector);
+        if (m.Score(c.feature_vector) <= t)
+          acc.push_back(c), acc.back().score = m.Score(c.feature_vector);
       std::vector<Eigen::Vector2d> dets;
-      for (const auto& d : det->PairLegs(acc, sc.stamp)) dets.push_back(TransformPoint(sc.robot, d.position));
+      for (const auto& d : det->PairLegs(acc, sc.stamp))
+        dets.push_back(TransformPoint(sc.robot, d.position));
       ScorePeople(dets, sc.people, sc.visible, 0.4, &pr);
     }
     const double p = pr.precision(), r = pr.recall();
@@ -173,7 +180,8 @@ Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt, co
   }
   (*report)["segment_f1_threshold"] = model.threshold;
   (*report)["threshold"] = best_t;
-  (*report)["threshold_rule"] = "max min(precision, recall), person level, on the training scans (pairing included)";
+  (*report)["threshold_rule"] =
+      "max min(precision, recall), person level, on the training scans (pairing included)";
   (*report)["train_person_precision"] = best_p;
   (*report)["train_person_recall"] = best_r;
   (*report)["train_person_f1"] = best_f1;
@@ -183,7 +191,11 @@ Result<double> PersonLevelLegThreshold(const people::LegDetectorOptions& opt, co
 }  // namespace
 
 people::FeatureModel PlaceholderModel(const std::vector<std::string>& names) {
-  return {names, std::vector<double>(names.size(), 0.0), std::vector<double>(names.size(), 1.0), 1.0, {}};
+  return {names,
+          std::vector<double>(names.size(), 0.0),
+          std::vector<double>(names.size(), 1.0),
+          1.0,
+          {}};
 }
 
 people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
@@ -251,10 +263,17 @@ people::FeatureModel FitFeatureModel(const std::vector<FeatureSample>& samples,
   m.threshold = std::max(best_t, 1e-6);
   nlohmann::json stddev = nlohmann::json::array();
   for (double v : var) stddev.push_back(std::sqrt(v));
-  *report = {{"distance", full_covariance ? "mahalanobis (full covariance)" : "weighted sum (diagonal)"},
-             {"positives", npos}, {"negatives", nneg}, {"features", names},
-             {"mean", m.mean}, {"stddev", stddev}, {"threshold", m.threshold},
-             {"segment_precision", best_p}, {"segment_recall", best_r}, {"segment_f1", best_f1}};
+  *report = {
+      {"distance", full_covariance ? "mahalanobis (full covariance)" : "weighted sum (diagonal)"},
+      {"positives", npos},
+      {"negatives", nneg},
+      {"features", names},
+      {"mean", m.mean},
+      {"stddev", stddev},
+      {"threshold", m.threshold},
+      {"segment_precision", best_p},
+      {"segment_recall", best_r},
+      {"segment_f1", best_f1}};
   return m;
 }
 
@@ -268,12 +287,16 @@ struct TrainingData {
 };
 
 // Runs the training simulation and labels every front (leg) and back (torso) segment.
-Status CollectTraining(const EvalContext& ctx, const RunSpec& train, const people::LegDetectorOptions& leg_opt,
+Status CollectTraining(const EvalContext& ctx, const RunSpec& train,
+                       const people::LegDetectorOptions& leg_opt,
                        const people::TorsoDetectorOptions& torso_opt, TrainingData& data) {
   // Candidates are scored with a placeholder model while collecting features.
   const FeatureModel dummy_legs = PlaceholderModel(kSimLegFeatures);
-  FeatureModel dummy_torso{{}, std::vector<double>(people::kTorsoFeatureCount, 0.0),
-                           std::vector<double>(people::kTorsoFeatureCount, 1.0), 1.0, {}};
+  FeatureModel dummy_torso{{},
+                           std::vector<double>(people::kTorsoFeatureCount, 0.0),
+                           std::vector<double>(people::kTorsoFeatureCount, 1.0),
+                           1.0,
+                           {}};
   auto leg_collect = people::LegDetector::Create(leg_opt, dummy_legs);
   auto torso_collect = people::TorsoDetector::Create(torso_opt, dummy_torso);
   if (!leg_collect) return std::unexpected(leg_collect.error());
@@ -294,7 +317,8 @@ Status CollectTraining(const EvalContext& ctx, const RunSpec& train, const peopl
         ts.stamp = scan.stamp;
         for (const auto& t : truth) {
           ts.people.push_back(0.5 * (t.left_foot + t.right_foot));
-          ts.visible.push_back(LegsVisible(scan, robot, t.left_foot, t.right_foot, ts.people.back()));
+          ts.visible.push_back(
+              LegsVisible(scan, robot, t.left_foot, t.right_foot, ts.people.back()));
         }
         ts.candidates = leg_collect->Candidates(scan);
         data.leg_scans.push_back(ts);
@@ -315,11 +339,12 @@ Status CollectTraining(const EvalContext& ctx, const RunSpec& train, const peopl
           // Label by the segment centroid (the candidate position is the ellipse centre).
           const Eigen::Vector2d p = TransformPoint(robot, c.position);
           double dmin = 1e9;
-          for (const auto& t : truth) dmin = std::min(dmin, (Eigen::Vector2d(t.pose.x, t.pose.y) - p).norm());
+          for (const auto& t : truth)
+            dmin = std::min(dmin, (Eigen::Vector2d(t.pose.x, t.pose.y) - p).norm());
           if (dmin > 0.2 && dmin < 0.5) continue;
           // Failed ellipse fits are background by construction (never accepted).
-          std::vector<double> f = c.ellipse_ok ? c.features
-                                               : std::vector<double>(people::kTorsoFeatureCount, NAN);
+          std::vector<double> f =
+              c.ellipse_ok ? c.features : std::vector<double>(people::kTorsoFeatureCount, NAN);
           data.torso_samples.push_back({f, dmin <= 0.2 && c.ellipse_ok});
         }
       });
@@ -327,7 +352,8 @@ Status CollectTraining(const EvalContext& ctx, const RunSpec& train, const peopl
 
 // Fits the leg and torso models into params (reports into leg_report / torso_report) and
 // writes them to DIR/people_detectors.txt; returns that path.
-Result<std::string> FitAndSaveModels(const EvalContext& ctx, const people::LegDetectorOptions& leg_opt,
+Result<std::string> FitAndSaveModels(const EvalContext& ctx,
+                                     const people::LegDetectorOptions& leg_opt,
                                      const TrainingData& data, people::DetectorParams& params,
                                      nlohmann::json& leg_report, nlohmann::json& torso_report) {
   // NaN feature rows (failed fits) are excluded from the fit but scored as +inf.
@@ -336,19 +362,24 @@ Result<std::string> FitAndSaveModels(const EvalContext& ctx, const people::LegDe
     if (std::isfinite(s.f[0])) torso_fit.push_back(s);
   const std::vector<std::string> torso_names(std::begin(people::kTorsoFeatureNames),
                                              std::end(people::kTorsoFeatureNames));
-  params.models["legs"] = FitFeatureModel(data.leg_samples, kSimLegFeatures, &leg_report, kFullCovariance);
+  params.models["legs"] =
+      FitFeatureModel(data.leg_samples, kSimLegFeatures, &leg_report, kFullCovariance);
   {
-    auto t = PersonLevelLegThreshold(leg_opt, params.models["legs"], data.leg_samples, data.leg_scans, &leg_report);
+    auto t = PersonLevelLegThreshold(leg_opt, params.models["legs"], data.leg_samples,
+                                     data.leg_scans, &leg_report);
     if (!t) return std::unexpected(t.error());
     params.models["legs"].threshold = *t;
   }
   params.models["torso"] = FitFeatureModel(torso_fit, torso_names, &torso_report);
-  torso_report["failed_ellipse_fits"] = static_cast<long>(data.torso_samples.size() - torso_fit.size());
+  torso_report["failed_ellipse_fits"] =
+      static_cast<long>(data.torso_samples.size() - torso_fit.size());
   // The real scanner (0.352 deg, 11 m) has its own random-forest leg model: `semnav-eval
   // train-legs` (legs.cpp), config/legs_forest.yml.
   std::filesystem::create_directories(ctx.out_dir);
-  const std::string params_path = (std::filesystem::path(ctx.out_dir) / "people_detectors.txt").string();
-  if (auto s = people::SaveDetectorParams(params, params_path); !s) return std::unexpected(s.error());
+  const std::string params_path =
+      (std::filesystem::path(ctx.out_dir) / "people_detectors.txt").string();
+  if (auto s = people::SaveDetectorParams(params, params_path); !s)
+    return std::unexpected(s.error());
   return params_path;
 }
 
@@ -359,7 +390,8 @@ struct HeldOutCounts {
 };
 
 // Reloads the written parameter file and scores its detectors on the held-out run.
-Status EvaluateHeldOut(const RunSpec& held, const std::string& params_path, const people::LegDetectorOptions& leg_opt,
+Status EvaluateHeldOut(const RunSpec& held, const std::string& params_path,
+                       const people::LegDetectorOptions& leg_opt,
                        const people::TorsoDetectorOptions& torso_opt, HeldOutCounts& ho) {
   // Reload what was written: the held-out evaluation uses exactly the file's contents.
   auto loaded = people::LoadDetectorParams(params_path);
@@ -400,7 +432,8 @@ Status EvaluateHeldOut(const RunSpec& held, const std::string& params_path, cons
 
 // The printed table and the held-out checks.
 void ReportTrainDetectors(people::DetectorParams& params, const nlohmann::json& leg_report,
-                          const nlohmann::json& torso_report, const HeldOutCounts& ho, ExperimentResult& res) {
+                          const nlohmann::json& torso_report, const HeldOutCounts& ho,
+                          ExperimentResult& res) {
   const PrCounts& leg_pr = ho.leg_pr;
   const PrCounts& torso_pr = ho.torso_pr;
   auto fmt = [](double v) {
@@ -413,20 +446,26 @@ void ReportTrainDetectors(people::DetectorParams& params, const nlohmann::json& 
       {"train legs +/- segments", std::to_string(leg_report["positives"].get<long>()) + " / " +
                                       std::to_string(leg_report["negatives"].get<long>())},
       {"train legs threshold", fmt(params.models["legs"].threshold)},
-      {"train legs segment P/R", fmt(leg_report["segment_precision"]) + " / " + fmt(leg_report["segment_recall"])},
+      {"train legs segment P/R",
+       fmt(leg_report["segment_precision"]) + " / " + fmt(leg_report["segment_recall"])},
       {"train torso +/- segments", std::to_string(torso_report["positives"].get<long>()) + " / " +
                                        std::to_string(torso_report["negatives"].get<long>())},
       {"train torso threshold", fmt(params.models["torso"].threshold)},
-      {"train torso segment P/R", fmt(torso_report["segment_precision"]) + " / " + fmt(torso_report["segment_recall"])},
+      {"train torso segment P/R",
+       fmt(torso_report["segment_precision"]) + " / " + fmt(torso_report["segment_recall"])},
       {"held-out legs person P/R", fmt(leg_pr.precision()) + " / " + fmt(leg_pr.recall()) + " (" +
                                        std::to_string(leg_pr.truth) + " visible)"},
-      {"held-out torso person P/R", fmt(torso_pr.precision()) + " / " + fmt(torso_pr.recall()) + " (" +
-                                        std::to_string(torso_pr.truth) + " visible)"},
+      {"held-out torso person P/R", fmt(torso_pr.precision()) + " / " + fmt(torso_pr.recall()) +
+                                        " (" + std::to_string(torso_pr.truth) + " visible)"},
   };
-  res.checks.push_back({"held-out legs precision >= 0.9", leg_pr.precision() >= 0.9, fmt(leg_pr.precision())});
-  res.checks.push_back({"held-out legs recall >= 0.9", leg_pr.recall() >= 0.9, fmt(leg_pr.recall())});
-  res.checks.push_back({"held-out torso precision >= 0.9", torso_pr.precision() >= 0.9, fmt(torso_pr.precision())});
-  res.checks.push_back({"held-out torso recall >= 0.9", torso_pr.recall() >= 0.9, fmt(torso_pr.recall())});
+  res.checks.push_back(
+      {"held-out legs precision >= 0.9", leg_pr.precision() >= 0.9, fmt(leg_pr.precision())});
+  res.checks.push_back(
+      {"held-out legs recall >= 0.9", leg_pr.recall() >= 0.9, fmt(leg_pr.recall())});
+  res.checks.push_back(
+      {"held-out torso precision >= 0.9", torso_pr.precision() >= 0.9, fmt(torso_pr.precision())});
+  res.checks.push_back(
+      {"held-out torso recall >= 0.9", torso_pr.recall() >= 0.9, fmt(torso_pr.recall())});
 }
 
 }  // namespace
@@ -442,29 +481,48 @@ Result<ExperimentResult> RunTrainDetectors(const EvalContext& ctx) {
   const people::TorsoDetectorOptions torso_opt;
   TrainingData data;
   const RunSpec train{*hall, ctx.seed, ctx.quick ? 30.0 : 90.0, false};
-  if (auto st = CollectTraining(ctx, train, leg_opt, torso_opt, data); !st) return std::unexpected(st.error());
+  if (auto st = CollectTraining(ctx, train, leg_opt, torso_opt, data); !st)
+    return std::unexpected(st.error());
 
   nlohmann::json leg_report, torso_report;
   people::DetectorParams params;
+  // Read before `--out config` overwrites it.
+  const std::string shipped = ReadFileBytes(SEMNAV_SOURCE_DIR "/config/people_detectors.txt");
   auto params_path = FitAndSaveModels(ctx, leg_opt, data, params, leg_report, torso_report);
   if (!params_path) return std::unexpected(params_path.error());
 
   // Held-out: the office, another seed, the robot driving the smoke loop.
   HeldOutCounts ho;
   const RunSpec held{*office, ctx.seed + 1000, ctx.quick ? 40.0 : 120.0, true};
-  if (auto st = EvaluateHeldOut(held, *params_path, leg_opt, torso_opt, ho); !st) return std::unexpected(st.error());
+  if (auto st = EvaluateHeldOut(held, *params_path, leg_opt, torso_opt, ho); !st)
+    return std::unexpected(st.error());
 
-  res.json = {{"training", {{"world", "sim/worlds/people_hall.json"}, {"seed", ctx.seed},
-                            {"duration_s", train.duration}, {"front_scans", data.front_scans},
-                            {"back_scans", data.back_scans}, {"legs", leg_report}, {"torso", torso_report},
-}},
-              {"held_out", {{"world", "office (sim/worlds/office.json)"}, {"seed", held.seed},
-                            {"duration_s", held.duration}, {"front_scans", ho.front},
-                            {"back_scans", ho.back}, {"legs_person_level", ho.leg_pr.Json()},
-                            {"torso_person_level", ho.torso_pr.Json()},
-                            {"match_gate_m", 0.4}, {"visibility_range_m", 8.0}}},
+  res.json = {{"training",
+               {
+                   {"world", "sim/worlds/people_hall.json"},
+                   {"seed", ctx.seed},
+                   {"duration_s", train.duration},
+                   {"front_scans", data.front_scans},
+                   {"back_scans", data.back_scans},
+                   {"legs", leg_report},
+                   {"torso", torso_report},
+               }},
+              {"held_out",
+               {{"world", "office (sim/worlds/office.json)"},
+                {"seed", held.seed},
+                {"duration_s", held.duration},
+                {"front_scans", ho.front},
+                {"back_scans", ho.back},
+                {"legs_person_level", ho.leg_pr.Json()},
+                {"torso_person_level", ho.torso_pr.Json()},
+                {"match_gate_m", 0.4},
+                {"visibility_range_m", 8.0}}},
               {"params_file", *params_path}};
   ReportTrainDetectors(params, leg_report, torso_report, ho, res);
+  if (!ctx.quick && ctx.seed == 1)  // the shipped parameters' run
+    res.checks.push_back(ShippedFileCheck("people_detectors.txt", shipped,
+                                          ReadFileBytes(*params_path),
+                                          "semnav-eval train-detectors --out config"));
   return res;
 }
 

@@ -11,9 +11,11 @@
 // >= 26 px tall) in every frame cropped as a window (box + 10 % margin), plus three jittered
 // copies (shift/scale, one widened as a more oblique view). Negatives:
 // random windows of the detector's shapes away from every sign, then two rounds of hard negatives
-// (detections on training frames away from every sign). The operating point is the lowest
-// threshold with detection precision >= 0.98 on the training frames (else the best F1); the
-// decision is shifted so it is 0.
+// (detections on training frames away from every sign). The operating point is the threshold
+// with the best detection F1 on the training frames; the decision is shifted so it is 0.
+// The full run (not --quick) at seed 1 must write the shipped config/sign_detector.yml byte for
+// byte: the tours, the draws (one seeded std::mt19937) and OpenCV's HOG and linear SVM are
+// deterministic.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,8 +35,14 @@
 #include "semnav/sim/simulator.h"
 #include "semnav/sim/world.h"
 
+#ifndef SEMNAV_SOURCE_DIR
+#define SEMNAV_SOURCE_DIR "."
+#endif
+
 namespace semnav::eval {
 namespace {
+
+constexpr const char* kShippedSignModel = SEMNAV_SOURCE_DIR "/config/sign_detector.yml";
 
 using signs::GrayImage;
 using signs::PixelBox;
@@ -121,16 +129,16 @@ void AddPositives(const signs::GrayView& view, const PixelBox& b, const signs::H
     const double cx = b.x + 0.5 * b.width + sm->jitter(rng) * b.width;
     const double cy = b.y + 0.5 * b.height + sm->jitter(rng) * b.height;
     const PixelBox jb{static_cast<int>(std::lround(cx - 0.5 * w)),
-                      static_cast<int>(std::lround(cy - 0.5 * h)),
-                      static_cast<int>(std::lround(w)), static_cast<int>(std::lround(h))};
+                      static_cast<int>(std::lround(cy - 0.5 * h)), static_cast<int>(std::lround(w)),
+                      static_cast<int>(std::lround(h))};
     pos->push_back(signs::CropWindow(view, jb, layout));
   }
 }
 
 // Negatives: up to 8 random windows of the detector's shapes away from every sign in view.
 void AddRandomNegatives(const signs::GrayView& view, const CameraIntrinsics& k,
-                        const std::vector<sim::SignInView>& in_view,
-                        const signs::HogLayout& layout, Sampler* sm, std::vector<GrayImage>* neg) {
+                        const std::vector<sim::SignInView>& in_view, const signs::HogLayout& layout,
+                        Sampler* sm, std::vector<GrayImage>* neg) {
   auto& rng = sm->rng;
   for (int n = 0, tries = 0; n < 8 && tries < 50; ++tries) {
     const int h = static_cast<int>(std::lround(std::exp(sm->logh(rng))));
@@ -235,8 +243,8 @@ struct OperatingPoint {
 
 // 3. Operating point on the training frames; shifts det's decision so it is 0.
 Result<OperatingPoint> ChooseOperatingPoint(const std::vector<TrainFrame>& frames,
-                                            const signs::SignDetectorOptions& det_opt,
-                                            double min_h, SignDetector* det) {
+                                            const signs::SignDetectorOptions& det_opt, double min_h,
+                                            SignDetector* det) {
   std::vector<const TrainFrame*> all_frames;
   std::vector<std::vector<SignDetection>> cand;
   signs::SignDetectorOptions low = det_opt;
@@ -247,20 +255,18 @@ Result<OperatingPoint> ChooseOperatingPoint(const std::vector<TrainFrame>& frame
     all_frames.push_back(&tf);
     cand.push_back(std::move(*found));
   }
-  // The lowest threshold whose training precision reaches kTargetPrecision: a sign is seen in
-  // many frames, so a missed frame costs little, while a false sign costs a wrong landmark (the
-  // reader rejects most, not all). Without one, the best F1.
-  constexpr double kTargetPrecision = 0.98;
+  // The threshold with the best F1 (the lowest of equals). Not the lowest threshold reaching a
+  // precision target: these frames hold ~90 detectable signs, so a target of 0.98 allows one
+  // false positive, and one strong false positive moved that threshold from 0.00 to 1.30
+  // (training recall 0.92 -> 0.14, held-out recall 0.08) when the simulated tours changed.
   OperatingPoint op;
-  double best_f1 = -1.0, f1_t = 0.0, best_t = NAN;
+  double best_f1 = -1.0, best_t = 0.0;
   for (double t = -1.0; t <= 1.5 + 1e-9; t += 0.05) {
     const DetectionCounts c = Score(cand, all_frames, t, min_h);
     const double p = c.precision(), r = c.recall(), f1 = p + r > 0 ? 2 * p * r / (p + r) : 0.0;
     op.sweep.push_back({{"threshold", t}, {"precision", p}, {"recall", r}, {"f1", f1}});
-    if (f1 > best_f1 + 1e-12) best_f1 = f1, f1_t = t;
-    if (std::isnan(best_t) && p >= kTargetPrecision && r > 0) best_t = t;
+    if (f1 > best_f1 + 1e-12) best_f1 = f1, best_t = t;
   }
-  if (std::isnan(best_t)) best_t = f1_t;
   det->ShiftDecision(best_t);
   op.threshold = best_t;
   op.train_pr = Score(cand, all_frames, best_t, min_h);
@@ -403,20 +409,20 @@ nlohmann::json HeldOutJson(const HeldOut& ho) {
 // The printed table and the held-out checks.
 void ReportTable(const Training& tr, const OperatingPoint& op, const HeldOut& ho,
                  const std::string& model_path, ExperimentResult* res) {
-  res->table = {
-      {"training frames / detectable signs",
-       std::to_string(tr.frames.size()) + " / " + std::to_string(tr.detectable)},
-      {"patches (pos / neg)", std::to_string(tr.pos.size()) + " / " + std::to_string(tr.neg.size())},
-      {"operating threshold (shifted to 0)", FixedPoint(op.threshold, 2)},
-      {"training precision / recall",
-       FixedPoint(op.train_pr.precision()) + " / " + FixedPoint(op.train_pr.recall())},
-      {"held-out frames", std::to_string(ho.frames)},
-      {"held-out precision / recall",
-       FixedPoint(ho.pr.precision()) + " / " + FixedPoint(ho.pr.recall())},
-      {"held-out OCR exact match (true detections)",
-       FixedPoint(ho.read_tried ? static_cast<double>(ho.read_ok) / ho.read_tried : 0.0)},
-      {"detect ms per frame", FixedPoint(ho.frames ? ho.detect_ms / ho.frames : 0.0, 1)},
-      {"model", model_path}};
+  res->table = {{"training frames / detectable signs",
+                 std::to_string(tr.frames.size()) + " / " + std::to_string(tr.detectable)},
+                {"patches (pos / neg)",
+                 std::to_string(tr.pos.size()) + " / " + std::to_string(tr.neg.size())},
+                {"operating threshold (shifted to 0)", FixedPoint(op.threshold, 2)},
+                {"training precision / recall",
+                 FixedPoint(op.train_pr.precision()) + " / " + FixedPoint(op.train_pr.recall())},
+                {"held-out frames", std::to_string(ho.frames)},
+                {"held-out precision / recall",
+                 FixedPoint(ho.pr.precision()) + " / " + FixedPoint(ho.pr.recall())},
+                {"held-out OCR exact match (true detections)",
+                 FixedPoint(ho.read_tried ? static_cast<double>(ho.read_ok) / ho.read_tried : 0.0)},
+                {"detect ms per frame", FixedPoint(ho.frames ? ho.detect_ms / ho.frames : 0.0, 1)},
+                {"model", model_path}};
   res->checks.push_back(
       {"held-out precision >= 0.9", ho.pr.precision() >= 0.9, FixedPoint(ho.pr.precision())});
   res->checks.push_back(
@@ -450,6 +456,7 @@ Result<ExperimentResult> RunTrainSigns(const EvalContext& ctx) {
   std::filesystem::create_directories(ctx.out_dir);
   const std::string model_path =
       (std::filesystem::path(ctx.out_dir) / "sign_detector.yml").string();
+  const std::string shipped = ReadFileBytes(kShippedSignModel);  // before `--out config` writes
   if (auto s = det->Save(model_path); !s) return std::unexpected(s.error());
   auto loaded = SignDetector::Load(model_path);  // held-out uses exactly the file's contents
   if (!loaded) return std::unexpected(loaded.error());
@@ -461,16 +468,16 @@ Result<ExperimentResult> RunTrainSigns(const EvalContext& ctx) {
   ExperimentResult res;
   const double wall =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  res.json = {{"experiment", "train-signs"},
-              {"seed", ctx.seed},
-              {"quick", ctx.quick},
-              {"training", TrainingJson(tr, train_opt, hard_per_round, *op)},
-              {"held_out", HeldOutJson(ho)},
-              {"match_iou", 0.5},
-              {"model_file", model_path},
-              {"wall_time_s", wall}};
+  res.json = {
+      {"experiment", "train-signs"}, {"seed", ctx.seed},
+      {"quick", ctx.quick},          {"training", TrainingJson(tr, train_opt, hard_per_round, *op)},
+      {"held_out", HeldOutJson(ho)}, {"match_iou", 0.5},
+      {"model_file", model_path},    {"wall_time_s", wall}};
   if (!ho.example_png.empty()) res.plots.push_back(ho.example_png);
   ReportTable(tr, *op, ho, model_path, &res);
+  if (!ctx.quick && ctx.seed == 1)  // the shipped model's run
+    res.checks.push_back(ShippedFileCheck("sign_detector.yml", shipped, ReadFileBytes(model_path),
+                                          "semnav-eval train-signs --out config"));
   return res;
 }
 
