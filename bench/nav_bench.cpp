@@ -1,11 +1,13 @@
 // Grid A* (core/nav/grid_astar.h) vs Boost Graph Library astar_search on the same 8-connected
-// grid graph, edge costs and Euclidean heuristic: the Moving AI arena map and its 160 scenario
-// queries (../shared/data/movingai), with an empty cost layer and with a synthetic cost layer.
-// Setup checks that both planners return the same cost on every query (aborts otherwise).
+// grid graph, edge costs and heuristic (Euclidean, the paper's, or octile): the Moving AI maps
+// under ../shared/data/movingai (arena 49x49 with 160 scenario queries, random-32-32-20 with
+// 409) with an empty cost layer and with a synthetic cost layer. Setup checks that both planners
+// return the same cost on every query with either heuristic (aborts otherwise).
 // Human-aware planner (core/nav/human_aware_planner.h, paper 6.1.2): a 1000x1000 office grid
 // (0.05 m cells, rooms + corridors) with 10 people: SocialCostLayer, the static search on that
-// layer (ours vs BGL astar_search on the same graph and edge costs), HumanAwarePlanner::Plan
-// without and with the SFM refinement.
+// layer (ours vs BGL astar_search on the same graph, edge costs and heuristic),
+// HumanAwarePlanner::Plan without and with the SFM refinement.
+// Counters: expansions (ours) or examined vertices (BGL) per query.
 #include <benchmark/benchmark.h>
 
 #include <boost/graph/adjacency_list.hpp>
@@ -31,8 +33,9 @@ using Graph = boost::adjacency_list<boost::vecS, boost::vecS, boost::directedS, 
                                     boost::property<boost::edge_weight_t, double>>;
 using Vertex = boost::graph_traits<Graph>::vertex_descriptor;
 
-struct Fixture {
-  TraversabilityGrid grid;
+struct MapFixture {
+  const char* name;
+  TraversabilityGrid grid;  // with the synthetic cost layer
   std::vector<MovingAiProblem> problems;
   Graph graph[2];  // [0]: no cost layer, [1]: with the cost layer
 };
@@ -62,32 +65,41 @@ void BuildGraph(const TraversabilityGrid& g, bool with_cost, const GridAStarOpti
 struct FoundGoal {};
 struct GoalVisitor : boost::default_astar_visitor {
   Vertex goal;
-  explicit GoalVisitor(Vertex g) : goal(g) {}
+  long* examined;
+  GoalVisitor(Vertex g, long* n) : goal(g), examined(n) {}
   void examine_vertex(Vertex u, const Graph&) const {
+    ++*examined;
     if (u == goal) throw FoundGoal{};
   }
 };
 
-struct EuclidHeuristic : boost::astar_heuristic<Graph, double> {
+// The same heuristic as PlanGridPath's (grid_astar.cpp).
+struct GridHeuristicFn : boost::astar_heuristic<Graph, double> {
   int width;
   Eigen::Vector2i goal;
   double scale;
-  EuclidHeuristic(int w, Eigen::Vector2i g, double s) : width(w), goal(g), scale(s) {}
+  bool octile;
+  GridHeuristicFn(int w, Eigen::Vector2i g, double s, bool oct)
+      : width(w), goal(g), scale(s), octile(oct) {}
   double operator()(Vertex v) const {
-    const double dx = static_cast<int>(v % width) - goal.x(),
-                 dy = static_cast<int>(v / width) - goal.y();
+    const double dx = std::abs(static_cast<int>(v % width) - goal.x()),
+                 dy = std::abs(static_cast<int>(v / width) - goal.y());
+    if (octile) return scale * (std::max(dx, dy) + (std::sqrt(2.0) - 1.0) * std::min(dx, dy));
     return scale * std::sqrt(dx * dx + dy * dy);
   }
 };
 
 double BglCost(const Graph& graph, const TraversabilityGrid& g, const MovingAiProblem& p,
-               const GridAStarOptions& o, std::vector<double>& dist, std::vector<Vertex>& pred) {
+               const GridAStarOptions& o, std::vector<double>& dist, std::vector<Vertex>& pred,
+               long* examined) {
   const Vertex s = g.Index(p.start), t = g.Index(p.goal);
   dist.assign(boost::num_vertices(graph), std::numeric_limits<double>::infinity());
   pred.resize(boost::num_vertices(graph));
   try {
-    boost::astar_search(graph, s, EuclidHeuristic(g.width, p.goal, o.length_weight * g.resolution),
-                        boost::visitor(GoalVisitor(t))
+    boost::astar_search(graph, s,
+                        GridHeuristicFn(g.width, p.goal, o.length_weight * g.resolution,
+                                        o.heuristic == GridHeuristic::kOctile),
+                        boost::visitor(GoalVisitor(t, examined))
                             .distance_map(boost::make_iterator_property_map(
                                 dist.begin(), boost::get(boost::vertex_index, graph)))
                             .predecessor_map(boost::make_iterator_property_map(
@@ -97,35 +109,43 @@ double BglCost(const Graph& graph, const TraversabilityGrid& g, const MovingAiPr
   return dist[t];
 }
 
-void Init(Fixture& f) {
-  {
-    const std::string dir = std::string(SEMNAV_SHARED_DATA) + "/movingai/";
-    auto map = LoadMovingAiMap(dir + "arena.map");
-    auto scen = LoadMovingAiScenario(dir + "arena.map.scen");
-    if (!map || !scen) {
-      std::fprintf(stderr, "nav_bench: Moving AI arena data absent under %s\n", dir.c_str());
-      std::exit(1);
-    }
-    f.grid = *map;
-    f.problems = *scen;
-    // Synthetic cost layer: smooth bumps, >= 0 (stands in for safety/disturbance costs).
-    f.grid.cost.resize(f.grid.blocked.size());
-    for (int r = 0; r < f.grid.height; ++r)
-      for (int c = 0; c < f.grid.width; ++c)
-        f.grid.cost[f.grid.Index({c, r})] = 1.0 + std::sin(0.3 * c) * std::cos(0.25 * r);
-    const GridAStarOptions o;
-    for (int k = 0; k < 2; ++k) {
-      BuildGraph(f.grid, k == 1, o, f.graph[k]);
-      TraversabilityGrid g = f.grid;
-      if (k == 0) g.cost.clear();
-      std::vector<double> dist;
-      std::vector<Vertex> pred;
+GridAStarOptions WithHeuristic(GridAStarOptions o, int octile) {
+  o.heuristic = octile ? GridHeuristic::kOctile : GridHeuristic::kEuclidean;
+  return o;
+}
+
+void InitMap(MapFixture& f, const char* map_file, const char* scen_file) {
+  const std::string dir = std::string(SEMNAV_SHARED_DATA) + "/movingai/";
+  auto map = LoadMovingAiMap(dir + map_file);
+  auto scen = LoadMovingAiScenario(dir + scen_file);
+  if (!map || !scen) {
+    std::fprintf(stderr, "nav_bench: Moving AI data absent under %s\n", dir.c_str());
+    std::exit(1);
+  }
+  f.name = map_file;
+  f.grid = *map;
+  f.problems = *scen;
+  // Synthetic cost layer: smooth bumps, >= 0 (stands in for safety/disturbance costs).
+  f.grid.cost.resize(f.grid.blocked.size());
+  for (int r = 0; r < f.grid.height; ++r)
+    for (int c = 0; c < f.grid.width; ++c)
+      f.grid.cost[f.grid.Index({c, r})] = 1.0 + std::sin(0.3 * c) * std::cos(0.25 * r);
+  for (int k = 0; k < 2; ++k) {
+    BuildGraph(f.grid, k == 1, GridAStarOptions{}, f.graph[k]);
+    TraversabilityGrid g = f.grid;
+    if (k == 0) g.cost.clear();
+    std::vector<double> dist;
+    std::vector<Vertex> pred;
+    long examined = 0;
+    for (int octile = 0; octile < 2; ++octile) {
+      const GridAStarOptions o = WithHeuristic({}, octile);
       for (const auto& p : f.problems) {
         auto mine = PlanGridPath(g, p.start, p.goal, o);
-        const double theirs = BglCost(f.graph[k], g, p, o, dist, pred);
+        const double theirs = BglCost(f.graph[k], g, p, o, dist, pred, &examined);
         if (!mine || std::abs(mine->cost - theirs) > 1e-9) {
-          std::fprintf(stderr, "nav_bench: planners disagree (cost layer %d): %g vs %g\n", k,
-                       mine ? mine->cost : -1.0, theirs);
+          std::fprintf(stderr,
+                       "nav_bench: planners disagree on %s (cost layer %d, octile %d): %g vs %g\n",
+                       map_file, k, octile, mine ? mine->cost : -1.0, theirs);
           std::exit(1);
         }
       }
@@ -133,42 +153,61 @@ void Init(Fixture& f) {
   }
 }
 
-const Fixture& Get() {
-  static Fixture f;  // built in place: BGL graphs are not copied
-  static const bool initialized = (Init(f), true);
+// Arg 0 of the grid benchmarks: the map.
+const MapFixture& GetMap(int which) {
+  static MapFixture f[2];  // built in place: BGL graphs are not copied
+  static const bool initialized =
+      (InitMap(f[0], "arena.map", "arena.map.scen"),
+       InitMap(f[1], "random-32-32-20.map", "random-32-32-20-random-1.scen"), true);
   (void)initialized;
-  return f;
+  return f[which];
 }
 
+std::string GridLabel(const MapFixture& f, const benchmark::State& state) {
+  return std::string(f.name) + (state.range(1) ? ", cost layer" : ", no cost layer") +
+         (state.range(2) ? ", octile" : ", Euclidean");
+}
+
+// Args: map (0 arena, 1 random-32-32-20), cost layer (0/1), heuristic (0 Euclidean, 1 octile).
 void BM_GridAStar(benchmark::State& state) {
-  const Fixture& f = Get();
+  const MapFixture& f = GetMap(static_cast<int>(state.range(0)));
   TraversabilityGrid g = f.grid;
-  if (state.range(0) == 0) g.cost.clear();
+  if (state.range(1) == 0) g.cost.clear();
+  const GridAStarOptions o = WithHeuristic({}, static_cast<int>(state.range(2)));
   size_t i = 0;
+  long expansions = 0;
   for (auto _ : state) {
     const auto& p = f.problems[i++ % f.problems.size()];
-    auto r = PlanGridPath(g, p.start, p.goal);
+    auto r = PlanGridPath(g, p.start, p.goal, o);
+    if (r) expansions += r->expansions;
     benchmark::DoNotOptimize(r);
   }
-  state.SetLabel(state.range(0) ? "arena, cost layer" : "arena, no cost layer");
+  state.counters["expansions"] = static_cast<double>(expansions) / static_cast<double>(i);
+  state.SetLabel(GridLabel(f, state));
 }
-BENCHMARK(BM_GridAStar)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void BM_BglAStar(benchmark::State& state) {
-  const Fixture& f = Get();
+  const MapFixture& f = GetMap(static_cast<int>(state.range(0)));
   TraversabilityGrid g = f.grid;
-  if (state.range(0) == 0) g.cost.clear();
-  const GridAStarOptions o;
+  if (state.range(1) == 0) g.cost.clear();
+  const GridAStarOptions o = WithHeuristic({}, static_cast<int>(state.range(2)));
   std::vector<double> dist;
   std::vector<Vertex> pred;
   size_t i = 0;
+  long examined = 0;
   for (auto _ : state) {
     const auto& p = f.problems[i++ % f.problems.size()];
-    benchmark::DoNotOptimize(BglCost(f.graph[state.range(0)], g, p, o, dist, pred));
+    benchmark::DoNotOptimize(BglCost(f.graph[state.range(1)], g, p, o, dist, pred, &examined));
   }
-  state.SetLabel(state.range(0) ? "arena, cost layer" : "arena, no cost layer");
+  state.counters["expansions"] = static_cast<double>(examined) / static_cast<double>(i);
+  state.SetLabel(GridLabel(f, state));
 }
-BENCHMARK(BM_BglAStar)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+void GridArgs(benchmark::internal::Benchmark* b) {
+  b->ArgsProduct({{0, 1}, {0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
+}
+BENCHMARK(BM_GridAStar)->Apply(GridArgs);
+BENCHMARK(BM_BglAStar)->Apply(GridArgs);
 
 // ---- Human-aware planner on a 1000x1000 office ----
 
@@ -232,23 +271,27 @@ void InitHumanAware(HumanAwareFixture& f) {
   // The static search input the planner builds: inflated grid + the social cost layer.
   f.grid = f.planner->traversability();
   f.grid.cost = SocialCostLayer(*f.map, f.people, f.planner->options().social);
-  const GridAStarOptions& o = f.planner->options().astar;
-  BuildGraph(f.grid, true, o, f.graph);
+  BuildGraph(f.grid, true, f.planner->options().astar, f.graph);
   std::vector<double> dist;
   std::vector<Vertex> pred;
+  long examined = 0;
   bool any_refined = false;
   for (const auto& [s, g] : f.queries) {
     MovingAiProblem pr;
     pr.start = f.map->CellOf(s);
     pr.goal = f.map->CellOf(g);
-    auto mine = PlanGridPath(f.grid, pr.start, pr.goal, o);
     auto plan = f.planner->Plan(s, g, f.people);
-    const double theirs = BglCost(f.graph, f.grid, pr, o, dist, pred);
-    if (!mine || !plan || std::abs(mine->cost - theirs) > 1e-6 ||
-        std::abs(plan->cost - theirs) > 1e-6) {
-      std::fprintf(stderr, "nav_bench: human-aware planners disagree: %g / %g vs BGL %g\n",
-                   mine ? mine->cost : -1.0, plan ? plan->cost : -1.0, theirs);
-      std::exit(1);
+    for (int octile = 0; octile < 2; ++octile) {
+      const GridAStarOptions o = WithHeuristic(f.planner->options().astar, octile);
+      auto mine = PlanGridPath(f.grid, pr.start, pr.goal, o);
+      const double theirs = BglCost(f.graph, f.grid, pr, o, dist, pred, &examined);
+      if (!mine || !plan || std::abs(mine->cost - theirs) > 1e-6 ||
+          std::abs(plan->cost - theirs) > 1e-6) {
+        std::fprintf(stderr,
+                     "nav_bench: human-aware planners disagree (octile %d): %g / %g vs BGL %g\n",
+                     octile, mine ? mine->cost : -1.0, plan ? plan->cost : -1.0, theirs);
+        std::exit(1);
+      }
     }
     any_refined = any_refined || plan->refined;
   }
@@ -275,35 +318,49 @@ void BM_SocialCostLayer(benchmark::State& state) {
 }
 BENCHMARK(BM_SocialCostLayer)->Unit(benchmark::kMillisecond);
 
-// Search only, on the precomputed layer: ours.
+std::string OfficeLabel(const benchmark::State& state) {
+  return std::string("1000x1000 office, social layer") +
+         (state.range(0) ? ", octile" : ", Euclidean");
+}
+
+// Search only, on the precomputed layer: ours. Arg: heuristic (0 Euclidean, 1 octile).
 void BM_OfficeStaticAStar(benchmark::State& state) {
   const auto& f = GetHumanAware();
+  const GridAStarOptions o =
+      WithHeuristic(f.planner->options().astar, static_cast<int>(state.range(0)));
   size_t i = 0;
+  long expansions = 0;
   for (auto _ : state) {
     const auto& [s, g] = f.queries[i++ % f.queries.size()];
-    auto r = PlanGridPath(f.grid, f.map->CellOf(s), f.map->CellOf(g), f.planner->options().astar);
+    auto r = PlanGridPath(f.grid, f.map->CellOf(s), f.map->CellOf(g), o);
+    if (r) expansions += r->expansions;
     benchmark::DoNotOptimize(r);
   }
-  state.SetLabel("1000x1000 office, social layer");
+  state.counters["expansions"] = static_cast<double>(expansions) / static_cast<double>(i);
+  state.SetLabel(OfficeLabel(state));
 }
-BENCHMARK(BM_OfficeStaticAStar)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OfficeStaticAStar)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-// Search only, same graph and edge costs: BGL astar_search.
+// Search only, same graph, edge costs and heuristic: BGL astar_search.
 void BM_OfficeStaticBglAStar(benchmark::State& state) {
   const auto& f = GetHumanAware();
+  const GridAStarOptions o =
+      WithHeuristic(f.planner->options().astar, static_cast<int>(state.range(0)));
   std::vector<double> dist;
   std::vector<Vertex> pred;
   size_t i = 0;
+  long examined = 0;
   for (auto _ : state) {
     const auto& [s, g] = f.queries[i++ % f.queries.size()];
     MovingAiProblem pr;
     pr.start = f.map->CellOf(s);
     pr.goal = f.map->CellOf(g);
-    benchmark::DoNotOptimize(BglCost(f.graph, f.grid, pr, f.planner->options().astar, dist, pred));
+    benchmark::DoNotOptimize(BglCost(f.graph, f.grid, pr, o, dist, pred, &examined));
   }
-  state.SetLabel("1000x1000 office, social layer");
+  state.counters["expansions"] = static_cast<double>(examined) / static_cast<double>(i);
+  state.SetLabel(OfficeLabel(state));
 }
-BENCHMARK(BM_OfficeStaticBglAStar)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OfficeStaticBglAStar)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // HumanAwarePlanner::Plan: layer + search (+ SFM refinement near groups when Arg = 1).
 void BM_HumanAwarePlan(benchmark::State& state) {

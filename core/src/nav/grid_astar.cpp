@@ -3,9 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <limits>
-#include <queue>
 #include <string>
 #include <vector>
 
@@ -16,6 +14,10 @@ Status GridAStarOptions::Validate() const {
     return MakeError(ErrorCode::kInvalidArgument, "length_weight must be finite and > 0");
   if (!std::isfinite(cost_weight) || cost_weight < 0.0)
     return MakeError(ErrorCode::kInvalidArgument, "cost_weight must be finite and >= 0");
+  if (!std::isfinite(bucket_width) || bucket_width <= 0.0)
+    return MakeError(ErrorCode::kInvalidArgument, "bucket_width must be finite and > 0");
+  if (heuristic != GridHeuristic::kEuclidean && heuristic != GridHeuristic::kOctile)
+    return MakeError(ErrorCode::kInvalidArgument, "heuristic must be kEuclidean or kOctile");
   return OkStatus();
 }
 
@@ -44,20 +46,14 @@ Status ValidateGrid(const TraversabilityGrid& g) {
   if (!g.cost.empty()) {
     if (g.cost.size() != n)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer size != width*height");
-    for (double c : g.cost)
-      if (!std::isfinite(c) || c < 0.0)
-        return MakeError(ErrorCode::kInvalidArgument, "cost layer values must be finite and >= 0");
+    // Branch-free (vectorized) scan: NaN fails both comparisons.
+    bool ok = true;
+    for (double c : g.cost) ok &= (c >= 0.0) & (c <= std::numeric_limits<double>::max());
+    if (!ok)
+      return MakeError(ErrorCode::kInvalidArgument, "cost layer values must be finite and >= 0");
   }
   return OkStatus();
 }
-
-struct QueueEntry {
-  double f;
-  double g;
-  std::int32_t index;
-  // Min-heap on f; ties broken towards larger g (deeper nodes, fewer expansions).
-  bool operator>(const QueueEntry& o) const { return f > o.f || (f == o.f && g < o.g); }
-};
 
 Status CheckEndpoints(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
                       const Eigen::Vector2i& goal) {
@@ -74,73 +70,275 @@ Status CheckEndpoints(const TraversabilityGrid& grid, const Eigen::Vector2i& sta
 
 const double kDiag = std::sqrt(2.0);
 
-// The state of an A* search over the grid's cells (row-major indices).
-struct SearchTree {
-  std::vector<double> g;             // cost from the start; +inf: not reached
-  std::vector<std::int32_t> parent;  // -1: none
-  std::vector<std::uint8_t> closed;
-  int expansions = 0;
+// Per-cell search state. stamp says which search touched the cell and how: open_stamp (reached,
+// g and parent valid), open_stamp + 1 (expanded); any other value: untouched by this search.
+struct Node {
+  double g;
+  std::int32_t parent;
+  std::uint32_t stamp;
 };
 
-// A* over the 8-connected grid from start until the goal is expanded (or the open set empties).
-SearchTree SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-                      const Eigen::Vector2i& goal, const GridAStarOptions& options) {
+struct HeapEntry {
+  double f;
+  std::int32_t index;
+  float g;  // for tie-breaking only (the exact g is in the node)
+};
+
+// Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions). Branch-free.
+inline bool PopsBefore(const HeapEntry& a, const HeapEntry& b) {
+  return (a.f < b.f) | ((a.f == b.f) & (a.g > b.g));
+}
+
+// Binary min-heap on PopsBefore (duplicates allowed; an expanded cell's later entries are
+// skipped when popped). Pop moves the hole to a leaf along the better children (one comparison
+// per level, no unpredictable branch), then sifts the last entry up from there.
+class OpenHeap {
+ public:
+  void Clear() { v_.clear(); }
+  bool Empty() const { return v_.empty(); }
+  void Push(const HeapEntry& e) {
+    size_t i = v_.size();
+    v_.push_back(e);
+    SiftUp(i, e);
+  }
+  HeapEntry Pop() {
+    const HeapEntry top = v_[0];
+    const HeapEntry last = v_.back();
+    v_.pop_back();
+    const size_t n = v_.size();
+    if (n == 0) return top;
+    HeapEntry* v = v_.data();
+    size_t i = 0;
+    for (size_t c = 1; c + 1 < n; c = 2 * i + 1) {
+      c += PopsBefore(v[c + 1], v[c]);
+      v[i] = v[c];
+      i = c;
+    }
+    if (2 * i + 1 < n) {
+      v[i] = v[2 * i + 1];
+      i = 2 * i + 1;
+    }
+    SiftUp(i, last);
+    return top;
+  }
+
+ private:
+  void SiftUp(size_t i, const HeapEntry& e) {
+    HeapEntry* v = v_.data();
+    while (i > 0) {
+      const size_t p = (i - 1) / 2;
+      if (!PopsBefore(e, v[p])) break;
+      v[i] = v[p];
+      i = p;
+    }
+    v[i] = e;
+  }
+  std::vector<HeapEntry> v_;
+};
+
+// The open list: a bucket queue over f (bucket width `width`, f is non-decreasing in pop order
+// with a consistent heuristic) whose current bucket is an exact heap, so entries pop in exactly
+// PopsBefore order while a push to a later bucket is an append. Buckets beyond the ring go to an
+// overflow list, moved into the ring when it reaches them.
+class OpenList {
+ public:
+  void Clear(double base, double width) {
+    for (auto& b : ring_) b.clear();
+    heap_.Clear();
+    overflow_.clear();
+    base_ = base;
+    inv_width_ = 1.0 / width;
+    cur_ = 0;
+    count_ = 0;
+    overflow_min_ = kNone;
+  }
+  bool Empty() const { return count_ == 0; }
+  [[gnu::always_inline]] void Push(const HeapEntry& e) {
+    ++count_;
+    const size_t b = Bucket(e.f);
+    if (b <= cur_) {
+      heap_.Push(e);
+    } else if (b - cur_ < kRing) {
+      ring_[b & (kRing - 1)].push_back(e);
+    } else {
+      overflow_.push_back(e);
+      overflow_min_ = std::min(overflow_min_, b);
+    }
+  }
+  [[gnu::always_inline]] HeapEntry Pop() {
+    while (heap_.Empty()) Advance();
+    --count_;
+    return heap_.Pop();
+  }
+
+ private:
+  static constexpr size_t kRing = 1024;  // power of two
+  static constexpr size_t kNone = std::numeric_limits<size_t>::max();
+
+  size_t Bucket(double f) const {
+    const double b = (f - base_) * inv_width_;
+    return b > 0.0 ? (b < 1e18 ? static_cast<size_t>(b) : kNone - 1) : 0;
+  }
+  [[gnu::noinline]] void Advance() {
+    ++cur_;
+    if (overflow_min_ != kNone && overflow_min_ - cur_ < kRing) {
+      std::vector<HeapEntry> keep;
+      overflow_min_ = kNone;
+      for (const HeapEntry& e : overflow_) {
+        const size_t b = Bucket(e.f);
+        if (b - cur_ < kRing) {
+          ring_[b & (kRing - 1)].push_back(e);
+        } else {
+          keep.push_back(e);
+          overflow_min_ = std::min(overflow_min_, b);
+        }
+      }
+      overflow_.swap(keep);
+    }
+    auto& bucket = ring_[cur_ & (kRing - 1)];
+    for (const HeapEntry& e : bucket) heap_.Push(e);
+    bucket.clear();
+  }
+
+  std::vector<HeapEntry> ring_[kRing];
+  OpenHeap heap_;
+  std::vector<HeapEntry> overflow_;
+  double base_ = 0.0, inv_width_ = 1.0;
+  size_t cur_ = 0, count_ = 0, overflow_min_ = kNone;
+};
+
+// The memory of the searches on one thread, kept between them: grown to the largest grid
+// searched (16 bytes per cell), never cleared cell by cell (the stamps tell the searches apart).
+struct Workspace {
+  std::vector<Node> nodes;
+  OpenList open;
+  std::uint32_t open_stamp = 0;
+
+  // Readies the nodes of an n-cell grid for a new search.
+  void Begin(size_t n, double f_start, double bucket_width) {
+    if (nodes.size() < n) nodes.resize(n, Node{0.0, -1, 0});
+    if (open_stamp >= std::numeric_limits<std::uint32_t>::max() - 3) {
+      for (Node& x : nodes) x.stamp = 0;
+      open_stamp = 0;
+    }
+    open_stamp += 2;
+    open.Clear(f_start, bucket_width);
+  }
+};
+
+Workspace& ThreadWorkspace() {
+  thread_local Workspace w;
+  return w;
+}
+
+// Moves k = 0..7: E, W, S, N (orthogonal), then SE, NE, SW, NW; a diagonal k needs the
+// orthogonal moves kSide1[k], kSide2[k] free (or one of them with corner cutting).
+constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+
+// Bit k set: move k from (col, row) is allowed (target in bounds, free, corner rule met).
+inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, std::int32_t index,
+                             bool corner_cutting) {
+  const int w = grid.width;
+  const std::uint8_t* b = grid.blocked.data();
+  unsigned f = 0;
+  if (col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height) {
+    const std::uint8_t* c = b + index;
+    f = (c[1] == 0) | (c[-1] == 0) << 1 | (c[w] == 0) << 2 | (c[-w] == 0) << 3 |
+        (c[w + 1] == 0) << 4 | (c[1 - w] == 0) << 5 | (c[w - 1] == 0) << 6 | (c[-w - 1] == 0) << 7;
+  } else {
+    for (int k = 0; k < 8; ++k) {
+      const int nc = col + kDx[k], nr = row + kDy[k];
+      if (nc >= 0 && nr >= 0 && nc < w && nr < grid.height &&
+          b[static_cast<size_t>(nr) * w + nc] == 0)
+        f |= 1u << k;
+    }
+  }
+  const unsigned e = f & 1u, wv = (f >> 1) & 1u, s = (f >> 2) & 1u, n = (f >> 3) & 1u;
+  const unsigned se = corner_cutting ? (e | s) : (e & s), ne = corner_cutting ? (e | n) : (e & n),
+                 sw = corner_cutting ? (wv | s) : (wv & s),
+                 nw = corner_cutting ? (wv | n) : (wv & n);
+  return f & (0x0Fu | se << 4 | ne << 5 | sw << 6 | nw << 7);
+}
+
+// A* over the 8-connected grid from start until the goal is expanded (or the open set empties);
+// the result is in ws.nodes. Returns the number of expansions. Instantiated per cost layer
+// (with / without) and heuristic so the inner loop carries no option branches.
+template <bool kHasCost, bool kOctile>
+int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
   const int w = grid.width;
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(grid.height);
   const double res = grid.resolution;
-  const bool has_cost = !grid.cost.empty() && options.cost_weight > 0.0;
-  SearchTree t{std::vector<double>(n, std::numeric_limits<double>::infinity()),
-               std::vector<std::int32_t>(n, -1), std::vector<std::uint8_t>(n, 0), 0};
-  std::vector<double>& g = t.g;
+  const double* cost = grid.cost.data();
+  const bool corner_cutting = options.allow_corner_cutting;
 
+  // Per move: index offset, length term and cost-layer factor of the edge (the same products as
+  // length_weight * step + cost_weight * step * 0.5 * (c_u + c_v)).
+  std::int32_t d_index[8];
+  double length_term[8], cost_factor[8];
+  for (int k = 0; k < 8; ++k) {
+    d_index[k] = kDy[k] * w + kDx[k];
+    const double step = (k >= 4 ? kDiag : 1.0) * res;
+    length_term[k] = options.length_weight * step;
+    cost_factor[k] = options.cost_weight * step * 0.5;
+  }
+  const double h_scale = options.length_weight * res;
+  const int gx = goal.x(), gy = goal.y();
   auto heuristic = [&](int col, int row) {
-    const double dx = col - goal.x(), dy = row - goal.y();
-    return options.length_weight * res * std::sqrt(dx * dx + dy * dy);
+    const double dx = std::abs(col - gx), dy = std::abs(row - gy);
+    if constexpr (kOctile) return h_scale * (std::max(dx, dy) + (kDiag - 1.0) * std::min(dx, dy));
+    return h_scale * std::sqrt(dx * dx + dy * dy);
   };
-  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  // row = index / w without a division: exact while index < 2^26 (the product's error stays far
+  // below the 0.5 / w margin of (index + 0.5) / w from an integer).
+  const double inv_w = 1.0 / w;
 
-  std::priority_queue<QueueEntry, std::vector<QueueEntry>, std::greater<>> open;
+  const double h_start = heuristic(start.x(), start.y());
+  ws.Begin(n, h_start, options.bucket_width * options.length_weight * res);
+  Node* nodes = ws.nodes.data();
+  const std::uint32_t open_stamp = ws.open_stamp, closed_stamp = open_stamp + 1;
   const auto si = static_cast<std::int32_t>(grid.Index(start));
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  g[si] = 0.0;
-  open.push({heuristic(start.x(), start.y()), 0.0, si});
-  auto free_at = [&](int col, int row) {
-    return col >= 0 && row >= 0 && col < w && row < grid.height &&
-           grid.blocked[static_cast<size_t>(row) * w + col] == 0;
-  };
-
-  while (!open.empty()) {
-    const QueueEntry top = open.top();
-    open.pop();
-    if (t.closed[top.index]) continue;
-    t.closed[top.index] = 1;
-    ++t.expansions;
-    if (top.index == gi) break;
-    const int col = top.index % w, row = top.index / w;
-    for (int k = 0; k < 8; ++k) {
-      const int nc = col + kDx[k], nr = row + kDy[k];
-      if (!free_at(nc, nr)) continue;
-      const bool diagonal = k >= 4;
-      if (diagonal) {
-        const bool a = free_at(col + kDx[k], row), b = free_at(col, row + kDy[k]);
-        if (options.allow_corner_cutting ? !(a || b) : !(a && b)) continue;
-      }
-      const auto ni = static_cast<std::int32_t>(static_cast<size_t>(nr) * w + nc);
-      if (t.closed[ni]) continue;
-      const double step = (diagonal ? kDiag : 1.0) * res;
-      double edge = options.length_weight * step;
-      if (has_cost)
-        edge += options.cost_weight * step * 0.5 * (grid.cost[top.index] + grid.cost[ni]);
-      const double ng = g[top.index] + edge;
-      if (ng < g[ni]) {
-        g[ni] = ng;
-        t.parent[ni] = top.index;
-        open.push({ng + heuristic(nc, nr), ng, ni});
-      }
+  nodes[si] = Node{0.0, -1, open_stamp};
+  ws.open.Push({h_start, si, 0.0f});
+  int expansions = 0;
+  while (!ws.open.Empty()) {
+    const HeapEntry top = ws.open.Pop();
+    const std::int32_t ui = top.index;
+    if (nodes[ui].stamp == closed_stamp) continue;
+    nodes[ui].stamp = closed_stamp;
+    ++expansions;
+    if (ui == gi) break;
+    const double gu = nodes[ui].g;
+    const int row = n < (size_t{1} << 26) ? static_cast<int>((ui + 0.5) * inv_w) : ui / w;
+    const int col = ui - row * w;
+    const double cu = kHasCost ? cost[ui] : 0.0;
+    for (unsigned m = AllowedMoves(grid, col, row, ui, corner_cutting); m; m &= m - 1) {
+      const int k = __builtin_ctz(m);
+      const std::int32_t ni = ui + d_index[k];
+      Node& v = nodes[ni];
+      if (v.stamp == closed_stamp) continue;
+      double edge = length_term[k];
+      if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
+      const double ng = gu + edge;
+      if (v.stamp == open_stamp && !(ng < v.g)) continue;
+      v = Node{ng, ui, open_stamp};
+      ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ni, static_cast<float>(ng)});
     }
   }
-  return t;
+  return expansions;
+}
+
+int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
+  const bool has_cost = !grid.cost.empty() && options.cost_weight > 0.0;
+  const bool octile = options.heuristic == GridHeuristic::kOctile;
+  if (has_cost)
+    return octile ? SearchGrid<true, true>(grid, start, goal, options, ws)
+                  : SearchGrid<true, false>(grid, start, goal, options, ws);
+  return octile ? SearchGrid<false, true>(grid, start, goal, options, ws)
+                : SearchGrid<false, false>(grid, start, goal, options, ws);
 }
 
 }  // namespace
@@ -151,17 +349,18 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
   if (auto s = ValidateGrid(grid); !s) return std::unexpected(s.error());
   if (auto s = CheckEndpoints(grid, start, goal); !s) return std::unexpected(s.error());
 
-  const SearchTree tree = SearchGrid(grid, start, goal, options);
+  Workspace& ws = ThreadWorkspace();
+  const int expansions = SearchGrid(grid, start, goal, options, ws);
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  if (!tree.closed[gi])
+  if (ws.nodes[gi].stamp != ws.open_stamp + 1)
     return MakeError(ErrorCode::kNotFound,
                      "no path from " + CellStr(start) + " to " + CellStr(goal));
 
   const int w = grid.width;
   GridPath path;
-  path.cost = tree.g[gi];
-  path.expansions = tree.expansions;
-  for (std::int32_t i = gi; i != -1; i = tree.parent[i]) path.cells.emplace_back(i % w, i / w);
+  path.cost = ws.nodes[gi].g;
+  path.expansions = expansions;
+  for (std::int32_t i = gi; i != -1; i = ws.nodes[i].parent) path.cells.emplace_back(i % w, i / w);
   std::reverse(path.cells.begin(), path.cells.end());
   for (size_t i = 1; i < path.cells.size(); ++i) {
     const Eigen::Vector2i d = path.cells[i] - path.cells[i - 1];

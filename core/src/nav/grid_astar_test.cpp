@@ -113,8 +113,8 @@ TEST(GridAStar, StartEqualsGoal) {
 }
 
 TEST(GridAStar, AroundAWall) {
-  const auto g = FromRows({"...#...", "...#...", "...#...", "...#...", "...#...", "...#...",
-                           "......."});
+  const auto g =
+      FromRows({"...#...", "...#...", "...#...", "...#...", "...#...", "...#...", "......."});
   auto p = PlanGridPath(g, {0, 0}, {6, 0});
   ASSERT_TRUE(p);
   // Down to (2,6) (no corner cut past the wall's end), across to (4,6), back up.
@@ -161,14 +161,19 @@ TEST(GridAStar, UnreachableAndBadInputs) {
   neg.cost.assign(15, 0.0);
   neg.cost[3] = -1.0;
   EXPECT_EQ(PlanGridPath(neg, {0, 0}, {1, 0}).error().code, ErrorCode::kInvalidArgument);
+  neg.cost[3] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(PlanGridPath(neg, {0, 0}, {1, 0}).error().code, ErrorCode::kInvalidArgument);
+  neg.cost[3] = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(PlanGridPath(neg, {0, 0}, {1, 0}).error().code, ErrorCode::kInvalidArgument);
+  neg.cost[3] = 0.0;
+  EXPECT_TRUE(PlanGridPath(neg, {0, 0}, {1, 0}));
   auto wrong = g;
   wrong.cost.assign(3, 0.0);
   EXPECT_EQ(PlanGridPath(wrong, {0, 0}, {1, 0}).error().code, ErrorCode::kInvalidArgument);
 }
 
 TEST(GridAStar, CostLayerMakesItDetour) {
-  auto g = FromRows({"...........", "...........", "...........", "...........",
-                     "..........."});
+  auto g = FromRows({"...........", "...........", "...........", "...........", "..........."});
   g.cost.assign(g.blocked.size(), 0.0);
   for (int r = 0; r < 4; ++r) g.cost[g.Index({5, r})] = 100.0;
   GridAStarOptions no_cost;
@@ -191,14 +196,19 @@ TEST(GridAStar, CostLayerMakesItDetour) {
   EXPECT_NEAR(p->cost, ReferenceCost(g, {0, 1}, {10, 1}, {}), 1e-9);
 }
 
+// Both heuristics, and open-list bucket widths from a hundredth of a step (most entries pass
+// through the overflow list beyond the bucket ring) to far wider than any path (one bucket: a
+// plain heap), give the reference's minimal cost. Grids of two sizes alternate, so the reused
+// per-thread search state must tell the searches apart.
 TEST(GridAStar, MatchesReferenceOnRandomGridsWithCosts) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   int solved = 0;
-  for (int trial = 0; trial < 40; ++trial) {
+  const double widths[] = {0.25, 0.01, 1e6};
+  for (int trial = 0; trial < 60; ++trial) {
     TraversabilityGrid g;
-    g.width = 17;
-    g.height = 13;
+    g.width = trial % 2 ? 17 : 31;
+    g.height = trial % 2 ? 13 : 23;
     g.resolution = 0.25;
     for (int i = 0; i < g.width * g.height; ++i) {
       g.blocked.push_back(u(rng) < 0.25 ? 1 : 0);
@@ -210,18 +220,55 @@ TEST(GridAStar, MatchesReferenceOnRandomGridsWithCosts) {
     o.length_weight = 0.5 + u(rng);
     o.cost_weight = trial % 4 == 0 ? 0.0 : 2.0 * u(rng);
     const double ref = ReferenceCost(g, s, t, o);
-    auto p = PlanGridPath(g, s, t, o);
-    if (!std::isfinite(ref)) {
-      ASSERT_FALSE(p);
-      EXPECT_EQ(p.error().code, ErrorCode::kNotFound);
-      continue;
-    }
-    ASSERT_TRUE(p) << p.error().message;
-    EXPECT_NEAR(p->cost, ref, 1e-9) << "trial " << trial;
-    EXPECT_NEAR(CheckPath(g, *p), p->length, 1e-9);
-    ++solved;
+    for (const GridHeuristic h : {GridHeuristic::kEuclidean, GridHeuristic::kOctile})
+      for (const double width : widths) {
+        o.heuristic = h;
+        o.bucket_width = width;
+        auto p = PlanGridPath(g, s, t, o);
+        if (!std::isfinite(ref)) {
+          ASSERT_FALSE(p);
+          EXPECT_EQ(p.error().code, ErrorCode::kNotFound);
+          continue;
+        }
+        ASSERT_TRUE(p) << p.error().message;
+        EXPECT_NEAR(p->cost, ref, 1e-9) << "trial " << trial << " width " << width;
+        EXPECT_NEAR(CheckPath(g, *p), p->length, 1e-9);
+        ++solved;
+      }
   }
-  EXPECT_GT(solved, 10);
+  EXPECT_GT(solved, 60);
+}
+
+TEST(GridAStar, OptionsValidateHeuristicAndBucketWidth) {
+  GridAStarOptions o;
+  o.bucket_width = 0.0;
+  EXPECT_FALSE(o.Validate());
+  o.bucket_width = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.heuristic = static_cast<GridHeuristic>(7);
+  EXPECT_FALSE(o.Validate());
+  const auto g = FromRows({"...", "..."});
+  EXPECT_EQ(PlanGridPath(g, {0, 0}, {2, 1}, o).error().code, ErrorCode::kInvalidArgument);
+}
+
+// The octile heuristic is exact on an obstacle-free grid: the search stays near one shortest path
+// (rounding in f = g + h splits some ties), where the Euclidean one expands a wide band.
+TEST(GridAStar, OctileExpandsLittleMoreThanThePathInOpenSpace) {
+  TraversabilityGrid g;
+  g.width = g.height = 40;
+  g.blocked.assign(1600, 0);
+  GridAStarOptions o;
+  o.heuristic = GridHeuristic::kOctile;
+  auto p = PlanGridPath(g, {2, 3}, {37, 21}, o);
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->length, 18 * kSqrt2 + 17, 1e-9);
+  EXPECT_LE(p->expansions, 2 * static_cast<int>(p->cells.size()));
+  o.heuristic = GridHeuristic::kEuclidean;
+  auto e = PlanGridPath(g, {2, 3}, {37, 21}, o);
+  ASSERT_TRUE(e);
+  EXPECT_NEAR(e->cost, p->cost, 1e-9);
+  EXPECT_GT(e->expansions, 3 * p->expansions);
 }
 
 TEST(GridAStar, InflationBlocksNarrowGap) {

@@ -336,9 +336,12 @@ TEST(HumanAwarePlannerTest, FailedSimulationKeepsStaticSection) {
   auto map = Room(16, 3.1);
   HumanAwarePlannerOptions o;
   // Walls exert no force and people push hard: the simulated robot is shoved into the inflated
-  // obstacles (or cannot arrive), and the static section must be kept.
+  // obstacles (or cannot arrive), and the static section must be kept. The Euclidean heuristic's
+  // optimal path runs along the lower wall for the whole section, so the push reaches the
+  // inflation (the octile one's path of equal cost stays mid-room until just before the pair).
   o.sfm.obstacle_strength = 0.0;
   o.sfm.interaction_strength = 1e4;
+  o.astar.heuristic = GridHeuristic::kEuclidean;
   const auto planner = MakePlanner(map, o);
   const std::vector<Human> people{Person(7.0, 2.3, 0.0, 1), Person(8.2, 2.3, kPi, 2)};
   auto plan = planner.Plan({1.0, 1.5}, {15.0, 1.5}, people);

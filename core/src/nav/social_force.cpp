@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 namespace semnav::nav {
 
@@ -99,7 +101,9 @@ namespace {
 // Nearest obstacle of each "border" around an agent: the nearest obstacle (grid cell or point),
 // then the nearest ones whose direction differs by more than 80 degrees from every accepted one
 // (HM95 take the nearest point of each border B; a grid has no borders, so a wall is the set of
-// obstacles seen in about the same direction).
+// obstacles seen in about the same direction). The grid cells are visited in the order of the
+// offsets (by squared norm), found through per-row lists of obstacle columns rather than by
+// testing every offset.
 class ObstacleQuery {
  public:
   ObstacleQuery(const SfmObstacles& obs, const SocialForceOptions& o) : obs_(obs), o_(o) {
@@ -114,6 +118,12 @@ class ObstacleQuery {
           if ((dx * dx + dy * dy) * res * res <= reach * reach) offsets_.emplace_back(dx, dy);
       std::sort(offsets_.begin(), offsets_.end(),
                 [](const auto& a, const auto& b) { return a.squaredNorm() < b.squaredNorm(); });
+      k_ = k;
+      rank_.assign(static_cast<size_t>(2 * k + 1) * (2 * k + 1), -1);
+      for (size_t i = 0; i < offsets_.size(); ++i)
+        rank_[RankSlot(offsets_[i].x(), offsets_[i].y())] = static_cast<int>(i);
+      rows_.resize(obs_.grid->height);
+      row_ready_.assign(obs_.grid->height, 0);
       grid_ok_ = true;
     }
   }
@@ -145,11 +155,22 @@ class ObstacleQuery {
     if (grid_ok_) {
       const OccupancyGrid& g = *obs_.grid;
       const Eigen::Vector2i c = g.CellOf(x);
-      for (const auto& off : offsets_) {
-        const int col = c.x() + off.x(), row = c.y() + off.y();
-        if (!g.InBounds(col, row)) continue;
-        const std::int8_t v = g.At(col, row);
-        if (v >= 0 && v < 50) continue;
+      // The obstacle cells among the offsets, in the offsets' order: from each row's sorted
+      // obstacle columns within reach, ordered by their offset's rank.
+      ranks_.clear();
+      for (int dy = -k_; dy <= k_; ++dy) {
+        const int row = c.y() + dy;
+        if (row < 0 || row >= g.height) continue;
+        const std::vector<int>& cols = ObstacleColumns(row);
+        for (auto it = std::lower_bound(cols.begin(), cols.end(), c.x() - k_);
+             it != cols.end() && *it <= c.x() + k_; ++it) {
+          const int r = rank_[RankSlot(*it - c.x(), dy)];
+          if (r >= 0) ranks_.push_back(r);
+        }
+      }
+      std::sort(ranks_.begin(), ranks_.end());
+      for (const int r : ranks_) {
+        const int col = c.x() + offsets_[r].x(), row = c.y() + offsets_[r].y();
         const Eigen::Vector2d q = g.CellCenter(col, row);
         const double d = (q - x).norm();
         while (pi < pts.size() && pts[pi].first <= d) {
@@ -166,9 +187,29 @@ class ObstacleQuery {
   }
 
  private:
+  size_t RankSlot(int dx, int dy) const {
+    return static_cast<size_t>(dy + k_) * (2 * k_ + 1) + static_cast<size_t>(dx + k_);
+  }
+  // Sorted columns of the occupied (>= 50) and unknown (< 0) cells of a row, built on first use.
+  const std::vector<int>& ObstacleColumns(int row) const {
+    if (!row_ready_[row]) {
+      const OccupancyGrid& g = *obs_.grid;
+      const std::int8_t* cells = g.cells.data() + static_cast<size_t>(row) * g.width;
+      for (int col = 0; col < g.width; ++col)
+        if (cells[col] < 0 || cells[col] >= 50) rows_[row].push_back(col);
+      row_ready_[row] = 1;
+    }
+    return rows_[row];
+  }
+
   const SfmObstacles& obs_;
   const SocialForceOptions& o_;
-  std::vector<Eigen::Vector2i> offsets_;
+  std::vector<Eigen::Vector2i> offsets_;  // cell offsets within reach, by squared norm
+  int k_ = 0;                             // offsets_ span [-k_, k_] in both axes
+  std::vector<int> rank_;                 // (2 k_ + 1)^2: index into offsets_, -1 outside
+  mutable std::vector<std::vector<int>> rows_;
+  mutable std::vector<std::uint8_t> row_ready_;
+  mutable std::vector<int> ranks_;  // scratch of Force
   bool grid_ok_ = false;
 };
 

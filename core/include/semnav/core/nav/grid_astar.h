@@ -1,7 +1,8 @@
-// Static grid planner (Cosgun & Christensen, section 6.1.2 "Human-aware path planning"): A* with
-// a Euclidean heuristic on an 8-connected grid; cost = length_weight * path length +
-// cost_weight * (line integral of a per-cell cost layer), the layer later carrying the safety and
-// disturbance costs. Cells are (col, row) indices into a row-major grid.
+// Static grid planner (Cosgun & Christensen, section 6.1.2 "Human-aware path planning"): A* on an
+// 8-connected grid (octile heuristic by default, the paper's Euclidean one as an option); cost =
+// length_weight * path length + cost_weight * (line integral of a per-cell cost layer), the layer
+// later carrying the safety and disturbance costs. Cells are (col, row) indices into a row-major
+// grid.
 #pragma once
 
 #include <Eigen/Core>
@@ -13,6 +14,15 @@
 
 namespace semnav::nav {
 
+// The A* heuristic, times length_weight: both are admissible and consistent lower bounds of the
+// cost to the goal (the cost layer is >= 0), so both give a minimal-cost path. The paper names
+// the Euclidean one; the octile distance is the exact obstacle-free distance on the 8-connected
+// grid, a tighter bound, so the search expands fewer cells (measured: semnav_nav_bench).
+enum class GridHeuristic {
+  kEuclidean,  // straight-line distance
+  kOctile,     // max(|dx|, |dy|) + (sqrt 2 - 1) min(|dx|, |dy|) cells
+};
+
 struct GridAStarOptions {
   // false: a diagonal move needs both orthogonal neighbours free (Moving AI convention).
   // true: a diagonal move needs at least one of them free (never squeezes between two blocked
@@ -20,15 +30,19 @@ struct GridAStarOptions {
   bool allow_corner_cutting = false;
   double length_weight = 1.0;  // cost per metre of path length; > 0
   double cost_weight = 1.0;    // weight of the per-cell cost layer (cost per metre); >= 0
+  GridHeuristic heuristic = GridHeuristic::kOctile;
+  // Width of the open list's buckets over f, in units of one straight step's length cost
+  // (length_weight * resolution); > 0. Speed only: entries pop in exact f order either way.
+  double bucket_width = 0.25;
   Status Validate() const;
 };
 
 // What the planner searches. blocked: width*height, row-major (index row*width + col), nonzero
 // = not traversable. cost: empty (no layer) or width*height finite values >= 0, per metre.
 struct TraversabilityGrid {
-  int width = 0;             // cells
-  int height = 0;            // cells
-  double resolution = 1.0;   // m per cell
+  int width = 0;            // cells
+  int height = 0;           // cells
+  double resolution = 1.0;  // m per cell
   std::vector<std::uint8_t> blocked;
   std::vector<double> cost;
 
@@ -51,6 +65,8 @@ struct GridPath {
 // Optimal path from start to goal. Errors: kInvalidArgument for invalid options, a malformed
 // grid (sizes, resolution, negative/non-finite cost), start or goal out of bounds or blocked;
 // kNotFound when the goal is unreachable. With an empty cost layer the path has minimal length.
+// Each thread keeps its search state between calls (16 bytes per cell of the largest grid it
+// searched), so a call touches only the cells it reaches.
 Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
                               const Eigen::Vector2i& goal, const GridAStarOptions& options = {});
 
