@@ -80,8 +80,8 @@ struct Node {
 
 struct HeapEntry {
   double f;
+  double g;
   std::int32_t index;
-  float g;  // for tie-breaking only (the exact g is in the node)
 };
 
 // Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions). Branch-free.
@@ -301,7 +301,7 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
   const auto si = static_cast<std::int32_t>(grid.Index(start));
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
   nodes[si] = Node{0.0, -1, open_stamp};
-  ws.open.Push({h_start, si, 0.0f});
+  ws.open.Push({h_start, 0.0, si});
   int expansions = 0;
   while (!ws.open.Empty()) {
     const HeapEntry top = ws.open.Pop();
@@ -324,7 +324,7 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
       const double ng = gu + edge;
       if (v.stamp == open_stamp && !(ng < v.g)) continue;
       v = Node{ng, ui, open_stamp};
-      ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ni, static_cast<float>(ng)});
+      ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ng, ni});
     }
   }
   return expansions;

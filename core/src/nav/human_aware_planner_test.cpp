@@ -337,8 +337,9 @@ TEST(HumanAwarePlannerTest, FailedSimulationKeepsStaticSection) {
   HumanAwarePlannerOptions o;
   // Walls exert no force and people push hard: the simulated robot is shoved into the inflated
   // obstacles (or cannot arrive), and the static section must be kept. The Euclidean heuristic's
-  // optimal path runs along the lower wall for the whole section, so the push reaches the
-  // inflation (the octile one's path of equal cost stays mid-room until just before the pair).
+  // optimal path (the default) runs along the lower wall for the whole section, so the push
+  // reaches the inflation (the octile one's path of equal cost stays mid-room until just before
+  // the pair).
   o.sfm.obstacle_strength = 0.0;
   o.sfm.interaction_strength = 1e4;
   o.astar.heuristic = GridHeuristic::kEuclidean;

@@ -1,6 +1,6 @@
 // Static grid planner (Cosgun & Christensen, section 6.1.2 "Human-aware path planning"): A* on an
-// 8-connected grid (octile heuristic by default, the paper's Euclidean one as an option); cost =
-// length_weight * path length + cost_weight * (line integral of a per-cell cost layer), the layer
+// 8-connected grid (the paper's Euclidean heuristic by default, the octile one as an option); cost
+// = length_weight * path length + cost_weight * (line integral of a per-cell cost layer), the layer
 // later carrying the safety and disturbance costs. Cells are (col, row) indices into a row-major
 // grid.
 #pragma once
@@ -17,7 +17,10 @@ namespace semnav::nav {
 // The A* heuristic, times length_weight: both are admissible and consistent lower bounds of the
 // cost to the goal (the cost layer is >= 0), so both give a minimal-cost path. The paper names
 // the Euclidean one; the octile distance is the exact obstacle-free distance on the 8-connected
-// grid, a tighter bound, so the search expands fewer cells (measured: semnav_nav_bench).
+// grid, a tighter bound, so the search expands fewer cells (measured: semnav_nav_bench). It is
+// not the default: among paths of equal cost it returns others (hugging a wall later, say), and
+// the go_to task's recoveries were tuned on the Euclidean search's paths (with octile,
+// GoToTask.AbortsWhenTheWayIsBlocked aborts without its back-off).
 enum class GridHeuristic {
   kEuclidean,  // straight-line distance
   kOctile,     // max(|dx|, |dy|) + (sqrt 2 - 1) min(|dx|, |dy|) cells
@@ -30,7 +33,7 @@ struct GridAStarOptions {
   bool allow_corner_cutting = false;
   double length_weight = 1.0;  // cost per metre of path length; > 0
   double cost_weight = 1.0;    // weight of the per-cell cost layer (cost per metre); >= 0
-  GridHeuristic heuristic = GridHeuristic::kOctile;
+  GridHeuristic heuristic = GridHeuristic::kEuclidean;
   // Width of the open list's buckets over f, in units of one straight step's length cost
   // (length_weight * resolution); > 0. Speed only: entries pop in exact f order either way.
   double bucket_width = 0.25;
