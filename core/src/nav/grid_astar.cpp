@@ -143,12 +143,13 @@ class OpenHeap {
 class OpenList {
  public:
   void Clear(double base, double width) {
-    for (auto& b : ring_) b.clear();
+    // Buckets below cur_ were emptied by Advance; only (cur_, hi_] can hold entries.
+    for (size_t b = cur_ + 1; b <= hi_ && b - cur_ <= kRing; ++b) ring_[b & (kRing - 1)].clear();
     heap_.Clear();
     overflow_.clear();
     base_ = base;
     inv_width_ = 1.0 / width;
-    cur_ = 0;
+    cur_ = hi_ = 0;
     count_ = 0;
     overflow_min_ = kNone;
   }
@@ -160,6 +161,7 @@ class OpenList {
       heap_.Push(e);
     } else if (b - cur_ < kRing) {
       ring_[b & (kRing - 1)].push_back(e);
+      hi_ = std::max(hi_, b);
     } else {
       overflow_.push_back(e);
       overflow_min_ = std::min(overflow_min_, b);
@@ -172,7 +174,7 @@ class OpenList {
   }
 
  private:
-  static constexpr size_t kRing = 1024;  // power of two
+  static constexpr size_t kRing = 4096;  // power of two
   static constexpr size_t kNone = std::numeric_limits<size_t>::max();
 
   size_t Bucket(double f) const {
@@ -188,6 +190,7 @@ class OpenList {
         const size_t b = Bucket(e.f);
         if (b - cur_ < kRing) {
           ring_[b & (kRing - 1)].push_back(e);
+          hi_ = std::max(hi_, b);
         } else {
           keep.push_back(e);
           overflow_min_ = std::min(overflow_min_, b);
@@ -204,7 +207,7 @@ class OpenList {
   OpenHeap heap_;
   std::vector<HeapEntry> overflow_;
   double base_ = 0.0, inv_width_ = 1.0;
-  size_t cur_ = 0, count_ = 0, overflow_min_ = kNone;
+  size_t cur_ = 0, hi_ = 0, count_ = 0, overflow_min_ = kNone;
 };
 
 // The memory of the searches on one thread, kept between them: grown to the largest grid

@@ -36,7 +36,7 @@ struct GridAStarOptions {
   GridHeuristic heuristic = GridHeuristic::kEuclidean;
   // Width of the open list's buckets over f, in units of one straight step's length cost
   // (length_weight * resolution); > 0. Speed only: entries pop in exact f order either way.
-  double bucket_width = 0.25;
+  double bucket_width = 0.05;
   Status Validate() const;
 };
 
