@@ -333,16 +333,20 @@ void CheckBenchmark(const std::string& map_file, const std::string& scen_file, s
   ASSERT_TRUE(scen) << scen.error().message;
   ASSERT_EQ(scen->size(), expected);
   double max_err = 0.0;
+  GridAStarOptions octile;
+  octile.heuristic = GridHeuristic::kOctile;
   for (const auto& pr : *scen) {
     ASSERT_EQ(pr.map_width, map->width);
     ASSERT_EQ(pr.map_height, map->height);
-    auto p = PlanGridPath(*map, pr.start, pr.goal);
-    ASSERT_TRUE(p) << p.error().message;
-    EXPECT_NEAR(p->length, pr.optimal_length, 1e-4)
-        << map_file << " " << pr.start.transpose() << " -> " << pr.goal.transpose();
-    EXPECT_NEAR(p->cost, p->length, 1e-9);
-    EXPECT_NEAR(CheckPath(*map, *p), p->length, 1e-9);
-    max_err = std::max(max_err, std::abs(p->length - pr.optimal_length));
+    for (const GridAStarOptions& o : {GridAStarOptions{}, octile}) {
+      auto p = PlanGridPath(*map, pr.start, pr.goal, o);
+      ASSERT_TRUE(p) << p.error().message;
+      EXPECT_NEAR(p->length, pr.optimal_length, 1e-4)
+          << map_file << " " << pr.start.transpose() << " -> " << pr.goal.transpose();
+      EXPECT_NEAR(p->cost, p->length, 1e-9);
+      EXPECT_NEAR(CheckPath(*map, *p), p->length, 1e-9);
+      max_err = std::max(max_err, std::abs(p->length - pr.optimal_length));
+    }
   }
   ::testing::Test::RecordProperty("max_abs_error", std::to_string(max_err));
 }
