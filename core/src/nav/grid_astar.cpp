@@ -168,7 +168,10 @@ class OpenList {
     }
   }
   [[gnu::always_inline]] HeapEntry Pop() {
-    while (heap_.Empty()) Advance();
+    while (heap_.Empty()) {
+      if (count_ == overflow_.size()) cur_ = overflow_min_ - 1;  // ring empty: skip to overflow
+      Advance();
+    }
     --count_;
     return heap_.Pop();
   }
@@ -325,7 +328,8 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
       double edge = length_term[k];
       if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
       const double ng = gu + edge;
-      if (v.stamp == open_stamp && !(ng < v.g)) continue;
+      // Untouched cells count as g = +inf (an edge cost overflowing to +inf reaches nothing).
+      if (!(ng < (v.stamp == open_stamp ? v.g : std::numeric_limits<double>::infinity()))) continue;
       v = Node{ng, ui, open_stamp};
       ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ng, ni});
     }

@@ -239,6 +239,21 @@ TEST(GridAStar, MatchesReferenceOnRandomGridsWithCosts) {
   EXPECT_GT(solved, 60);
 }
 
+// Finite but huge costs: the only way is through a cell of cost 1e300, whose f lies far beyond
+// every bucket of the open list (the search must still reach the goal); an edge between two cells
+// of the largest finite cost overflows to +inf and blocks like an obstacle.
+TEST(GridAStar, HugeCostsStillFindTheOnlyWay) {
+  auto g = FromRows({".....", "#####"});
+  g.cost.assign(g.blocked.size(), 0.0);
+  g.cost[g.Index({2, 0})] = 1e300;
+  auto p = PlanGridPath(g, {0, 0}, {4, 0});
+  ASSERT_TRUE(p) << p.error().message;
+  EXPECT_EQ(p->cells.size(), 5u);
+  EXPECT_GE(p->cost, 1e300);
+  g.cost[g.Index({2, 0})] = g.cost[g.Index({3, 0})] = std::numeric_limits<double>::max();
+  EXPECT_EQ(PlanGridPath(g, {0, 0}, {4, 0}).error().code, ErrorCode::kNotFound);
+}
+
 TEST(GridAStar, OptionsValidateHeuristicAndBucketWidth) {
   GridAStarOptions o;
   o.bucket_width = 0.0;
