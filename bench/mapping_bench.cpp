@@ -1,7 +1,8 @@
 // Mapping front-end speed (paper §3.1 plane landmarks, §3 wall lines), in one program:
-//  - Planes/<cloud>/semnav: semnav::mapping::ExtractPlanesOrganized on each of the 5 organized
-//    640x480 PCL clouds in ../shared/data/pcd, with the real-data options of `semnav-eval planes`
-//    (eval/planes.cpp: 10 px fixed smoothing, 1000 min inliers, curvature 0.02);
+//  - Planes/<cloud>/semnav: semnav::mapping::ExtractPlanesOrganized (the default cell segmenter,
+//    then the refit, hulls and covariances) on each of the 5 organized 640x480 PCL clouds in
+//    ../shared/data/pcd, with the real-data options of `semnav-eval planes` (eval/planes.cpp:
+//    1000 min inliers; the smoothing and curvature options there are PCL's);
 //  - Planes/<cloud>/pcl_full: PCL's plain pipeline on the same cloud (IntegralImageNormalEstimation
 //    AVERAGE_3D_GRADIENT, the method semnav uses, same depth-change factor and smoothing window,
 //    + OrganizedMultiPlaneSegmentation::segmentAndRefine with the same min inliers / angular /

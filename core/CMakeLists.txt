@@ -24,6 +24,7 @@ add_library(semnav_core
   src/mapping/hull.cpp
   src/mapping/plane_fit.cpp
   src/mapping/plane_extraction.cpp
+  src/mapping/cell_planes.cpp
   src/mapping/line_extraction.cpp
   src/people/laser_features.cpp
   src/people/laser_detectors.cpp

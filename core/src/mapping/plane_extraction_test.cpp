@@ -4,7 +4,9 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <random>
 
@@ -27,12 +29,19 @@ Eigen::Isometry3d CameraInBase(double tilt) {
   return t;
 }
 
-// Ray-casts floor z = 0, a wall x = 4 and a table top z = 0.75 over x in [1.8, 2.6],
-// y in [-0.8, 0.8] (area 1.28 m^2) into an organized cloud; depth noise sigma (m) along the ray.
-RgbdFrame RenderScene(double sigma, std::uint64_t seed) {
+// Depth noise of a scene: sigma0 + sigma2 * z^2 (m) along the ray at depth z.
+struct DepthNoise {
+  double sigma0 = 0.003;
+  double sigma2 = 0.0;
+};
+
+// Ray-casts floor z = 0, a wall x = wall_x and a table top z = 0.75 over x in [1.8, 2.6],
+// y in [-0.8, 0.8] (area 1.28 m^2) into an organized cloud, up to max_depth (m).
+RgbdFrame RenderScene(DepthNoise noise_model, std::uint64_t seed, double tilt = 0.35,
+                      double wall_x = 4.0, double max_depth = 6.0) {
   RgbdFrame f;
   f.intrinsics = {640, 480, 525.0, 525.0, 319.5, 239.5};
-  f.camera_in_base = CameraInBase(0.35);
+  f.camera_in_base = CameraInBase(tilt);
   const Eigen::Isometry3d base_to_cam = f.camera_in_base.inverse();
   const Eigen::Vector3d o = f.camera_in_base.translation();
   std::mt19937_64 rng(seed);
@@ -47,7 +56,7 @@ RgbdFrame RenderScene(double sigma, std::uint64_t seed) {
         if (ok && t > 0 && t < best) best = t;
       };
       if (dir.z() < 0) consider(-o.z() / dir.z(), true);
-      if (dir.x() > 0) consider((4.0 - o.x()) / dir.x(), true);
+      if (dir.x() > 0) consider((wall_x - o.x()) / dir.x(), true);
       if (dir.z() < 0) {
         const double t = (0.75 - o.z()) / dir.z();
         const Eigen::Vector3d p = o + t * dir;
@@ -56,7 +65,8 @@ RgbdFrame RenderScene(double sigma, std::uint64_t seed) {
       if (!std::isfinite(best)) continue;
       const Eigen::Vector3d p = o + best * dir;
       Eigen::Vector3d pc = base_to_cam * p;
-      if (pc.z() > 6.0) continue;
+      if (pc.z() > max_depth) continue;
+      const double sigma = noise_model.sigma0 + noise_model.sigma2 * pc.z() * pc.z();
       pc *= 1.0 + sigma * noise(rng) / pc.z();  // noise along the ray, sigma in depth
       f.points[static_cast<size_t>(v) * 640 + u] = pc.cast<float>();
     }
@@ -72,7 +82,7 @@ const PlaneMeasurement* Find(const std::vector<PlaneMeasurement>& planes, const 
 }
 
 TEST(ExtractPlanes, FloorWallAndTableOfASyntheticScene) {
-  const RgbdFrame frame = RenderScene(0.003, 7);
+  const RgbdFrame frame = RenderScene({}, 7);
   const auto planes = ExtractPlanes(frame, PlaneExtractionOptions{});
   ASSERT_TRUE(planes.has_value()) << planes.error().message;
   // Normals point towards the sensor: floor up, table up, wall back towards -x.
@@ -107,8 +117,62 @@ TEST(ExtractPlanes, FloorWallAndTableOfASyntheticScene) {
   for (size_t i = 1; i < planes->size(); ++i) EXPECT_GE((*planes)[i - 1].inliers, (*planes)[i].inliers);
 }
 
+// Both segmenters on the same frame: the same three planes, the cells' inliers a superset of
+// nearly all of PCL's.
+TEST(ExtractPlanes, CellsAgreeWithPclOnTheSyntheticScene) {
+  const RgbdFrame frame = RenderScene({}, 7);
+  const int w = frame.intrinsics.width, h = frame.intrinsics.height;
+  PlaneExtractionOptions cells_opt, pcl_opt;
+  pcl_opt.segmenter = PlaneSegmenter::kPcl;
+  std::vector<std::vector<int>> cells_pix, pcl_pix;
+  const auto cells = ExtractPlanesOrganized(w, h, frame.points, cells_opt, frame.camera_in_base,
+                                            0.0, &cells_pix);
+  const auto pcl = ExtractPlanesOrganized(w, h, frame.points, pcl_opt, frame.camera_in_base, 0.0,
+                                          &pcl_pix);
+  ASSERT_TRUE(cells && pcl);
+  ASSERT_EQ(cells_pix.size(), cells->size());
+  ASSERT_EQ(pcl_pix.size(), pcl->size());
+  for (const auto& [n, d] : {std::pair{Eigen::Vector3d(0, 0, 1), 0.0},
+                             std::pair{Eigen::Vector3d(0, 0, 1), -0.75},
+                             std::pair{Eigen::Vector3d(-1, 0, 0), 4.0}}) {
+    const auto* c = Find(*cells, n, d);
+    const auto* p = Find(*pcl, n, d);
+    ASSERT_NE(c, nullptr) << d;
+    ASSERT_NE(p, nullptr) << d;
+    EXPECT_GT(c->coefficients.head<3>().dot(p->coefficients.head<3>()), std::cos(2 * M_PI / 180));
+    const auto& a = cells_pix[static_cast<size_t>(c - cells->data())];
+    const auto& b = pcl_pix[static_cast<size_t>(p - pcl->data())];
+    EXPECT_EQ(static_cast<int>(a.size()), c->inliers);
+    ASSERT_TRUE(std::is_sorted(a.begin(), a.end()));
+    std::vector<int> shared;
+    std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(shared));
+    EXPECT_GE(static_cast<double>(shared.size()), 0.9 * static_cast<double>(b.size())) << d;
+    EXPECT_GE(static_cast<double>(shared.size()), 0.9 * static_cast<double>(a.size())) << d;
+  }
+}
+
+// A wall 6.5 m away seen with a Kinect-like range noise (sigma_z = 1.2 mm + 1.9e-3 z^2, 8 cm at
+// 6.5 m): PCL's fixed neighbour tolerances (3 deg, 2 cm) segment no wall, the cells' tolerances
+// scale with sigma_z and find it.
+TEST(ExtractPlanes, FarWallWithTheDepthNoiseModel) {
+  const RgbdFrame frame = RenderScene({0.0012, 0.0019}, 3, /*tilt=*/0.05, /*wall_x=*/6.5,
+                                      /*max_depth=*/8.0);
+  PlaneExtractionOptions pcl_opt;
+  pcl_opt.segmenter = PlaneSegmenter::kPcl;
+  const auto pcl = ExtractPlanes(frame, pcl_opt);
+  ASSERT_TRUE(pcl.has_value());
+  EXPECT_EQ(Find(*pcl, {-1, 0, 0}, 6.5), nullptr);
+  const auto cells = ExtractPlanes(frame, PlaneExtractionOptions{});
+  ASSERT_TRUE(cells.has_value());
+  const auto* wall = Find(*cells, {-1, 0, 0}, 6.5);
+  ASSERT_NE(wall, nullptr);
+  EXPECT_GT(-wall->coefficients[0], std::cos(M_PI / 180));
+  EXPECT_NEAR(wall->coefficients[3], 6.5, 0.03);
+  EXPECT_GT(wall->inliers, 20000);
+}
+
 TEST(ExtractPlanes, SkipFloorOption) {
-  const RgbdFrame frame = RenderScene(0.003, 8);
+  const RgbdFrame frame = RenderScene({}, 8);
   PlaneExtractionOptions opt;
   opt.skip_floor = true;
   const auto planes = ExtractPlanes(frame, opt);
@@ -139,6 +203,24 @@ TEST(ExtractPlanes, EmptyNanAndBadInput) {
   EXPECT_FALSE(bad.Validate().has_value());
   bad = {};
   bad.angular_threshold = std::nan("");
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.cell_size = 2;
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.cell_min_valid_fraction = 0.0;
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.cell_planarity_factor = std::nan("");
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.cell_angle_threshold = M_PI / 2;
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.refine_distance_factor = -1.0;
+  EXPECT_FALSE(bad.Validate().has_value());
+  bad = {};
+  bad.segmenter = static_cast<PlaneSegmenter>(7);
   EXPECT_FALSE(bad.Validate().has_value());
   EXPECT_TRUE(PlaneExtractionOptions{}.Validate().has_value());
 }

@@ -23,6 +23,24 @@ Status PlaneExtractionOptions::Validate() const {
   if (!(range_sigma0 >= 0.0 && range_sigma2 >= 0.0 && range_sigma0 + range_sigma2 > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "range sigmas must be >= 0, not both 0");
   if (max_effective_inliers < 3) return MakeError(ErrorCode::kInvalidArgument, "max_effective_inliers must be >= 3");
   if (max_planes < 1) return MakeError(ErrorCode::kInvalidArgument, "max_planes must be >= 1");
+  if (segmenter != PlaneSegmenter::kCells && segmenter != PlaneSegmenter::kPcl)
+    return MakeError(ErrorCode::kInvalidArgument, "segmenter must be kCells or kPcl");
+  if (cell_size < 3 || cell_size > 256)
+    return MakeError(ErrorCode::kInvalidArgument, "cell_size must be in [3, 256] px");
+  if (!(cell_min_valid_fraction > 0.0 && cell_min_valid_fraction <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "cell_min_valid_fraction must be in (0, 1]");
+  if (!(cell_planarity_factor > 0.0 && std::isfinite(cell_planarity_factor)))
+    return MakeError(ErrorCode::kInvalidArgument, "cell_planarity_factor must be > 0");
+  if (!(cell_angle_threshold > 0.0 && cell_angle_threshold < M_PI / 2))
+    return MakeError(ErrorCode::kInvalidArgument, "cell_angle_threshold must be in (0, pi/2)");
+  if (!(cell_min_extent_factor > 0.0 && std::isfinite(cell_min_extent_factor)))
+    return MakeError(ErrorCode::kInvalidArgument, "cell_min_extent_factor must be > 0");
+  if (refine_reach_cells < 0 || refine_reach_cells > 8)
+    return MakeError(ErrorCode::kInvalidArgument, "refine_reach_cells must be in [0, 8]");
+  if (!(cell_min_kept_fraction >= 0.0 && cell_min_kept_fraction <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "cell_min_kept_fraction must be in [0, 1]");
+  if (!(refine_distance_factor > 0.0 && std::isfinite(refine_distance_factor)))
+    return MakeError(ErrorCode::kInvalidArgument, "refine_distance_factor must be > 0");
   return OkStatus();
 }
 
@@ -47,20 +65,41 @@ namespace internal {
 Result<PlaneMeasurement> FitPlane(const std::vector<Eigen::Vector3d>& points,
                                   const std::vector<Eigen::Vector3d>& hull_points,
                                   const Eigen::Vector3d& viewpoint, double point_sigma,
-                                  int max_effective_inliers) {
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  size_t n = 0;
-  for (const auto& p : points)
-    if (p.allFinite()) c += p, ++n;
-  if (n < 3) return MakeError(ErrorCode::kInvalidArgument, "plane fit needs >= 3 finite points");
-  c /= static_cast<double>(n);
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+                                  int max_effective_inliers, bool with_hull) {
+  // One pass: sums about the first finite point (shifted, so no cancellation at range), then
+  // the centroid and the scatter about it.
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (const auto& p : points)
     if (p.allFinite()) {
-      const Eigen::Vector3d r = p - c;
-      scatter.noalias() += r * r.transpose();
+      origin = p;
+      break;
     }
-  scatter /= static_cast<double>(n);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  size_t n = 0;
+  for (const auto& p : points)
+    if (p.allFinite()) {
+      const Eigen::Vector3d r = p - origin;
+      sum += r;
+      outer.noalias() += r * r.transpose();
+      ++n;
+    }
+  if (n < 3) return MakeError(ErrorCode::kInvalidArgument, "plane fit needs >= 3 finite points");
+  const Eigen::Vector3d mean = sum / static_cast<double>(n);
+  const Eigen::Matrix3d scatter = outer / static_cast<double>(n) - mean * mean.transpose();
+  PlaneScatter sc{origin + mean, scatter, n};
+  auto m = FitPlaneScatter(sc, viewpoint, point_sigma, max_effective_inliers);
+  if (m && with_hull)
+    m->hull = ConvexHullOnPlane(hull_points.empty() ? points : hull_points, m->coefficients);
+  return m;
+}
+
+Result<PlaneMeasurement> FitPlaneScatter(const PlaneScatter& sc, const Eigen::Vector3d& viewpoint,
+                                         double point_sigma, int max_effective_inliers) {
+  const size_t n = sc.count;
+  if (n < 3) return MakeError(ErrorCode::kInvalidArgument, "plane fit needs >= 3 finite points");
+  const Eigen::Vector3d& c = sc.centroid;
+  const Eigen::Matrix3d& scatter = sc.scatter;
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
   const Eigen::Vector3d l = es.eigenvalues();  // ascending
   if (!(l[1] > 1e-12)) return MakeError(ErrorCode::kInvalidArgument, "degenerate (collinear) points");
@@ -84,7 +123,6 @@ Result<PlaneMeasurement> FitPlane(const std::vector<Eigen::Vector3d>& points,
   J(3, 2) = -1.0;
   const Eigen::Vector3d var(sigma2 / (neff * l[1]), sigma2 / (neff * l[2]), sigma2 / neff);
   m.covariance = J * var.asDiagonal() * J.transpose() + 1e-12 * Eigen::Matrix4d::Identity();
-  m.hull = ConvexHullOnPlane(hull_points.empty() ? points : hull_points, m.coefficients);
   return m;
 }
 

@@ -1,6 +1,21 @@
-// Plane landmarks from RGB-D clouds (paper §3.1): integral-image normals + organized multi-plane
-// segmentation (PCL), a least-squares refit of each plane on its inliers, the convex hull of the
-// inliers projected onto the plane and a coefficient covariance. Planes come out in the BASE
+// Plane landmarks from RGB-D clouds (paper §3.1): planar regions segmented in the organized
+// cloud, a least-squares refit of each plane on its inliers, the convex hull of the inliers
+// projected onto the plane and a coefficient covariance. Two segmenters find the regions:
+//  - kCells (the default): the image is cut into square cells; each cell with enough depth gets
+//    a least-squares plane and is planar when its RMS residual is within a multiple of the depth
+//    noise sigma_z(z) at its depth; regions grow from the flattest cells over neighbouring planar
+//    cells whose points fit the region's running plane (refitted from the summed cell moments)
+//    within that multiple, and whose normal agrees with it. A normal counts only from a fit
+//    wider than the noise: far cells, whose depth noise exceeds their width, are seeded with the
+//    plane of the smallest block of cells around them (3 x 3 to 7 x 7) wide enough, and join by
+//    their residual alone;
+//    the boundary is refined per pixel: every finite pixel of a region's cells and of the cells
+//    around them (refine_reach_cells) joins the nearest region plane within a multiple of sigma_z(its depth); a
+//    region left with too few of its own cells' points (a fit across a crease) is dropped. All
+//    tolerances scale with the depth noise, so far, noisy planes are found too. In the manner
+//    of CAPE (Proenca & Gao, IROS 2018).
+//  - kPcl: PCL's integral-image normals + OrganizedMultiPlaneSegmentation (fixed tolerances);
+//    kept as the cross-check. Planes come out in the BASE
 // frame as PlaneMeasurement (semnav/core/mapping/measurements.h), normals oriented towards the
 // sensor (the sensor origin is on the positive side: n . o + d > 0).
 //
@@ -26,12 +41,26 @@
 
 namespace semnav::mapping {
 
+enum class PlaneSegmenter { kCells, kPcl };
+
 struct PlaneExtractionOptions {
-  // Integral-image normal estimation (PCL, AVERAGE_3D_GRADIENT).
+  PlaneSegmenter segmenter = PlaneSegmenter::kCells;
+  // Cell segmenter (kCells); sigma_z is the range model below.
+  int cell_size = 10;                    // px, side of the square image cells
+  double cell_min_valid_fraction = 0.5;  // finite pixels of a cell needed to fit it (0..1]
+  double cell_planarity_factor = 2.0;    // RMS residual <= f * sigma_z(depth): of a planar cell
+                                         // about its own plane, of a joining cell about the region's
+  double cell_min_extent_factor = 2.0;   // a fit's normal counts when its smaller in-plane
+                                         // spread (sqrt of the middle eigenvalue) >= f * sigma_z
+  double cell_angle_threshold = 0.1745;  // rad (10 deg), cell normal (when it counts) vs region's
+  double refine_distance_factor = 3.0;   // pixel joins a plane within f * sigma_z(pixel depth)
+  int refine_reach_cells = 1;            // cells, how far around a region pixels may join it
+  double cell_min_kept_fraction = 0.6;   // of its cells' points a region keeps after refinement
+  // Integral-image normal estimation (kPcl; PCL, AVERAGE_3D_GRADIENT).
   float normal_max_depth_change = 0.02f;  // m, depth jump that breaks smoothing (factor, PCL)
   float normal_smoothing_size = 20.0f;    // px, smoothing window
   bool depth_dependent_smoothing = true;  // window grows with depth (noise grows as z^2)
-  // OrganizedMultiPlaneSegmentation.
+  // OrganizedMultiPlaneSegmentation (kPcl); min_inliers applies to both segmenters.
   int min_inliers = 2000;               // points per plane (before the refit)
   double angular_threshold = 0.0524;    // rad (3 deg), normal difference between neighbours
   double distance_threshold = 0.02;     // m, plane-offset difference between neighbours
@@ -59,11 +88,14 @@ Result<std::vector<PlaneMeasurement>> ExtractPlanes(const RgbdFrame& frame,
                                                     const PlaneExtractionOptions& options);
 
 // Raw organized cloud (row-major width x height, e.g. a Kinect PCD) in the sensor frame;
-// sensor_in_base maps it to the output frame (identity: planes in the sensor frame).
+// sensor_in_base maps it to the output frame (identity: planes in the sensor frame). With
+// inlier_pixels, each returned plane's inliers (row-major pixel indices, after the refit's
+// outlier removal) in the same order as the planes.
 Result<std::vector<PlaneMeasurement>> ExtractPlanesOrganized(
     int width, int height, const std::vector<Eigen::Vector3f>& points,
     const PlaneExtractionOptions& options,
-    const Eigen::Isometry3d& sensor_in_base = Eigen::Isometry3d::Identity(), double stamp = 0.0);
+    const Eigen::Isometry3d& sensor_in_base = Eigen::Isometry3d::Identity(), double stamp = 0.0,
+    std::vector<std::vector<int>>* inlier_pixels = nullptr);
 
 // RANSAC for unorganized clouds: the single dominant plane, refit by least squares on the
 // inliers, then inliers recounted. Deterministic for a given seed.
