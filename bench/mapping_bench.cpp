@@ -1,5 +1,5 @@
 // Mapping front-end speed (paper §3.1 plane landmarks, §3 wall lines), in one program:
-//  - Planes/<cloud>/semnav: semnav::mapping::ExtractPlanesOrganized (the default cell segmenter,
+//  - Planes/<cloud>/semnav: semnav::mapping::ExtractPlanesOrganized (the cell segmenter,
 //    then the refit, hulls and covariances) on each of the 5 organized 640x480 PCL clouds in
 //    ../shared/data/pcd, with the real-data options of `semnav-eval planes` (eval/planes.cpp:
 //    1000 min inliers; the smoothing and curvature options there are PCL's);
@@ -51,6 +51,7 @@ PlaneExtractionOptions EvalRealDataOptions() {
   opt.depth_dependent_smoothing = false;
   opt.min_inliers = 1000;
   opt.max_curvature = 0.02;
+  opt.segmenter = semnav::mapping::PlaneSegmenter::kCells;  // the PCL cases build their own
   return opt;
 }
 

@@ -260,6 +260,7 @@ Result<ExperimentResult> RunPlanes(const EvalContext& ctx) {
   opt.depth_dependent_smoothing = false;
   opt.min_inliers = 1000;
   opt.max_curvature = 0.02;
+  opt.segmenter = mapping::PlaneSegmenter::kCells;
   const int repeats = ctx.quick ? 1 : 5;
   for (const auto& path : ctx.args) {
     const std::string name = std::filesystem::path(path).filename().string();

@@ -123,6 +123,7 @@ TEST(ExtractPlanes, CellsAgreeWithPclOnTheSyntheticScene) {
   const RgbdFrame frame = RenderScene({}, 7);
   const int w = frame.intrinsics.width, h = frame.intrinsics.height;
   PlaneExtractionOptions cells_opt, pcl_opt;
+  cells_opt.segmenter = PlaneSegmenter::kCells;
   pcl_opt.segmenter = PlaneSegmenter::kPcl;
   std::vector<std::vector<int>> cells_pix, pcl_pix;
   const auto cells = ExtractPlanesOrganized(w, h, frame.points, cells_opt, frame.camera_in_base,
@@ -162,7 +163,9 @@ TEST(ExtractPlanes, FarWallWithTheDepthNoiseModel) {
   const auto pcl = ExtractPlanes(frame, pcl_opt);
   ASSERT_TRUE(pcl.has_value());
   EXPECT_EQ(Find(*pcl, {-1, 0, 0}, 6.5), nullptr);
-  const auto cells = ExtractPlanes(frame, PlaneExtractionOptions{});
+  PlaneExtractionOptions cells_opt;
+  cells_opt.segmenter = PlaneSegmenter::kCells;
+  const auto cells = ExtractPlanes(frame, cells_opt);
   ASSERT_TRUE(cells.has_value());
   const auto* wall = Find(*cells, {-1, 0, 0}, 6.5);
   ASSERT_NE(wall, nullptr);

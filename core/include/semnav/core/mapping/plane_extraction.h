@@ -1,7 +1,7 @@
 // Plane landmarks from RGB-D clouds (paper §3.1): planar regions segmented in the organized
 // cloud, a least-squares refit of each plane on its inliers, the convex hull of the inliers
 // projected onto the plane and a coefficient covariance. Two segmenters find the regions:
-//  - kCells (the default): the image is cut into square cells; each cell with enough depth gets
+//  - kCells: the image is cut into square cells; each cell with enough depth gets
 //    a least-squares plane and is planar when its RMS residual is within a multiple of the depth
 //    noise sigma_z(z) at its depth; regions grow from the flattest cells over neighbouring planar
 //    cells whose points fit the region's running plane (refitted from the summed cell moments)
@@ -14,8 +14,8 @@
 //    region left with too few of its own cells' points (a fit across a crease) is dropped. All
 //    tolerances scale with the depth noise, so far, noisy planes are found too. In the manner
 //    of CAPE (Proenca & Gao, IROS 2018).
-//  - kPcl: PCL's integral-image normals + OrganizedMultiPlaneSegmentation (fixed tolerances);
-//    kept as the cross-check. Planes come out in the BASE
+//  - kPcl (the default): PCL's integral-image normals + OrganizedMultiPlaneSegmentation (fixed
+//    tolerances); the cross-check of kCells. Planes come out in the BASE
 // frame as PlaneMeasurement (semnav/core/mapping/measurements.h), normals oriented towards the
 // sensor (the sensor origin is on the positive side: n . o + d > 0).
 //
@@ -44,7 +44,9 @@ namespace semnav::mapping {
 enum class PlaneSegmenter { kCells, kPcl };
 
 struct PlaneExtractionOptions {
-  PlaneSegmenter segmenter = PlaneSegmenter::kCells;
+  // kPcl stays the default until the cell planes pass `semnav-eval slam` (they split the lab
+  // tables into several landmarks there); kCells is selected explicitly.
+  PlaneSegmenter segmenter = PlaneSegmenter::kPcl;
   // Cell segmenter (kCells); sigma_z is the range model below.
   int cell_size = 10;                    // px, side of the square image cells
   double cell_min_valid_fraction = 0.5;  // finite pixels of a cell needed to fit it (0..1]
