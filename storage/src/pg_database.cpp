@@ -189,6 +189,19 @@ Result<ResultPtr> Run(PGconn* conn, const char* shared_sql, PgParams& params,
   return r;
 }
 
+// Runs a query of one text parameter whose answer is one text column: the first row's value
+// ('' for NULL), or nullopt when there is no row.
+Result<std::optional<std::string>> QueryOptionalText(PGconn* conn, const char* shared_sql,
+                                                     const std::string& param,
+                                                     const std::string& what) {
+  PgParams p;
+  p.Text(1, param);
+  auto r = Run(conn, shared_sql, p, what);
+  if (!r) return std::unexpected(r.error());
+  if (PQntuples(r->get()) == 0) return std::optional<std::string>();
+  return std::optional<std::string>(std::string(PgRow(r->get(), 0).Text(0).value_or("")));
+}
+
 // Runs statements without parameters or results (several allowed: migrations, session set-up).
 Status Exec(PGconn* conn, const char* sql, const std::string& what,
             std::string* sqlstate = nullptr) {
@@ -494,12 +507,7 @@ Result<std::optional<OccupancyGrid>> PgDatabase::LoadOccupancyMap(
 Result<std::optional<std::string>> PgDatabase::MapUpdatedAt(const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
-  PgParams p;
-  p.Text(1, world_name);
-  auto r = Run(conn_, internal::kMapTimeSql, p, "read map time");
-  if (!r) return std::unexpected(r.error());
-  if (PQntuples(r->get()) == 0) return std::optional<std::string>();
-  return std::optional<std::string>(std::string(PgRow(r->get(), 0).Text(0).value_or("")));
+  return QueryOptionalText(conn_, internal::kMapTimeSql, world_name, "read map time");
 }
 
 Status PgDatabase::SaveLandmarks(const std::string& world,
@@ -630,12 +638,7 @@ Result<std::optional<std::int64_t>> PgDatabase::LandmarkRowVersion(const std::st
 Result<std::optional<std::string>> PgDatabase::GetMeta(const std::string& key) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
-  PgParams p;
-  p.Text(1, key);
-  auto r = Run(conn_, internal::kGetMetaSql, p, "read meta");
-  if (!r) return std::unexpected(r.error());
-  if (PQntuples(r->get()) == 0) return std::optional<std::string>();
-  return std::optional<std::string>(std::string(PgRow(r->get(), 0).Text(0).value_or("")));
+  return QueryOptionalText(conn_, internal::kGetMetaSql, key, "read meta");
 }
 
 }  // namespace semnav::storage

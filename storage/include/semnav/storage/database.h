@@ -82,9 +82,9 @@ class Database : public MapStore {
   Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                          int id) const override;
 
-  // A value of the `meta` table (e.g. "created_at", "semnav_version"), or nullopt.
   // nullptr: only this process writes the file.
   Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override { return nullptr; }
+  // A value of the `meta` table (e.g. "created_at", "semnav_version"), or nullopt.
   Result<std::optional<std::string>> GetMeta(const std::string& key) const override;
 
   // "ok", or the problems PRAGMA integrity_check reports, one per line.
