@@ -70,3 +70,19 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_live_bench.cpp AND TARGET semnav_robot
   semnav_add_bench(semnav_ros_msgs_bench SOURCES ros_msgs_bench.cpp LIBS semnav_ros_live)
   set_target_properties(semnav_ros_msgs_bench PROPERTIES CXX_STANDARD 17)
 endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fleet_bench.cpp AND TARGET semnav_pg_test_server)
+  # N robots writing to one PostgreSQL database (a throw-away server of its own): capacity in
+  # keyframe transactions per second and a label's latency to another robot's change feed. Its
+  # own main() starts the server and checks afterwards that no committed write was lost.
+  add_executable(semnav_fleet_bench fleet_bench.cpp)
+  target_link_libraries(semnav_fleet_bench PRIVATE semnav_storage semnav_pg_test_server
+                        benchmark::benchmark)
+  # A short run in CTest checks what the load test can lose (every committed upsert in the row
+  # versions, every label announced), never its speed.
+  add_test(NAME semnav_fleet_load
+    COMMAND semnav_fleet_bench
+      "--benchmark_filter=BM_KeyframeWrites/.*threads:16|BM_LabelToOtherRobot/16"
+      --benchmark_min_time=1)
+  set_tests_properties(semnav_fleet_load PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endif()

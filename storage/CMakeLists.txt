@@ -20,6 +20,10 @@ if(SEMNAV_BUILD_TESTS)
   add_library(semnav_pg_test_server STATIC testing/pg_test_server.cpp)
   target_include_directories(semnav_pg_test_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/testing)
   target_link_libraries(semnav_pg_test_server PUBLIC semnav_core PRIVATE PostgreSQL::PostgreSQL)
+  # The same server for tests that are not C++ (the browser tests spawn it; it stops when their
+  # pipe to its stdin closes).
+  add_executable(semnav-pg-test-server testing/pg_test_server_main.cpp)
+  target_link_libraries(semnav-pg-test-server PRIVATE semnav_pg_test_server)
 endif()
 
 semnav_add_test(semnav_storage_test

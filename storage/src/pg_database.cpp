@@ -516,9 +516,19 @@ Status PgDatabase::SaveLandmarks(const std::string& world,
   if (auto s = internal::ValidateBatch(world, landmarks, removed); !s) return s;
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  // Rows are locked in id order (upserts, then removals), the same order in every robot's
+  // transaction, so two robots writing overlapping batches wait for each other instead of
+  // deadlocking (PostgreSQL finds a deadlock only after deadlock_timeout, 1 s, then aborts one).
+  std::vector<const slam::Landmark*> ordered;
+  for (const auto& l : landmarks) ordered.push_back(&l);
+  std::stable_sort(ordered.begin(), ordered.end(),
+                   [](const slam::Landmark* a, const slam::Landmark* b) { return a->id < b->id; });
+  std::vector<int> removed_ordered = removed;
+  std::sort(removed_ordered.begin(), removed_ordered.end());
   return InTransaction("save landmarks", [&]() -> Status {
     std::string hull, cov, kp, box;
-    for (const auto& l : landmarks) {
+    for (const slam::Landmark* lp : ordered) {
+      const slam::Landmark& l = *lp;
       const std::string what = "save landmark " + std::to_string(l.id) + " of '" + world + "'";
       PgParams p;
       internal::BindLandmark(p, world, l, hull, cov);
@@ -531,7 +541,7 @@ Status PgDatabase::SaveLandmarks(const std::string& world,
       if (auto r = Run(conn_, internal::kSaveObjectModelSql, m, what + ": object model"); !r)
         return std::unexpected(r.error());
     }
-    for (int id : removed) {
+    for (int id : removed_ordered) {
       PgParams p;
       p.Text(1, world).Int64(2, id);
       if (auto r = Run(conn_, internal::kDeleteLandmarkSql, p,

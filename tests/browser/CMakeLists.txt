@@ -55,6 +55,22 @@ if(TARGET semnav-server)
     # TIMEOUTs are twenty times the sim time (as above): table ~50 s, door and tour ~35 s each.
     set_tests_properties(browser_scenario_table PROPERTIES TIMEOUT 1000)
     set_tests_properties(browser_scenario_door browser_scenario_tour PROPERTIES TIMEOUT 800)
+    # Two robots on one PostgreSQL database (a throw-away server): a landmark named in robot A's
+    # viewer appears named on robot B's map (~40 s of sim time at real time; skipped without
+    # PostgreSQL's server programs).
+    if(TARGET semnav-pg-test-server)
+      add_test(NAME browser_fleet
+        COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/fleet.test.mjs
+          --server $<TARGET_FILE:semnav-server>
+          --pg-server $<TARGET_FILE:semnav-pg-test-server>
+          --artifacts ${PROJECT_BINARY_DIR}/test-artifacts
+          --web-root ${PROJECT_SOURCE_DIR}/web_client)
+      set_tests_properties(browser_fleet PROPERTIES
+        RESOURCE_LOCK semnav_browser
+        TIMEOUT 900
+        SKIP_RETURN_CODE 77
+        PASS_REGULAR_EXPRESSION "browser: [1-9][0-9]* passed, 0 failed")
+    endif()
     # The viewer against a server that requires its API token (the token prompt, #token= links).
     add_test(NAME browser_token
       COMMAND ${NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/token.test.mjs
