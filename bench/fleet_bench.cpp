@@ -49,6 +49,13 @@ std::string g_url;
 std::mutex g_count_mutex;
 std::map<std::string, std::array<long, kPoolSize>> g_committed;
 std::atomic<long> g_failed{0};
+// Per thread count of BM_KeyframeWrites: the wall-clock span of its threads and their keyframes.
+struct Span {
+  std::chrono::steady_clock::time_point start{}, last_end{};
+  long keyframes = 0;
+  int runs = 0;  // threads that reported in this span
+};
+std::map<int, Span> g_spans;
 
 void Count(const std::string& world, const std::vector<Landmark>& written) {
   std::lock_guard lock(g_count_mutex);
@@ -115,22 +122,29 @@ bool Keyframe(MapStore& store, const std::string& world, int robot, long n, std:
 }
 
 // N robots (threads) writing keyframes as fast as the database takes them: the database's
-// capacity in keyframe transactions per second; robots held = that / (1 / kKeyframePeriod).
+// capacity in keyframe transactions per second (printed after the benchmarks, with the robots it
+// holds at one keyframe per kKeyframePeriod each). Google Benchmark's time column is its own
+// per-iteration average over the threads, not a commit latency; the capacity lines are the figures.
 void BM_KeyframeWrites(benchmark::State& state) {
   const std::string world = "capacity_" + std::to_string(state.threads());
   auto store = Open();
   std::mt19937 rng(1234 + state.thread_index());
   long n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) Keyframe(*store, world, state.thread_index(), n++, rng);
-  // Rates of all robots together: Google Benchmark sums a counter over the threads and, for a
-  // rate, divides by the threads' summed time, so each thread counts its writes `threads` times.
-  const double all = static_cast<double>(n) * state.threads();
-  state.counters["keyframes_per_s"] = benchmark::Counter(all, benchmark::Counter::kIsRate);
-  state.counters["landmarks_per_s"] =
-      benchmark::Counter(all * kPerKeyframe, benchmark::Counter::kIsRate);
-  // Robots this rate holds, each mapping at one keyframe per kKeyframePeriod.
-  state.counters["robots_held"] =
-      benchmark::Counter(all * kKeyframePeriod, benchmark::Counter::kIsRate);
+  const auto t1 = std::chrono::steady_clock::now();
+  {
+    // The database's rate: all robots' keyframes over the span from the first robot's start
+    // to the last one's end (Google Benchmark may run a thread count several times: the last
+    // run's span counts).
+    std::lock_guard lock(g_count_mutex);
+    auto& span = g_spans[state.threads()];
+    if (span.runs == 0 || t0 > span.last_end) span = Span{};
+    span.start = span.runs == 0 ? t0 : std::min(span.start, t0);
+    span.last_end = std::max(span.last_end, t1);
+    span.keyframes += n;
+    ++span.runs;
+  }
   store->Close();
 }
 BENCHMARK(BM_KeyframeWrites)->Threads(1)->Threads(4)->Threads(16)->Threads(64)->UseRealTime();
@@ -220,6 +234,19 @@ void BM_LabelToOtherRobot(benchmark::State& state) {
 BENCHMARK(BM_LabelToOtherRobot)->Arg(0)->Arg(16)->Arg(64)->Iterations(200)->UseRealTime();
 
 // Every committed upsert is in the row versions (1 at the insert, +1 per update).
+void PrintCapacity() {
+  for (const auto& [threads, span] : g_spans) {
+    const double s = std::chrono::duration<double>(span.last_end - span.start).count();
+    if (s <= 0.0) continue;
+    const double rate = static_cast<double>(span.keyframes) / s;
+    std::printf(
+        "capacity, %d robots writing at once: %ld keyframes in %.2f s = %.0f keyframes/s "
+        "(%.0f landmark upserts/s), enough for %.0f robots mapping at one keyframe per %.2f s\n",
+        threads, span.keyframes, s, rate, rate * kPerKeyframe, rate * kKeyframePeriod,
+        kKeyframePeriod);
+  }
+}
+
 int CheckNothingLost() {
   auto store = Open();
   long lost = 0, checked = 0;
@@ -258,6 +285,7 @@ int main(int argc, char** argv) {
   g_url = *url;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+  PrintCapacity();
   const int code = CheckNothingLost();
   (void)(*pg)->Stop();
   return code;
