@@ -21,6 +21,12 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mapping_bench.cpp)
                              SEMNAV_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
 endif()
 
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/frontend_bench.cpp)
+  # The whole mapping front end per keyframe (signs, planes, lines, SLAM) on simulated frames.
+  semnav_add_bench(semnav_frontend_bench SOURCES frontend_bench.cpp LIBS semnav_sim semnav_core)
+  target_compile_definitions(semnav_frontend_bench PRIVATE SEMNAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/follow_bench.cpp)
   semnav_add_bench(semnav_follow_bench SOURCES follow_bench.cpp LIBS semnav_core)
 endif()
