@@ -45,6 +45,18 @@ void BM_DetectSigns(benchmark::State& state) {
 }
 BENCHMARK(BM_DetectSigns)->Unit(benchmark::kMillisecond);
 
+// The same search, only the windows the frame's depth allows (SignSearchGateOptions).
+void BM_DetectSignsDepthGated(benchmark::State& state) {
+  const auto view = semnav::signs::ViewOf(Frame());
+  for (auto _ : state) {
+    auto d = Observer().detector().Detect(
+        view, Observer().options().detector,
+        semnav::signs::MakeSignSearchGate(Frame(), Observer().options().gate));
+    benchmark::DoNotOptimize(d);
+  }
+}
+BENCHMARK(BM_DetectSignsDepthGated)->Unit(benchmark::kMillisecond);
+
 void BM_ReadSign(benchmark::State& state) {
   auto d =
       Observer().detector().Detect(semnav::signs::ViewOf(Frame()), Observer().options().detector);
@@ -72,6 +84,19 @@ void BM_ObserveFrame(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ObserveFrame)->Unit(benchmark::kMillisecond);
+
+void BM_ObserveFrameUngated(benchmark::State& state) {
+  semnav::signs::SignObserverOptions o;
+  o.gate.enabled = false;
+  auto observer =
+      semnav::signs::SignObserver::Create(SEMNAV_SOURCE_DIR "/config/sign_detector.yml", o);
+  if (!observer) std::abort();
+  for (auto _ : state) {
+    auto r = observer->Observe(Frame());
+    benchmark::DoNotOptimize(r);
+  }
+}
+BENCHMARK(BM_ObserveFrameUngated)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

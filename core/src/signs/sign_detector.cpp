@@ -316,6 +316,12 @@ double SignDetector::Score(const GrayImage& patch) const {
 
 Result<std::vector<SignDetection>> SignDetector::Detect(const GrayView& image,
                                                         const SignDetectorOptions& o) const {
+  return Detect(image, o, nullptr);
+}
+
+Result<std::vector<SignDetection>> SignDetector::Detect(const GrayView& image,
+                                                        const SignDetectorOptions& o,
+                                                        const SignBoxFilter& filter) const {
   if (auto s = o.Validate(); !s) return std::unexpected(s.error());
   if (!image.Valid()) return Invalid("sign detection needs an image");
   const HogLayout& l = impl_->layout;
@@ -330,19 +336,50 @@ Result<std::vector<SignDetection>> SignDetector::Detect(const GrayView& image,
       const int lw = static_cast<int>(std::lround(image.width * f * squeeze));
       const int lh = static_cast<int>(std::lround(image.height * f));
       if (lw < l.window_width || lh < l.window_height) continue;
+      const double sx = static_cast<double>(lw) / image.width,
+                   sy = static_cast<double>(lh) / image.height;
+      // The sign box (image px) of the level's window at (x, y).
+      const auto sign_box = [&](int x, int y) {
+        const PixelBox win{static_cast<int>(std::lround(x / sx)),
+                           static_cast<int>(std::lround(y / sy)),
+                           static_cast<int>(std::lround(l.window_width / sx)),
+                           static_cast<int>(std::lround(l.window_height / sy))};
+        return Clip(SignOfWindow(win, l), image.width, image.height);
+      };
+      // The filtered search: of the windows the unfiltered one visits (HOGDescriptor::detect
+      // with no padding: x, y = 0, stride, ... while the window fits), those the filter accepts.
+      // HOG scores them on the level's region spanning them (a view: gradients at its edge see
+      // the pixels beyond it, so every window scores as in the whole level; OpenCV caches block
+      // histograms only in a search without explicit locations).
+      int x0 = lw, y0 = lh, x1 = -1, y1 = -1;
+      std::vector<char> accepted;
+      const int nx = (lw - l.window_width) / o.window_stride + 1;
+      const int ny = (lh - l.window_height) / o.window_stride + 1;
+      if (filter) {
+        accepted.assign(static_cast<size_t>(nx) * ny, 0);
+        for (int j = 0; j < ny; ++j)
+          for (int i = 0; i < nx; ++i) {
+            const int x = i * o.window_stride, y = j * o.window_stride;
+            if (!filter(sign_box(x, y))) continue;
+            accepted[static_cast<size_t>(j) * nx + i] = 1;
+            x0 = std::min(x0, x), y0 = std::min(y0, y);
+            x1 = std::max(x1, x + l.window_width), y1 = std::max(y1, y + l.window_height);
+          }
+        if (x1 < 0) continue;
+      } else {
+        x0 = y0 = 0, x1 = lw, y1 = lh;
+      }
       const cv::Mat level = ResizeTo(src, lw, lh);
       std::vector<cv::Point> locs;
       std::vector<double> weights;
-      impl_->hog.detect(level, locs, weights, o.svm_threshold,
+      impl_->hog.detect(level(cv::Rect(x0, y0, x1 - x0, y1 - y0)), locs, weights, o.svm_threshold,
                         cv::Size(o.window_stride, o.window_stride), cv::Size(0, 0));
-      const double sx = static_cast<double>(lw) / image.width,
-                   sy = static_cast<double>(lh) / image.height;
       for (size_t i = 0; i < locs.size(); ++i) {
-        const PixelBox win{static_cast<int>(std::lround(locs[i].x / sx)),
-                           static_cast<int>(std::lround(locs[i].y / sy)),
-                           static_cast<int>(std::lround(l.window_width / sx)),
-                           static_cast<int>(std::lround(l.window_height / sy))};
-        const PixelBox box = Clip(SignOfWindow(win, l), image.width, image.height);
+        const int x = locs[i].x + x0, y = locs[i].y + y0;
+        if (filter &&
+            !accepted[static_cast<size_t>(y / o.window_stride) * nx + x / o.window_stride])
+          continue;
+        const PixelBox box = sign_box(x, y);
         if (box.width > 0 && box.height > 0) all.push_back({box, weights[i]});
       }
     }

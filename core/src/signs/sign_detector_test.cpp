@@ -128,14 +128,21 @@ TEST(SignDetector, TrainingSeparatesPlatesFromClutterOnHeldOutPatches) {
   EXPECT_GE(tn, static_cast<int>(0.95 * test.neg.size()));
 }
 
+// A cluttered wall with two plates, `small` and `large`.
+constexpr PixelBox kSmallPlate{40, 40, 50, 30}, kLargePlate{240, 120, 150, 90};
+GrayImage TwoPlates(std::mt19937* rng) {
+  GrayImage im = Wall(480, 320, rng);
+  DrawClutter(&im, rng);
+  DrawPlate(&im, kSmallPlate, rng);
+  DrawPlate(&im, kLargePlate, rng);
+  return im;
+}
+
 TEST(SignDetector, DetectsPlatesAtTwoScalesAndNothingOnClutter) {
   const SignDetector& det = TrainedDetector();
   std::mt19937 rng(5);
-  GrayImage im = Wall(480, 320, &rng);
-  DrawClutter(&im, &rng);
-  const PixelBox small{40, 40, 50, 30}, large{240, 120, 150, 90};
-  DrawPlate(&im, small, &rng);
-  DrawPlate(&im, large, &rng);
+  const GrayImage im = TwoPlates(&rng);
+  const PixelBox small = kSmallPlate, large = kLargePlate;
   auto found = det.Detect(im.View());
   ASSERT_TRUE(found.has_value()) << found.error().message;
   bool got_small = false, got_large = false;
@@ -154,6 +161,45 @@ TEST(SignDetector, DetectsPlatesAtTwoScalesAndNothingOnClutter) {
   GrayImage empty = Wall(480, 320, &rng);
   DrawClutter(&empty, &rng);
   auto none = det.Detect(empty.View());
+  ASSERT_TRUE(none.has_value());
+  EXPECT_TRUE(none->empty());
+}
+
+// A filter only skips windows: accepting all gives the unfiltered result, accepting the windows
+// near one plate finds that plate with the same score and nothing else, rejecting all nothing.
+TEST(SignDetector, FilteredSearchScoresTheAcceptedWindowsAsTheFullSearch) {
+  const SignDetector& det = TrainedDetector();
+  std::mt19937 rng(5);
+  const GrayImage im = TwoPlates(&rng);
+  const PixelBox large = kLargePlate;
+  SignDetectorOptions o;
+  o.svm_threshold = -0.5;  // weak windows too, so that many are compared
+  auto full = det.Detect(im.View(), o);
+  ASSERT_TRUE(full.has_value());
+  ASSERT_GE(full->size(), 2u);
+  int calls = 0;
+  auto all = det.Detect(im.View(), o, [&](const PixelBox&) { return ++calls, true; });
+  ASSERT_TRUE(all.has_value());
+  EXPECT_GT(calls, 1000);
+  ASSERT_EQ(all->size(), full->size());
+  for (size_t i = 0; i < full->size(); ++i) {
+    EXPECT_EQ((*all)[i].box.x, (*full)[i].box.x);
+    EXPECT_EQ((*all)[i].box.y, (*full)[i].box.y);
+    EXPECT_EQ((*all)[i].box.width, (*full)[i].box.width);
+    EXPECT_DOUBLE_EQ((*all)[i].score, (*full)[i].score);
+  }
+  // Near the large plate: its detection, the same score, nothing at the small one.
+  const auto near_large = [&](const PixelBox& b) { return IntersectionOverUnion(b, large) > 0.2; };
+  auto some = det.Detect(im.View(), o, near_large);
+  ASSERT_TRUE(some.has_value());
+  ASSERT_FALSE(some->empty());
+  const auto best_full = std::find_if(full->begin(), full->end(), [&](const SignDetection& d) {
+    return IntersectionOverUnion(d.box, large) >= 0.5;
+  });
+  ASSERT_NE(best_full, full->end());
+  EXPECT_DOUBLE_EQ(some->front().score, best_full->score);
+  for (const auto& d : *some) EXPECT_TRUE(near_large(d.box));
+  auto none = det.Detect(im.View(), o, [](const PixelBox&) { return false; });
   ASSERT_TRUE(none.has_value());
   EXPECT_TRUE(none->empty());
 }

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 
 namespace semnav::signs {
 namespace {
@@ -44,7 +46,74 @@ std::optional<double> LaserDepth(const LaserScan& scan, const Eigen::Isometry3d&
   return rho / dxy;  // the ray point c + s d at horizontal distance rho has optical depth s
 }
 
+// The gate of SignSearchGateOptions over one frame: the depth and the height above the floor of
+// every pixel, computed once per frame.
+class SearchGate {
+ public:
+  SearchGate(const RgbdFrame& frame, const SignSearchGateOptions& o)
+      : o_(o), w_(frame.intrinsics.width), h_(frame.intrinsics.height), fy_(frame.intrinsics.fy) {
+    z_.assign(frame.points.size(), std::numeric_limits<float>::quiet_NaN());
+    up_.assign(frame.points.size(), 0.0f);
+    const Eigen::Matrix3d r = frame.camera_in_base.linear();
+    const double tz = frame.camera_in_base.translation().z();
+    for (size_t i = 0; i < frame.points.size(); ++i) {
+      const Eigen::Vector3f& p = frame.points[i];
+      if (!(std::isfinite(p.z()) && p.z() > 0)) continue;
+      z_[i] = p.z();
+      up_[i] = static_cast<float>(r.row(2).dot(p.cast<double>()) + tz);
+    }
+  }
+
+  bool operator()(const PixelBox& b) const {
+    bool any_depth = false;
+    const int us[5] = {b.x + b.width / 2, b.x + b.width / 4, b.x + 3 * b.width / 4,
+                       b.x + b.width / 4, b.x + 3 * b.width / 4};
+    const int vs[5] = {b.y + b.height / 2, b.y + b.height / 4, b.y + b.height / 4,
+                       b.y + 3 * b.height / 4, b.y + 3 * b.height / 4};
+    for (int k = 0; k < 5; ++k) {
+      if (us[k] < 0 || us[k] >= w_ || vs[k] < 0 || vs[k] >= h_) continue;
+      const size_t i = static_cast<size_t>(vs[k]) * w_ + us[k];
+      const float z = z_[i];
+      if (!std::isfinite(z)) continue;
+      any_depth = true;
+      const double plate = b.height * z / fy_;
+      if (plate >= o_.min_plate_height && plate <= o_.max_plate_height &&
+          up_[i] >= o_.min_mount_height && up_[i] <= o_.max_mount_height)
+        return true;
+    }
+    return !any_depth;
+  }
+
+ private:
+  SignSearchGateOptions o_;
+  int w_, h_;
+  double fy_;
+  std::vector<float> z_, up_;  // per pixel: optical depth (NaN: none), height above the floor
+};
+
 }  // namespace
+
+SignDetector::SignBoxFilter MakeSignSearchGate(const RgbdFrame& frame,
+                                               const SignSearchGateOptions& options) {
+  const CameraIntrinsics& k = frame.intrinsics;
+  const bool organized = k.fy > 0 && k.width > 0 && k.height > 0 &&
+                         frame.gray.size() == static_cast<size_t>(k.width) * k.height &&
+                         frame.points.size() == static_cast<size_t>(k.width) * k.height;
+  if (!options.enabled || !organized) return nullptr;
+  return [gate = std::make_shared<const SearchGate>(frame, options)](const PixelBox& b) {
+    return (*gate)(b);
+  };
+}
+
+Status SignSearchGateOptions::Validate() const {
+  if (!(min_plate_height > 0 && min_plate_height <= max_plate_height &&
+        std::isfinite(max_plate_height)))
+    return Invalid("plate heights must satisfy 0 < min_plate_height <= max_plate_height");
+  if (!(std::isfinite(min_mount_height) && std::isfinite(max_mount_height) &&
+        min_mount_height <= max_mount_height))
+    return Invalid("mount heights must be finite with min_mount_height <= max_mount_height");
+  return OkStatus();
+}
 
 Status SignMeasurementOptions::Validate() const {
   if (!(inner_fraction > 0 && inner_fraction <= 1))
@@ -61,6 +130,7 @@ Status SignMeasurementOptions::Validate() const {
 
 Status SignObserverOptions::Validate() const {
   if (auto s = detector.Validate(); !s) return s;
+  if (auto s = gate.Validate(); !s) return s;
   if (auto s = reader.Validate(); !s) return s;
   if (auto s = measurement.Validate(); !s) return s;
   if (!(patch_margin >= 0 && patch_margin <= 0.5))
@@ -147,7 +217,8 @@ Result<SignObserver> SignObserver::Create(const std::string& detector_model,
 Result<SignFrameReport> SignObserver::Observe(const RgbdFrame& frame, const LaserScan* scan) {
   const GrayView image = ViewOf(frame);
   if (!image.Valid()) return Invalid("frame has no gray image");
-  auto dets = detector_.Detect(image, options_.detector);
+  const SignDetector::SignBoxFilter filter = MakeSignSearchGate(frame, options_.gate);
+  auto dets = detector_.Detect(image, options_.detector, filter);
   if (!dets) return std::unexpected(dets.error());
   SignFrameReport r;
   r.detections = std::move(*dets);

@@ -32,6 +32,32 @@ RgbdFrame WallFrame(bool depth) {
   return f;
 }
 
+// The search gate on a wall 2 m ahead, the camera 1.3 m up (fy 577 px): a 0.15 m plate there is
+// 43 px tall; a box of that height at door-sign height is searched, one 4x as tall (a 0.6 m
+// "plate") or one on the floor band is not, and without depth everything is.
+TEST(SignSearchGate, SearchesPlatesOfSignSizeAtSignHeightOnly) {
+  const SignSearchGateOptions o;
+  auto gate = MakeSignSearchGate(WallFrame(true), o);
+  ASSERT_TRUE(gate);
+  // Row v is at height 1.3 - (v - 239.5) / 577 * 2 m on the wall.
+  const auto row_at = [](double height) {
+    return static_cast<int>(239.5 + (1.3 - height) * 577 / 2);
+  };
+  EXPECT_TRUE(gate({300, row_at(1.5) - 22, 72, 43}));     // 0.15 m plate at 1.5 m
+  EXPECT_FALSE(gate({300, row_at(1.5) - 86, 288, 173}));  // 0.6 m tall
+  EXPECT_FALSE(gate({300, row_at(1.5) - 6, 20, 12}));     // 4 cm tall
+  EXPECT_FALSE(gate({300, row_at(0.45) - 22, 72, 43}));   // 0.45 m above the floor
+  SignSearchGateOptions off;
+  off.enabled = false;
+  EXPECT_FALSE(MakeSignSearchGate(WallFrame(true), off));  // no filter: everything searched
+  auto blind = MakeSignSearchGate(WallFrame(false), o);
+  ASSERT_TRUE(blind);
+  EXPECT_TRUE(blind({300, row_at(0.45) - 86, 288, 173}));  // no depth, no gate
+  SignSearchGateOptions bad;
+  bad.min_plate_height = 0.5;
+  EXPECT_FALSE(bad.Validate());
+}
+
 TEST(SignMeasurement, RangeFromTheDepthAtTheSign) {
   const RgbdFrame f = WallFrame(true);
   const SignDetection det{{400, 100, 70, 42}, 1.5};

@@ -11,6 +11,7 @@
 // write/read, YAML). Its decision function is shifted so that 0 is the trained operating point.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -91,6 +92,14 @@ class SignDetector {
   // kInvalidArgument for invalid options or an invalid image.
   Result<std::vector<SignDetection>> Detect(const GrayView& image,
                                             const SignDetectorOptions& options = {}) const;
+  // Which windows are worth scoring: called with the sign box (image px) of each window of the
+  // pyramid before it is scored; false skips it, and a level none of whose windows pass is not
+  // built at all. The windows scored are a subset of the unfiltered search's, scored alike (a
+  // filter that accepts all gives Detect's result). E.g. SignObserver's depth gate.
+  using SignBoxFilter = std::function<bool(const PixelBox& sign_box)>;
+  Result<std::vector<SignDetection>> Detect(const GrayView& image,
+                                            const SignDetectorOptions& options,
+                                            const SignBoxFilter& filter) const;
   // SVM decision value of one patch (resized to the window).
   double Score(const GrayImage& patch) const;
   // Shifts the decision function by -offset (a window scoring s now scores s - offset), e.g. to

@@ -61,8 +61,30 @@ struct SignMeasurement {
 Result<SignMeasurement> MeasureSign(const RgbdFrame& frame, const SignDetection& detection,
                                     const LaserScan* scan, const SignMeasurementOptions& options);
 
+// Where a door sign can be seen: a plate of a door sign's size, mounted at door-sign height.
+// The detector's windows whose sign box the frame's depth contradicts are not scored: a box h px
+// tall at optical depth z is a plate h z / fy m tall, centred at the height above the floor (the
+// base frame's z = 0) of the cloud point there. The depth is read at five points of the box (its
+// centre and the centres of its quarters); the box is searched when one of them passes both
+// tests, or when none has a depth (glass, a black plate, out of range: no depth, no gate).
+struct SignSearchGateOptions {
+  bool enabled = true;
+  double min_plate_height = 0.10;  // m, plate heights searched (the simulator's plates: 0.15 m)
+  double max_plate_height = 0.25;  // m
+  double min_mount_height = 1.0;   // m, plate centre above the floor (the simulator's: 1.5 m)
+  double max_mount_height = 2.1;   // m
+
+  Status Validate() const;
+};
+
+// The gate of `options` over `frame` as a detector filter (SignDetector::Detect); null (search
+// everything) when the gate is off or the frame has no organized cloud matching its image.
+SignDetector::SignBoxFilter MakeSignSearchGate(const RgbdFrame& frame,
+                                               const SignSearchGateOptions& options);
+
 struct SignObserverOptions {
   SignDetectorOptions detector;
+  SignSearchGateOptions gate;
   SignReaderOptions reader;
   SignMeasurementOptions measurement;
   // Fraction of the box added on each side of the patch read: the detector's box is off by up
