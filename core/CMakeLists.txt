@@ -17,6 +17,7 @@ add_library(semnav_core
   src/slam/factors.cpp
   src/slam/jcbb.cpp
   src/slam/semantic_slam.cpp
+  src/slam/shared_map.cpp
   src/people/tracker.cpp
   src/follow/follower.cpp
   src/follow/follow_task.cpp
@@ -106,6 +107,7 @@ semnav_add_test(semnav_slam_test
     src/slam/models_test.cpp
     src/slam/jcbb_test.cpp
     src/slam/semantic_slam_test.cpp
+    src/slam/shared_map_test.cpp
   LIBS semnav_core Ceres::ceres)
 
 # DWA local planner (paper 6.1.2) and the metric goal from semantic-map landmarks (6.1.1).
