@@ -15,6 +15,7 @@
 
 #include "landmark_codec.h"
 #include "semnav/core/semantic_map/label.h"
+#include "semnav/core/slam/shared_map.h"
 #include "sqlite_util.h"
 
 #ifndef SEMNAV_VERSION
@@ -183,7 +184,9 @@ Status DeleteLandmarks(sqlite3* db, const std::string& world, const std::vector<
   return OkStatus();
 }
 
-std::unexpected<Error> Closed() { return MakeError(ErrorCode::kFailedPrecondition, "database is closed"); }
+std::unexpected<Error> Closed() {
+  return MakeError(ErrorCode::kFailedPrecondition, "database is closed");
+}
 
 }  // namespace
 
@@ -256,7 +259,8 @@ Status Database::SaveOccupancyMap(const std::string& world_name, const Occupancy
   return txn.Commit("save map");
 }
 
-Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(const std::string& world_name) const {
+Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(
+    const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
   Stmt s;
@@ -290,7 +294,8 @@ Result<std::optional<std::string>> Database::MapUpdatedAt(const std::string& wor
   return std::optional<std::string>(t == nullptr ? "" : reinterpret_cast<const char*>(t));
 }
 
-Status Database::SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+Status Database::SaveLandmarks(const std::string& world,
+                               const std::vector<slam::Landmark>& landmarks,
                                const std::vector<int>& removed) {
   // Validate the whole batch before touching the database.
   if (auto s = internal::ValidateBatch(world, landmarks, removed); !s) return s;
@@ -332,6 +337,93 @@ Status Database::UpsertLandmarks(const std::string& world,
   return OkStatus();
 }
 
+Status Database::MergeLandmarks(const std::string& world,
+                                const std::vector<slam::Landmark>& landmarks) {
+  if (auto s = internal::ValidateBatch(world, landmarks, {}); !s) return s;
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  // BEGIN IMMEDIATE holds the write lock from the reads on: no other connection changes a row
+  // between its read and its write, so the row-version condition holds on the first attempt.
+  WriteTransaction txn(db_);
+  if (auto s = txn.Begin("merge landmarks"); !s) return s;
+  for (const auto& l : landmarks) {
+    if (auto s = MergeLandmark(world, l); !s) return s;
+  }
+  return txn.Commit("merge landmarks");
+}
+
+Status Database::MergeLandmark(const std::string& world, const slam::Landmark& l) {
+  const std::string what = "merge landmark " + std::to_string(l.id) + " of '" + world + "'";
+  slam::Landmark merged = l;
+  std::int64_t version = 0;  // no row yet
+  {
+    Stmt s;
+    if (auto r = PrepareShared(db_, internal::kLoadLandmarkVersionedSql, s); !r)
+      return std::unexpected(r.error());
+    if (auto b = Binder(db_, s.get()).Text(1, world).Int64(2, l.id).status(what); !b) return b;
+    const int rc = sqlite3_step(s.get());
+    if (rc == SQLITE_ROW) {
+      const SqliteRow row(s.get());
+      auto stored = internal::DecodeLandmarkRow(row, world);
+      if (!stored) return std::unexpected(stored.error());
+      const auto v = row.Int(22);
+      if (!v) return MakeError(ErrorCode::kCorrupt, what + ": row_version is not an integer");
+      version = *v;
+      merged = slam::MergeStoredLandmark(*stored, l);
+    } else if (rc != SQLITE_DONE) {
+      return SqlError(db_, rc, what);
+    }
+  }
+  if (auto v = internal::ValidateBatch(world, {merged}, {}); !v) return v;
+  Stmt s;
+  if (auto r = PrepareShared(db_, internal::kMergeLandmarkSql, s); !r)
+    return std::unexpected(r.error());
+  std::string hull, cov;
+  Binder b(db_, s.get());
+  internal::BindLandmark(b, world, merged, hull, cov);
+  b.Int64(24, version);
+  if (auto bound = b.status(what); !bound) return bound;
+  const int rc = sqlite3_step(s.get());
+  if (rc != SQLITE_DONE) return SqlError(db_, rc, what);
+  if (sqlite3_changes(db_) == 0)
+    return MakeError(ErrorCode::kUnavailable, what + ": the row changed meanwhile");
+  if (merged.kind == slam::LandmarkKind::kObject)
+    return SaveObjectModel(world, l.id, *merged.object);
+  return OkStatus();
+}
+
+Result<int> Database::AllocateId(slam::LandmarkKind kind) {
+  Stmt s;
+  if (auto r = PrepareShared(db_, internal::kAllocateIdSql, s); !r)
+    return std::unexpected(r.error());
+  if (auto b = Binder(db_, s.get()).Text(1, internal::IdRangeOf(kind)).status("allocate"); !b)
+    return std::unexpected(b.error());
+  int rc = sqlite3_step(s.get());
+  if (rc != SQLITE_ROW) return SqlError(db_, rc, "allocate a landmark id");
+  const auto id = SqliteRow(s.get()).Int(0);
+  rc = sqlite3_step(s.get());
+  if (rc != SQLITE_DONE) return SqlError(db_, rc, "allocate a landmark id");
+  return internal::CheckAllocatedId(kind, id);
+}
+
+Result<std::vector<int>> Database::AddLandmarks(const std::string& world,
+                                                const std::vector<slam::Landmark>& landmarks,
+                                                const LandmarkMatcher& match) {
+  if (auto s = internal::ValidateBatch(world, landmarks, {}); !s) return std::unexpected(s.error());
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  WriteTransaction txn(db_);  // BEGIN IMMEDIATE: the write lock from the read on
+  if (auto s = txn.Begin("add landmarks"); !s) return std::unexpected(s.error());
+  std::vector<slam::Landmark> stored;
+  if (auto s = LoadLandmarksLocked(world, stored); !s) return std::unexpected(s.error());
+  auto ids = internal::AddEach(
+      landmarks, stored, match, [&](slam::LandmarkKind k) { return AllocateId(k); },
+      [&](const slam::Landmark& l) { return MergeLandmark(world, l); });
+  if (!ids) return ids;
+  if (auto s = txn.Commit("add landmarks"); !s) return std::unexpected(s.error());
+  return ids;
+}
+
 Status Database::SaveObjectModel(const std::string& world, int id,
                                  const semantic_map::ObjectModel& m) {
   Stmt s;
@@ -370,14 +462,19 @@ Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& w
   if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
+  std::vector<slam::Landmark> out;
+  if (auto s = LoadLandmarksLocked(world, out); !s) return std::unexpected(s.error());
+  return out;
+}
+
+Status Database::LoadLandmarksLocked(const std::string& world,
+                                     std::vector<slam::Landmark>& out) const {
   Stmt s;
   if (auto r = PrepareShared(db_, internal::kLoadLandmarksSql, s); !r) {
     return std::unexpected(r.error());
   }
   sqlite3_stmt* st = s.get();
-  if (auto b = Binder(db_, st).Text(1, world).status("load landmarks"); !b)
-    return std::unexpected(b.error());
-  std::vector<slam::Landmark> out;
+  if (auto b = Binder(db_, st).Text(1, world).status("load landmarks"); !b) return b;
   int rc;
   while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
     auto l = internal::DecodeLandmarkRow(SqliteRow(st), world);
@@ -387,9 +484,9 @@ Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& w
   if (rc != SQLITE_DONE) return SqlError(db_, rc, "load landmarks of '" + world + "'");
   for (auto& l : out) {
     if (l.kind != slam::LandmarkKind::kObject) continue;
-    if (auto so = LoadObjectModel(world, l); !so) return std::unexpected(so.error());
+    if (auto so = LoadObjectModel(world, l); !so) return so;
   }
-  return out;
+  return OkStatus();
 }
 
 Status Database::SetLandmarkLabel(const std::string& world, int id, const std::string& label) {

@@ -150,30 +150,41 @@ const char* const kSaveMapSql =
 const char* const kLoadMapSql =
     "SELECT resolution, origin_x, origin_y, width, height, cells FROM maps WHERE world = ?1";
 const char* const kMapTimeSql = "SELECT updated_at FROM maps WHERE world = ?1";
-const char* const kUpsertLandmarkSql =
-    "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "
-    "line_from_x, line_from_y, line_to_x, line_to_y, line_alpha, line_range, "
-    "point_x, point_y, point_z, covariance_diag, label, first_seen, last_seen, observations, "
-    "updated_at, text) "
-    "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
-    "?19, ?20, ?21, ?22, {now}, ?23) "
-    "ON CONFLICT(world, id) DO UPDATE SET kind = excluded.kind, "
-    "plane_a = excluded.plane_a, plane_b = excluded.plane_b, plane_c = excluded.plane_c, "
-    "plane_d = excluded.plane_d, hull = excluded.hull, "
-    "line_from_x = excluded.line_from_x, line_from_y = excluded.line_from_y, "
-    "line_to_x = excluded.line_to_x, line_to_y = excluded.line_to_y, "
-    "line_alpha = excluded.line_alpha, line_range = excluded.line_range, "
-    "point_x = excluded.point_x, point_y = excluded.point_y, point_z = excluded.point_z, "
-    "covariance_diag = excluded.covariance_diag, "
-    "label = CASE WHEN excluded.label <> '' THEN excluded.label ELSE landmarks.label END, "
-    "first_seen = excluded.first_seen, last_seen = excluded.last_seen, "
-    "observations = excluded.observations, updated_at = excluded.updated_at, "
-    "text = excluded.text, row_version = landmarks.row_version + 1";
+// The upsert of BindLandmark's ?1..?23; MergeLandmarks adds its row-version condition.
+#define SEMNAV_UPSERT_LANDMARK_SQL                                                            \
+  "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "        \
+  "line_from_x, line_from_y, line_to_x, line_to_y, line_alpha, line_range, "                  \
+  "point_x, point_y, point_z, covariance_diag, label, first_seen, last_seen, observations, "  \
+  "updated_at, text) "                                                                        \
+  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, " \
+  "?19, ?20, ?21, ?22, {now}, ?23) "                                                          \
+  "ON CONFLICT(world, id) DO UPDATE SET kind = excluded.kind, "                               \
+  "plane_a = excluded.plane_a, plane_b = excluded.plane_b, plane_c = excluded.plane_c, "      \
+  "plane_d = excluded.plane_d, hull = excluded.hull, "                                        \
+  "line_from_x = excluded.line_from_x, line_from_y = excluded.line_from_y, "                  \
+  "line_to_x = excluded.line_to_x, line_to_y = excluded.line_to_y, "                          \
+  "line_alpha = excluded.line_alpha, line_range = excluded.line_range, "                      \
+  "point_x = excluded.point_x, point_y = excluded.point_y, point_z = excluded.point_z, "      \
+  "covariance_diag = excluded.covariance_diag, "                                              \
+  "label = CASE WHEN excluded.label <> '' THEN excluded.label ELSE landmarks.label END, "     \
+  "first_seen = excluded.first_seen, last_seen = excluded.last_seen, "                        \
+  "observations = excluded.observations, updated_at = excluded.updated_at, "                  \
+  "text = excluded.text, row_version = landmarks.row_version + 1"
+const char* const kUpsertLandmarkSql = SEMNAV_UPSERT_LANDMARK_SQL;
+const char* const kMergeLandmarkSql =
+    SEMNAV_UPSERT_LANDMARK_SQL " WHERE landmarks.row_version = ?24";
+#undef SEMNAV_UPSERT_LANDMARK_SQL
 const char* const kDeleteLandmarkSql = "DELETE FROM landmarks WHERE world = ?1 AND id = ?2";
+// DecodeLandmarkRow's columns.
+#define SEMNAV_LANDMARK_COLUMNS                                                                \
+  "SELECT id, kind, plane_a, plane_b, plane_c, plane_d, hull, line_from_x, line_from_y, "      \
+  "line_to_x, line_to_y, line_alpha, line_range, point_x, point_y, point_z, covariance_diag, " \
+  "label, first_seen, last_seen, observations, text"
 const char* const kLoadLandmarksSql =
-    "SELECT id, kind, plane_a, plane_b, plane_c, plane_d, hull, line_from_x, line_from_y, "
-    "line_to_x, line_to_y, line_alpha, line_range, point_x, point_y, point_z, covariance_diag, "
-    "label, first_seen, last_seen, observations, text FROM landmarks WHERE world = ?1 ORDER BY id";
+    SEMNAV_LANDMARK_COLUMNS " FROM landmarks WHERE world = ?1 ORDER BY id";
+const char* const kLoadLandmarkVersionedSql =
+    SEMNAV_LANDMARK_COLUMNS ", row_version FROM landmarks WHERE world = ?1 AND id = ?2";
+#undef SEMNAV_LANDMARK_COLUMNS
 const char* const kSaveObjectModelSql =
     "INSERT INTO object_models (world, id, descriptor_type, image_width, image_height, roi_u0, "
     "roi_v0, roi_u1, roi_v1, descriptor_rows, descriptor_cols, keypoints, descriptors, box, "
@@ -192,10 +203,35 @@ const char* const kLabelSql =
     "UPDATE landmarks SET label = ?3, updated_at = {now}, row_version = row_version + 1 "
     "WHERE world = ?1 AND id = ?2";
 const char* const kRowVersionSql = "SELECT row_version FROM landmarks WHERE world = ?1 AND id = ?2";
+// The counter ?1 (a `meta` key) moves past the largest id of its range a row holds (a row saved
+// with an id of its own), then hands out the next one.
+const char* const kAllocateIdSql =
+    "UPDATE meta SET value = CAST(1 + (SELECT CASE WHEN m > CAST(meta.value AS INTEGER) THEN m "
+    "ELSE CAST(meta.value AS INTEGER) END FROM (SELECT COALESCE(MAX(id) + 1, 0) AS m "
+    "FROM landmarks WHERE (id >= 1000000) = (?1 = 'next_object_id')) AS stored) AS TEXT) "
+    "WHERE key = ?1 RETURNING CAST(value AS INTEGER) - 1";
 const char* const kGetMetaSql = "SELECT value FROM meta WHERE key = ?1";
 const char* const kRecordBuildSql =
     "INSERT INTO meta (key, value) VALUES ('semnav_version', ?1) "
     "ON CONFLICT(key) DO UPDATE SET value = excluded.value";
+
+const char* IdRangeOf(slam::LandmarkKind kind) {
+  return kind == slam::LandmarkKind::kObject ? "next_object_id" : "next_map_id";
+}
+
+Result<int> CheckAllocatedId(slam::LandmarkKind kind, std::optional<std::int64_t> id) {
+  if (!id)
+    return MakeError(ErrorCode::kCorrupt, "meta holds no counter for this kind's landmark ids");
+  const bool object = kind == slam::LandmarkKind::kObject;
+  const std::int64_t lo = object ? kFirstObjectLandmarkId : 0;
+  const std::int64_t hi = object ? std::numeric_limits<int>::max() : kFirstObjectLandmarkId - 1;
+  if (*id < lo || *id > hi) {
+    return MakeError(ErrorCode::kFailedPrecondition, std::string(object ? "object" : "map") +
+                                                         " landmark ids are used up (next " +
+                                                         std::to_string(*id) + ")");
+  }
+  return static_cast<int>(*id);
+}
 
 int ParamCount(slam::LandmarkKind kind) {
   switch (kind) {

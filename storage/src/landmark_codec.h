@@ -36,18 +36,57 @@ Status ValidateBatch(const std::string& world, const std::vector<slam::Landmark>
 // `sql` for `backend`: ?N -> $N for PostgreSQL, {now} -> the backend's ISO-8601 UTC clock.
 std::string Dialect(std::string_view sql, Backend backend);
 // The statements; columns and parameters are numbered as the binders and decoders below expect.
-extern const char* const kSaveMapSql;          // ?1 world, ?2..?7 the grid (BindMap)
-extern const char* const kLoadMapSql;          // ?1 world -> DecodeMapRow's columns
-extern const char* const kMapTimeSql;          // ?1 world -> updated_at
-extern const char* const kUpsertLandmarkSql;   // BindLandmark's ?1..?23
-extern const char* const kDeleteLandmarkSql;   // ?1 world, ?2 id
-extern const char* const kLoadLandmarksSql;    // ?1 world -> DecodeLandmarkRow's columns
+extern const char* const kSaveMapSql;         // ?1 world, ?2..?7 the grid (BindMap)
+extern const char* const kLoadMapSql;         // ?1 world -> DecodeMapRow's columns
+extern const char* const kMapTimeSql;         // ?1 world -> updated_at
+extern const char* const kUpsertLandmarkSql;  // BindLandmark's ?1..?23
+// The same upsert, changing an existing row only while its row_version is ?24 (0: no row yet).
+extern const char* const kMergeLandmarkSql;
+extern const char* const kDeleteLandmarkSql;  // ?1 world, ?2 id
+extern const char* const kLoadLandmarksSql;   // ?1 world -> DecodeLandmarkRow's columns
+// ?1 world, ?2 id -> DecodeLandmarkRow's columns, then row_version (column 22)
+extern const char* const kLoadLandmarkVersionedSql;
 extern const char* const kSaveObjectModelSql;  // BindObjectModel's ?1..?15
 extern const char* const kLoadObjectModelSql;  // ?1 world, ?2 id -> DecodeObjectModelRow's
 extern const char* const kLabelSql;            // ?1 world, ?2 id, ?3 label ('' = none)
 extern const char* const kRowVersionSql;       // ?1 world, ?2 id -> row_version
-extern const char* const kGetMetaSql;          // ?1 key -> value
-extern const char* const kRecordBuildSql;      // ?1 the build's version
+// ?1 the id range's counter (IdRangeOf) -> the id handed out (schema v5's `meta` counters)
+extern const char* const kAllocateIdSql;
+// The `meta` key of the counter of the id range of a landmark of `kind`.
+const char* IdRangeOf(slam::LandmarkKind kind);
+// The id kAllocateIdSql handed out for `kind`: kCorrupt when there was none (no counter),
+// kFailedPrecondition when it lies outside its range (used up).
+Result<int> CheckAllocatedId(slam::LandmarkKind kind, std::optional<std::int64_t> id);
+extern const char* const kGetMetaSql;      // ?1 key -> value
+extern const char* const kRecordBuildSql;  // ?1 the build's version
+
+// AddLandmarks after its read of the world's `stored` landmarks, for either backend: for each of
+// `landmarks` in turn, the id of the stored landmark `match` picks (removed from `stored`: one
+// match per stored landmark and batch), else a new id from `allocate(kind)`; the landmark is
+// written under it by `merge(landmark)`. The ids, in order.
+template <class Allocate, class Merge>
+Result<std::vector<int>> AddEach(const std::vector<slam::Landmark>& landmarks,
+                                 std::vector<slam::Landmark>& stored,
+                                 const MapStore::LandmarkMatcher& match, Allocate&& allocate,
+                                 Merge&& merge) {
+  std::vector<int> ids;
+  for (const auto& l : landmarks) {
+    const int k = match ? match(l, stored) : -1;
+    Result<int> id = 0;
+    if (k >= 0 && k < static_cast<int>(stored.size())) {
+      id = stored[static_cast<std::size_t>(k)].id;
+      stored.erase(stored.begin() + k);
+    } else {
+      id = allocate(l.kind);
+    }
+    if (!id) return std::unexpected(id.error());
+    slam::Landmark keyed = l;
+    keyed.id = *id;
+    if (auto s = merge(keyed); !s) return std::unexpected(s.error());
+    ids.push_back(*id);
+  }
+  return ids;
+}
 
 // ---- Blob encodings (little-endian, independent of the host's byte order) ----
 int ParamCount(slam::LandmarkKind kind);  // plane 4, line 2, point / door sign / object 3

@@ -11,10 +11,13 @@
 #include <atomic>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <thread>
 
 #include "pg_database.h"
 #include "pg_test_server.h"
+#include "semnav/core/mapping/hull.h"
+#include "semnav/core/slam/shared_map.h"
 #include "semnav/storage/migrations.h"
 #include "store_test_support.h"
 
@@ -284,6 +287,191 @@ TEST_P(MapStoreTest, ConcurrentUpdatesOfOneLandmarkFromTwoConnectionsLoseNeither
     EXPECT_EQ(loaded[0].last_seen, 1000.0 + kWrites - 1);
     EXPECT_EQ(reader->LandmarkRowVersion("office", 1).value(), 1 + 2 * kWrites);
   }
+}
+
+// Shared landmark ids: two connections adding landmarks at once (AddLandmarks, nothing matched)
+// never get one id twice, each id is in its kind's range, above the ids rows already hold (here
+// ones saved with ids of their own), and every landmark is stored under its id.
+TEST_P(MapStoreTest, ConcurrentlyAddedLandmarksNeverShareAnId) {
+  auto a = Open();
+  auto b = Open();
+  ASSERT_TRUE(a && b) << (a ? b.error().message : a.error().message);
+  ASSERT_TRUE(
+      (*a)->SaveLandmarks("office", {MakePlane(7), MakeObject(kFirstObjectLandmarkId + 2)}));
+  constexpr int kAdds = 40;
+  std::vector<int> ids[2], objects[2];
+  std::string errors[2];
+  const auto add = [&](MapStore* store, int k) {
+    for (int i = 0; i < kAdds; ++i) {
+      const bool object = i % 4 == 0;
+      auto id = store->AddLandmarks("office", {object ? MakeObject(5) : MakePlane(5)}, nullptr);
+      if (!id || id->size() != 1) {
+        errors[k] = id ? "not one id" : id.error().message;
+        return;
+      }
+      (object ? objects[k] : ids[k]).push_back(id->front());
+    }
+  };
+  std::thread ta(add, a->get(), 0), tb(add, b->get(), 1);
+  ta.join();
+  tb.join();
+  ASSERT_EQ(errors[0] + errors[1], "");
+  std::set<int> all;
+  for (int k = 0; k < 2; ++k) {
+    for (int id : ids[k]) {
+      EXPECT_GT(id, 7);
+      EXPECT_LT(id, kFirstObjectLandmarkId);
+      all.insert(id);
+    }
+    for (int id : objects[k]) {
+      EXPECT_GT(id, kFirstObjectLandmarkId + 2);
+      all.insert(id);
+    }
+  }
+  EXPECT_EQ(all.size(), 2u * kAdds) << "an id was handed out twice";
+  const auto stored = Load(**a, "office");
+  EXPECT_EQ(stored.size(), 2u + 2u * kAdds);
+  for (const auto& l : stored)
+    EXPECT_TRUE(l.id == 7 || l.id == kFirstObjectLandmarkId + 2 || all.count(l.id)) << l.id;
+}
+
+// Two robots seeing one table for the first time at once: each adds it with the shared-frame
+// association as matcher, and the world's write lock makes the second find the first's row, so
+// the table is stored once and both get its id. Repeated for tables in 12 places.
+TEST_P(MapStoreTest, OneLandmarkAddedByTwoRobotsAtOnceIsStoredOnce) {
+  auto a = Open();
+  auto b = Open();
+  ASSERT_TRUE(a && b) << (a ? b.error().message : a.error().message);
+  const auto table = [](double x, double dz) {
+    slam::Landmark l;
+    l.id = 0;
+    l.kind = slam::LandmarkKind::kPlane;
+    l.plane = Eigen::Vector4d(0, 0, 1, -(0.75 + dz));
+    l.hull = {{x, 0, 0.75 + dz}, {x + 1, 0, 0.75 + dz}, {x + 1, 0.8, 0.75 + dz}};
+    return l;
+  };
+  const MapStore::LandmarkMatcher match = [](const slam::Landmark& mine,
+                                             const std::vector<slam::Landmark>& stored) {
+    return slam::AssociateStoredLandmark(mine, stored, slam::SlamOptions{});
+  };
+  constexpr int kTables = 12;
+  int got[2][kTables];
+  std::string errors[2];
+  std::atomic<int> ready{0};
+  const auto add = [&](MapStore* store, int robot) {
+    for (int t = 0; t < kTables; ++t) {
+      ++ready;  // both threads at the same table before either adds it
+      while (ready.load() < 2 * (t + 1)) std::this_thread::yield();
+      auto ids = store->AddLandmarks("office", {table(3.0 * t, 0.01 * robot)}, match);
+      if (!ids) {
+        errors[robot] = ids.error().message;
+        got[robot][t] = -1;
+        continue;
+      }
+      got[robot][t] = ids->front();
+    }
+  };
+  std::thread ta(add, a->get(), 0), tb(add, b->get(), 1);
+  ta.join();
+  tb.join();
+  ASSERT_EQ(errors[0] + errors[1], "");
+  for (int t = 0; t < kTables; ++t) EXPECT_EQ(got[0][t], got[1][t]) << "table " << t;
+  EXPECT_EQ(Load(**a, "office").size(), static_cast<std::size_t>(kTables));
+}
+
+// AddLandmarks merges a matched landmark into its row (the row keeps its id and label); each
+// stored landmark is matched once per batch, the next one gets a new id.
+TEST_P(MapStoreTest, AddLandmarksMergesAMatchOncePerStoredLandmark) {
+  auto db = Open();
+  ASSERT_TRUE(db) << db.error().message;
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(7)}));
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 7, "Table"));
+  const auto first = [](const slam::Landmark&, const std::vector<slam::Landmark>& stored) {
+    return stored.empty() ? -1 : 0;
+  };
+  auto ids = (*db)->AddLandmarks("office", {MakePlane(1), MakePlane(2)}, first);
+  ASSERT_TRUE(ids) << ids.error().message;
+  ASSERT_EQ(ids->size(), 2u);
+  EXPECT_EQ((*ids)[0], 7);
+  EXPECT_GT((*ids)[1], 7);
+  const auto loaded = Load(**db, "office");
+  ASSERT_EQ(loaded.size(), 2u);
+  EXPECT_EQ(loaded[0].id, 7);
+  EXPECT_EQ(loaded[0].label, "Table");
+  EXPECT_EQ((*db)->LandmarkRowVersion("office", 7).value(), 3);
+  slam::Landmark bad = MakePoint(3);
+  bad.observations = -1;
+  EXPECT_FALSE((*db)->AddLandmarks("office", {bad}, first));
+  EXPECT_EQ(Load(**db, "office").size(), 2u);
+}
+
+// Two robots merging their estimates of one plane at once (MergeLandmarks): every merge commits,
+// the stored hull holds every vertex either robot contributed, the stored label stays (a robot's
+// own label does not replace it), and the row version counts every merge.
+TEST_P(MapStoreTest, ConcurrentMergesOfOneLandmarkLoseNeitherHull) {
+  DatabaseOptions o;
+  o.max_retries = 100;  // the two writers race on every merge
+  auto a = Open(o);
+  auto b = Open(o);
+  ASSERT_TRUE(a && b) << (a ? b.error().message : a.error().message);
+  const auto plane_piece = [](double angle) {  // a thin triangle reaching out at `angle`, z = 0.8
+    slam::Landmark l;
+    l.id = 3;
+    l.kind = slam::LandmarkKind::kPlane;
+    l.plane = Eigen::Vector4d(0, 0, 1, -0.8);
+    const Eigen::Vector3d tip(std::cos(angle), std::sin(angle), 0.8);
+    const Eigen::Vector3d side(-0.01 * std::sin(angle), 0.01 * std::cos(angle), 0.0);
+    l.hull = {{0, 0, 0.8}, tip, tip + side};
+    l.observations = 1;
+    return l;
+  };
+  ASSERT_TRUE((*a)->MergeLandmarks("office", {plane_piece(0.0)}));
+  ASSERT_TRUE((*a)->SetLandmarkLabel("office", 3, "Table"));
+  constexpr int kWrites = 30;
+  std::string errors[2];
+  std::vector<Eigen::Vector3d> tips;
+  const auto angle = [](int robot, int i) { return 0.1 + robot * M_PI + 3.0 * i / kWrites; };
+  for (int robot = 0; robot < 2; ++robot)
+    for (int i = 0; i < kWrites; ++i) tips.push_back(plane_piece(angle(robot, i)).hull[1]);
+  const auto merge = [&](MapStore* store, int robot) {
+    for (int i = 0; i < kWrites; ++i) {
+      slam::Landmark l = plane_piece(angle(robot, i));
+      l.label = "robot " + std::to_string(robot);
+      if (auto s = store->MergeLandmarks("office", {l}); !s) {
+        errors[robot] = s.error().message;
+        return;
+      }
+    }
+  };
+  std::thread ta(merge, a->get(), 0), tb(merge, b->get(), 1);
+  ta.join();
+  tb.join();
+  ASSERT_EQ(errors[0] + errors[1], "");
+  const auto loaded = Load(**a, "office");
+  ASSERT_EQ(loaded.size(), 1u);
+  EXPECT_EQ(loaded[0].label, "Table");
+  std::vector<Eigen::Vector2d> hull;
+  for (const auto& v : loaded[0].hull) hull.push_back(v.head<2>());
+  for (const auto& tip : tips) {
+    EXPECT_LT(mapping::ConvexPolygonDistance2D({tip.head<2>()}, hull), 1e-9)
+        << "a contributed vertex is outside the stored hull: " << tip.transpose();
+  }
+  EXPECT_EQ((*a)->LandmarkRowVersion("office", 3).value(), 2 + 2 * kWrites);
+}
+
+// MergeLandmarks checks its batch as SaveLandmarks does and writes nothing on a bad one.
+TEST_P(MapStoreTest, InvalidMergeBatchChangesNothing) {
+  auto db = Open();
+  ASSERT_TRUE(db) << db.error().message;
+  ASSERT_TRUE((*db)->MergeLandmarks("office", {MakePlane(1)}));
+  slam::Landmark bad = MakePoint(2);
+  bad.observations = -1;
+  const auto st = (*db)->MergeLandmarks("office", {MakePlane(1), bad});
+  ASSERT_FALSE(st);
+  EXPECT_EQ(st.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_FALSE((*db)->MergeLandmarks("", {MakePlane(1)}));
+  EXPECT_EQ((*db)->LandmarkRowVersion("office", 1).value(), 1);
+  EXPECT_EQ(Load(**db, "office").size(), 1u);
 }
 
 // Two connections write the same two landmarks in opposite orders, each batch one transaction.

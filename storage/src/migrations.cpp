@@ -105,16 +105,31 @@ constexpr const char* kV4 = R"sql(
 ALTER TABLE landmarks ADD COLUMN row_version INTEGER NOT NULL DEFAULT 1 CHECK (row_version >= 1);
 )sql";
 
+// v5: shared landmark ids. A counter per id range in `meta` hands out the ids of new landmarks
+// to every robot on the database (next_map_id: planes, lines, points, door signs, below 1000000;
+// next_object_id: objects, from 1000000 up), each id once; they start above the ids already
+// stored, which keep theirs. In `meta`, not a table of its own: SQLite's schema text must stay
+// on page 1 (see v3).
+constexpr const char* kV5 = R"sql(
+INSERT INTO meta (key, value)
+ SELECT 'next_map_id', CAST(COALESCE(MAX(id) + 1, 0) AS TEXT) FROM landmarks WHERE id < 1000000;
+INSERT INTO meta (key, value)
+ SELECT 'next_object_id', CAST(MAX(1000000, COALESCE(MAX(id) + 1, 0)) AS TEXT)
+ FROM landmarks WHERE id >= 1000000;
+)sql";
+
 constexpr const char* kV1Name = "meta and occupancy maps";
 constexpr const char* kV2Name = "semantic map landmarks";
 constexpr const char* kV3Name = "object models of object landmarks";
 constexpr const char* kV4Name = "landmark row versions";
+constexpr const char* kV5Name = "shared landmark ids";
 
-constexpr std::array<Migration, 4> kMigrations = {{
+constexpr std::array<Migration, 5> kMigrations = {{
     {1, kV1Name, kV1},
     {2, kV2Name, kV2},
     {3, kV3Name, kV3},
     {4, kV4Name, kV4},
+    {5, kV5Name, kV5},
 }};
 static_assert(kMigrations.size() == kSchemaVersion, "kSchemaVersion must match the list");
 
@@ -205,11 +220,20 @@ constexpr const char* kPgV4 = R"sql(
 ALTER TABLE landmarks ADD COLUMN row_version BIGINT NOT NULL DEFAULT 1 CHECK (row_version >= 1);
 )sql";
 
-constexpr std::array<Migration, 4> kPostgresMigrations = {{
+constexpr const char* kPgV5 = R"sql(
+INSERT INTO meta (key, value)
+  SELECT 'next_map_id', CAST(COALESCE(MAX(id) + 1, 0) AS TEXT) FROM landmarks WHERE id < 1000000;
+INSERT INTO meta (key, value)
+  SELECT 'next_object_id', CAST(GREATEST(1000000, COALESCE(MAX(id) + 1, 0)) AS TEXT)
+  FROM landmarks WHERE id >= 1000000;
+)sql";
+
+constexpr std::array<Migration, 5> kPostgresMigrations = {{
     {1, kV1Name, kPgV1},
     {2, kV2Name, kPgV2},
     {3, kV3Name, kPgV3},
     {4, kV4Name, kPgV4},
+    {5, kV5Name, kPgV5},
 }};
 static_assert(kPostgresMigrations.size() == kSchemaVersion, "kSchemaVersion must match the list");
 

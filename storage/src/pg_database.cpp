@@ -14,6 +14,7 @@
 
 #include "landmark_codec.h"
 #include "semnav/core/semantic_map/label.h"
+#include "semnav/core/slam/shared_map.h"
 
 #ifndef SEMNAV_VERSION
 #define SEMNAV_VERSION "unknown"
@@ -28,6 +29,9 @@ constexpr Oid kByteaOid = 17, kInt8Oid = 20, kInt2Oid = 21, kInt4Oid = 23, kText
 
 // The advisory lock key migrations run under ("semnav" in ASCII).
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(126943986278774)";
+// A world's write lock of AddLandmarks (until the transaction ends): "semn", then the world's
+// name hashed.
+constexpr const char* kWorldLock = "SELECT pg_advisory_xact_lock(1936027502, hashtext(?1))";
 
 using ResultPtr = std::unique_ptr<PGresult, decltype(&PQclear)>;
 
@@ -471,9 +475,11 @@ Status PgDatabase::InTransaction(const std::string& what, const std::function<St
     if (st) return st;
     (void)Exec(conn_, "ROLLBACK", "rollback");
     // A conflict with another robot's transaction: the whole transaction is run again.
-    const bool retry =
-        attempt < max_retries_ &&
-        (IsRetryable(state) || st.error().message.find("deadlock detected") != std::string::npos);
+    const bool lost_row = row_conflict_;
+    row_conflict_ = false;
+    const bool retry = attempt < max_retries_ &&
+                       (lost_row || IsRetryable(state) ||
+                        st.error().message.find("deadlock detected") != std::string::npos);
     if (!retry) return st;
   }
 }
@@ -544,6 +550,119 @@ Status PgDatabase::SaveLandmarks(const std::string& world,
   });
 }
 
+Status PgDatabase::MergeLandmarks(const std::string& world,
+                                  const std::vector<slam::Landmark>& landmarks) {
+  if (auto s = internal::ValidateBatch(world, landmarks, {}); !s) return s;
+  std::lock_guard lock(mu_);
+  if (conn_ == nullptr) return Closed();
+  return InTransaction("merge landmarks", [&]() -> Status {
+    for (const auto& l : landmarks) {
+      if (auto s = MergeLandmark(world, l); !s) return s;
+    }
+    return OkStatus();
+  });
+}
+
+Status PgDatabase::MergeLandmark(const std::string& world, const slam::Landmark& l) const {
+  const std::string what = "merge landmark " + std::to_string(l.id) + " of '" + world + "'";
+  PgParams q;
+  q.Text(1, world).Int64(2, l.id);
+  auto read = Run(conn_, internal::kLoadLandmarkVersionedSql, q, what);
+  if (!read) return std::unexpected(read.error());
+  slam::Landmark merged = l;
+  std::int64_t version = 0;  // no row yet
+  if (PQntuples(read->get()) > 0) {
+    const PgRow row(read->get(), 0);
+    auto stored = internal::DecodeLandmarkRow(row, world);
+    if (!stored) return std::unexpected(stored.error());
+    const auto v = row.Int(22);
+    if (!v) return MakeError(ErrorCode::kCorrupt, what + ": row_version is not an integer");
+    version = *v;
+    merged = slam::MergeStoredLandmark(*stored, l);
+  }
+  if (auto v = internal::ValidateBatch(world, {merged}, {}); !v) return v;
+  std::string hull, cov, kp, box;
+  PgParams p;
+  internal::BindLandmark(p, world, merged, hull, cov);
+  p.Int64(24, version);
+  auto write = Run(conn_, internal::kMergeLandmarkSql, p, what);
+  if (!write) return std::unexpected(write.error());
+  if (std::strcmp(PQcmdTuples(write->get()), "0") == 0) {
+    // Another robot committed this row after the read: read and merge again.
+    row_conflict_ = true;
+    return MakeError(ErrorCode::kUnavailable, what + ": the row changed meanwhile");
+  }
+  if (auto n = Notify(conn_, world, l.id); !n) return n;
+  if (merged.kind != slam::LandmarkKind::kObject) return OkStatus();
+  PgParams m;
+  internal::BindObjectModel(m, world, l.id, *merged.object, kp, box);
+  auto r = Run(conn_, internal::kSaveObjectModelSql, m, what + ": object model");
+  return r ? OkStatus() : Status(std::unexpected(r.error()));
+}
+
+Result<int> PgDatabase::AllocateId(slam::LandmarkKind kind) const {
+  PgParams p;
+  p.Text(1, internal::IdRangeOf(kind));
+  auto r = Run(conn_, internal::kAllocateIdSql, p, "allocate a landmark id");
+  if (!r) return std::unexpected(r.error());
+  return internal::CheckAllocatedId(
+      kind, PQntuples(r->get()) == 1 ? PgRow(r->get(), 0).Int(0) : std::nullopt);
+}
+
+Result<std::vector<int>> PgDatabase::AddLandmarks(const std::string& world,
+                                                  const std::vector<slam::Landmark>& landmarks,
+                                                  const LandmarkMatcher& match) {
+  if (auto s = internal::ValidateBatch(world, landmarks, {}); !s) return std::unexpected(s.error());
+  std::lock_guard lock(mu_);
+  if (conn_ == nullptr) return Closed();
+  std::vector<int> ids;
+  const auto st = InTransaction("add landmarks", [&]() -> Status {
+    // The world's write lock (until commit): one robot at a time reads, matches and adds.
+    PgParams w;
+    w.Text(1, world);
+    if (auto r = Run(conn_, kWorldLock, w, "lock the world '" + world + "'"); !r)
+      return std::unexpected(r.error());
+    std::vector<slam::Landmark> stored;
+    if (auto s = LoadLandmarksIn(world, stored); !s) return s;
+    auto added = internal::AddEach(
+        landmarks, stored, match, [&](slam::LandmarkKind k) { return AllocateId(k); },
+        [&](const slam::Landmark& l) { return MergeLandmark(world, l); });
+    if (!added) return std::unexpected(added.error());
+    ids = std::move(*added);
+    return OkStatus();
+  });
+  if (!st) return std::unexpected(st.error());
+  return ids;
+}
+
+Status PgDatabase::LoadLandmarksIn(const std::string& world,
+                                   std::vector<slam::Landmark>& out) const {
+  out.clear();
+  PgParams p;
+  p.Text(1, world);
+  auto r = Run(conn_, internal::kLoadLandmarksSql, p, "load landmarks of '" + world + "'");
+  if (!r) return std::unexpected(r.error());
+  for (int row = 0; row < PQntuples(r->get()); ++row) {
+    auto l = internal::DecodeLandmarkRow(PgRow(r->get(), row), world);
+    if (!l) return std::unexpected(l.error());
+    out.push_back(std::move(*l));
+  }
+  for (auto& l : out) {
+    if (l.kind != slam::LandmarkKind::kObject) continue;
+    PgParams q;
+    q.Text(1, world).Int64(2, l.id);
+    auto m = Run(conn_, internal::kLoadObjectModelSql, q,
+                 "load the object model of landmark " + std::to_string(l.id));
+    if (!m) return std::unexpected(m.error());
+    if (PQntuples(m->get()) == 0) {
+      return MakeError(ErrorCode::kCorrupt, "object model of landmark " + std::to_string(l.id) +
+                                                " of '" + world + "' is corrupt: missing");
+    }
+    if (auto d = internal::DecodeObjectModelRow(PgRow(m->get(), 0), world, l); !d) return d;
+  }
+  return OkStatus();
+}
+
 Result<std::vector<slam::Landmark>> PgDatabase::LoadLandmarks(const std::string& world) const {
   if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
   std::lock_guard lock(mu_);
@@ -551,34 +670,7 @@ Result<std::vector<slam::Landmark>> PgDatabase::LoadLandmarks(const std::string&
   std::vector<slam::Landmark> out;
   // One snapshot for the landmarks and their object models.
   auto st = InTransaction(
-      "load landmarks of '" + world + "'",
-      [&]() -> Status {
-        out.clear();
-        PgParams p;
-        p.Text(1, world);
-        auto r = Run(conn_, internal::kLoadLandmarksSql, p, "load landmarks of '" + world + "'");
-        if (!r) return std::unexpected(r.error());
-        for (int row = 0; row < PQntuples(r->get()); ++row) {
-          auto l = internal::DecodeLandmarkRow(PgRow(r->get(), row), world);
-          if (!l) return std::unexpected(l.error());
-          out.push_back(std::move(*l));
-        }
-        for (auto& l : out) {
-          if (l.kind != slam::LandmarkKind::kObject) continue;
-          PgParams q;
-          q.Text(1, world).Int64(2, l.id);
-          auto m = Run(conn_, internal::kLoadObjectModelSql, q,
-                       "load the object model of landmark " + std::to_string(l.id));
-          if (!m) return std::unexpected(m.error());
-          if (PQntuples(m->get()) == 0) {
-            return MakeError(ErrorCode::kCorrupt, "object model of landmark " +
-                                                      std::to_string(l.id) + " of '" + world +
-                                                      "' is corrupt: missing");
-          }
-          if (auto d = internal::DecodeObjectModelRow(PgRow(m->get(), 0), world, l); !d) return d;
-        }
-        return OkStatus();
-      },
+      "load landmarks of '" + world + "'", [&]() -> Status { return LoadLandmarksIn(world, out); },
       "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY");
   if (!st) return std::unexpected(st.error());
   return out;

@@ -56,6 +56,11 @@ class PgDatabase : public MapStore {
   Status ClearLandmarkLabel(const std::string& world, int id) override;
   Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                          int id) const override;
+  Result<std::vector<int>> AddLandmarks(const std::string& world,
+                                        const std::vector<slam::Landmark>& landmarks,
+                                        const LandmarkMatcher& match) override;
+  Status MergeLandmarks(const std::string& world,
+                        const std::vector<slam::Landmark>& landmarks) override;
   // A connection of its own LISTENing on channel semnav_landmarks; every write (SaveLandmarks'
   // upserts and removals, a label set or cleared) notifies it with "ID WORLD" when it commits.
   Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override;
@@ -71,6 +76,13 @@ class PgDatabase : public MapStore {
   Status InTransaction(const std::string& what, const std::function<Status()>& body,
                        const char* begin = "BEGIN") const;
   Status WriteLabel(const std::string& world, int id, const std::string& label);
+  // Inside InTransaction (caller holds mu_): the landmarks of `world` and their object models
+  // into `out`; a new id of `kind`'s range.
+  Status LoadLandmarksIn(const std::string& world, std::vector<slam::Landmark>& out) const;
+  Result<int> AllocateId(slam::LandmarkKind kind) const;
+  // MergeLandmarks' read, merge and conditional write of one row; sets row_conflict_ when the row
+  // changed after the read. Caller holds mu_, inside InTransaction.
+  Status MergeLandmark(const std::string& world, const slam::Landmark& l) const;
 
   pg_conn* conn_ = nullptr;
   std::string uri_;  // with its password: never shown (description_ is)
@@ -79,6 +91,8 @@ class PgDatabase : public MapStore {
   int schema_version_ = 0;
   int max_retries_ = 0;
   mutable std::mutex mu_;  // serializes use of the connection (one transaction at a time)
+  // Set by a transaction's body that lost a row-version race; InTransaction re-runs it. Under mu_.
+  mutable bool row_conflict_ = false;
 };
 
 // The URL with its password left out (what may be printed or reported in health).

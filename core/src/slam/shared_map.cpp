@@ -24,6 +24,27 @@ Eigen::Vector2d LineParams(const Landmark& l) {
   return {WrapAngle(l.line_alpha), l.line_range};
 }
 
+// A difference between two estimates of one parameter: the difference, the sum of both
+// estimates' variances, and the SLAM's measurement floor (sigma), counted once for each.
+struct Difference {
+  double error;
+  double variance;
+  double floor_sigma;
+};
+
+// The chi-square value of an angle and an offset difference (the frames' disagreement added to
+// each), or +inf above the gate of `dof` degrees of freedom at `confidence`.
+double GateChi2(const Difference& angle, const Difference& offset,
+                const SharedAssociationOptions& o, double confidence, int dof) {
+  const double var_angle = angle.variance + 2.0 * angle.floor_sigma * angle.floor_sigma +
+                           o.frame_sigma_theta * o.frame_sigma_theta;
+  const double var_offset = offset.variance + 2.0 * offset.floor_sigma * offset.floor_sigma +
+                            o.frame_sigma_xy * o.frame_sigma_xy;
+  const double chi2 =
+      angle.error * angle.error / var_angle + offset.error * offset.error / var_offset;
+  return chi2 <= ChiSquareQuantile(confidence, dof) ? chi2 : INFINITY;
+}
+
 // The chi-square value of `mine` against plane `s`, or +inf when a gate rejects it.
 double PlaneScore(const Landmark& mine, const Landmark& s, const SlamOptions& g,
                   const SharedAssociationOptions& o) {
@@ -36,14 +57,10 @@ double PlaneScore(const Landmark& mine, const Landmark& s, const SlamOptions& g,
     return INFINITY;
   // Per tangent axis of the normal: half the ambient variance of (a, b, c).
   const double var_n = 0.5 * (Variance(mine, 0) + Variance(mine, 1) + Variance(mine, 2) +
-                              Variance(s, 0) + Variance(s, 1) + Variance(s, 2)) +
-                       2.0 * g.plane_normal_sigma * g.plane_normal_sigma +
-                       o.frame_sigma_theta * o.frame_sigma_theta;
-  const double var_d = Variance(mine, 3) + Variance(s, 3) +
-                       2.0 * g.plane_offset_sigma * g.plane_offset_sigma +
-                       o.frame_sigma_xy * o.frame_sigma_xy;
-  const double chi2 = angle * angle / var_n + offset * offset / var_d;
-  return chi2 <= ChiSquareQuantile(g.jcbb.confidence, 3) ? chi2 : INFINITY;
+                              Variance(s, 0) + Variance(s, 1) + Variance(s, 2));
+  return GateChi2({angle, var_n, g.plane_normal_sigma},
+                  {offset, Variance(mine, 3) + Variance(s, 3), g.plane_offset_sigma}, o,
+                  g.jcbb.confidence, 3);
 }
 
 double LineScore(const Landmark& mine, const Landmark& s, const SlamOptions& g,
@@ -60,14 +77,9 @@ double LineScore(const Landmark& mine, const Landmark& s, const SlamOptions& g,
   const double gap =
       std::max(std::min(m0, m1) - std::max(s0, s1), std::min(s0, s1) - std::max(m0, m1));
   if (gap > g.line_gap) return INFINITY;
-  const double var_a = Variance(mine, 0) + Variance(s, 0) +
-                       2.0 * g.line_alpha_sigma * g.line_alpha_sigma +
-                       o.frame_sigma_theta * o.frame_sigma_theta;
-  const double var_r = Variance(mine, 1) + Variance(s, 1) +
-                       2.0 * g.line_range_sigma * g.line_range_sigma +
-                       o.frame_sigma_xy * o.frame_sigma_xy;
-  const double chi2 = e_alpha * e_alpha / var_a + e_r * e_r / var_r;
-  return chi2 <= ChiSquareQuantile(g.jcbb.confidence, 2) ? chi2 : INFINITY;
+  return GateChi2({e_alpha, Variance(mine, 0) + Variance(s, 0), g.line_alpha_sigma},
+                  {e_r, Variance(mine, 1) + Variance(s, 1), g.line_range_sigma}, o,
+                  g.jcbb.confidence, 2);
 }
 
 double Score(const Landmark& mine, const Landmark& s, const SlamOptions& g,

@@ -81,6 +81,11 @@ class Database : public MapStore {
   Status ClearLandmarkLabel(const std::string& world, int id) override;
   Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                          int id) const override;
+  Result<std::vector<int>> AddLandmarks(const std::string& world,
+                                        const std::vector<slam::Landmark>& landmarks,
+                                        const LandmarkMatcher& match) override;
+  Status MergeLandmarks(const std::string& world,
+                        const std::vector<slam::Landmark>& landmarks) override;
 
   // nullptr: only this process writes the file.
   Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override { return nullptr; }
@@ -105,6 +110,12 @@ class Database : public MapStore {
                             const std::optional<std::string>& label);
   // SaveLandmarks' upsert of the landmarks rows (and object models), inside its transaction.
   Status UpsertLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks);
+  // Inside the caller's transaction / lock: the landmarks of `world` appended to `out`; a new id
+  // of `kind`'s range (AddLandmarks).
+  Status LoadLandmarksLocked(const std::string& world, std::vector<slam::Landmark>& out) const;
+  Result<int> AllocateId(slam::LandmarkKind kind);
+  // MergeLandmarks' read, merge and conditional write of one row, inside its transaction.
+  Status MergeLandmark(const std::string& world, const slam::Landmark& l);
   // object_models rows (schema v3), inside the caller's transaction / lock.
   Status SaveObjectModel(const std::string& world, int id, const semantic_map::ObjectModel& m);
   Status LoadObjectModel(const std::string& world, slam::Landmark& l) const;

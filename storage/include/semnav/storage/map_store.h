@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -56,6 +57,10 @@ struct LandmarkChange {
   std::string world;
   int id = 0;
 };
+
+// Shared landmark ids (schema v5) come in two ranges: objects from kFirstObjectLandmarkId up, the
+// other kinds (the SLAM's planes, lines, points, door signs) below it.
+inline constexpr int kFirstObjectLandmarkId = 1000000;
 
 // The landmark changes committed on one database by any connection (any robot), as they commit.
 class ChangeFeed {
@@ -109,6 +114,34 @@ class MapStore {
   // The row version of landmark `id` (1 when written first, +1 per committed update), or nullopt.
   virtual Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                                  int id) const = 0;
+
+  // Several robots on one database (schema v5): which stored landmark a robot's own landmark is.
+  // `mine` is a robot's landmark, `stored` the candidates among the world's stored landmarks; the
+  // index in `stored` of the one `mine` is, or -1 for none.
+  using LandmarkMatcher =
+      std::function<int(const slam::Landmark& mine, const std::vector<slam::Landmark>& stored)>;
+  // Adds `landmarks` (a robot's own, not in the database yet; their ids are the robot's and only
+  // need to be unique in the batch) to `world`, in ONE transaction that holds the world's write
+  // lock from its read of the stored landmarks to its commit, so two robots adding one landmark
+  // at once cannot both add it. For each in turn, `match` (null: none matches) picks the stored
+  // landmark it is among those not matched by an earlier one of the batch: it is merged into that
+  // row (as MergeLandmarks; the row keeps its id and label); else it is stored under a new id of
+  // its kind's range (kFirstObjectLandmarkId) that no store of this database handed out before
+  // and no row holds (rows stored before v5 keep theirs), so robots adding at once never collide.
+  // Returns the database's id of each landmark, in order. The checks are SaveLandmarks'; a
+  // conflict is retried as in MergeLandmarks; kFailedPrecondition when an id range is used up.
+  virtual Result<std::vector<int>> AddLandmarks(const std::string& world,
+                                                const std::vector<slam::Landmark>& landmarks,
+                                                const LandmarkMatcher& match) = 0;
+  // Upserts `landmarks` of `world` in ONE transaction like SaveLandmarks, except that a landmark
+  // already stored is merged with the stored row (slam::MergeStoredLandmark: a plane's hull is the
+  // convex hull of both, a line's extent spans both, a stored label stays) instead of replacing
+  // it. Each row is read, merged and written under its row version; when another writer changed
+  // it in between (or created it), the transaction is rolled back and run again from the read
+  // (at most DatabaseOptions::max_retries times, then kUnavailable, nothing written), so neither
+  // writer's update is lost. The checks are SaveLandmarks'.
+  virtual Status MergeLandmarks(const std::string& world,
+                                const std::vector<slam::Landmark>& landmarks) = 0;
 
   // A feed of the landmark changes committed on this database, this store's own included; nullptr
   // for a database only this process writes (SQLite: one robot per file).
