@@ -30,7 +30,7 @@ if(TARGET semnav_follow_door_scenario_test)
     SEMNAV_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
 endif()
 
-add_executable(semnav-server main.cpp shared_map_follower.cpp)
+add_executable(semnav-server main.cpp shared_landmarks.cpp shared_map_follower.cpp)
 target_include_directories(semnav-server PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(semnav-server PRIVATE
   SEMNAV_VERSION="${PROJECT_VERSION}"

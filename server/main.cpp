@@ -37,6 +37,7 @@
 #include "semnav/sim/world.h"
 #include "semnav/storage/map_store.h"
 #include "semnav/storage/migrations.h"
+#include "shared_landmarks.h"
 #include "shared_map_follower.h"
 
 namespace {
@@ -581,31 +582,38 @@ OrMessage<semnav::server::RobotLoopOptions> LoopOptions(const Flags& flags,
 }
 
 // Semantic mapping (it needs the camera; null without): the landmarks stored for this world come
-// back, and landmark changes are stored as they happen.
+// back, and landmark changes are stored as they happen, keyed by the ids robots sharing the
+// database share (`*shared`, created here; it must outlive the worker).
 OrMessage<std::unique_ptr<semnav::server::MappingWorker>> MakeMapper(
-    const Flags& flags, semnav::storage::MapStore* database, const std::string& world_name) {
+    const Flags& flags, semnav::storage::MapStore* database, const std::string& world_name,
+    std::unique_ptr<semnav::server::SharedLandmarks>* shared) {
   using namespace semnav;
   if (!flags.camera) return nullptr;
+  static_assert(server::MappingWorker::kFirstObjectId == storage::kFirstObjectLandmarkId,
+                "the worker's object ids and the database's object range start together");
+  const server::MappingWorkerOptions options;
+  auto ids = server::SharedLandmarks::Create(*database, world_name, {options.slam, {}});
+  if (!ids) return std::unexpected("cannot map the shared landmarks: " + ids.error().message);
+  *shared = std::move(*ids);
+  server::SharedLandmarks* registry = shared->get();
   // The map of a previous run of this world comes back (same map frame: the robot's start).
   auto stored = database->LoadLandmarks(world_name);
   if (!stored) return std::unexpected("cannot load the stored map: " + stored.error().message);
   if (!stored->empty())
     std::cout << "semnav-server: restored " << stored->size() << " landmarks from "
               << database->description() << std::endl;
+  registry->AddRestored(*stored);
   auto worker = server::MappingWorker::Create(
-      {},
-      [database, world_name](const std::vector<slam::Landmark>& changed, double) {
-        if (auto s = database->SaveLandmarks(world_name, changed); !s)
+      options,
+      [registry](const std::vector<slam::Landmark>& changed, double) {
+        if (auto s = registry->Save(changed); !s)
           std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
       },
       *stored,
-      [database, world_name](int id, const std::optional<std::string>& label) -> Status {
-        return label ? database->SetLandmarkLabel(world_name, id, *label)
-                     : database->ClearLandmarkLabel(world_name, id);
+      [registry](int id, const std::optional<std::string>& label) -> Status {
+        return registry->SetLabel(id, label);
       },
-      [database, world_name](const slam::Landmark& object) -> Status {
-        return database->SaveLandmarks(world_name, {object});
-      });
+      [registry](const slam::Landmark& object) -> Status { return registry->SaveObject(object); });
   if (!worker) return std::unexpected("cannot start semantic mapping: " + worker.error().message);
   return std::move(*worker);
 }
@@ -738,12 +746,12 @@ int main(int argc, char** argv) {
   if (!loop_options) return Fail(loop_options.error());
   auto people = server::PeoplePipeline::Load(flags.detector_params);
   if (!people) return Fail("cannot load people detectors: " + people.error().message);
-  auto mapper = MakeMapper(flags, db->get(), world_name);
+  std::unique_ptr<server::SharedLandmarks> shared;  // outlives the loop (its worker's sinks)
+  auto mapper = MakeMapper(flags, db->get(), world_name, &shared);
   if (!mapper) return Fail(mapper.error());
   const bool mapping = *mapper != nullptr;
   server::MappingWorker* worker = mapper->get();  // owned by the loop from here on
-  server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper),
-                         *loop_options);
+  server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper), *loop_options);
   // Interactive labeling needs the semantic map (camera) and the pointing statistics.
   if (mapping) {
     if (auto bad = EnableLabeling(flags, &loop)) return Fail(*bad);
@@ -772,7 +780,7 @@ int main(int argc, char** argv) {
   // On a shared database (PostgreSQL), the labels other robots write show on this one's map.
   std::unique_ptr<server::SharedMapFollower> follower;
   if (worker != nullptr) {
-    auto f = server::SharedMapFollower::Start(**db, world_name, *worker);
+    auto f = server::SharedMapFollower::Start(**db, world_name, *worker, *shared);
     if (!f) return Fail("cannot follow the shared map: " + f.error().message);
     follower = std::move(*f);
   }

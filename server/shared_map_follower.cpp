@@ -14,7 +14,7 @@ Status SharedMapFollowerOptions::Validate() const {
 }
 
 Result<std::unique_ptr<SharedMapFollower>> SharedMapFollower::Start(
-    storage::MapStore& store, std::string world, MappingWorker& worker,
+    storage::MapStore& store, std::string world, MappingWorker& worker, const SharedLandmarks& ids,
     const SharedMapFollowerOptions& o) {
   if (auto s = o.Validate(); !s) return std::unexpected(s.error());
   auto feed = store.WatchLandmarks();
@@ -24,6 +24,7 @@ Result<std::unique_ptr<SharedMapFollower>> SharedMapFollower::Start(
   f->store_ = &store;
   f->world_ = std::move(world);
   f->worker_ = &worker;
+  f->ids_ = &ids;
   f->options_ = o;
   f->feed_ = std::move(*feed);
   f->thread_ = std::thread([p = f.get()] { p->Run(); });
@@ -60,11 +61,14 @@ void SharedMapFollower::Run() {
       const auto s = std::find_if(stored->begin(), stored->end(),
                                   [&](const slam::Landmark& l) { return l.id == id; });
       if (s == stored->end()) continue;  // removed: each robot's SLAM owns its geometry
+      const auto local = ids_->LocalId(id);
+      if (!local) continue;  // a landmark this robot has not seen
       const auto m = std::find_if(mine->landmarks.begin(), mine->landmarks.end(),
-                                  [&](const slam::Landmark& l) { return l.id == id; });
-      if (m == mine->landmarks.end() || m->label == s->label) continue;
+                                  [&](const slam::Landmark& l) { return l.id == *local; });
+      // Not in the snapshot yet: the worker is publishing it (ApplyStoredLabel waits for that).
+      if (m == mine->landmarks.end() ? s->label.empty() : m->label == s->label) continue;
       const auto label = s->label.empty() ? std::nullopt : std::optional<std::string>(s->label);
-      (void)worker_->ApplyStoredLabel(id, label);  // kNotFound if it went meanwhile: nothing to do
+      (void)worker_->ApplyStoredLabel(*local, label);  // kNotFound if it went meanwhile
     }
   }
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 #include <string>
 
 #include "pg_test_server.h"
+#include "semnav/core/mapping/hull.h"
 #include "semnav/storage/map_store.h"
 #include "semnav/storage/migrations.h"
 #include "server_process.h"
@@ -105,6 +107,162 @@ TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
   EXPECT_TRUE((*pg)->Stop());
 }
 
+// Teaches `label` on landmark `id_a` of the robot `http_a` serves and waits, at most 5 s of B's
+// simulated time, until robot B's landmark `id_b` has it; `*seen` is B's last answer.
+semnav::testing::SimWait TeachAndAwait(semnav::api::testing::HttpClient& http_a, int id_a,
+                                       ServerProcess& b, semnav::api::testing::HttpClient& http_b,
+                                       int id_b, const std::string& label, nlohmann::json* seen) {
+  const auto taught = http_a.Request("PATCH", "/api/v1/landmarks/" + std::to_string(id_a),
+                                     nlohmann::json{{"label", label}}.dump(),
+                                     {{"Content-Type", "application/json"}});
+  EXPECT_EQ(taught.status, 200) << taught.body;
+  const std::string on_b = "/api/v1/landmarks/" + std::to_string(id_b);
+  return semnav::testing::WaitSim(b, 5.0, [&] {
+    const auto r = http_b.Request("GET", on_b);
+    *seen = nlohmann::json::parse(r.body, nullptr, false);
+    return r.status == 200 && seen->value("label", "") == label;
+  });
+}
+
+// A plane of a robot's map (GET /api/v1/landmarks) as a landmark.
+semnav::slam::Landmark PlaneOf(const nlohmann::json& l) {
+  semnav::slam::Landmark out;
+  out.id = l["id"].get<int>();
+  for (int k = 0; k < 4; ++k) out.plane[k] = l["plane"][k].get<double>();
+  for (const auto& v : l["hull"])
+    out.hull.emplace_back(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+  return out;
+}
+
+// Whether two plane estimates are of one surface: normals within 0.1 rad, offsets within 0.1 m,
+// hulls within 0.3 m of each other in the plane.
+bool SameSurface(const semnav::slam::Landmark& a, const semnav::slam::Landmark& b) {
+  const double cosang = a.plane.head<3>().normalized().dot(b.plane.head<3>().normalized());
+  return cosang > std::cos(0.1) && std::abs(a.plane[3] - b.plane[3]) < 0.1 &&
+         semnav::mapping::HullsOverlap(a.hull, b.hull, b.plane, 0.3);
+}
+
+// Two robots mapping one office at the same time on one PostgreSQL, with different simulator
+// seeds, B started while A maps (so B restores whatever A stored by then, and adds the rest
+// itself), their SLAMs' ids and the database's all different: every plane on either robot's map is
+// stored in a row of that surface, no row stands for two different planes of one robot, the table
+// (or, failing one, another surface both mapped) is one row, and a label taught on A's landmark for
+// it reaches B's landmark for it, whatever ids the two robots' SLAMs gave it.
+TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
+  auto pg = semnav::testing::PgTestServer::Start();
+  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
+  ASSERT_TRUE(pg) << pg.error().message;
+  auto url = (*pg)->CreateDatabase("building");
+  ASSERT_TRUE(url) << url.error().message;
+  using nlohmann::json;
+  using semnav::slam::Landmark;
+  // The database holds another site's map: the ids it hands out for the office are not the
+  // ones the robots' SLAMs count from 0.
+  {
+    auto site = semnav::storage::OpenMapStore(*url);
+    ASSERT_TRUE(site) << site.error().message;
+    std::vector<Landmark> lab(5);
+    for (int k = 0; k < 5; ++k) {
+      lab[k].id = 96 + k;
+      lab[k].kind = semnav::slam::LandmarkKind::kPoint;
+      lab[k].point = Eigen::Vector3d(k, 0, 1);
+    }
+    ASSERT_TRUE((*site)->SaveLandmarks("lab", lab));
+  }
+  ServerProcess a, b;
+  ASSERT_EQ(a.Start(*url, {"--seed", "1"}), "");
+  {
+    // A point far outside the office, stored after A started: B restores it, so B's SLAM counts
+    // its new landmarks from 6 while A's counts from 0 (and the database's from 101).
+    auto site = semnav::storage::OpenMapStore(*url);
+    ASSERT_TRUE(site) << site.error().message;
+    Landmark far;
+    far.id = 5;
+    far.kind = semnav::slam::LandmarkKind::kPoint;
+    far.point = Eigen::Vector3d(80, 80, 1);
+    ASSERT_TRUE((*site)->SaveLandmarks("office", {far}));
+  }
+  ASSERT_EQ(b.Start(*url, {"--seed", "7"}), "");
+  semnav::api::testing::HttpClient http_a("127.0.0.1", a.port());
+  semnav::api::testing::HttpClient http_b("127.0.0.1", b.port());
+  json map_a, map_b;
+  const auto mapped_a = semnav::testing::WaitFirstKeyframe(a, http_a, &map_a, "?kind=plane");
+  const auto mapped_b = semnav::testing::WaitFirstKeyframe(b, http_b, &map_b, "?kind=plane");
+  ASSERT_TRUE(mapped_a && mapped_b) << mapped_a.failure << " " << mapped_b.failure;
+  std::vector<Landmark> planes[2];
+  for (const auto& l : map_a["landmarks"]) planes[0].push_back(PlaneOf(l));
+  for (const auto& l : map_b["landmarks"]) planes[1].push_back(PlaneOf(l));
+  ASSERT_FALSE(planes[0].empty() || planes[1].empty()) << map_a.dump() << map_b.dump();
+
+  auto store = semnav::storage::OpenMapStore(*url);
+  ASSERT_TRUE(store) << store.error().message;
+  auto loaded = (*store)->LoadLandmarks("office");
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  std::vector<Landmark> rows;
+  for (const auto& l : *loaded)
+    if (l.kind == semnav::slam::LandmarkKind::kPlane) rows.push_back(l);
+  const auto rows_of = [&](const Landmark& p) {
+    std::vector<int> ids;
+    for (const auto& r : rows)
+      if (SameSurface(p, r)) ids.push_back(r.id);
+    return ids;
+  };
+  for (int robot = 0; robot < 2; ++robot) {
+    for (const auto& p : planes[robot])
+      EXPECT_FALSE(rows_of(p).empty()) << "plane " << p.id << " of robot "
+                                       << "AB"[robot] << " is in no row of its surface";
+    for (const auto& r : rows) {
+      std::vector<const Landmark*> mine;
+      for (const auto& p : planes[robot])
+        if (SameSurface(p, r)) mine.push_back(&p);
+      for (std::size_t i = 1; i < mine.size(); ++i)
+        EXPECT_TRUE(SameSurface(*mine[0], *mine[i]))
+            << "row " << r.id << " stands for planes " << mine[0]->id << " and " << mine[i]->id
+            << " of robot "
+            << "AB"[robot];
+    }
+  }
+
+  // The surface both robots mapped: the table top if they both have it, else any.
+  const Landmark* target_a = nullptr;
+  const Landmark* target_b = nullptr;
+  for (const auto& p : planes[0]) {
+    for (const auto& q : planes[1]) {
+      if (!SameSurface(p, q)) continue;
+      const bool table = p.plane[2] > 0.95 && -p.plane[3] > 0.4 && -p.plane[3] < 1.2;
+      if (target_a == nullptr || table) target_a = &p, target_b = &q;
+    }
+  }
+  ASSERT_NE(target_a, nullptr) << "no surface on both maps: " << map_a.dump() << map_b.dump();
+  const auto target_rows = rows_of(*target_a);
+  ASSERT_EQ(target_rows.size(), 1u) << "the surface of A's plane " << target_a->id << " (B's "
+                                    << target_b->id << ") is stored more than once";
+  EXPECT_GT(target_rows[0], 100) << "a row of the office under an id the database did not hand out";
+  EXPECT_NE(target_rows[0], target_a->id) << "A's SLAM id is its row's: the mapping is not used";
+  EXPECT_NE(target_a->id, target_b->id) << "the two SLAMs gave the surface one id";
+  // Whether B started before A stored anything (B associated its landmarks with A's rows) or
+  // after (B restored them: its ids are the rows'), for the record.
+  RecordProperty("ids", "A " + std::to_string(target_a->id) + ", B " +
+                            std::to_string(target_b->id) + ", row " +
+                            std::to_string(target_rows[0]) +
+                            (b.output().find("restored 1 landmarks") != std::string::npos
+                                 ? " (B restored only the far point: B associated)"
+                                 : " (B restored A's rows)"));
+
+  json seen;
+  const auto arrived = TeachAndAwait(http_a, target_a->id, b, http_b, target_b->id, "Table", &seen);
+  EXPECT_TRUE(arrived) << "the label did not reach robot B's landmark: " << arrived.failure << ": "
+                       << seen.dump();
+  auto row = (*store)->LoadLandmarks("office");
+  ASSERT_TRUE(row) << row.error().message;
+  for (const auto& l : *row)
+    if (l.id == target_rows[0]) EXPECT_EQ(l.label, "Table");
+  EXPECT_TRUE((*store)->Close());
+  EXPECT_EQ(b.Terminate(std::chrono::seconds(30)), 0);
+  EXPECT_EQ(a.Terminate(std::chrono::seconds(30)), 0);
+  EXPECT_TRUE((*pg)->Stop());
+}
+
 // Two robots on one PostgreSQL: robot B starts on the map robot A stored (its landmarks
 // restored), a label taught on A reaches B's API through LISTEN/NOTIFY within a bound of
 // simulated time, and B's go_to {"label": ...} accepts it.
@@ -138,16 +296,8 @@ TEST(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
   for (const auto& l : map_a["landmarks"])
     if (l["kind"] == "plane" && on_b.count(l["id"].get<int>())) id = l["id"].get<int>();
   ASSERT_GE(id, 0) << "no plane on both maps: A " << map_a.dump() << " B " << map_b.dump();
-  const std::string target = "/api/v1/landmarks/" + std::to_string(id);
-  const auto taught = http_a.Request("PATCH", target, R"({"label": "Table"})",
-                                     {{"Content-Type", "application/json"}});
-  ASSERT_EQ(taught.status, 200) << taught.body;
   json seen;
-  const auto arrived = semnav::testing::WaitSim(b, 5.0, [&] {
-    const auto r = http_b.Request("GET", target);
-    seen = json::parse(r.body, nullptr, false);
-    return r.status == 200 && seen.value("label", "") == "Table";
-  });
+  const auto arrived = TeachAndAwait(http_a, id, b, http_b, id, "Table", &seen);
   ASSERT_TRUE(arrived) << "the label did not reach robot B: " << arrived.failure << ": "
                        << seen.dump();
   const auto go = http_b.Request("POST", "/api/v1/tasks", R"({"type": "go_to", "label": "Table"})",
