@@ -12,10 +12,10 @@
 #include <limits>
 #include <string_view>
 #include <system_error>
+#include <tuple>
 
 #include "landmark_codec.h"
 #include "semnav/core/semantic_map/label.h"
-#include "semnav/core/slam/shared_map.h"
 #include "sqlite_util.h"
 
 #ifndef SEMNAV_VERSION
@@ -363,13 +363,9 @@ Status Database::MergeLandmark(const std::string& world, const slam::Landmark& l
     if (auto b = Binder(db_, s.get()).Text(1, world).Int64(2, l.id).status(what); !b) return b;
     const int rc = sqlite3_step(s.get());
     if (rc == SQLITE_ROW) {
-      const SqliteRow row(s.get());
-      auto stored = internal::DecodeLandmarkRow(row, world);
-      if (!stored) return std::unexpected(stored.error());
-      const auto v = row.Int(22);
-      if (!v) return MakeError(ErrorCode::kCorrupt, what + ": row_version is not an integer");
-      version = *v;
-      merged = slam::MergeStoredLandmark(*stored, l);
+      auto read = internal::MergeWithStoredRow(SqliteRow(s.get()), world, l);
+      if (!read) return std::unexpected(read.error());
+      std::tie(merged, version) = std::move(*read);
     } else if (rc != SQLITE_DONE) {
       return SqlError(db_, rc, what);
     }

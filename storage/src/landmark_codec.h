@@ -17,9 +17,11 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "semnav/core/slam/semantic_slam.h"
+#include "semnav/core/slam/shared_map.h"
 #include "semnav/core/status.h"
 #include "semnav/core/types.h"
 #include "semnav/storage/map_store.h"
@@ -289,6 +291,14 @@ Result<slam::Landmark> DecodeLandmarkRow(const Row& r, const std::string& world)
   return l;
 }
 
+// MergeLandmarks' read: the landmarks row of kLoadLandmarkVersionedSql (its row_version in column
+// 22) merged with `incoming` (slam::MergeStoredLandmark), and that row version; kCorrupt if the
+// row is inconsistent.
+template <class Row>
+Result<std::pair<slam::Landmark, std::int64_t>> MergeWithStoredRow(const Row& r,
+                                                                   const std::string& world,
+                                                                   const slam::Landmark& incoming);
+
 // An object_models row (kLoadObjectModelSql's columns) into `l.object`; kCorrupt if it is
 // inconsistent.
 template <class Row>
@@ -329,6 +339,20 @@ Status DecodeObjectModelRow(const Row& r, const std::string& world, slam::Landma
   if (auto v = m->Validate(); !v) return corrupt(v.error().message);
   l.object = std::move(m);
   return OkStatus();
+}
+
+template <class Row>
+Result<std::pair<slam::Landmark, std::int64_t>> MergeWithStoredRow(const Row& r,
+                                                                   const std::string& world,
+                                                                   const slam::Landmark& incoming) {
+  auto stored = DecodeLandmarkRow(r, world);
+  if (!stored) return std::unexpected(stored.error());
+  const auto version = r.Int(22);
+  if (!version) {
+    return MakeError(ErrorCode::kCorrupt, "stored landmark " + std::to_string(incoming.id) +
+                                              " of '" + world + "': row_version is not an integer");
+  }
+  return std::pair(slam::MergeStoredLandmark(*stored, incoming), *version);
 }
 
 }  // namespace semnav::storage::internal

@@ -11,10 +11,10 @@
 #include <cmath>
 #include <cstring>
 #include <string_view>
+#include <tuple>
 
 #include "landmark_codec.h"
 #include "semnav/core/semantic_map/label.h"
-#include "semnav/core/slam/shared_map.h"
 
 #ifndef SEMNAV_VERSION
 #define SEMNAV_VERSION "unknown"
@@ -572,13 +572,9 @@ Status PgDatabase::MergeLandmark(const std::string& world, const slam::Landmark&
   slam::Landmark merged = l;
   std::int64_t version = 0;  // no row yet
   if (PQntuples(read->get()) > 0) {
-    const PgRow row(read->get(), 0);
-    auto stored = internal::DecodeLandmarkRow(row, world);
+    auto stored = internal::MergeWithStoredRow(PgRow(read->get(), 0), world, l);
     if (!stored) return std::unexpected(stored.error());
-    const auto v = row.Int(22);
-    if (!v) return MakeError(ErrorCode::kCorrupt, what + ": row_version is not an integer");
-    version = *v;
-    merged = slam::MergeStoredLandmark(*stored, l);
+    std::tie(merged, version) = std::move(*stored);
   }
   if (auto v = internal::ValidateBatch(world, {merged}, {}); !v) return v;
   std::string hull, cov, kp, box;

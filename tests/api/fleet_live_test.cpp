@@ -71,18 +71,35 @@ TEST(FleetDbFlagTest, PlainPathStaysSqlite) {
   EXPECT_EQ(std::string(header, 15), "SQLite format 3");
 }
 
+// A throw-away PostgreSQL server for each test (storage/testing/pg_test_server.h; the test is
+// skipped when PostgreSQL's server programs are absent) with an empty database "building" at
+// url_, stopped after the test.
+class FleetPostgresLiveTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto pg = semnav::testing::PgTestServer::Start();
+    if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
+    ASSERT_TRUE(pg) << pg.error().message;
+    pg_ = std::move(*pg);
+    auto url = pg_->CreateDatabase("building");
+    ASSERT_TRUE(url) << url.error().message;
+    url_ = *url;
+  }
+  void TearDown() override {
+    if (pg_) EXPECT_TRUE(pg_->Stop());
+  }
+  std::unique_ptr<semnav::testing::PgTestServer> pg_;
+  std::string url_;
+};
+
 // The server opens PostgreSQL through the same store interface: it migrates the empty database,
 // reports the URL without its password in health, stores the world's occupancy map there, and a
 // second start on the migrated database works.
-TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
-  auto pg = semnav::testing::PgTestServer::Start();
-  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
-  ASSERT_TRUE(pg) << pg.error().message;
-  ASSERT_TRUE((*pg)->CreateDatabase("fleet"));
-  const std::string port = std::to_string((*pg)->port());
+TEST_F(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
+  const std::string port = std::to_string(pg_->port());
   // trust authentication on the test server: the password is never asked for, only hidden.
-  const std::string url = "postgresql://postgres:s3cret@127.0.0.1:" + port + "/fleet";
-  const std::string shown = "postgresql://postgres@127.0.0.1:" + port + "/fleet";
+  const std::string url = "postgresql://postgres:s3cret@127.0.0.1:" + port + "/building";
+  const std::string shown = "postgresql://postgres@127.0.0.1:" + port + "/building";
   for (int start = 0; start < 2; ++start) {
     SCOPED_TRACE("start " + std::to_string(start + 1));
     ServerProcess server;
@@ -104,7 +121,6 @@ TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
   ASSERT_TRUE(map->has_value()) << "the server stored no occupancy map";
   EXPECT_GT((*map)->width, 0);
   EXPECT_TRUE((*store)->Close());
-  EXPECT_TRUE((*pg)->Stop());
 }
 
 // Teaches `label` on landmark `id_a` of the robot `http_a` serves and waits, at most 5 s of B's
@@ -148,18 +164,13 @@ bool SameSurface(const semnav::slam::Landmark& a, const semnav::slam::Landmark& 
 // stored in a row of that surface, no row stands for two different planes of one robot, the table
 // (or, failing one, another surface both mapped) is one row, and a label taught on A's landmark for
 // it reaches B's landmark for it, whatever ids the two robots' SLAMs gave it.
-TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
-  auto pg = semnav::testing::PgTestServer::Start();
-  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
-  ASSERT_TRUE(pg) << pg.error().message;
-  auto url = (*pg)->CreateDatabase("building");
-  ASSERT_TRUE(url) << url.error().message;
+TEST_F(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
   using nlohmann::json;
   using semnav::slam::Landmark;
   // The database holds another site's map: the ids it hands out for the office are not the
   // ones the robots' SLAMs count from 0.
   {
-    auto site = semnav::storage::OpenMapStore(*url);
+    auto site = semnav::storage::OpenMapStore(url_);
     ASSERT_TRUE(site) << site.error().message;
     std::vector<Landmark> lab(5);
     for (int k = 0; k < 5; ++k) {
@@ -170,11 +181,11 @@ TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
     ASSERT_TRUE((*site)->SaveLandmarks("lab", lab));
   }
   ServerProcess a, b;
-  ASSERT_EQ(a.Start(*url, {"--seed", "1"}), "");
+  ASSERT_EQ(a.Start(url_, {"--seed", "1"}), "");
   {
     // A point far outside the office, stored after A started: B restores it, so B's SLAM counts
     // its new landmarks from 6 while A's counts from 0 (and the database's from 101).
-    auto site = semnav::storage::OpenMapStore(*url);
+    auto site = semnav::storage::OpenMapStore(url_);
     ASSERT_TRUE(site) << site.error().message;
     Landmark far;
     far.id = 5;
@@ -182,7 +193,7 @@ TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
     far.point = Eigen::Vector3d(80, 80, 1);
     ASSERT_TRUE((*site)->SaveLandmarks("office", {far}));
   }
-  ASSERT_EQ(b.Start(*url, {"--seed", "7"}), "");
+  ASSERT_EQ(b.Start(url_, {"--seed", "7"}), "");
   semnav::api::testing::HttpClient http_a("127.0.0.1", a.port());
   semnav::api::testing::HttpClient http_b("127.0.0.1", b.port());
   json map_a, map_b;
@@ -194,7 +205,7 @@ TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
   for (const auto& l : map_b["landmarks"]) planes[1].push_back(PlaneOf(l));
   ASSERT_FALSE(planes[0].empty() || planes[1].empty()) << map_a.dump() << map_b.dump();
 
-  auto store = semnav::storage::OpenMapStore(*url);
+  auto store = semnav::storage::OpenMapStore(url_);
   ASSERT_TRUE(store) << store.error().message;
   auto loaded = (*store)->LoadLandmarks("office");
   ASSERT_TRUE(loaded) << loaded.error().message;
@@ -260,23 +271,17 @@ TEST(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
   EXPECT_TRUE((*store)->Close());
   EXPECT_EQ(b.Terminate(std::chrono::seconds(30)), 0);
   EXPECT_EQ(a.Terminate(std::chrono::seconds(30)), 0);
-  EXPECT_TRUE((*pg)->Stop());
 }
 
 // Two robots on one PostgreSQL: robot B starts on the map robot A stored (its landmarks
 // restored), a label taught on A reaches B's API through LISTEN/NOTIFY within a bound of
 // simulated time, and B's go_to {"label": ...} accepts it.
-TEST(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
-  auto pg = semnav::testing::PgTestServer::Start();
-  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
-  ASSERT_TRUE(pg) << pg.error().message;
-  auto url = (*pg)->CreateDatabase("building");
-  ASSERT_TRUE(url) << url.error().message;
+TEST_F(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
   using nlohmann::json;
   // Starts `robot` on the shared database and waits for its first keyframe; its landmarks.
   const auto start_mapped = [&](ServerProcess& robot, const std::string& name) {
     json map;
-    EXPECT_EQ(robot.Start(*url), "") << name;
+    EXPECT_EQ(robot.Start(url_), "") << name;
     if (!robot.running()) return map;
     semnav::api::testing::HttpClient http("127.0.0.1", robot.port());
     const auto mapped = semnav::testing::WaitFirstKeyframe(robot, http, &map);
@@ -309,7 +314,6 @@ TEST(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
                    {{"Content-Type", "application/json"}});
   EXPECT_EQ(b.Terminate(std::chrono::seconds(30)), 0);
   EXPECT_EQ(a.Terminate(std::chrono::seconds(30)), 0);
-  EXPECT_TRUE((*pg)->Stop());
 }
 
 }  // namespace
