@@ -8,6 +8,7 @@ add_library(semnav_storage
   src/landmark_codec.cpp
   src/map_store.cpp
   src/migrations.cpp
+  src/outbox_store.cpp
   src/pg_database.cpp
   src/sqlite_util.cpp
 )
@@ -23,7 +24,7 @@ if(SEMNAV_BUILD_TESTS)
 endif()
 
 semnav_add_test(semnav_storage_test
-  SOURCES src/database_test.cpp src/map_store_test.cpp
+  SOURCES src/database_test.cpp src/map_store_test.cpp src/outbox_store_test.cpp
   LIBS semnav_storage semnav_pg_test_server SQLite::SQLite3 PostgreSQL::PostgreSQL)
 if(TARGET semnav_storage_test)
   # The test drives the internal migration runner with deliberately broken scripts.

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <string_view>
 #include <system_error>
 
@@ -183,7 +184,9 @@ Status DeleteLandmarks(sqlite3* db, const std::string& world, const std::vector<
   return OkStatus();
 }
 
-std::unexpected<Error> Closed() { return MakeError(ErrorCode::kFailedPrecondition, "database is closed"); }
+std::unexpected<Error> Closed() {
+  return MakeError(ErrorCode::kFailedPrecondition, "database is closed");
+}
 
 }  // namespace
 
@@ -256,7 +259,8 @@ Status Database::SaveOccupancyMap(const std::string& world_name, const Occupancy
   return txn.Commit("save map");
 }
 
-Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(const std::string& world_name) const {
+Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(
+    const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
   Stmt s;
@@ -290,7 +294,8 @@ Result<std::optional<std::string>> Database::MapUpdatedAt(const std::string& wor
   return std::optional<std::string>(t == nullptr ? "" : reinterpret_cast<const char*>(t));
 }
 
-Status Database::SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
+Status Database::SaveLandmarks(const std::string& world,
+                               const std::vector<slam::Landmark>& landmarks,
                                const std::vector<int>& removed) {
   // Validate the whole batch before touching the database.
   if (auto s = internal::ValidateBatch(world, landmarks, removed); !s) return s;
@@ -370,13 +375,37 @@ Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& w
   if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
+  return LoadLandmarkRows(world, std::nullopt);
+}
+
+Result<std::vector<slam::Landmark>> Database::LoadLandmarksById(const std::string& world,
+                                                                const std::vector<int>& ids) const {
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  // Under mu_ no write of this process (the file's only writer) comes between the reads.
+  const std::set<int> wanted(ids.begin(), ids.end());
+  std::vector<slam::Landmark> out;
+  for (int id : wanted) {
+    auto one = LoadLandmarkRows(world, id);
+    if (!one) return one;
+    for (auto& l : *one) out.push_back(std::move(l));
+  }
+  return out;
+}
+
+Result<std::vector<slam::Landmark>> Database::LoadLandmarkRows(const std::string& world,
+                                                               std::optional<int> id) const {
   Stmt s;
-  if (auto r = PrepareShared(db_, internal::kLoadLandmarksSql, s); !r) {
+  if (auto r = PrepareShared(db_, id ? internal::kLoadLandmarkSql : internal::kLoadLandmarksSql, s);
+      !r) {
     return std::unexpected(r.error());
   }
   sqlite3_stmt* st = s.get();
-  if (auto b = Binder(db_, st).Text(1, world).status("load landmarks"); !b)
-    return std::unexpected(b.error());
+  Binder binder(db_, st);
+  binder.Text(1, world);
+  if (id) binder.Int64(2, *id);
+  if (auto b = binder.status("load landmarks"); !b) return std::unexpected(b.error());
   std::vector<slam::Landmark> out;
   int rc;
   while ((rc = sqlite3_step(st)) == SQLITE_ROW) {

@@ -170,10 +170,13 @@ const char* const kUpsertLandmarkSql =
     "observations = excluded.observations, updated_at = excluded.updated_at, "
     "text = excluded.text, row_version = landmarks.row_version + 1";
 const char* const kDeleteLandmarkSql = "DELETE FROM landmarks WHERE world = ?1 AND id = ?2";
-const char* const kLoadLandmarksSql =
-    "SELECT id, kind, plane_a, plane_b, plane_c, plane_d, hull, line_from_x, line_from_y, "
-    "line_to_x, line_to_y, line_alpha, line_range, point_x, point_y, point_z, covariance_diag, "
-    "label, first_seen, last_seen, observations, text FROM landmarks WHERE world = ?1 ORDER BY id";
+#define SEMNAV_SELECT_LANDMARKS                                                                \
+  "SELECT id, kind, plane_a, plane_b, plane_c, plane_d, hull, line_from_x, line_from_y, "      \
+  "line_to_x, line_to_y, line_alpha, line_range, point_x, point_y, point_z, covariance_diag, " \
+  "label, first_seen, last_seen, observations, text FROM landmarks WHERE world = ?1"
+const char* const kLoadLandmarksSql = SEMNAV_SELECT_LANDMARKS " ORDER BY id";
+const char* const kLoadLandmarkSql = SEMNAV_SELECT_LANDMARKS " AND id = ?2";
+#undef SEMNAV_SELECT_LANDMARKS
 const char* const kSaveObjectModelSql =
     "INSERT INTO object_models (world, id, descriptor_type, image_width, image_height, roi_u0, "
     "roi_v0, roi_u1, roi_v1, descriptor_rows, descriptor_cols, keypoints, descriptors, box, "

@@ -42,6 +42,7 @@ extern const char* const kMapTimeSql;          // ?1 world -> updated_at
 extern const char* const kUpsertLandmarkSql;   // BindLandmark's ?1..?23
 extern const char* const kDeleteLandmarkSql;   // ?1 world, ?2 id
 extern const char* const kLoadLandmarksSql;    // ?1 world -> DecodeLandmarkRow's columns
+extern const char* const kLoadLandmarkSql;     // ?1 world, ?2 id -> the same columns
 extern const char* const kSaveObjectModelSql;  // BindObjectModel's ?1..?15
 extern const char* const kLoadObjectModelSql;  // ?1 world, ?2 id -> DecodeObjectModelRow's
 extern const char* const kLabelSql;            // ?1 world, ?2 id, ?3 label ('' = none)

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 
+#include "outbox_store.h"
 #include "pg_database.h"
 #include "semnav/storage/database.h"
 
@@ -17,6 +18,9 @@ Status DatabaseOptions::Validate() const {
   }
   if (max_retries < 0 || max_retries > 100) {
     return MakeError(ErrorCode::kInvalidArgument, "max_retries must be in [0, 100]");
+  }
+  if (!outbox_path.empty()) {
+    if (auto s = OutboxOptions{outbox_path, outbox_retry_interval}.Validate(); !s) return s;
   }
   return OkStatus();
 }
@@ -49,7 +53,11 @@ Result<std::unique_ptr<MapStore>> OpenMapStore(const std::string& location,
   if (where->backend == Backend::kPostgres) {
     auto db = PgDatabase::Open(where->target, options);
     if (!db) return std::unexpected(db.error());
-    return std::unique_ptr<MapStore>(std::move(*db));
+    if (options.outbox_path.empty()) return std::unique_ptr<MapStore>(std::move(*db));
+    auto queued =
+        OutboxStore::Open(std::move(*db), {options.outbox_path, options.outbox_retry_interval});
+    if (!queued) return std::unexpected(queued.error());
+    return std::unique_ptr<MapStore>(std::move(*queued));
   }
   auto db = Database::Open(where->target, options);
   if (!db) return std::unexpected(db.error());

@@ -520,6 +520,25 @@ TEST_P(MapStoreTest, LandmarkUpsertUpdatesAndRemoves) {
   ExpectSameLandmarks(Load(**db, "office"), {now_point});
 }
 
+// A read of given ids: those stored, ordered by id, with their object models; other worlds'
+// landmarks of the same id are not included.
+TEST_P(MapStoreTest, LoadLandmarksByIdReadsOnlyThoseStored) {
+  auto db = Open();
+  ASSERT_TRUE(db);
+  ASSERT_TRUE((*db)->SaveLandmarks("office", {MakePlane(1), MakeLine(2), MakeObject(3)}));
+  ASSERT_TRUE((*db)->SaveLandmarks("lab", {MakePoint(4)}));
+  ASSERT_TRUE((*db)->SetLandmarkLabel("office", 1, "Table"));
+  auto some = (*db)->LoadLandmarksById("office", {3, 1, 4, 99, 1});
+  ASSERT_TRUE(some) << some.error().message;
+  slam::Landmark labeled = MakePlane(1);
+  labeled.label = "Table";
+  ExpectSameLandmarks(*some, {labeled, MakeObject(3)});
+  auto none = (*db)->LoadLandmarksById("office", {});
+  ASSERT_TRUE(none);
+  EXPECT_TRUE(none->empty());
+  EXPECT_FALSE((*db)->LoadLandmarksById("", {1}));
+}
+
 TEST_P(MapStoreTest, InvalidLandmarkBatchChangesNothing) {
   auto db = Open();
   ASSERT_TRUE(db);

@@ -4,12 +4,14 @@
 #include <poll.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <set>
 #include <string_view>
 
 #include "landmark_codec.h"
@@ -316,7 +318,10 @@ constexpr const char* kChannel = "semnav_landmarks";
 // LISTEN on a connection of its own; Wait polls its socket.
 class PgChangeFeed : public ChangeFeed {
  public:
-  explicit PgChangeFeed(ConnPtr conn) : conn_(std::move(conn)) {}
+  // `writer_pid`: the backend pid of the store's writing connection, whose notifications are
+  // left out.
+  PgChangeFeed(ConnPtr conn, std::shared_ptr<const std::atomic<int>> writer_pid)
+      : conn_(std::move(conn)), writer_pid_(std::move(writer_pid)) {}
   Result<std::vector<LandmarkChange>> Wait(double timeout) override {
     if (!std::isfinite(timeout) || timeout < 0.0 || timeout > 60.0)
       return MakeError(ErrorCode::kInvalidArgument, "timeout must be in [0, 60] s");
@@ -339,7 +344,9 @@ class PgChangeFeed : public ChangeFeed {
     while (PGnotify* n = PQnotifies(conn_.get())) {
       // "ID WORLD": the id, a space, the world name (which may hold spaces).
       const std::string payload = n->extra != nullptr ? n->extra : "";
+      const bool own = n->be_pid == writer_pid_->load();
       PQfreemem(n);
+      if (own) continue;  // this store's own write: its robot has it already
       const auto space = payload.find(' ');
       int id = -1;
       const auto r =
@@ -350,6 +357,7 @@ class PgChangeFeed : public ChangeFeed {
     return OkStatus();
   }
   ConnPtr conn_;
+  std::shared_ptr<const std::atomic<int>> writer_pid_;
 };
 
 // Queues the notification of a change of landmark `id` of `world` (sent when the transaction
@@ -420,6 +428,8 @@ Result<std::unique_ptr<PgDatabase>> PgDatabase::OpenWithMigrations(
   if (!version) return prefix(version.error());
   std::unique_ptr<PgDatabase> db(new PgDatabase(conn.release(), uri, description, *version,
                                                 options.max_retries, options.connect_timeout));
+  db->session_ = session;
+  db->backend_pid_->store(PQbackendPID(db->conn_));
   const auto record = db->InTransaction("record the build", [&]() -> Status {
     PgParams p;
     p.Text(1, SEMNAV_VERSION);
@@ -453,15 +463,21 @@ Status PgDatabase::Close() {
   return OkStatus();
 }
 
+Status PgDatabase::EnsureConnected(const std::string& what) const {
+  if (PQstatus(conn_) == CONNECTION_OK) return OkStatus();
+  // Lost since the last call (a database restart, a network failure): one new connection, with
+  // the session settings of Open.
+  PQreset(conn_);
+  if (PQstatus(conn_) != CONNECTION_OK)
+    return PgError(conn_, nullptr, what + ": connection lost", nullptr);
+  backend_pid_->store(PQbackendPID(conn_));
+  return Exec(conn_, session_.c_str(), what + ": session settings");
+}
+
 Status PgDatabase::InTransaction(const std::string& what, const std::function<Status()>& body,
                                  const char* begin) const {
   for (int attempt = 0;; ++attempt) {
-    // A connection lost since the last call (a database restart) is re-established once.
-    if (PQstatus(conn_) != CONNECTION_OK) {
-      PQreset(conn_);
-      if (PQstatus(conn_) != CONNECTION_OK)
-        return PgError(conn_, nullptr, what + ": connection lost", nullptr);
-    }
+    if (auto c = EnsureConnected(what); !c) return c;
     std::string state;
     Status st = Exec(conn_, begin, what, &state);
     if (st) {
@@ -494,6 +510,7 @@ Result<std::optional<OccupancyGrid>> PgDatabase::LoadOccupancyMap(
     const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  if (auto c = EnsureConnected("read"); !c) return std::unexpected(c.error());
   PgParams p;
   p.Text(1, world_name);
   auto r = Run(conn_, internal::kLoadMapSql, p, "load map '" + world_name + "'");
@@ -507,6 +524,7 @@ Result<std::optional<OccupancyGrid>> PgDatabase::LoadOccupancyMap(
 Result<std::optional<std::string>> PgDatabase::MapUpdatedAt(const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  if (auto c = EnsureConnected("read"); !c) return std::unexpected(c.error());
   return QueryOptionalText(conn_, internal::kMapTimeSql, world_name, "read map time");
 }
 
@@ -545,23 +563,45 @@ Status PgDatabase::SaveLandmarks(const std::string& world,
 }
 
 Result<std::vector<slam::Landmark>> PgDatabase::LoadLandmarks(const std::string& world) const {
+  return LoadLandmarkRows(world, std::nullopt);
+}
+
+Result<std::vector<slam::Landmark>> PgDatabase::LoadLandmarksById(
+    const std::string& world, const std::vector<int>& ids) const {
+  return LoadLandmarkRows(world, ids);
+}
+
+Result<std::vector<slam::Landmark>> PgDatabase::LoadLandmarkRows(
+    const std::string& world, const std::optional<std::vector<int>>& ids) const {
   if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
   std::vector<slam::Landmark> out;
+  const std::string what = "load landmarks of '" + world + "'";
+  // The rows of one statement: all of the world's, or landmark `id`'s.
+  const auto rows = [&](std::optional<int> id) -> Status {
+    PgParams p;
+    p.Text(1, world);
+    if (id) p.Int64(2, *id);
+    auto r = Run(conn_, id ? internal::kLoadLandmarkSql : internal::kLoadLandmarksSql, p, what);
+    if (!r) return std::unexpected(r.error());
+    for (int row = 0; row < PQntuples(r->get()); ++row) {
+      auto l = internal::DecodeLandmarkRow(PgRow(r->get(), row), world);
+      if (!l) return std::unexpected(l.error());
+      out.push_back(std::move(*l));
+    }
+    return OkStatus();
+  };
   // One snapshot for the landmarks and their object models.
   auto st = InTransaction(
-      "load landmarks of '" + world + "'",
+      what,
       [&]() -> Status {
         out.clear();
-        PgParams p;
-        p.Text(1, world);
-        auto r = Run(conn_, internal::kLoadLandmarksSql, p, "load landmarks of '" + world + "'");
-        if (!r) return std::unexpected(r.error());
-        for (int row = 0; row < PQntuples(r->get()); ++row) {
-          auto l = internal::DecodeLandmarkRow(PgRow(r->get(), row), world);
-          if (!l) return std::unexpected(l.error());
-          out.push_back(std::move(*l));
+        if (!ids) {
+          if (auto s = rows(std::nullopt); !s) return s;
+        } else {
+          for (int id : std::set<int>(ids->begin(), ids->end()))
+            if (auto s = rows(id); !s) return s;
         }
         for (auto& l : out) {
           if (l.kind != slam::LandmarkKind::kObject) continue;
@@ -618,13 +658,14 @@ Result<std::unique_ptr<ChangeFeed>> PgDatabase::WatchLandmarks() const {
   if (!conn) return std::unexpected(conn.error());
   if (auto s = Exec(conn->get(), (std::string("LISTEN ") + kChannel).c_str(), "listen"); !s)
     return std::unexpected(s.error());
-  return std::unique_ptr<ChangeFeed>(new PgChangeFeed(std::move(*conn)));
+  return std::unique_ptr<ChangeFeed>(new PgChangeFeed(std::move(*conn), backend_pid_));
 }
 
 Result<std::optional<std::int64_t>> PgDatabase::LandmarkRowVersion(const std::string& world,
                                                                    int id) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  if (auto c = EnsureConnected("read"); !c) return std::unexpected(c.error());
   PgParams p;
   p.Text(1, world).Int64(2, id);
   auto r = Run(conn_, internal::kRowVersionSql, p, "read the row version");
@@ -638,6 +679,7 @@ Result<std::optional<std::int64_t>> PgDatabase::LandmarkRowVersion(const std::st
 Result<std::optional<std::string>> PgDatabase::GetMeta(const std::string& key) const {
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  if (auto c = EnsureConnected("read"); !c) return std::unexpected(c.error());
   return QueryOptionalText(conn_, internal::kGetMetaSql, key, "read meta");
 }
 

@@ -5,6 +5,7 @@
 // serialization conflict. See storage/README.md.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -52,12 +53,16 @@ class PgDatabase : public MapStore {
                        const std::vector<int>& removed) override;
   using MapStore::SaveLandmarks;
   Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
+  Result<std::vector<slam::Landmark>> LoadLandmarksById(const std::string& world,
+                                                        const std::vector<int>& ids) const override;
   Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) override;
   Status ClearLandmarkLabel(const std::string& world, int id) override;
   Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                          int id) const override;
   // A connection of its own LISTENing on channel semnav_landmarks; every write (SaveLandmarks'
   // upserts and removals, a label set or cleared) notifies it with "ID WORLD" when it commits.
+  // The notifications of this store's own connection (PGnotify::be_pid = its backend pid, also
+  // after a reconnection) are left out. The store must outlive the feed.
   Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override;
   Result<std::optional<std::string>> GetMeta(const std::string& key) const override;
   Status Close() override;
@@ -71,6 +76,13 @@ class PgDatabase : public MapStore {
   Status InTransaction(const std::string& what, const std::function<Status()>& body,
                        const char* begin = "BEGIN") const;
   Status WriteLabel(const std::string& world, int id, const std::string& label);
+  // A connection lost since the last call (a database restart) is re-established (PQreset, the
+  // session settings again): kUnavailable while the server cannot be reached. Every call tries
+  // again, so the store works again as soon as the database is back. Caller holds mu_.
+  Status EnsureConnected(const std::string& what) const;
+  // All landmarks of `world` (`ids` unset) or those among `ids`, in one snapshot.
+  Result<std::vector<slam::Landmark>> LoadLandmarkRows(
+      const std::string& world, const std::optional<std::vector<int>>& ids) const;
 
   pg_conn* conn_ = nullptr;
   std::string uri_;  // with its password: never shown (description_ is)
@@ -78,6 +90,9 @@ class PgDatabase : public MapStore {
   double connect_timeout_ = 10.0;
   int schema_version_ = 0;
   int max_retries_ = 0;
+  std::string session_;  // the session settings, run again after a reconnection
+  // The writing connection's backend pid (0 when none), shared with the change feeds.
+  std::shared_ptr<std::atomic<int>> backend_pid_ = std::make_shared<std::atomic<int>>(0);
   mutable std::mutex mu_;  // serializes use of the connection (one transaction at a time)
 };
 

@@ -148,11 +148,22 @@ Status PgTestServer::StartServer() {
 }
 
 Status PgTestServer::Restart() {
+  if (auto st = Pause(); !st) return st;
+  return Resume();
+}
+
+Status PgTestServer::Pause() {
   if (!running_) return MakeError(ErrorCode::kFailedPrecondition, "server is stopped");
   const std::string stop =
       "'" + bindir_ + "/pg_ctl' -D '" + dir_ + "/data' -m fast -w stop > /dev/null 2>&1";
   if (auto st = RunAsServerUser(stop); !st) return st;
   running_ = false;
+  return OkStatus();
+}
+
+Status PgTestServer::Resume() {
+  if (running_) return MakeError(ErrorCode::kFailedPrecondition, "server is running");
+  if (watchdog_fd_ < 0) return MakeError(ErrorCode::kFailedPrecondition, "server was removed");
   return StartServer();
 }
 

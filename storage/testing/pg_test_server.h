@@ -39,6 +39,10 @@ class PgTestServer {
   Status Stop();
   // pg_ctl stop / start on the same folder and port (a database restart).
   Status Restart();
+  // The two halves of Restart, with time between them (the database away): pg_ctl stop -m fast
+  // (the folder stays), and pg_ctl start on the same folder and port.
+  Status Pause();
+  Status Resume();
 
  private:
   PgTestServer() = default;

@@ -72,6 +72,8 @@ class Database : public MapStore {
   // inconsistent (bad blob length, non-finite value, missing column of its kind);
   // Object landmarks come with their model (kCorrupt if its row is missing or inconsistent).
   Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
+  Result<std::vector<slam::Landmark>> LoadLandmarksById(const std::string& world,
+                                                        const std::vector<int>& ids) const override;
   // Sets the label of landmark `id` of `world`. The label is trimmed of ASCII whitespace and
   // must then be 1..128 bytes of valid UTF-8 without control characters (kInvalidArgument).
   // kNotFound if the landmark does not exist.
@@ -108,6 +110,10 @@ class Database : public MapStore {
   // object_models rows (schema v3), inside the caller's transaction / lock.
   Status SaveObjectModel(const std::string& world, int id, const semantic_map::ObjectModel& m);
   Status LoadObjectModel(const std::string& world, slam::Landmark& l) const;
+  // The landmarks rows of `world` (`id`: that one only) with their object models; caller holds
+  // mu_.
+  Result<std::vector<slam::Landmark>> LoadLandmarkRows(const std::string& world,
+                                                       std::optional<int> id) const;
 
   std::string path_;
   sqlite3* db_ = nullptr;

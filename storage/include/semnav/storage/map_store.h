@@ -32,6 +32,12 @@ struct DatabaseOptions {
                                   // minimum; a URL's own connect_timeout wins)
   int max_retries = 5;  // PostgreSQL: how often a write that lost a deadlock or serialization
                         // conflict to another robot's transaction is re-run (0..100)
+  // PostgreSQL: the durable outbox, an SQLite file where writes that cannot reach the database
+  // (kUnavailable) are queued and answered OK, replayed in order when it is back (outbox_store.h).
+  // Empty: no outbox, such a write fails with kUnavailable.
+  std::string outbox_path;
+  double outbox_retry_interval = 1.0;  // s, between replay attempts while writes are queued
+                                       // (0.05..600)
 
   Status Validate() const;
 };
@@ -68,6 +74,16 @@ class ChangeFeed {
   virtual Result<std::vector<LandmarkChange>> Wait(double timeout) = 0;
 };
 
+// The state of a store's link to its database (health). An SQLite file is always connected.
+struct StoreHealth {
+  bool connected = true;  // false from a write or replay that could not reach the database until
+                          // the outbox has drained
+  std::optional<std::string> unavailable_since;  // ISO-8601 UTC; set while not connected
+  std::int64_t queued_writes = 0;   // writes in the outbox, acknowledged, not yet in the database
+  std::int64_t dropped_writes = 0;  // queued writes the database refused at replay (since start)
+  std::string last_error;           // the last failure to reach the database or replay a write
+};
+
 // The semantic map store: the occupancy map of each world, its landmarks (with their labels,
 // door-sign texts and object models) and a row version per landmark. Every write is one
 // transaction; a successful return means it is committed durably. Thread-safe.
@@ -101,6 +117,9 @@ class MapStore {
   }
   // All landmarks of `world` ordered by id. kCorrupt if a stored row is inconsistent.
   virtual Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const = 0;
+  // The landmarks of `world` among `ids` (those stored; ordered by id), in one read.
+  virtual Result<std::vector<slam::Landmark>> LoadLandmarksById(
+      const std::string& world, const std::vector<int>& ids) const = 0;
   // Sets the (trimmed, validated) label of landmark `id`, adding 1 to its row version.
   // kInvalidArgument for a bad label, kNotFound if the landmark does not exist.
   virtual Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) = 0;
@@ -110,9 +129,14 @@ class MapStore {
   virtual Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                                  int id) const = 0;
 
-  // A feed of the landmark changes committed on this database, this store's own included; nullptr
-  // for a database only this process writes (SQLite: one robot per file).
+  // A feed of the landmark changes other connections (other robots) commit on this database
+  // (this store's own writes are left out); nullptr for a database only this process writes
+  // (SQLite: one robot per file). A feed whose Wait answered kUnavailable stays lost: watch
+  // again (the call fails with kUnavailable while the database is away).
   virtual Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const = 0;
+
+  // The link to the database (StoreHealth); an SQLite file's is always connected.
+  virtual StoreHealth Health() const { return {}; }
 
   // A value of the `meta` table ("created_at", "semnav_version"), or nullopt.
   virtual Result<std::optional<std::string>> GetMeta(const std::string& key) const = 0;
