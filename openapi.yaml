@@ -1273,7 +1273,7 @@ components:
                  camera_render_p50_ms, camera_render_p99_ms, camera_render_max_ms,
                  camera_frame_age_p50_ms, camera_frame_age_p99_ms, stream_subscribers, stream_state_frames_sent,
                  stream_state_frames_dropped, stream_events_sent, stream_slow_disconnects, world,
-                 database, robot]
+                 database, database_state, robot]
       properties:
         status: {type: string, enum: [ok]}
         version: {type: string}
@@ -1323,7 +1323,18 @@ components:
         stream_slow_disconnects: {type: integer, minimum: 0, description: "sessions closed for falling more than 256 events behind (1013) or not answering within the request timeout"}
         world: {type: string, description: name of the loaded world}
         database: {type: string, description: "database path; \"\" without the API token when the server needs one (health then names no file: robot.link is its kind only, robot.notes empty)"}
+        database_state: {$ref: "#/components/schemas/DatabaseHealth"}
         robot: {$ref: "#/components/schemas/RobotHealth"}
+    DatabaseHealth:
+      type: object
+      description: "The link to the database. An SQLite file is always connected. A shared PostgreSQL database may be away: label and landmark writes are then queued durably in the server's outbox file (server flag --db-outbox; still answered 2xx) and replayed in order when it is back."
+      required: [state, unavailable_since, queued_writes, dropped_writes, last_error]
+      properties:
+        state: {type: string, enum: [connected, unavailable], description: "unavailable from a write the database could not take until the outbox has drained"}
+        unavailable_since: {type: string, nullable: true, description: "ISO-8601 UTC time the database became unavailable; null while connected"}
+        queued_writes: {type: integer, minimum: 0, description: "acknowledged writes in the outbox, not yet in the database"}
+        dropped_writes: {type: integer, minimum: 0, description: "queued writes the database refused when they were replayed (e.g. the landmark was removed meanwhile), since the start"}
+        last_error: {type: string, description: "the last failure to reach the database or to replay a write; \"\" if none, and without the API token when the server needs one"}
     RobotHealth:
       type: object
       description: "The robot behind the loop (server flag --robot): which backend, its link, and each sensor stream as the backend received it."

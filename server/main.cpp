@@ -74,6 +74,12 @@ Options:
                           postgresql://[user[:password]@]host[:port]/dbname URL a PostgreSQL
                           database several robots share (its schema is created or migrated at
                           start). Any other SCHEME://... is refused.
+  --db-outbox FILE        with a postgresql:// --db: the durable outbox, an SQLite file where
+                          label and landmark writes the database cannot take (it is away) are
+                          queued (fsynced before the 2xx) and replayed in order once it is
+                          back; a server starting replays what it finds there first. One server
+                          per file (default: semnav.outbox.db beside the --token-file, else
+                          ./data/semnav.outbox.db)
   --db-busy-timeout S     how long a database write waits for a lock held by another process
                           before it fails with 503 and changes nothing (default 1 s; keep it
                           below the 2 s API command timeout)
@@ -144,6 +150,7 @@ struct Flags {
   std::string host = "127.0.0.1";
   int port = 8080;
   std::string db = "data/semnav.db";
+  std::optional<std::string> db_outbox;  // --db-outbox; OutboxPath() gives the default
   std::optional<std::string> map;
   std::optional<semnav::Pose2> simulate_map;  // --simulate-map: the robot's start on the map
   // s; below the API's 2 s command timeout, so a locked database answers "nothing changed"
@@ -286,6 +293,7 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
            return "--db " + where.error().message;
          return std::nullopt;
        }},
+      {"--db-outbox", Text(&Flags::db_outbox)},
       {"--db-busy-timeout", Number(&Flags::db_busy_timeout, 0.0, 3600.0,
                                    "--db-busy-timeout must be a number of seconds in [0, 3600]")},
       {"--map", Text(&Flags::map)},
@@ -625,6 +633,14 @@ std::optional<std::string> EnableLabeling(const Flags& flags, semnav::server::Ro
   return std::nullopt;
 }
 
+// The durable outbox of a PostgreSQL --db: --db-outbox, else beside the token file.
+std::string OutboxPath(const Flags& flags) {
+  if (flags.db_outbox) return *flags.db_outbox;
+  const std::filesystem::path beside =
+      flags.token_file ? std::filesystem::path(*flags.token_file).parent_path() : "data";
+  return (beside / "semnav.outbox.db").string();
+}
+
 // The HTTP server's options; `*token_note` is what to print about the API token, if one is needed.
 OrMessage<semnav::api::ServerOptions> HttpOptions(const Flags& flags, std::string* token_note) {
   using namespace semnav;
@@ -725,6 +741,9 @@ int main(int argc, char** argv) {
 
   storage::DatabaseOptions db_options;
   db_options.busy_timeout = flags.db_busy_timeout;
+  if (storage::ParseDatabaseLocation(flags.db).value_or(storage::DatabaseLocation{}).backend ==
+      storage::Backend::kPostgres)
+    db_options.outbox_path = OutboxPath(flags);
   auto db = storage::OpenMapStore(flags.db, db_options);
   const auto where = storage::ParseDatabaseLocation(flags.db);  // checked by ParseFlags
   if (!db && db.error().code == ErrorCode::kCorrupt && where &&
@@ -736,6 +755,11 @@ int main(int argc, char** argv) {
 
   auto loop_options = LoopOptions(flags, world_name);
   if (!loop_options) return Fail(loop_options.error());
+  loop_options->database_health = [store = db->get()] {
+    const storage::StoreHealth s = store->Health();
+    return api::DatabaseHealthInfo{s.connected ? "connected" : "unavailable", s.unavailable_since,
+                                   s.queued_writes, s.dropped_writes, s.last_error};
+  };
   auto people = server::PeoplePipeline::Load(flags.detector_params);
   if (!people) return Fail("cannot load people detectors: " + people.error().message);
   auto mapper = MakeMapper(flags, db->get(), world_name);

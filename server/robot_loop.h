@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <future>
 #include <iterator>
 #include <memory>
@@ -92,6 +93,8 @@ struct RobotLoopOptions {
   CameraDriverOptions camera_driver;  // used when the simulator captures camera exposures
   std::string world_name;             // for health reports
   std::string database_path;          // for health reports
+  // The database link for health reports (unset: always connected).
+  std::function<api::DatabaseHealthInfo()> database_health;
 
   Status Validate() const;
 };

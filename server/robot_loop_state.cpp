@@ -90,6 +90,7 @@ api::HealthInfo RobotLoop::Health() const {
   }
   h.world = options_.world_name;
   h.database = options_.database_path;
+  if (options_.database_health) h.database_state = options_.database_health();
   const robot::RobotHealth r = robot_->Health();
   h.robot.view = RobotViewOf(r);
   h.robot.link_up = r.link_up;

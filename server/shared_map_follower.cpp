@@ -1,6 +1,7 @@
 #include "shared_map_follower.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <set>
@@ -10,6 +11,8 @@ namespace semnav::server {
 Status SharedMapFollowerOptions::Validate() const {
   if (!std::isfinite(poll) || poll < 0.01 || poll > 5.0)
     return MakeError(ErrorCode::kInvalidArgument, "poll must be in [0.01, 5] s");
+  if (!std::isfinite(reconnect) || reconnect < 0.05 || reconnect > 600.0)
+    return MakeError(ErrorCode::kInvalidArgument, "reconnect must be in [0.05, 600] s");
   return OkStatus();
 }
 
@@ -37,35 +40,60 @@ void SharedMapFollower::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+bool SharedMapFollower::Sleep(double s) {
+  // In steps of the poll interval, so Stop() is not kept waiting longer than by a Wait.
+  for (double left = s; left > 0.0 && !stop_; left -= options_.poll)
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left, options_.poll)));
+  return !stop_;
+}
+
 void SharedMapFollower::Run() {
   while (!stop_) {
+    if (feed_ == nullptr) {  // lost: watch again, then reload what changed meanwhile
+      if (!Sleep(options_.reconnect)) return;
+      auto feed = store_->WatchLandmarks();
+      if (!feed || *feed == nullptr) continue;
+      feed_ = std::move(*feed);
+      auto stored = store_->LoadLandmarks(world_);
+      if (!stored) {
+        std::cerr << "semnav-server: shared map: cannot reload the labels: "
+                  << stored.error().message << "\n";
+        feed_.reset();
+        continue;
+      }
+      std::cerr << "semnav-server: shared map: following other robots' labels again\n";
+      Apply(*stored);
+      continue;
+    }
     auto changes = feed_->Wait(options_.poll);
     if (!changes) {  // the feed's connection is gone
       std::cerr << "semnav-server: shared map: " << changes.error().message
-                << " (other robots' labels are no longer followed)\n";
-      return;
+                << " (watching again every " << options_.reconnect << " s)\n";
+      feed_.reset();
+      continue;
     }
     std::set<int> ids;
     for (const auto& c : *changes)
       if (c.world == world_) ids.insert(c.id);
     if (ids.empty()) continue;
-    auto stored = store_->LoadLandmarks(world_);
+    auto stored = store_->LoadLandmarksById(world_, std::vector<int>(ids.begin(), ids.end()));
     if (!stored) {
       std::cerr << "semnav-server: shared map: cannot read the changed landmarks: "
                 << stored.error().message << "\n";
       continue;
     }
-    const auto mine = worker_->Snapshot();
-    for (int id : ids) {
-      const auto s = std::find_if(stored->begin(), stored->end(),
-                                  [&](const slam::Landmark& l) { return l.id == id; });
-      if (s == stored->end()) continue;  // removed: each robot's SLAM owns its geometry
-      const auto m = std::find_if(mine->landmarks.begin(), mine->landmarks.end(),
-                                  [&](const slam::Landmark& l) { return l.id == id; });
-      if (m == mine->landmarks.end() || m->label == s->label) continue;
-      const auto label = s->label.empty() ? std::nullopt : std::optional<std::string>(s->label);
-      (void)worker_->ApplyStoredLabel(id, label);  // kNotFound if it went meanwhile: nothing to do
-    }
+    Apply(*stored);  // a removed one is not among them: each robot's SLAM owns its geometry
+  }
+}
+
+void SharedMapFollower::Apply(const std::vector<slam::Landmark>& stored) {
+  const auto mine = worker_->Snapshot();
+  for (const auto& s : stored) {
+    const auto m = std::find_if(mine->landmarks.begin(), mine->landmarks.end(),
+                                [&](const slam::Landmark& l) { return l.id == s.id; });
+    if (m == mine->landmarks.end() || m->label == s.label) continue;
+    const auto label = s.label.empty() ? std::nullopt : std::optional<std::string>(s.label);
+    (void)worker_->ApplyStoredLabel(s.id, label);  // kNotFound if it went meanwhile: nothing to do
   }
 }
 

@@ -1,7 +1,10 @@
 // Follows the labels other robots write to a shared database (PostgreSQL): each committed change
 // of a landmark of this robot's world is read back from the store and its label published on
 // this robot's map (MappingWorker::ApplyStoredLabel), so a label taught on robot A is on robot
-// B's API and viewer, and B's go_to finds it. Geometry stays each robot's own SLAM's.
+// B's API and viewer, and B's go_to finds it. Geometry stays each robot's own SLAM's. When the
+// feed's connection is lost (the database restarts or is away) it watches again every
+// `reconnect` s and, once it is back, reloads every label once (changes committed meanwhile are
+// not replayed by the feed).
 #pragma once
 
 #include <atomic>
@@ -15,7 +18,8 @@
 namespace semnav::server {
 
 struct SharedMapFollowerOptions {
-  double poll = 0.2;  // s, longest wait for a change before the stop flag is checked (0.01..5)
+  double poll = 0.2;       // s, longest wait for a change before the stop flag is checked (0.01..5)
+  double reconnect = 1.0;  // s, between attempts to watch again after the feed was lost (0.05..600)
   Status Validate() const;
 };
 
@@ -34,6 +38,10 @@ class SharedMapFollower {
  private:
   SharedMapFollower() = default;
   void Run();
+  // Publishes the stored label of each of `stored` that differs from this robot's map.
+  void Apply(const std::vector<slam::Landmark>& stored);
+  // Sleeps up to `s` seconds, waking for Stop(); false when stopping.
+  bool Sleep(double s);
 
   storage::MapStore* store_ = nullptr;
   std::string world_;

@@ -557,6 +557,14 @@ json ToJson(const HealthInfo& h) {
           {"camera_frame_age_p99_ms", Num(h.camera_frame_age_p99_ms)},
           {"world", h.world},
           {"database", h.database},
+          {"database_state",
+           {{"state", h.database_state.state},
+            {"unavailable_since", h.database_state.unavailable_since
+                                      ? json(*h.database_state.unavailable_since)
+                                      : json(nullptr)},
+            {"queued_writes", h.database_state.queued_writes},
+            {"dropped_writes", h.database_state.dropped_writes},
+            {"last_error", h.database_state.last_error}}},
           {"robot", ToJson(h.robot)}};
 }
 

@@ -188,6 +188,7 @@ HttpResponse StreamWithoutUpgrade() {
 
 void RedactPaths(HealthInfo* health) {
   health->database.clear();
+  health->database_state.last_error.clear();  // it names the database server
   // The robot's link names a bag's path (replay) or the ROS master's URI: the kind only.
   const std::string& link = health->robot.link;
   health->robot.link = link.substr(0, link.find(' '));

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "landmark_codec.h"
+#include "pg_database.h"
 #include "semnav/core/semantic_map/label.h"
 #include "sqlite_util.h"
 
@@ -150,7 +151,7 @@ Status OutboxOptions::Validate() const {
   return OkStatus();
 }
 
-Result<std::unique_ptr<OutboxStore>> OutboxStore::Open(std::unique_ptr<MapStore> database,
+Result<std::unique_ptr<OutboxStore>> OutboxStore::Open(std::unique_ptr<PgDatabase> database,
                                                        const OutboxOptions& options) {
   if (auto s = options.Validate(); !s) return std::unexpected(s.error());
   if (database == nullptr) return MakeError(ErrorCode::kInvalidArgument, "no database");
@@ -265,7 +266,9 @@ Status OutboxStore::WriteOrQueue(const std::function<Status()>& direct,
     if (queued_ > 0) return Append(entries);  // behind the queued ones: the order is kept
   }
   Status s = direct();
-  if (s || s.error().code != ErrorCode::kUnavailable) return s;
+  // Queued only when the database is away; a lock held too long (also kUnavailable) answers as
+  // it would without an outbox (nothing written, the caller may retry).
+  if (s || s.error().code != ErrorCode::kUnavailable || db_->connected()) return s;
   std::lock_guard lock(mu_);
   if (outbox_ == nullptr) return MakeError(ErrorCode::kFailedPrecondition, "store is closed");
   MarkUnavailable(s.error().message);
@@ -441,49 +444,55 @@ Result<std::vector<OutboxStore::Entry>> OutboxStore::Queued(std::optional<std::s
 
 Result<std::int64_t> OutboxStore::ReplayNow() {
   std::lock_guard replay(replay_mu_);
-  std::vector<Entry> entries;
-  {
-    std::lock_guard lock(mu_);
-    if (outbox_ == nullptr) return MakeError(ErrorCode::kFailedPrecondition, "store is closed");
-    auto q = Queued(std::nullopt);
-    if (!q) return std::unexpected(q.error());
-    entries = std::move(*q);
-  }
-  // In order; each entry is removed only after its commit. Entries queued meanwhile come after
-  // these (a higher seq): the next pass takes them.
-  for (const Entry& e : entries) {
-    Status s = e.op == "save"     ? db_->SaveLandmarks(e.world, {*e.landmark}, {})
-               : e.op == "remove" ? db_->SaveLandmarks(e.world, {}, {e.id})
-               : e.op == "label"  ? db_->SetLandmarkLabel(e.world, e.id, e.label)
-                                  : db_->ClearLandmarkLabel(e.world, e.id);
-    std::lock_guard lock(mu_);
-    if (outbox_ == nullptr) return MakeError(ErrorCode::kFailedPrecondition, "store is closed");
-    if (!s && (s.error().code == ErrorCode::kUnavailable ||
-               s.error().code == ErrorCode::kFailedPrecondition)) {
-      MarkUnavailable(s.error().message);
-      return queued_;  // the database is away: this entry and the rest stay
+  // Passes until the outbox is empty: entries queued during a pass come after its entries (a
+  // higher seq) and are taken by the next.
+  for (;;) {
+    std::vector<Entry> entries;
+    {
+      std::lock_guard lock(mu_);
+      if (outbox_ == nullptr) return MakeError(ErrorCode::kFailedPrecondition, "store is closed");
+      auto q = Queued(std::nullopt);
+      if (!q) return std::unexpected(q.error());
+      entries = std::move(*q);
+      if (entries.empty()) {
+        queued_ = 0;
+        health_.queued_writes = 0;
+        health_.connected = true;
+        health_.unavailable_since.reset();
+        return 0;
+      }
     }
-    if (!s) {  // refused for good (e.g. the landmark is gone): dropped, counted
-      ++health_.dropped_writes;
-      health_.last_error = "dropped queued " + e.op + " of landmark " + std::to_string(e.id) +
-                           ": " + s.error().message;
+    // In order; each entry is removed only after its commit.
+    for (const Entry& e : entries) {
+      Status s = e.op == "save"     ? db_->SaveLandmarks(e.world, {*e.landmark}, {})
+                 : e.op == "remove" ? db_->SaveLandmarks(e.world, {}, {e.id})
+                 : e.op == "label"  ? db_->SetLandmarkLabel(e.world, e.id, e.label)
+                                    : db_->ClearLandmarkLabel(e.world, e.id);
+      std::lock_guard lock(mu_);
+      if (outbox_ == nullptr) return MakeError(ErrorCode::kFailedPrecondition, "store is closed");
+      if (!s && (s.error().code == ErrorCode::kUnavailable ||
+                 s.error().code == ErrorCode::kFailedPrecondition)) {
+        // Away (or a lock held too long): this entry and the rest stay for the next pass.
+        if (db_->connected())
+          health_.last_error = s.error().message;
+        else
+          MarkUnavailable(s.error().message);
+        return queued_;
+      }
+      if (!s) {  // refused for good (e.g. the landmark is gone): dropped, counted
+        ++health_.dropped_writes;
+        health_.last_error = "dropped queued " + e.op + " of landmark " + std::to_string(e.id) +
+                             ": " + s.error().message;
+      }
+      if (auto st = Step(
+              outbox_, "DELETE FROM outbox WHERE seq = ?1", [&](Binder& b) { b.Int64(1, e.seq); },
+              "remove a replayed entry from the outbox");
+          !st)
+        return std::unexpected(st.error());
+      queued_ = std::max<std::int64_t>(0, queued_ - 1);
+      health_.queued_writes = queued_;
     }
-    Stmt del;
-    if (auto r = Stmt::Prepare(outbox_, "DELETE FROM outbox WHERE seq = ?1", del); !r)
-      return std::unexpected(r.error());
-    if (auto b = Binder(outbox_, del.get()).Int64(1, e.seq).status("outbox"); !b)
-      return std::unexpected(b.error());
-    if (const int rc = sqlite3_step(del.get()); rc != SQLITE_DONE)
-      return internal::SqlError(outbox_, rc, "remove a replayed entry from the outbox");
-    queued_ = std::max<std::int64_t>(0, queued_ - 1);
-    health_.queued_writes = queued_;
   }
-  std::lock_guard lock(mu_);
-  if (queued_ == 0 && !health_.connected) {
-    health_.connected = true;
-    health_.unavailable_since.reset();
-  }
-  return queued_;
 }
 
 void OutboxStore::Run() {

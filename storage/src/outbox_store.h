@@ -5,7 +5,9 @@
 // removing each entry only after its commit. While the outbox holds entries every write goes to
 // it too (the order is kept). A landmark's geometry save replaces an earlier queued save of the
 // same landmark (the latest counts). Reads of the database see the queued writes applied on top.
-// Internal: OpenMapStore returns it for a postgresql:// location with an outbox path.
+// Only a lost connection queues: a write that waited too long for a lock answers kUnavailable as
+// before (nothing written). Internal: OpenMapStore returns it for a postgresql:// location with
+// an outbox path.
 #pragma once
 
 #include <condition_variable>
@@ -18,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "pg_database.h"
 #include "semnav/storage/map_store.h"
 
 struct sqlite3;
@@ -35,7 +38,7 @@ class OutboxStore : public MapStore {
   // Opens (or creates) the outbox file, takes its lock (one server per outbox: a second one gets
   // kUnavailable), replays what a previous run left in it, and starts the replay thread.
   // kInvalidArgument for bad options, kIo when the file cannot be opened.
-  static Result<std::unique_ptr<OutboxStore>> Open(std::unique_ptr<MapStore> database,
+  static Result<std::unique_ptr<OutboxStore>> Open(std::unique_ptr<PgDatabase> database,
                                                    const OutboxOptions& options);
   ~OutboxStore() override;  // Close()
   OutboxStore(const OutboxStore&) = delete;
@@ -104,7 +107,7 @@ class OutboxStore : public MapStore {
                                               const std::vector<int>* only) const;
   void Run();
 
-  std::unique_ptr<MapStore> db_;
+  std::unique_ptr<PgDatabase> db_;
   OutboxOptions options_;
   sqlite3* outbox_ = nullptr;
   mutable std::mutex mu_;  // the outbox file and the state below

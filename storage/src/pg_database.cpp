@@ -456,6 +456,11 @@ bool PgDatabase::is_open() const {
   return conn_ != nullptr;
 }
 
+bool PgDatabase::connected() const {
+  std::lock_guard lock(mu_);
+  return conn_ != nullptr && PQstatus(conn_) == CONNECTION_OK;
+}
+
 Status PgDatabase::Close() {
   std::lock_guard lock(mu_);
   if (conn_ != nullptr) PQfinish(conn_);

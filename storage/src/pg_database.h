@@ -44,6 +44,9 @@ class PgDatabase : public MapStore {
   std::string description() const override { return description_; }
   int schema_version() const override { return schema_version_; }
   bool is_open() const override;
+  // The connection is up as far as libpq knows (it learns of a loss at the next statement):
+  // false after a call failed because the server could not be reached.
+  bool connected() const;
 
   Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid) override;
   Result<std::optional<OccupancyGrid>> LoadOccupancyMap(

@@ -53,6 +53,13 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
     LIBS semnav_test_server_process semnav_api_test_client semnav_storage semnav_pg_test_server
          nlohmann_json::nlohmann_json)
   add_dependencies(semnav_fleet_live_test semnav-server)
+  # Robots on a PostgreSQL server that stops and starts: label writes queued in the outbox, a
+  # SIGKILL while the database is away, the change feed reconnecting.
+  semnav_add_test(semnav_fleet_outbox_live_test
+    SOURCES fleet_outbox_live_test.cpp
+    LIBS semnav_test_server_process semnav_api_test_client semnav_storage semnav_pg_test_server
+         nlohmann_json::nlohmann_json)
+  add_dependencies(semnav_fleet_outbox_live_test semnav-server)
   # The application-level defences: blank token files, the token on a terminal only, health
   # without paths, a label-write flood on a locked database.
   semnav_add_test(semnav_app_security_live_test

@@ -81,10 +81,11 @@ TEST(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
   // trust authentication on the test server: the password is never asked for, only hidden.
   const std::string url = "postgresql://postgres:s3cret@127.0.0.1:" + port + "/fleet";
   const std::string shown = "postgresql://postgres@127.0.0.1:" + port + "/fleet";
+  TempDir dir("fleet_pg");
   for (int start = 0; start < 2; ++start) {
     SCOPED_TRACE("start " + std::to_string(start + 1));
     ServerProcess server;
-    ASSERT_EQ(server.Start(url, {"--no-camera"}), "");
+    ASSERT_EQ(server.Start(url, {"--no-camera", "--db-outbox", (dir / "outbox.db").string()}), "");
     EXPECT_EQ(server.output().find("s3cret"), std::string::npos) << server.output();
     semnav::api::testing::HttpClient http("127.0.0.1", server.port());
     const auto health = http.Request("GET", "/api/v1/health");
@@ -116,9 +117,12 @@ TEST(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
   ASSERT_TRUE(url) << url.error().message;
   using nlohmann::json;
   // Starts `robot` on the shared database and waits for its first keyframe; its landmarks.
+  TempDir dir("fleet_pg");
   const auto start_mapped = [&](ServerProcess& robot, const std::string& name) {
     json map;
-    EXPECT_EQ(robot.Start(*url), "") << name;
+    // One outbox file per server (a second server on one is refused).
+    EXPECT_EQ(robot.Start(*url, {"--db-outbox", (dir / (name + ".outbox.db")).string()}), "")
+        << name;
     if (!robot.running()) return map;
     semnav::api::testing::HttpClient http("127.0.0.1", robot.port());
     const auto mapped = semnav::testing::WaitFirstKeyframe(robot, http, &map);

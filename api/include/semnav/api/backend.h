@@ -130,6 +130,16 @@ struct Event {
   std::optional<labeling::LabelingEvent> labeling;  // set for "labeling_update"
 };
 
+// The link to the database (a shared PostgreSQL one can be away; an SQLite file is always
+// "connected").
+struct DatabaseHealthInfo {
+  std::string state = "connected";               // "connected" or "unavailable"
+  std::optional<std::string> unavailable_since;  // ISO-8601 UTC, while unavailable
+  std::int64_t queued_writes = 0;   // acknowledged writes queued in the outbox, not yet stored
+  std::int64_t dropped_writes = 0;  // queued writes the database refused at replay, since start
+  std::string last_error;           // the last failure to reach the database ('' if none)
+};
+
 struct HealthInfo {
   std::string version;
   double uptime_s = 0.0;              // wall-clock seconds since the server started
@@ -164,6 +174,7 @@ struct HealthInfo {
   double camera_frame_age_p50_ms = 0.0, camera_frame_age_p99_ms = 0.0;
   std::string world;                  // name of the loaded world
   std::string database;               // database path
+  DatabaseHealthInfo database_state;  // the database link
   RobotHealthInfo robot;              // the robot backend, its link and sensor streams
 };
 
