@@ -180,6 +180,16 @@ TEST(JsonCodec, GridEventHealthError) {
   EXPECT_TRUE(j["robot"]["streams"][1]["age_s"].is_null());  // never received
   EXPECT_DOUBLE_EQ(j["robot"]["progress"].get<double>(), 0.25);
   EXPECT_TRUE(j["robot"]["clock_origin"].is_null());
+  EXPECT_EQ(j["database_state"]["state"], "connected");
+  EXPECT_TRUE(j["database_state"]["unavailable_since"].is_null());
+  EXPECT_EQ(j["database_state"]["queued_writes"], 0);
+  h.database_state = {"unavailable", "2026-12-25T10:00:00Z", 3, 1, "cannot connect"};
+  j = ToJson(h)["database_state"];
+  EXPECT_EQ(j["state"], "unavailable");
+  EXPECT_EQ(j["unavailable_since"], "2026-12-25T10:00:00Z");
+  EXPECT_EQ(j["queued_writes"], 3);
+  EXPECT_EQ(j["dropped_writes"], 1);
+  EXPECT_EQ(j["last_error"], "cannot connect");
 
   j = ErrorJson("not_found", "x");
   EXPECT_EQ(j["error"]["code"], "not_found");
