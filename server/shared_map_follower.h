@@ -3,8 +3,10 @@
 // this robot's landmark that stands for the row (SharedLandmarks::LocalId; rows it has none for
 // are skipped) through MappingWorker::ApplyStoredLabel, so a label taught on robot A is on robot
 // B's landmark for the same thing, its API and viewer, and B's go_to finds it. A landmark of B
-// that was just associated with a labeled row gets the row's label the same way (B's own save
-// of the row is a change too). Geometry stays each robot's own SLAM's.
+// that was just associated with a labeled row gets the row's label the same way. Geometry stays
+// each robot's own SLAM's. When the feed's connection is lost (the database restarts or is away)
+// it watches again every `reconnect` s and, once it is back, reloads every label once (changes
+// committed meanwhile are not replayed by the feed).
 #pragma once
 
 #include <atomic>
@@ -19,7 +21,8 @@
 namespace semnav::server {
 
 struct SharedMapFollowerOptions {
-  double poll = 0.2;  // s, longest wait for a change before the stop flag is checked (0.01..5)
+  double poll = 0.2;       // s, longest wait for a change before the stop flag is checked (0.01..5)
+  double reconnect = 1.0;  // s, between attempts to watch again after the feed was lost (0.05..600)
   Status Validate() const;
 };
 
@@ -39,6 +42,10 @@ class SharedMapFollower {
  private:
   SharedMapFollower() = default;
   void Run();
+  // Publishes the stored label of each of `stored` that differs from this robot's map.
+  void Apply(const std::vector<slam::Landmark>& stored);
+  // Sleeps up to `s` seconds, waking for Stop(); false when stopping.
+  bool Sleep(double s);
 
   storage::MapStore* store_ = nullptr;
   std::string world_;

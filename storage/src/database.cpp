@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <set>
 #include <string_view>
 #include <system_error>
 #include <tuple>
@@ -463,14 +464,32 @@ Result<std::vector<slam::Landmark>> Database::LoadLandmarks(const std::string& w
   return out;
 }
 
-Status Database::LoadLandmarksLocked(const std::string& world,
-                                     std::vector<slam::Landmark>& out) const {
+Result<std::vector<slam::Landmark>> Database::LoadLandmarksById(const std::string& world,
+                                                                const std::vector<int>& ids) const {
+  if (world.empty()) return MakeError(ErrorCode::kInvalidArgument, "world name is empty");
+  std::lock_guard lock(mu_);
+  if (db_ == nullptr) return Closed();
+  // Under mu_ no write of this process (the file's only writer) comes between the reads.
+  const std::set<int> wanted(ids.begin(), ids.end());
+  std::vector<slam::Landmark> out;
+  for (int id : wanted)
+    if (auto s = LoadLandmarksLocked(world, out, id); !s) return std::unexpected(s.error());
+  return out;
+}
+
+Status Database::LoadLandmarksLocked(const std::string& world, std::vector<slam::Landmark>& out,
+                                     std::optional<int> id) const {
   Stmt s;
-  if (auto r = PrepareShared(db_, internal::kLoadLandmarksSql, s); !r) {
+  if (auto r = PrepareShared(db_, id ? internal::kLoadLandmarkSql : internal::kLoadLandmarksSql, s);
+      !r) {
     return std::unexpected(r.error());
   }
   sqlite3_stmt* st = s.get();
-  if (auto b = Binder(db_, st).Text(1, world).status("load landmarks"); !b) return b;
+  Binder binder(db_, st);
+  binder.Text(1, world);
+  if (id) binder.Int64(2, *id);
+  if (auto b = binder.status("load landmarks"); !b) return b;
+  const std::size_t first = out.size();
   int rc;
   while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
     auto l = internal::DecodeLandmarkRow(SqliteRow(st), world);
@@ -478,9 +497,9 @@ Status Database::LoadLandmarksLocked(const std::string& world,
     out.push_back(std::move(*l));
   }
   if (rc != SQLITE_DONE) return SqlError(db_, rc, "load landmarks of '" + world + "'");
-  for (auto& l : out) {
-    if (l.kind != slam::LandmarkKind::kObject) continue;
-    if (auto so = LoadObjectModel(world, l); !so) return so;
+  for (std::size_t i = first; i < out.size(); ++i) {
+    if (out[i].kind != slam::LandmarkKind::kObject) continue;
+    if (auto so = LoadObjectModel(world, out[i]); !so) return so;
   }
   return OkStatus();
 }

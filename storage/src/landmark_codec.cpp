@@ -182,6 +182,8 @@ const char* const kDeleteLandmarkSql = "DELETE FROM landmarks WHERE world = ?1 A
   "label, first_seen, last_seen, observations, text"
 const char* const kLoadLandmarksSql =
     SEMNAV_LANDMARK_COLUMNS " FROM landmarks WHERE world = ?1 ORDER BY id";
+const char* const kLoadLandmarkSql =
+    SEMNAV_LANDMARK_COLUMNS " FROM landmarks WHERE world = ?1 AND id = ?2";
 const char* const kLoadLandmarkVersionedSql =
     SEMNAV_LANDMARK_COLUMNS ", row_version FROM landmarks WHERE world = ?1 AND id = ?2";
 #undef SEMNAV_LANDMARK_COLUMNS

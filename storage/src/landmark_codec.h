@@ -46,6 +46,7 @@ extern const char* const kUpsertLandmarkSql;  // BindLandmark's ?1..?23
 extern const char* const kMergeLandmarkSql;
 extern const char* const kDeleteLandmarkSql;  // ?1 world, ?2 id
 extern const char* const kLoadLandmarksSql;   // ?1 world -> DecodeLandmarkRow's columns
+extern const char* const kLoadLandmarkSql;    // ?1 world, ?2 id -> the same columns
 // ?1 world, ?2 id -> DecodeLandmarkRow's columns, then row_version (column 22)
 extern const char* const kLoadLandmarkVersionedSql;
 extern const char* const kSaveObjectModelSql;  // BindObjectModel's ?1..?15

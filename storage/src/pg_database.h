@@ -5,6 +5,7 @@
 // serialization conflict. See storage/README.md.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -43,6 +44,9 @@ class PgDatabase : public MapStore {
   std::string description() const override { return description_; }
   int schema_version() const override { return schema_version_; }
   bool is_open() const override;
+  // The connection is up as far as libpq knows (it learns of a loss at the next statement):
+  // false after a call failed because the server could not be reached.
+  bool connected() const;
 
   Status SaveOccupancyMap(const std::string& world_name, const OccupancyGrid& grid) override;
   Result<std::optional<OccupancyGrid>> LoadOccupancyMap(
@@ -52,6 +56,8 @@ class PgDatabase : public MapStore {
                        const std::vector<int>& removed) override;
   using MapStore::SaveLandmarks;
   Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
+  Result<std::vector<slam::Landmark>> LoadLandmarksById(const std::string& world,
+                                                        const std::vector<int>& ids) const override;
   Status SetLandmarkLabel(const std::string& world, int id, const std::string& label) override;
   Status ClearLandmarkLabel(const std::string& world, int id) override;
   Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
@@ -63,6 +69,8 @@ class PgDatabase : public MapStore {
                         const std::vector<slam::Landmark>& landmarks) override;
   // A connection of its own LISTENing on channel semnav_landmarks; every write (SaveLandmarks'
   // upserts and removals, a label set or cleared) notifies it with "ID WORLD" when it commits.
+  // The notifications of this store's own connection (PGnotify::be_pid = its backend pid, also
+  // after a reconnection) are left out. The store must outlive the feed.
   Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const override;
   Result<std::optional<std::string>> GetMeta(const std::string& key) const override;
   Status Close() override;
@@ -76,13 +84,21 @@ class PgDatabase : public MapStore {
   Status InTransaction(const std::string& what, const std::function<Status()>& body,
                        const char* begin = "BEGIN") const;
   Status WriteLabel(const std::string& world, int id, const std::string& label);
-  // Inside InTransaction (caller holds mu_): the landmarks of `world` and their object models
-  // into `out`; a new id of `kind`'s range.
-  Status LoadLandmarksIn(const std::string& world, std::vector<slam::Landmark>& out) const;
+  // Inside InTransaction (caller holds mu_): the landmarks of `world` (`ids`: those only) and
+  // their object models into `out`; a new id of `kind`'s range.
+  Status LoadLandmarksIn(const std::string& world, std::vector<slam::Landmark>& out,
+                         const std::optional<std::vector<int>>& ids = std::nullopt) const;
   Result<int> AllocateId(slam::LandmarkKind kind) const;
   // MergeLandmarks' read, merge and conditional write of one row; sets row_conflict_ when the row
   // changed after the read. Caller holds mu_, inside InTransaction.
   Status MergeLandmark(const std::string& world, const slam::Landmark& l) const;
+  // A connection lost since the last call (a database restart) is re-established (PQreset, the
+  // session settings again): kUnavailable while the server cannot be reached. Every call tries
+  // again, so the store works again as soon as the database is back. Caller holds mu_.
+  Status EnsureConnected(const std::string& what) const;
+  // All landmarks of `world` (`ids` unset) or those among `ids`, in one snapshot.
+  Result<std::vector<slam::Landmark>> LoadLandmarkRows(
+      const std::string& world, const std::optional<std::vector<int>>& ids) const;
 
   pg_conn* conn_ = nullptr;
   std::string uri_;  // with its password: never shown (description_ is)
@@ -90,6 +106,9 @@ class PgDatabase : public MapStore {
   double connect_timeout_ = 10.0;
   int schema_version_ = 0;
   int max_retries_ = 0;
+  std::string session_;  // the session settings, run again after a reconnection
+  // The writing connection's backend pid (0 when none), shared with the change feeds.
+  std::shared_ptr<std::atomic<int>> backend_pid_ = std::make_shared<std::atomic<int>>(0);
   mutable std::mutex mu_;  // serializes use of the connection (one transaction at a time)
   // Set by a transaction's body that lost a row-version race; InTransaction re-runs it. Under mu_.
   mutable bool row_conflict_ = false;

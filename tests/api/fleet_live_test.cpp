@@ -100,10 +100,11 @@ TEST_F(FleetPostgresLiveTest, ServerStoresItsMapInPostgresAndStartsAgainOnIt) {
   // trust authentication on the test server: the password is never asked for, only hidden.
   const std::string url = "postgresql://postgres:s3cret@127.0.0.1:" + port + "/building";
   const std::string shown = "postgresql://postgres@127.0.0.1:" + port + "/building";
+  TempDir dir("fleet_pg");
   for (int start = 0; start < 2; ++start) {
     SCOPED_TRACE("start " + std::to_string(start + 1));
     ServerProcess server;
-    ASSERT_EQ(server.Start(url, {"--no-camera"}), "");
+    ASSERT_EQ(server.Start(url, {"--no-camera", "--db-outbox", (dir / "outbox.db").string()}), "");
     EXPECT_EQ(server.output().find("s3cret"), std::string::npos) << server.output();
     semnav::api::testing::HttpClient http("127.0.0.1", server.port());
     const auto health = http.Request("GET", "/api/v1/health");
@@ -181,7 +182,8 @@ TEST_F(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
     ASSERT_TRUE((*site)->SaveLandmarks("lab", lab));
   }
   ServerProcess a, b;
-  ASSERT_EQ(a.Start(url_, {"--seed", "1"}), "");
+  TempDir dir("fleet_pg");  // one outbox file per server (a second server on one is refused)
+  ASSERT_EQ(a.Start(url_, {"--seed", "1", "--db-outbox", (dir / "a.outbox.db").string()}), "");
   {
     // A point far outside the office, stored after A started: B restores it, so B's SLAM counts
     // its new landmarks from 6 while A's counts from 0 (and the database's from 101).
@@ -193,7 +195,7 @@ TEST_F(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
     far.point = Eigen::Vector3d(80, 80, 1);
     ASSERT_TRUE((*site)->SaveLandmarks("office", {far}));
   }
-  ASSERT_EQ(b.Start(url_, {"--seed", "7"}), "");
+  ASSERT_EQ(b.Start(url_, {"--seed", "7", "--db-outbox", (dir / "b.outbox.db").string()}), "");
   semnav::api::testing::HttpClient http_a("127.0.0.1", a.port());
   semnav::api::testing::HttpClient http_b("127.0.0.1", b.port());
   json map_a, map_b;
@@ -279,9 +281,12 @@ TEST_F(FleetPostgresLiveTest, RobotsMappingOneOfficeShareOneRowPerSurface) {
 TEST_F(FleetPostgresLiveTest, LabelTaughtOnOneRobotIsOnTheOthersMapAndGoTo) {
   using nlohmann::json;
   // Starts `robot` on the shared database and waits for its first keyframe; its landmarks.
+  TempDir dir("fleet_pg");
   const auto start_mapped = [&](ServerProcess& robot, const std::string& name) {
     json map;
-    EXPECT_EQ(robot.Start(url_), "") << name;
+    // One outbox file per server (a second server on one is refused).
+    EXPECT_EQ(robot.Start(url_, {"--db-outbox", (dir / (name + ".outbox.db")).string()}), "")
+        << name;
     if (!robot.running()) return map;
     semnav::api::testing::HttpClient http("127.0.0.1", robot.port());
     const auto mapped = semnav::testing::WaitFirstKeyframe(robot, http, &map);

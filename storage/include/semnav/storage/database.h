@@ -72,6 +72,8 @@ class Database : public MapStore {
   // inconsistent (bad blob length, non-finite value, missing column of its kind);
   // Object landmarks come with their model (kCorrupt if its row is missing or inconsistent).
   Result<std::vector<slam::Landmark>> LoadLandmarks(const std::string& world) const override;
+  Result<std::vector<slam::Landmark>> LoadLandmarksById(const std::string& world,
+                                                        const std::vector<int>& ids) const override;
   // Sets the label of landmark `id` of `world`. The label is trimmed of ASCII whitespace and
   // must then be 1..128 bytes of valid UTF-8 without control characters (kInvalidArgument).
   // kNotFound if the landmark does not exist.
@@ -110,9 +112,10 @@ class Database : public MapStore {
                             const std::optional<std::string>& label);
   // SaveLandmarks' upsert of the landmarks rows (and object models), inside its transaction.
   Status UpsertLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks);
-  // Inside the caller's transaction / lock: the landmarks of `world` appended to `out`; a new id
-  // of `kind`'s range (AddLandmarks).
-  Status LoadLandmarksLocked(const std::string& world, std::vector<slam::Landmark>& out) const;
+  // Inside the caller's transaction / lock: the landmarks of `world` (`id`: that one only) with
+  // their object models appended to `out`; a new id of `kind`'s range (AddLandmarks).
+  Status LoadLandmarksLocked(const std::string& world, std::vector<slam::Landmark>& out,
+                             std::optional<int> id = std::nullopt) const;
   Result<int> AllocateId(slam::LandmarkKind kind);
   // MergeLandmarks' read, merge and conditional write of one row, inside its transaction.
   Status MergeLandmark(const std::string& world, const slam::Landmark& l);
