@@ -31,6 +31,9 @@ if(TARGET semnav_follow_door_scenario_test)
 endif()
 
 add_executable(semnav-server main.cpp shared_landmarks.cpp shared_map_follower.cpp)
+# The robot's landmark ids and the shared database's: two robots on one SQLite file.
+semnav_add_test(semnav_shared_landmarks_test SOURCES shared_landmarks_test.cpp shared_landmarks.cpp
+  LIBS semnav_storage semnav_core)
 target_include_directories(semnav-server PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(semnav-server PRIVATE
   SEMNAV_VERSION="${PROJECT_VERSION}"

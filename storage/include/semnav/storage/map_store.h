@@ -115,7 +115,10 @@ class MapStore {
   virtual Result<std::optional<std::int64_t>> LandmarkRowVersion(const std::string& world,
                                                                  int id) const = 0;
 
-  // Several robots on one database (schema v5): which stored landmark a robot's own landmark is.
+  // Several robots on one database (schema v5; server/shared_landmarks.h uses the two methods
+  // below). A decorator of a store must forward both; AddLandmarks answers with ids only the
+  // database hands out, so it cannot be queued while the database is away.
+  // Which stored landmark a robot's own landmark is.
   // `mine` is a robot's landmark, `stored` the candidates among the world's stored landmarks; the
   // index in `stored` of the one `mine` is, or -1 for none.
   using LandmarkMatcher =
@@ -147,7 +150,8 @@ class MapStore {
   // for a database only this process writes (SQLite: one robot per file).
   virtual Result<std::unique_ptr<ChangeFeed>> WatchLandmarks() const = 0;
 
-  // A value of the `meta` table ("created_at", "semnav_version"), or nullopt.
+  // A value of the `meta` table ("created_at", "semnav_version", the v5 id counters
+  // "next_map_id" and "next_object_id"), or nullopt.
   virtual Result<std::optional<std::string>> GetMeta(const std::string& key) const = 0;
 
   // Closes the connection. Idempotent; afterwards every call returns kFailedPrecondition.
