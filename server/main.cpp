@@ -751,7 +751,8 @@ int main(int argc, char** argv) {
   if (!mapper) return Fail(mapper.error());
   const bool mapping = *mapper != nullptr;
   server::MappingWorker* worker = mapper->get();  // owned by the loop from here on
-  server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper), *loop_options);
+  server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper),
+                         *loop_options);
   // Interactive labeling needs the semantic map (camera) and the pointing statistics.
   if (mapping) {
     if (auto bad = EnableLabeling(flags, &loop)) return Fail(*bad);

@@ -184,9 +184,7 @@ Status DeleteLandmarks(sqlite3* db, const std::string& world, const std::vector<
   return OkStatus();
 }
 
-std::unexpected<Error> Closed() {
-  return MakeError(ErrorCode::kFailedPrecondition, "database is closed");
-}
+std::unexpected<Error> Closed() { return MakeError(ErrorCode::kFailedPrecondition, "database is closed"); }
 
 }  // namespace
 
@@ -259,8 +257,7 @@ Status Database::SaveOccupancyMap(const std::string& world_name, const Occupancy
   return txn.Commit("save map");
 }
 
-Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(
-    const std::string& world_name) const {
+Result<std::optional<OccupancyGrid>> Database::LoadOccupancyMap(const std::string& world_name) const {
   std::lock_guard lock(mu_);
   if (db_ == nullptr) return Closed();
   Stmt s;
@@ -294,8 +291,7 @@ Result<std::optional<std::string>> Database::MapUpdatedAt(const std::string& wor
   return std::optional<std::string>(t == nullptr ? "" : reinterpret_cast<const char*>(t));
 }
 
-Status Database::SaveLandmarks(const std::string& world,
-                               const std::vector<slam::Landmark>& landmarks,
+Status Database::SaveLandmarks(const std::string& world, const std::vector<slam::Landmark>& landmarks,
                                const std::vector<int>& removed) {
   // Validate the whole batch before touching the database.
   if (auto s = internal::ValidateBatch(world, landmarks, removed); !s) return s;

@@ -133,8 +133,7 @@ TEST_F(DatabaseTest, ClosedDatabaseReturnsErrors) {
   (*db)->Close();
   (*db)->Close();  // idempotent
   EXPECT_FALSE((*db)->is_open());
-  EXPECT_EQ((*db)->SaveOccupancyMap("x", MakeGrid(2, 2, 0)).error().code,
-            ErrorCode::kFailedPrecondition);
+  EXPECT_EQ((*db)->SaveOccupancyMap("x", MakeGrid(2, 2, 0)).error().code, ErrorCode::kFailedPrecondition);
   EXPECT_EQ((*db)->LoadOccupancyMap("x").error().code, ErrorCode::kFailedPrecondition);
   EXPECT_EQ((*db)->IntegrityCheck().error().code, ErrorCode::kFailedPrecondition);
 }
@@ -183,13 +182,9 @@ TEST_F(DatabaseTest, FailingMigrationRollsBackToPreviousVersion) {
   EXPECT_EQ(*now, 1);
   // Table b from the failed migration must not exist; table a must.
   sqlite3_stmt* st = nullptr;
-  ASSERT_EQ(
-      sqlite3_prepare_v2(db, "SELECT name FROM sqlite_master WHERE type='table' ORDER BY name", -1,
-                         &st, nullptr),
-      SQLITE_OK);
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM sqlite_master WHERE type='table' ORDER BY name", -1, &st, nullptr), SQLITE_OK);
   std::vector<std::string> names;
-  while (sqlite3_step(st) == SQLITE_ROW)
-    names.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+  while (sqlite3_step(st) == SQLITE_ROW) names.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
   sqlite3_finalize(st);
   EXPECT_EQ(names, std::vector<std::string>{"a"});
   // Fixing the migration and re-running continues from version 1.
@@ -420,9 +415,7 @@ TEST_F(DatabaseTest, MigratesVersion1FileToLandmarks) {
     ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
     EXPECT_EQ(*internal::UserVersion(raw), 1);
     sqlite3_stmt* st = nullptr;
-    ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT value FROM meta WHERE key = 'created_at'", -1, &st,
-                                 nullptr),
-              SQLITE_OK);
+    ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT value FROM meta WHERE key = 'created_at'", -1, &st, nullptr), SQLITE_OK);
     ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
     created_at = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
     sqlite3_finalize(st);
@@ -458,8 +451,7 @@ TEST_F(DatabaseTest, MigratesVersion1FileToLandmarks) {
   }
   sqlite3_finalize(st);
   EXPECT_EQ(names, (std::vector<std::string>{"table landmarks", "index landmarks_world_label"}));
-  ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT strict FROM pragma_table_list WHERE name = 'landmarks'",
-                               -1, &st, nullptr),
+  ASSERT_EQ(sqlite3_prepare_v2(raw, "SELECT strict FROM pragma_table_list WHERE name = 'landmarks'", -1, &st, nullptr),
             SQLITE_OK);
   ASSERT_EQ(sqlite3_step(st), SQLITE_ROW);
   EXPECT_EQ(sqlite3_column_int(st, 0), 1);
@@ -476,23 +468,19 @@ TEST_F(DatabaseTest, SchemaRejectsBadLandmarkRows) {
   sqlite3* raw = nullptr;
   ASSERT_EQ(sqlite3_open(Path().c_str(), &raw), SQLITE_OK);
   const std::string cols =
-      "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, "
-      "covariance_diag, "
+      "INSERT INTO landmarks (world, id, kind, plane_a, plane_b, plane_c, plane_d, hull, covariance_diag, "
       "first_seen, last_seen, observations, updated_at) VALUES ";
   const auto rc = [&](const std::string& values) {
     return sqlite3_exec(raw, (cols + values).c_str(), nullptr, nullptr, nullptr);
   };
   EXPECT_EQ(rc("('w', 1, 'plane', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);
-  EXPECT_NE(rc("('w', 2, 'wall', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);  // kind
-  EXPECT_NE(rc("('w', 3, 'plane', 0, 0, 1, 0, X'01', X'', 0, 0, 1, 't')"),
-            SQLITE_OK);  // hull length
-  EXPECT_NE(rc("('w', 4, 'plane', 0, 0, 1, 0, X'', X'0102', 0, 0, 1, 't')"),
-            SQLITE_OK);  // cov length
-  EXPECT_NE(rc("('w', 5, 'plane', 0, NULL, 1, 0, X'', X'', 0, 0, 1, 't')"),
-            SQLITE_OK);                                                                 // plane col
-  EXPECT_NE(rc("('w', 6, 'line', 0, 0, 1, 0, NULL, X'', 0, 0, 1, 't')"), SQLITE_OK);    // line cols
-  EXPECT_NE(rc("('w', 7, 'plane', 'x', 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);  // STRICT
-  EXPECT_NE(rc("('w', 1, 'plane', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);  // primary key
+  EXPECT_NE(rc("('w', 2, 'wall', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);     // kind
+  EXPECT_NE(rc("('w', 3, 'plane', 0, 0, 1, 0, X'01', X'', 0, 0, 1, 't')"), SQLITE_OK);  // hull length
+  EXPECT_NE(rc("('w', 4, 'plane', 0, 0, 1, 0, X'', X'0102', 0, 0, 1, 't')"), SQLITE_OK);  // cov length
+  EXPECT_NE(rc("('w', 5, 'plane', 0, NULL, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);  // plane col
+  EXPECT_NE(rc("('w', 6, 'line', 0, 0, 1, 0, NULL, X'', 0, 0, 1, 't')"), SQLITE_OK);     // line cols
+  EXPECT_NE(rc("('w', 7, 'plane', 'x', 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);   // STRICT
+  EXPECT_NE(rc("('w', 1, 'plane', 0, 0, 1, 0, X'', X'', 0, 0, 1, 't')"), SQLITE_OK);     // primary key
   sqlite3_close(raw);
 }
 
@@ -520,17 +508,14 @@ TEST_F(DatabaseTest, CorruptLandmarkRowsAreCorrupt) {
     ASSERT_TRUE(db);
   }
   const std::string nan = "000000000000F87F", inf = "000000000000F07F", zero = "0000000000000000";
-  expect_load(
-      "UPDATE landmarks SET hull = X'" + zero + zero + zero + zero + nan + zero + "' WHERE id = 1;",
-      ErrorCode::kCorrupt, "nan in hull");
-  expect_load("UPDATE landmarks SET covariance_diag = X'" + zero + inf + "' WHERE id = 2;",
-              ErrorCode::kCorrupt, "inf covariance");
+  expect_load("UPDATE landmarks SET hull = X'" + zero + zero + zero + zero + nan + zero + "' WHERE id = 1;",
+              ErrorCode::kCorrupt, "nan in hull");
+  expect_load("UPDATE landmarks SET covariance_diag = X'" + zero + inf + "' WHERE id = 2;", ErrorCode::kCorrupt,
+              "inf covariance");
   expect_load("UPDATE landmarks SET covariance_diag = X'" + zero + zero + zero + "' WHERE id = 2;",
               ErrorCode::kCorrupt, "covariance count");
-  expect_load("UPDATE landmarks SET line_alpha = 9e999 WHERE id = 2;", ErrorCode::kCorrupt,
-              "inf line");
-  expect_load("UPDATE landmarks SET first_seen = -9e999 WHERE id = 1;", ErrorCode::kCorrupt,
-              "inf stamp");
+  expect_load("UPDATE landmarks SET line_alpha = 9e999 WHERE id = 2;", ErrorCode::kCorrupt, "inf line");
+  expect_load("UPDATE landmarks SET first_seen = -9e999 WHERE id = 1;", ErrorCode::kCorrupt, "inf stamp");
   // An object needs its centroid and its model row (no CHECK covers them: the loader does).
   expect_load(
       "INSERT INTO landmarks (world, id, kind, covariance_diag, first_seen, last_seen, "

@@ -34,8 +34,7 @@ std::unexpected<Error> SqlError(sqlite3* db, int rc, const std::string& what) {
   std::string msg = what + ": " + sqlite3_errstr(rc);
   if (db != nullptr) {
     const char* detail = sqlite3_errmsg(db);
-    if (detail != nullptr && std::string(detail) != sqlite3_errstr(rc))
-      msg += std::string(" (") + detail + ")";
+    if (detail != nullptr && std::string(detail) != sqlite3_errstr(rc)) msg += std::string(" (") + detail + ")";
   }
   return MakeError(CodeFor(rc), msg);
 }

@@ -8,9 +8,9 @@
 namespace semnav::storage {
 
 struct Migration {
-  int version;       // user_version after this migration
-  const char* name;  // short description
-  const char* sql;   // one or more statements, run inside one transaction
+  int version;          // user_version after this migration
+  const char* name;     // short description
+  const char* sql;      // one or more statements, run inside one transaction
 };
 
 // All migrations, ordered by version, versions 1..kSchemaVersion without gaps: SQLite's
