@@ -1,5 +1,8 @@
 #include "shared_landmarks.h"
 
+#include <unordered_set>
+#include <utility>
+
 namespace semnav::server {
 
 Status SharedLandmarksOptions::Validate() const {
@@ -50,11 +53,13 @@ Status SharedLandmarks::SaveObject(const slam::Landmark& object) {
 Status SharedLandmarks::AddLocked(const std::vector<slam::Landmark>& mine, bool match) {
   // Candidates: the stored landmarks no landmark of this robot stands for (two of its own
   // landmarks are two landmarks: its SLAM kept them apart).
+  std::unordered_set<int> seen_stored;  // over every try of the transaction
   const storage::MapStore::LandmarkMatcher matcher =
-      [this](const slam::Landmark& l, const std::vector<slam::Landmark>& stored) {
+      [this, &seen_stored](const slam::Landmark& l, const std::vector<slam::Landmark>& stored) {
         std::vector<slam::Landmark> free;
         std::vector<int> index;
         for (int k = 0; k < static_cast<int>(stored.size()); ++k) {
+          seen_stored.insert(stored[k].id);
           if (to_local_.count(stored[k].id)) continue;
           free.push_back(stored[k]);
           index.push_back(k);
@@ -67,8 +72,15 @@ Status SharedLandmarks::AddLocked(const std::vector<slam::Landmark>& mine, bool 
   for (std::size_t k = 0; k < mine.size(); ++k) {
     to_shared_[mine[k].id] = (*ids)[k];
     to_local_[(*ids)[k]] = mine[k].id;
+    // A row that was stored already (a new id never was): adopted, with whatever label it has.
+    if (seen_stored.count((*ids)[k])) adopted_.push_back((*ids)[k]);
   }
   return OkStatus();
+}
+
+std::vector<int> SharedLandmarks::TakeAdopted() {
+  std::lock_guard lock(mu_);
+  return std::exchange(adopted_, {});
 }
 
 Status SharedLandmarks::SetLabel(int local, const std::optional<std::string>& label) {

@@ -47,6 +47,11 @@ class SharedLandmarks {
   // stored yet).
   Status SetLabel(int local, const std::optional<std::string>& label);
 
+  // The rows this robot's landmarks were associated with (adopted) since the last call: their
+  // labels (another robot's) are for the follower to publish on this robot's map, as a change of
+  // the row is (the change feed leaves this robot's own writes out).
+  std::vector<int> TakeAdopted();
+
   std::optional<int> LocalId(int shared) const;
   std::optional<int> SharedId(int local) const;
 
@@ -61,6 +66,7 @@ class SharedLandmarks {
   SharedLandmarksOptions options_;
   mutable std::mutex mu_;  // guards the maps; held across a save so saves run one at a time
   std::unordered_map<int, int> to_shared_, to_local_;
+  std::vector<int> adopted_;  // TakeAdopted's
 };
 
 }  // namespace semnav::server

@@ -67,6 +67,11 @@ TEST_F(SharedLandmarksTest, AnotherRobotsLandmarkIsAdoptedAndANewOneGetsItsOwnRo
   EXPECT_NE(*b_->SharedId(0), *shelf);
   EXPECT_EQ(b_->LocalId(*table), 4);
   EXPECT_EQ(Stored().size(), 3u);
+  // The row B adopted is handed to its follower (its label is another robot's), once; A's own new
+  // rows and B's new one are not.
+  EXPECT_TRUE(a_->TakeAdopted().empty());
+  EXPECT_EQ(b_->TakeAdopted(), std::vector<int>{*table});
+  EXPECT_TRUE(b_->TakeAdopted().empty());
   // A label B sets on its table is on the row, and a later save of A keeps it.
   ASSERT_TRUE(b_->SetLabel(4, "Table"));
   slam::Landmark again = Table(0, 0.75, 0.0);

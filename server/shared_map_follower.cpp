@@ -17,7 +17,7 @@ Status SharedMapFollowerOptions::Validate() const {
 }
 
 Result<std::unique_ptr<SharedMapFollower>> SharedMapFollower::Start(
-    storage::MapStore& store, std::string world, MappingWorker& worker, const SharedLandmarks& ids,
+    storage::MapStore& store, std::string world, MappingWorker& worker, SharedLandmarks& ids,
     const SharedMapFollowerOptions& o) {
   if (auto s = o.Validate(); !s) return std::unexpected(s.error());
   auto feed = store.WatchLandmarks();
@@ -76,6 +76,7 @@ void SharedMapFollower::Run() {
     std::set<int> ids;
     for (const auto& c : *changes)
       if (c.world == world_) ids.insert(c.id);
+    for (int id : ids_->TakeAdopted()) ids.insert(id);  // rows this robot's saves adopted
     if (ids.empty()) continue;
     auto stored = store_->LoadLandmarksById(world_, std::vector<int>(ids.begin(), ids.end()));
     if (!stored) {

@@ -32,7 +32,7 @@ class SharedMapFollower {
   // worker and the id map must outlive the follower.
   static Result<std::unique_ptr<SharedMapFollower>> Start(storage::MapStore& store,
                                                           std::string world, MappingWorker& worker,
-                                                          const SharedLandmarks& ids,
+                                                          SharedLandmarks& ids,
                                                           const SharedMapFollowerOptions& o = {});
   ~SharedMapFollower();  // Stop()
   SharedMapFollower(const SharedMapFollower&) = delete;
@@ -50,7 +50,7 @@ class SharedMapFollower {
   storage::MapStore* store_ = nullptr;
   std::string world_;
   MappingWorker* worker_ = nullptr;
-  const SharedLandmarks* ids_ = nullptr;
+  SharedLandmarks* ids_ = nullptr;
   SharedMapFollowerOptions options_;
   std::unique_ptr<storage::ChangeFeed> feed_;
   std::atomic<bool> stop_{false};
