@@ -425,7 +425,9 @@ paths:
         (`unavailable`: the database stayed locked by another process for `--db-busy-timeout`),
         and then nothing changed. A 503 "did not answer in time; the command was not executed"
         was never written; only a 503 "the command started but its answer did not come in time"
-        leaves the outcome open: read the landmark back.
+        leaves the outcome open: read the landmark back. With `--map`, a robot whose laser scans
+        do not agree with the building's map (health `map_agreement`) writes no label: 409
+        (`failed_precondition`) naming why.
       requestBody:
         required: true
         content:
@@ -442,6 +444,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "421": {$ref: "#/components/responses/MisdirectedRequest"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
@@ -464,6 +467,7 @@ paths:
         "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "421": {$ref: "#/components/responses/MisdirectedRequest"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "500": {$ref: "#/components/responses/StorageFailed"}
@@ -553,7 +557,9 @@ paths:
         (also: no table or nothing on it in view), or waits in `ambiguous` for
         `POST /api/v1/labeling/{id}/confirm`; without a gesture it ends `timed_out`. A new
         request supersedes a waiting one (`canceled`, reason `superseded`). Each step is a
-        `labeling_update` stream event. 503 without semantic mapping (`--no-camera`).
+        `labeling_update` stream event. 503 without semantic mapping (`--no-camera`); 409 while
+        the robot's laser scans do not agree with the building's map (`--map`, health
+        `map_agreement`): its label could not be written.
       requestBody:
         required: true
         content:
@@ -575,6 +581,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "403": {$ref: "#/components/responses/Forbidden"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "421": {$ref: "#/components/responses/MisdirectedRequest"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
@@ -696,6 +703,40 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "405": {$ref: "#/components/responses/MethodNotAllowed"}
         "409": {$ref: "#/components/responses/Conflict"}
+        "421": {$ref: "#/components/responses/MisdirectedRequest"}
+        "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
+        "500": {$ref: "#/components/responses/InternalError"}
+        "503": {$ref: "#/components/responses/Unavailable"}
+  /api/v1/initial_pose:
+    post:
+      operationId: setInitialPose
+      summary: Place the robot at a pose in the map frame
+      description: "The robot is at this pose now (as RViz's 2D Pose Estimate): its SLAM frame is placed anew in the map frame (the building's, server flag --map), so its pose, landmarks and goals follow. The scan agreement (health map_agreement) starts afresh; landmarks held while the scans disagreed are written once they agree. The request is the same for a real robot and the simulator (whose true pose it does not move)."
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              required: [x, y, theta]
+              additionalProperties: false
+              properties:
+                x: {type: number, minimum: -1000000, maximum: 1000000, description: "m, map frame; finite"}
+                y: {type: number, minimum: -1000000, maximum: 1000000, description: "m, map frame; finite"}
+                theta: {type: number, minimum: -1000, maximum: 1000, description: "rad, heading; finite"}
+            example: {x: 1.5, y: -0.5, theta: 0}
+      responses:
+        "200":
+          description: Placed.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Ok"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
+        "405": {$ref: "#/components/responses/MethodNotAllowed"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "421": {$ref: "#/components/responses/MisdirectedRequest"}
         "431": {$ref: "#/components/responses/HeaderFieldsTooLarge"}
         "500": {$ref: "#/components/responses/InternalError"}
@@ -1273,7 +1314,7 @@ components:
                  camera_render_p50_ms, camera_render_p99_ms, camera_render_max_ms,
                  camera_frame_age_p50_ms, camera_frame_age_p99_ms, stream_subscribers, stream_state_frames_sent,
                  stream_state_frames_dropped, stream_events_sent, stream_slow_disconnects, world,
-                 database, robot]
+                 database, robot, map_agreement]
       properties:
         status: {type: string, enum: [ok]}
         version: {type: string}
@@ -1324,6 +1365,20 @@ components:
         world: {type: string, description: name of the loaded world}
         database: {type: string, description: "database path; \"\" without the API token when the server needs one (health then names no file: robot.link is its kind only, robot.notes empty)"}
         robot: {$ref: "#/components/schemas/RobotHealth"}
+        map_agreement: {$ref: "#/components/schemas/MapAgreement"}
+    MapAgreement:
+      type: object
+      description: "Whether the robot's front laser scans, placed at its believed pose, agree with the building's occupancy map (server flag --map; the same file for every robot of a fleet): the fraction of beam end points within 0.15 m of an occupied map cell over the last 10 scans, agreeing from 80 %, disagreeing again below 60 %. While they do not agree, the robot may be misplaced (a wrong --initial-pose): its landmarks are held, not written to the database, and label requests are answered 409; POST /api/v1/initial_pose places it anew. Held landmarks are written once the scans agree."
+      required: [state, fraction, reason, writes_held, landmarks_held]
+      properties:
+        state:
+          type: string
+          enum: ["off", unknown, agreeing, disagreeing]
+          description: "off without --map (nothing checked, nothing held); unknown until 5 of the last 10 scans had 30 beam end points the map can judge"
+        fraction: {type: number, nullable: true, minimum: 0, maximum: 1, description: "agreeing beam end points over those the map can judge, recent scans pooled"}
+        reason: {type: string, description: "the figures behind the state, e.g. \"31% of 4120 beam end points within 0.15 m of an occupied map cell (agreeing from 80%, disagreeing below 60%)\""}
+        writes_held: {type: boolean, description: "landmark and label writes to the database are held"}
+        landmarks_held: {type: integer, minimum: 0, description: landmarks waiting to be written}
     RobotHealth:
       type: object
       description: "The robot behind the loop (server flag --robot): which backend, its link, and each sensor stream as the backend received it."

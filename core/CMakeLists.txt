@@ -17,6 +17,8 @@ add_library(semnav_core
   src/slam/factors.cpp
   src/slam/jcbb.cpp
   src/slam/semantic_slam.cpp
+  src/slam/landmark_frame.cpp
+  src/localization/scan_agreement.cpp
   src/people/tracker.cpp
   src/follow/follower.cpp
   src/follow/follow_task.cpp
@@ -109,6 +111,13 @@ semnav_add_test(semnav_slam_test
   LIBS semnav_core Ceres::ceres)
 
 # DWA local planner (paper 6.1.2) and the metric goal from semantic-map landmarks (6.1.1).
+# The scan's agreement with the occupancy map (a shared building frame) and landmarks moved
+# between frames.
+semnav_add_test(semnav_frame_test
+  SOURCES
+    src/localization/scan_agreement_test.cpp
+    src/slam/landmark_frame_test.cpp
+  LIBS semnav_core)
 semnav_add_test(semnav_dwa_test SOURCES src/control/dwa_test.cpp LIBS semnav_core)
 semnav_add_test(semnav_landmark_goal_test SOURCES src/nav/landmark_goal_test.cpp LIBS semnav_core)
 

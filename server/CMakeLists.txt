@@ -4,7 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(semnav_server_loop STATIC robot_loop.cpp robot_loop_commands.cpp robot_loop_semantic.cpp
   robot_loop_state.cpp people_pipeline.cpp sim_task_inputs.cpp
-  mapping_worker.cpp camera_driver.cpp loop_stats.cpp)
+  mapping_worker.cpp map_write_gate.cpp camera_driver.cpp loop_stats.cpp)
 target_include_directories(semnav_server_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}"
   PUBLIC SEMNAV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

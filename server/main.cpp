@@ -22,6 +22,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -83,6 +84,15 @@ Options:
   --simulate-map X,Y,YAW  with --map and the simulator: simulate that map instead of a world:
                           its occupied and unknown cells are walls (2.5 m), no people, the
                           robot starting at X,Y (m) heading YAW (rad) in the map frame
+  --initial-pose X,Y,THETA
+                          the robot's pose at start in the map frame (--map's, or the world's):
+                          its odometry and SLAM frame is placed there, so its pose, landmarks
+                          and goals are in the building's frame, shared by robots started on
+                          the same --map (default: the odometry's own frame). With --map, its
+                          front laser's scans are checked against the map, and nothing is
+                          written to the database while they disagree (health map_agreement;
+                          POST /api/v1/initial_pose places the robot anew). The simulated
+                          robot's true start stays the world's (or --simulate-map's)
   --realtime-factor X     simulation speed in sim seconds per wall second (default 1.0;
                           0 = as fast as possible); --world, --realtime-factor, --sim-mapping-lag,
                           --seed and --camera-frames are the simulator's, refused with --robot ros
@@ -146,6 +156,7 @@ struct Flags {
   std::string db = "data/semnav.db";
   std::optional<std::string> map;
   std::optional<semnav::Pose2> simulate_map;  // --simulate-map: the robot's start on the map
+  std::optional<semnav::Pose2> initial_pose;  // --initial-pose: the robot's belief at start
   // s; below the API's 2 s command timeout, so a locked database answers "nothing changed"
   // rather than a timeout whose outcome is unknown.
   double db_busy_timeout = 1.0;
@@ -249,6 +260,22 @@ FlagSetter Number(T Flags::*field, T lo, T hi, std::string bad) {
   };
 }
 
+// A pose X,Y,THETA (m, m, rad); `bad` otherwise.
+FlagSetter PoseFlag(std::optional<semnav::Pose2> Flags::*field, std::string bad) {
+  return [=](std::string_view v, Flags* f) -> std::optional<std::string> {
+    semnav::Pose2 pose;
+    double* xyz[3] = {&pose.x, &pose.y, &pose.theta};
+    for (int k = 0; k < 3; ++k) {
+      const auto comma = k < 2 ? v.find(',') : std::string_view::npos;
+      if ((k < 2 && comma == std::string_view::npos) || !ParseNumber(v.substr(0, comma), xyz[k]))
+        return bad;
+      v = k < 2 ? v.substr(comma + 1) : std::string_view();
+    }
+    f->*field = pose;
+    return std::nullopt;
+  };
+}
+
 // The flags that take a value, in --help order.
 const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
   constexpr int kMaxInt = std::numeric_limits<int>::max();
@@ -290,19 +317,9 @@ const std::vector<std::pair<std::string_view, FlagSetter>>& ValueFlags() {
                                    "--db-busy-timeout must be a number of seconds in [0, 3600]")},
       {"--map", Text(&Flags::map)},
       {"--simulate-map",
-       [](std::string_view v, Flags* f) -> std::optional<std::string> {
-         semnav::Pose2 start;
-         double* xyz[3] = {&start.x, &start.y, &start.theta};
-         for (int k = 0; k < 3; ++k) {
-           const auto comma = k < 2 ? v.find(',') : std::string_view::npos;
-           if ((k < 2 && comma == std::string_view::npos) ||
-               !ParseNumber(v.substr(0, comma), xyz[k]))
-             return "--simulate-map must be X,Y,YAW (m, m, rad)";
-           v = k < 2 ? v.substr(comma + 1) : std::string_view();
-         }
-         f->simulate_map = start;
-         return std::nullopt;
-       }},
+       PoseFlag(&Flags::simulate_map, "--simulate-map must be X,Y,YAW (m, m, rad)")},
+      {"--initial-pose",
+       PoseFlag(&Flags::initial_pose, "--initial-pose must be X,Y,THETA (m, m, rad)")},
       {"--realtime-factor",
        Number(&Flags::realtime_factor, 0.0, kMaxDouble, "--realtime-factor must be a number >= 0")},
       {"--sim-mapping-lag", Number(&Flags::sim_mapping_lag, 0.0, 60.0,
@@ -576,34 +593,45 @@ OrMessage<semnav::server::RobotLoopOptions> LoopOptions(const Flags& flags,
     loop_options.camera_delivery = semnav::server::FrameDelivery::kNextTick;
   loop_options.world_name = world_name;
   loop_options.database_path = semnav::storage::DescribeDatabaseLocation(flags.db);
+  loop_options.initial_pose = flags.initial_pose;
+  // A building's map (--map): the robot's scans are checked against it before it writes.
+  loop_options.check_scan_agreement = flags.map.has_value();
   if (auto s = loop_options.Validate(); !s) return std::unexpected(s.error().message);
   return loop_options;
 }
 
 // Semantic mapping (it needs the camera; null without): the landmarks stored for this world come
-// back, and landmark changes are stored as they happen.
+// back, and landmark changes are stored as they happen, through `*gate` (map_write_gate.h: held
+// while the robot's scans disagree with --map).
 OrMessage<std::unique_ptr<semnav::server::MappingWorker>> MakeMapper(
-    const Flags& flags, semnav::storage::MapStore* database, const std::string& world_name) {
+    const Flags& flags, semnav::storage::MapStore* database, const std::string& world_name,
+    std::shared_ptr<semnav::server::MapWriteGate>* gate) {
   using namespace semnav;
   if (!flags.camera) return nullptr;
-  // The map of a previous run of this world comes back (same map frame: the robot's start).
+  // The map of a previous run of this world comes back (the same map frame: the robot's start,
+  // or the building's with --initial-pose).
   auto stored = database->LoadLandmarks(world_name);
   if (!stored) return std::unexpected("cannot load the stored map: " + stored.error().message);
   if (!stored->empty())
     std::cout << "semnav-server: restored " << stored->size() << " landmarks from "
               << database->description() << std::endl;
-  auto worker = server::MappingWorker::Create(
-      {},
-      [database, world_name](const std::vector<slam::Landmark>& changed, double) {
-        if (auto s = database->SaveLandmarks(world_name, changed); !s)
-          std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
+  std::set<int> restored;
+  for (const auto& l : *stored) restored.insert(l.id);
+  *gate = std::make_shared<server::MapWriteGate>(
+      [database, world_name](const std::vector<slam::Landmark>& changed) {
+        return database->SaveLandmarks(world_name, changed);
       },
+      std::move(restored));
+  auto worker = server::MappingWorker::Create(
+      {}, [g = *gate](const std::vector<slam::Landmark>& changed, double) { g->Save(changed); },
       *stored,
-      [database, world_name](int id, const std::optional<std::string>& label) -> Status {
+      [database, world_name, g = *gate](int id, const std::optional<std::string>& label) -> Status {
+        if (auto s = g->CheckLabelWrite(); !s) return s;
         return label ? database->SetLandmarkLabel(world_name, id, *label)
                      : database->ClearLandmarkLabel(world_name, id);
       },
-      [database, world_name](const slam::Landmark& object) -> Status {
+      [database, world_name, g = *gate](const slam::Landmark& object) -> Status {
+        if (auto s = g->CheckLabelWrite(); !s) return s;
         return database->SaveLandmarks(world_name, {object});
       });
   if (!worker) return std::unexpected("cannot start semantic mapping: " + worker.error().message);
@@ -738,12 +766,14 @@ int main(int argc, char** argv) {
   if (!loop_options) return Fail(loop_options.error());
   auto people = server::PeoplePipeline::Load(flags.detector_params);
   if (!people) return Fail("cannot load people detectors: " + people.error().message);
-  auto mapper = MakeMapper(flags, db->get(), world_name);
+  std::shared_ptr<server::MapWriteGate> write_gate;
+  auto mapper = MakeMapper(flags, db->get(), world_name, &write_gate);
   if (!mapper) return Fail(mapper.error());
   const bool mapping = *mapper != nullptr;
   server::MappingWorker* worker = mapper->get();  // owned by the loop from here on
   server::RobotLoop loop(std::move(*robot), std::move(*people), std::move(*mapper),
                          *loop_options);
+  if (write_gate) loop.SetMapWriteGate(write_gate);
   // Interactive labeling needs the semantic map (camera) and the pointing statistics.
   if (mapping) {
     if (auto bad = EnableLabeling(flags, &loop)) return Fail(*bad);

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "semnav/core/motion/unicycle.h"
+#include "semnav/core/slam/landmark_frame.h"
 #include "semnav/robot/sim_robot.h"
 
 namespace semnav::server {
@@ -65,6 +66,12 @@ Status RobotLoopOptions::Validate() const {
   if (auto s = camera_aim.Validate(); !s) return s;
   if (auto s = gate.Validate(); !s) return s;
   if (auto s = camera_driver.Validate(); !s) return s;
+  if (initial_pose && !(std::isfinite(initial_pose->x) && std::isfinite(initial_pose->y) &&
+                        std::isfinite(initial_pose->theta)))
+    return MakeError(ErrorCode::kInvalidArgument, "initial_pose must be finite (m, m, rad)");
+  if (check_scan_agreement) {
+    if (auto s = scan_agreement.Validate(); !s) return s;
+  }
   if (realtime_priority < 0 || realtime_priority > 99)
     return MakeError(ErrorCode::kInvalidArgument, "realtime_priority must be in 0..99");
   // The go_to planners plan with what the gate enforces (command_gate.h CheckPlannerEnvelope).
@@ -140,6 +147,14 @@ void RobotLoop::Start() {
   if (running_.exchange(true)) return;
   started_ = std::chrono::steady_clock::now();
   Emit("server_started", "robot loop started in world '" + options_.world_name + "'");
+  if (options_.check_scan_agreement && map_) {
+    if (auto a = localization::ScanAgreement::Create(*map_, options_.scan_agreement)) {
+      agreement_.emplace(std::move(*a));
+      std::lock_guard lock(agreement_mutex_);
+      agreement_info_.state = "unknown";
+      agreement_info_.reason = "no scan checked yet";
+    }
+  }
   if (mapper_) mapper_->Start();
   if (camera_) camera_->Start();
   thread_ = std::thread([this] {
@@ -250,9 +265,76 @@ std::vector<api::Event> RobotLoop::EventsSince(std::uint64_t after_seq) const {
   return out;
 }
 
+namespace {
+bool IsIdentity(const Pose2& p) { return p.x == 0.0 && p.y == 0.0 && p.theta == 0.0; }
+}  // namespace
+
 std::shared_ptr<const api::SemanticMapSnapshot> RobotLoop::SemanticMap() const {
   static const auto kEmpty = std::make_shared<const api::SemanticMapSnapshot>();
-  return mapper_ ? mapper_->Snapshot() : kEmpty;
+  if (!mapper_) return kEmpty;
+  auto source = mapper_->Snapshot();
+  std::lock_guard lock(frame_mutex_);
+  const Pose2 r = building_from_slam_;
+  if (IsIdentity(r)) return source;
+  // Placed anew: the SLAM's map moved into the map frame, once per snapshot and placement.
+  if (moved_source_ != source || moved_pose_.x != r.x || moved_pose_.y != r.y ||
+      moved_pose_.theta != r.theta) {
+    auto moved = std::make_shared<api::SemanticMapSnapshot>(*source);
+    for (auto& l : moved->landmarks) l = slam::TransformLandmark(r, l);
+    for (auto& p : moved->trajectory) p = Compose(r, p);
+    moved->map_from_odom = Compose(r, moved->map_from_odom);
+    moved_source_ = std::move(source);
+    moved_pose_ = r;
+    moved_map_ = std::move(moved);
+  }
+  return moved_map_;
+}
+
+slam::Landmark RobotLoop::InMapFrame(const slam::Landmark& l) const {
+  std::lock_guard lock(frame_mutex_);
+  return IsIdentity(building_from_slam_) ? l : slam::TransformLandmark(building_from_slam_, l);
+}
+
+Pose2 RobotLoop::MapFromOdom() const {
+  const Pose2 slam = mapper_ ? mapper_->Snapshot()->map_from_odom : Pose2{};
+  std::lock_guard lock(frame_mutex_);
+  return Compose(building_from_slam_, Compose(slam, slam_from_odom_));
+}
+
+Pose2 RobotLoop::MapFromSlam() const {
+  std::lock_guard lock(frame_mutex_);
+  return building_from_slam_;
+}
+
+Odometry RobotLoop::ToSlamFrame(Odometry odom) const {
+  odom.pose = Compose(slam_from_odom_, odom.pose);  // the twist is the base's own
+  return odom;
+}
+
+void RobotLoop::UpdateScanAgreement(bool new_scan) {
+  if (!agreement_) return;
+  const std::string before = AgreementStateName(agreement_->state());
+  if (new_scan && last_front_scan_)
+    agreement_->Add(*last_front_scan_, Compose(correction_, front_scan_pose_));
+  const bool open = agreement_->state() == localization::AgreementState::kAgreeing;
+  std::string reason = agreement_->reason();
+  std::size_t held = 0;
+  if (write_gate_) {
+    if (write_gate_->Update(open, reason, MapFromSlam())) flush_pending_ = true;
+    // The held landmarks are written on the label writer's thread, never the loop's.
+    if (flush_pending_ && open)
+      flush_pending_ = !label_writer_->Post([gate = write_gate_] { (void)gate->Flush(); });
+    held = write_gate_->held();
+  }
+  const std::string state = AgreementStateName(agreement_->state());
+  if (state != before)
+    Emit("map_agreement", "the robot's scans are " + state + " with the map: " + reason);
+  std::lock_guard lock(agreement_mutex_);
+  agreement_info_.state = state;
+  agreement_info_.fraction = agreement_->fraction();
+  agreement_info_.reason = std::move(reason);
+  agreement_info_.writes_held = !open && write_gate_ != nullptr;
+  agreement_info_.landmarks_held = held;
 }
 
 std::future<Result<api::CommandReply>> RobotLoop::SetLandmarkLabel(
@@ -266,6 +348,12 @@ std::future<Result<api::CommandReply>> RobotLoop::SetLandmarkLabel(
     done->set_value(
         MakeError(ErrorCode::kUnavailable, "semantic mapping is off (started with --no-camera)"));
     return fut;
+  }
+  if (write_gate_) {
+    if (auto s = write_gate_->CheckLabelWrite(); !s) {
+      done->set_value(std::unexpected(s.error()));
+      return fut;
+    }
   }
   const bool queued = label_writer_->Post([this, id, label = std::move(label), claim, done] {
     if (claim && !claim->Take()) {  // its client was answered already: never written
@@ -282,7 +370,7 @@ std::future<Result<api::CommandReply>> RobotLoop::SetLandmarkLabel(
              ? "landmark " + std::to_string(id) + " is no longer labeled"
              : "landmark " + std::to_string(id) + " labeled '" + landmark->label + "'");
     api::CommandReply reply;
-    reply.landmark = std::move(*landmark);
+    reply.landmark = InMapFrame(*landmark);
     done->set_value(std::move(reply));
   });
   if (!queued)
@@ -356,6 +444,14 @@ void RobotLoop::Tick(std::array<double, kStageCount>* stage_s) {
   // 2. Perception: people from both lasers (robot pose = wheel odometry until SLAM lands).
   const double now = robot_->Now();
   const Odometry odom = robot_->odometry();
+  // The odometry frame is placed in the map frame at the first odometry (a simulator's is there
+  // from the start; a real robot's arrives with its first message).
+  if (!placed_ && (sim_ || odom.stamp > 0)) {
+    if (options_.initial_pose)
+      slam_from_odom_ = Compose(*options_.initial_pose, Inverse(odom.pose));
+    placed_ = true;
+  }
+  const auto front_before = last_front_scan_;
   SenseLasers(odom);
   people_.Predict(now);
   const std::vector<people::Track> odom_tracks = people_.Tracks();
@@ -367,7 +463,8 @@ void RobotLoop::Tick(std::array<double, kStageCount>* stage_s) {
   const bool teleop = UpdateTeleop(now);
   // Tasks run in the map frame: odometry (and the people tracked in its frame) corrected by the
   // SLAM's latest optimized keyframe, so the occupancy map, landmark goals and the robot agree.
-  correction_ = mapper_ ? mapper_->Snapshot()->map_from_odom : Pose2{};
+  correction_ = MapFromOdom();
+  UpdateScanAgreement(last_front_scan_ != front_before);
   tracks_ = ToMapFrame(odom_tracks, correction_);
   const Pose2 robot_pose = Compose(correction_, odom.pose);
   const Twist2 autonomous = TickTasks(now, odom, robot_pose);
@@ -400,7 +497,7 @@ void RobotLoop::SenseLasers(const Odometry& odom) {
 }
 
 void RobotLoop::MapCameraFrames(const Odometry& odom) {
-  mapper_->PushOdometry(odom);
+  if (placed_) mapper_->PushOdometry(ToSlamFrame(odom));
   if (camera_) {
     DeliverCameraFrames(odom);
   } else if (auto frame = robot_->TakeRgbd()) {
@@ -494,7 +591,7 @@ void RobotLoop::PublishToRobot() {
 void RobotLoop::DeliverFrame(std::shared_ptr<const RgbdFrame> frame, const Pose2& odom_pose,
                              std::shared_ptr<const LaserScan> scan) {
   last_rgbd_ = std::move(frame);
-  last_rgbd_pose_ = Compose(mapper_->Snapshot()->map_from_odom, odom_pose);
+  last_rgbd_pose_ = Compose(MapFromOdom(), odom_pose);
   mapper_->OfferFrame(last_rgbd_, std::move(scan));
 }
 

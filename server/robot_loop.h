@@ -21,11 +21,13 @@
 #include "bounded_worker.h"
 #include "camera_driver.h"
 #include "loop_stats.h"
+#include "map_write_gate.h"
 #include "mapping_worker.h"
 #include "people_pipeline.h"
 #include "semnav/api/backend.h"
 #include "semnav/core/control/command_gate.h"
 #include "semnav/core/labeling/camera_aim.h"
+#include "semnav/core/localization/scan_agreement.h"
 #include "semnav/core/nav/go_to_task.h"
 #include "semnav/core/nav/landmark_goal.h"
 #include "semnav/core/tasks/task.h"
@@ -92,6 +94,14 @@ struct RobotLoopOptions {
   CameraDriverOptions camera_driver;  // used when the simulator captures camera exposures
   std::string world_name;             // for health reports
   std::string database_path;          // for health reports
+  // The robot's pose in the map frame at start (m, m, rad; --initial-pose): its odometry frame
+  // is placed there (map -> odom), so its pose, its landmarks and its goals are in the map's
+  // frame. Unset: the odometry's own frame is the map frame.
+  std::optional<Pose2> initial_pose;
+  // Check the front laser's scans against the metric map (the building's, --map) and hold the
+  // semantic map's store writes while they do not agree (set_write_gate).
+  bool check_scan_agreement = false;
+  localization::ScanAgreementOptions scan_agreement;
 
   Status Validate() const;
 };
@@ -133,6 +143,9 @@ class RobotLoop final : public api::Backend {
   // before Start(). kInvalidArgument for an
   // inconsistent or empty grid.
   Status SetMetricMap(OccupancyGrid map);
+  // The gate of the semantic map's store writes (map_write_gate.h), driven by the scan agreement
+  // when check_scan_agreement; label requests are refused while it is closed. Before Start().
+  void SetMapWriteGate(std::shared_ptr<MapWriteGate> gate) { write_gate_ = std::move(gate); }
   void Start();  // spawns the loop thread
   void Stop();   // joins it; pending commands are answered with kUnavailable
 
@@ -190,6 +203,17 @@ class RobotLoop final : public api::Backend {
   Result<api::CommandReply> StartLabeling(const api::StartLabeling& c, double now);
   Result<api::CommandReply> ConfirmLabeling(const api::ConfirmLabeling& c, double now);
   Result<api::CommandReply> CancelLabeling(const api::CancelLabeling& c, double now);
+  // Places the robot at `pose` (map frame) now: the SLAM frame is placed anew in the map frame.
+  Result<api::CommandReply> PlaceRobot(const Pose2& pose);
+  // The map frame's transform of odometry poses: map pose = MapFromOdom() * odometry pose.
+  Pose2 MapFromOdom() const;
+  Pose2 MapFromSlam() const;  // the SLAM frame's pose in the map frame
+  // Odometry as the mapper takes it (its frame placed at the initial pose).
+  Odometry ToSlamFrame(Odometry odom) const;
+  // The front scan against the map, the write gate and the health report's block.
+  void UpdateScanAgreement(bool new_scan);
+  // A landmark of the mapper (SLAM frame) in the map frame.
+  slam::Landmark InMapFrame(const slam::Landmark& l) const;
   // The simulated user's commands; kNotFound on a real robot (there is no simulator).
   Result<api::CommandReply> SimUserCommand(const api::SimUserPoint& c);
   Result<api::CommandReply> SimUserCommand(const api::SimUserHoldDoor& c);
@@ -259,6 +283,21 @@ class RobotLoop final : public api::Backend {
   double last_safety_event_ = -1e9;
   std::vector<people::Track> tracks_;  // confirmed people tracks, map frame
   Pose2 correction_;                   // map_from_odom used this tick
+  // The map frame: the mapper's odometry is slam_from_odom_ * odometry (fixed at the first tick
+  // from initial_pose), its SLAM frame is at building_from_slam_ in the map frame (the identity
+  // until the robot is placed anew with SetInitialPose).
+  bool placed_ = false;
+  Pose2 slam_from_odom_;
+  Pose2 building_from_slam_;  // guarded by frame_mutex_ (written by the loop thread only)
+  mutable std::mutex frame_mutex_;
+  // SemanticMap() in the map frame after a re-placement: the source snapshot and its copy.
+  mutable std::shared_ptr<const api::SemanticMapSnapshot> moved_source_, moved_map_;
+  mutable Pose2 moved_pose_;
+  std::optional<localization::ScanAgreement> agreement_;
+  std::shared_ptr<MapWriteGate> write_gate_;
+  bool flush_pending_ = false;
+  mutable std::mutex agreement_mutex_;
+  api::HealthInfo::MapAgreement agreement_info_;  // guarded by agreement_mutex_
   Twist2 command_;                     // the command sent to the base this tick
   // The state's robot block: what the backend is, fixed for its lifetime (read once).
   api::RobotView robot_view_;

@@ -52,6 +52,7 @@ Result<api::CommandReply> RobotLoop::Execute(const api::Command& command) {
           [&](const api::SimUserPoint& c) { return SimUserCommand(c); },
           [&](const api::SimUserHoldDoor& c) { return SimUserCommand(c); },
           [&](const api::SimUserWalk& c) { return SimUserCommand(c); },
+          [&](const api::SetInitialPose& c) { return PlaceRobot(c.pose); },
       },
       command);
 }
@@ -95,7 +96,33 @@ Result<api::CommandReply> RobotLoop::StartLabeling(const api::StartLabeling& c, 
                      "labeling is off (no pointing statistics or no semantic mapping)");
   auto label = semantic_map::NormalizeLabel(c.label);
   if (!label) return std::unexpected(label.error());
+  // A label it could not store: refused now rather than after the user pointed.
+  if (write_gate_) {
+    if (auto s = write_gate_->CheckLabelWrite(); !s) return std::unexpected(s.error());
+  }
   return LabelingResult(labeling_->Start(*label, c.kind, now));
+}
+
+Result<api::CommandReply> RobotLoop::PlaceRobot(const Pose2& pose) {
+  const Odometry odom = robot_->odometry();
+  if (!mapper_ || !placed_) {
+    // Nothing mapped in the old frame: the odometry frame itself is placed.
+    slam_from_odom_ = Compose(pose, Inverse(odom.pose));
+    placed_ = true;
+  } else {
+    // The SLAM keeps its frame (its landmarks, held writes included, stay consistent with each
+    // other); that frame is placed anew in the map frame.
+    const Pose2 slam_pose = Compose(mapper_->Snapshot()->map_from_odom, ToSlamFrame(odom).pose);
+    std::lock_guard lock(frame_mutex_);
+    building_from_slam_ = Compose(pose, Inverse(slam_pose));
+  }
+  correction_ = MapFromOdom();
+  if (agreement_) agreement_->Reset();
+  char text[160];
+  std::snprintf(text, sizeof text, "the robot was placed at (%.2f, %.2f) heading %.3f rad", pose.x,
+                pose.y, pose.theta);
+  Emit("robot_placed", text);
+  return api::CommandReply{};
 }
 
 Result<api::CommandReply> RobotLoop::ConfirmLabeling(const api::ConfirmLabeling& c, double now) {

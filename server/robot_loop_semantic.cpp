@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "robot_loop.h"
+#include "semnav/core/slam/landmark_frame.h"
 
 namespace semnav::server {
 
@@ -131,8 +132,9 @@ void RobotLoop::TickLabeling(double now, const Pose2& robot, const SkeletonFrame
       if (label_writer_->Post([this, landmark, label, object, now, done] {
             if (!mapper_)
               done->set_value(MakeError(ErrorCode::kUnavailable, "no semantic map"));
-            else if (object)
-              done->set_value(mapper_->AddObject(*object, now));
+            else if (object)  // the model is in the map frame, the mapper's objects in its own
+              done->set_value(mapper_->AddObject(
+                  slam::TransformObjectModel(Inverse(MapFromSlam()), *object), now));
             else
               done->set_value(mapper_->SetLabel(landmark, label));
           }))

@@ -99,6 +99,12 @@ api::HealthInfo RobotLoop::Health() const {
   h.robot.notes = r.notes;
   h.robot.progress = r.progress;
   h.robot.clock_origin = r.clock_origin;
+  {
+    std::lock_guard lock(agreement_mutex_);
+    h.map_agreement = agreement_info_;
+  }
+  if (!options_.check_scan_agreement)
+    h.map_agreement.reason = "no --map: the scans are not checked against a building's map";
   return h;
 }
 
@@ -114,7 +120,7 @@ void RobotLoop::Publish() {
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   const Odometry odom = robot_->odometry();
   // The map-frame estimate: odometry corrected by the SLAM's latest optimized keyframe.
-  s->robot_pose = mapper_ ? Compose(mapper_->Snapshot()->map_from_odom, odom.pose) : odom.pose;
+  s->robot_pose = Compose(MapFromOdom(), odom.pose);
   s->robot_velocity = odom.twist;
   s->command = command_;
   s->estop_engaged = gate_.estop_engaged();

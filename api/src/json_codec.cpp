@@ -319,6 +319,29 @@ Result<SimUserWalk> SimUserWalkFromJson(const json& j) {
   return r;
 }
 
+Result<SetInitialPose> SetInitialPoseFromJson(const json& j) {
+  if (!j.is_object())
+    return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object {x, y, theta}");
+  for (const auto& [key, value] : j.items()) {
+    if (key != "x" && key != "y" && key != "theta")
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+  }
+  SetInitialPose r;
+  double* fields[] = {&r.pose.x, &r.pose.y, &r.pose.theta};
+  const char* names[] = {"x", "y", "theta"};
+  for (int i = 0; i < 3; ++i) {
+    auto it = j.find(names[i]);
+    if (it == j.end())
+      return MakeError(ErrorCode::kInvalidArgument, std::string("missing field '") + names[i] +
+                                                        "' (m, m, rad in the map frame)");
+    auto v = FiniteNumber(*it, names[i], i < 2 ? 1e6 : 1e3);
+    if (!v) return std::unexpected(v.error());
+    *fields[i] = *v;
+  }
+  r.pose.theta = WrapAngle(r.pose.theta);
+  return r;
+}
+
 Result<SimUserHoldDoor> SimUserHoldDoorFromJson(const json& j) {
   if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
   for (const auto& [key, value] : j.items()) {
@@ -557,7 +580,13 @@ json ToJson(const HealthInfo& h) {
           {"camera_frame_age_p99_ms", Num(h.camera_frame_age_p99_ms)},
           {"world", h.world},
           {"database", h.database},
-          {"robot", ToJson(h.robot)}};
+          {"robot", ToJson(h.robot)},
+          {"map_agreement",
+           {{"state", h.map_agreement.state},
+            {"fraction", Num(h.map_agreement.fraction)},
+            {"reason", h.map_agreement.reason},
+            {"writes_held", h.map_agreement.writes_held},
+            {"landmarks_held", h.map_agreement.landmarks_held}}}};
 }
 
 json ToJson(const RobotHealthInfo& r) {

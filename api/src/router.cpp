@@ -306,6 +306,7 @@ Routed Router::Route(const HttpRequest& req, std::string_view path, std::string_
     if (req.method == "DELETE") return RunCommand(ReleaseEstop{}, R"({"engaged":false})");
     return MethodNotAllowed("POST, DELETE");
   }
+  if (path == "/api/v1/initial_pose") return PostJsonCommand(req, SetInitialPoseFromJson);
   if (path == "/api/v1/landmarks") return get ? Landmarks(query) : MethodNotAllowed("GET, HEAD");
   if (path.starts_with("/api/v1/landmarks/")) return LandmarkById(req, path.substr(18));
   if (path == "/api/v1/nav/costs") return get ? SocialCosts() : MethodNotAllowed("GET, HEAD");

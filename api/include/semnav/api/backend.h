@@ -165,6 +165,16 @@ struct HealthInfo {
   std::string world;                  // name of the loaded world
   std::string database;               // database path
   RobotHealthInfo robot;              // the robot backend, its link and sensor streams
+  // Whether the robot's laser scans, at its believed pose, agree with the building's occupancy
+  // map (--map): while they do not, nothing is written to the semantic map's store.
+  struct MapAgreement {
+    std::string state = "off";  // "off" (no --map), "unknown", "agreeing", "disagreeing"
+    double fraction = 0.0;      // agreeing beam end points over the recent scans (0..1)
+    std::string reason;
+    bool writes_held = false;        // landmark and label writes are held
+    std::size_t landmarks_held = 0;  // landmarks waiting to be written
+  };
+  MapAgreement map_agreement;
 };
 
 // An immutable picture of the semantic map (paper §3), published by the mapping pipeline.
@@ -240,10 +250,14 @@ struct SimUserHoldDoor {
   std::optional<Eigen::Vector3d> point;  // m, map frame: pointed at while holding
   double point_duration = 3.0;           // s of pointing (<= duration)
 };
-using Command =
-    std::variant<CmdVel, EngageEstop, ReleaseEstop, StartTask, CancelTask, TaskHeartbeat,
-                 StartLabeling, ConfirmLabeling, CancelLabeling, SimUserPoint, SimUserWalk,
-                 SimUserHoldDoor>;
+// Places the robot: its pose now in the map frame (as RViz's 2D Pose Estimate).
+struct SetInitialPose {
+  Pose2 pose;  // m, m, rad
+};
+
+using Command = std::variant<CmdVel, EngageEstop, ReleaseEstop, StartTask, CancelTask,
+                             TaskHeartbeat, StartLabeling, ConfirmLabeling, CancelLabeling,
+                             SimUserPoint, SimUserWalk, SimUserHoldDoor, SetInitialPose>;
 
 // A submitted command's claim, shared by the backend and the API: the backend takes it just
 // before it executes the command, the API cancels it when it answers its client without the

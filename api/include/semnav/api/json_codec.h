@@ -74,6 +74,8 @@ Result<SimUserPoint> SimUserPointFromJson(const nlohmann::json& json);
 // {"door": name, "duration"?: s in (0, 120], "point"?: [x, y, z], "point_duration"?: s in [0, 120]}
 Result<SimUserHoldDoor> SimUserHoldDoorFromJson(const nlohmann::json& json);
 Result<SimUserWalk> SimUserWalkFromJson(const nlohmann::json& json);
+// {x, y, theta}: m, m, rad in the map frame, each required and finite.
+Result<SetInitialPose> SetInitialPoseFromJson(const nlohmann::json& json);
 // {"label": string | null} (null removes the label). Validation of the text is the backend's.
 Result<std::optional<std::string>> LabelFromJson(const nlohmann::json& json);
 // ParseJsonBody + CmdVelFromJson.
