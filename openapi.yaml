@@ -1600,7 +1600,7 @@ components:
         event:
           type: string
           description: "stable snake_case name; task_update and task_phase (a context-aware following phase change) carry `task`, labeling_update `labeling`; events_missed stands for events the subscriber did not read before the 256-event history dropped them (its message gives the count and the seq range; its seq is the last of them)"
-          enum: [server_started, estop_engaged, estop_released, teleop_timeout, safety_stop, task_update, task_phase, map_changed, landmark_labeled, labeling_update, events_missed]
+          enum: [server_started, estop_engaged, estop_released, teleop_timeout, safety_stop, task_update, task_phase, map_changed, landmark_labeled, labeling_update, map_agreement, robot_placed, events_missed]
         message: {type: string, description: human-readable}
         task:
           allOf: [{$ref: "#/components/schemas/TaskEvent"}]

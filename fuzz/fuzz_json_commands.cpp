@@ -71,6 +71,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (auto v = SimUserWalkFromJson(j)) {
     FUZZ_CHECK(v->to.allFinite() && v->to.cwiseAbs().maxCoeff() <= 1e6, "walk target");
   }
+  if (auto v = SetInitialPoseFromJson(j)) {
+    FUZZ_CHECK(std::isfinite(v->pose.x) && std::isfinite(v->pose.y) && std::abs(v->pose.x) <= 1e6 &&
+                   std::abs(v->pose.y) <= 1e6 && std::abs(v->pose.theta) <= std::numbers::pi + 1e-9,
+               "initial pose");
+  }
   (void)LabelFromJson(j);
   // Encoding an error that quotes the input never throws either (invalid UTF-8 is replaced).
   (void)Dump(ErrorJson("invalid_argument", body));

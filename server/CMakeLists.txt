@@ -11,7 +11,7 @@ target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_
 target_link_libraries(semnav_server_loop PUBLIC semnav_robot_sim semnav_sim semnav_core Threads::Threads)
 target_include_directories(semnav_server_loop PUBLIC ${PROJECT_SOURCE_DIR}/api/include)
 semnav_add_test(semnav_server_test SOURCES robot_loop_test.cpp robot_loop_robot_test.cpp loop_stats_test.cpp
-  camera_driver_test.cpp
+  camera_driver_test.cpp map_write_gate_test.cpp
   LIBS semnav_server_loop)
 # The command queue and the event history when the loop falls behind (a robot stalled on
 # purpose; one test through the HTTP API).

@@ -32,40 +32,34 @@ std::vector<slam::Landmark> MapWriteGate::Writable(
 }
 
 void MapWriteGate::Save(const std::vector<slam::Landmark>& changed) {
+  if (auto s = Write(changed); !s)
+    std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
+}
+
+Status MapWriteGate::Flush() { return Write({}); }
+
+Status MapWriteGate::Write(const std::vector<slam::Landmark>& changed) {
+  std::lock_guard writing(write_mutex_);  // before mutex_, always
+  std::map<int, slam::Landmark> held;
   std::vector<slam::Landmark> write;
   {
     std::lock_guard lock(mutex_);
     if (!open_) {
       for (const auto& l : changed) held_[l.id] = l;
-      return;
+      return OkStatus();
     }
-    // A held older version of these must not overwrite them when the held ones are flushed.
+    // The held landmarks go with these (a held older version of one of these is dropped).
     for (const auto& l : changed) held_.erase(l.id);
-    write = Writable(changed);
-  }
-  if (write.empty()) return;
-  std::lock_guard writing(write_mutex_);
-  if (auto s = save_(write); !s)
-    std::cerr << "semnav-server: cannot store landmarks: " << s.error().message << "\n";
-}
-
-Status MapWriteGate::Flush() {
-  std::lock_guard writing(write_mutex_);
-  std::map<int, slam::Landmark> held;
-  std::vector<slam::Landmark> write;
-  {
-    std::lock_guard lock(mutex_);
-    if (!open_ || held_.empty()) return OkStatus();
     held.swap(held_);
-    std::vector<slam::Landmark> changed;
-    for (const auto& [id, l] : held) changed.push_back(l);
-    write = Writable(changed);
+    std::vector<slam::Landmark> all = changed;
+    for (const auto& [id, l] : held) all.push_back(l);
+    write = Writable(all);
   }
-  Status s = write.empty() ? OkStatus() : save_(write);
-  if (!s) {
+  if (write.empty()) return OkStatus();
+  Status s = save_(write);
+  if (!s) {  // the held ones stay held (a newer change wins), to go with the next write
     std::lock_guard lock(mutex_);
-    for (auto& [id, l] : held) held_.emplace(id, std::move(l));  // a newer change wins
-    std::cerr << "semnav-server: cannot store the held landmarks: " << s.error().message << "\n";
+    for (auto& [id, l] : held) held_.emplace(id, std::move(l));
   }
   return s;
 }

@@ -32,11 +32,12 @@ class MapWriteGate {
   // gate opened with landmarks held: the caller has Flush() run off its thread.
   bool Update(bool open, std::string reason, const Pose2& building_from_slam);
   // Mapper thread: landmarks the SLAM changed (its frame). Written now in the building frame
-  // when open, else held. After the robot was placed anew, restored landmarks are not written
-  // again (their SLAM-frame geometry was placed with the start pose, not the new one).
+  // when open (with any still held), else held. After the robot was placed anew, restored
+  // landmarks are not written again (their SLAM-frame geometry was placed with the start pose,
+  // not the new one). A store error is reported on stderr.
   void Save(const std::vector<slam::Landmark>& changed);
   // Any thread but the loop's: writes what is held, if open. The store's error, if any (the
-  // landmarks stay held then).
+  // landmarks stay held then, and go with the next write).
   Status Flush();
   // OkStatus when label writes may go through, else kFailedPrecondition saying why.
   Status CheckLabelWrite() const;
@@ -46,6 +47,8 @@ class MapWriteGate {
   Pose2 building_from_slam() const;
 
  private:
+  // Save and Flush: `changed` and the held landmarks written if open, else `changed` held.
+  Status Write(const std::vector<slam::Landmark>& changed);
   // mutex_ held: `changed` with what this gate may write, in the building frame.
   std::vector<slam::Landmark> Writable(const std::vector<slam::Landmark>& changed) const;
 

@@ -323,7 +323,11 @@ void RobotLoop::UpdateScanAgreement(bool new_scan) {
     if (write_gate_->Update(open, reason, MapFromSlam())) flush_pending_ = true;
     // The held landmarks are written on the label writer's thread, never the loop's.
     if (flush_pending_ && open)
-      flush_pending_ = !label_writer_->Post([gate = write_gate_] { (void)gate->Flush(); });
+      flush_pending_ = !label_writer_->Post([gate = write_gate_] {
+        if (auto s = gate->Flush(); !s)  // held still: they go with the mapper's next write
+          std::fprintf(stderr, "semnav-server: cannot store the held landmarks: %s\n",
+                       s.error().message.c_str());
+      });
     held = write_gate_->held();
   }
   const std::string state = AgreementStateName(agreement_->state());

@@ -524,7 +524,8 @@ async function connect() {
       for (const f of [...app.stateListeners]) f(m);
     } else if (m.type === 'event') {
       addEvent(m);
-      if (m.event === 'map_changed' || m.event === 'landmark_labeled') refreshLandmarks();
+      if (m.event === 'map_changed' || m.event === 'landmark_labeled' || m.event === 'robot_placed')
+        refreshLandmarks();
     }
   };
   ws.onclose = () => {
