@@ -150,6 +150,8 @@ void RobotLoop::Start() {
   if (options_.check_scan_agreement && map_) {
     if (auto a = localization::ScanAgreement::Create(*map_, options_.scan_agreement)) {
       agreement_.emplace(std::move(*a));
+      // Closed before the mapper starts: nothing is written before a scan agreed.
+      if (write_gate_) write_gate_->Update(false, "no scan checked yet", MapFromSlam());
       std::lock_guard lock(agreement_mutex_);
       agreement_info_.state = "unknown";
       agreement_info_.reason = "no scan checked yet";

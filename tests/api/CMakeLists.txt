@@ -42,11 +42,12 @@ if(TARGET semnav-server AND TARGET semnav_api_test_client AND SEMNAV_BUILD_TESTS
          nlohmann_json::nlohmann_json)
   add_dependencies(semnav_map_live_test semnav-server)
   # A shared building frame: --map with a wrong --initial-pose holds the database writes until
-  # POST /api/v1/initial_pose places the robot where its scans agree with the map.
+  # POST /api/v1/initial_pose places the robot where its scans agree with the map; on a shared
+  # PostgreSQL database a misplaced robot leaves the stored map as it was.
   semnav_add_test(semnav_frame_live_test
     SOURCES frame_live_test.cpp
     LIBS semnav_test_server_process semnav_api_test_client semnav_mapio semnav_storage
-         nlohmann_json::nlohmann_json)
+         semnav_pg_test_server nlohmann_json::nlohmann_json)
   add_dependencies(semnav_frame_live_test semnav-server)
   # Durability: corrupt-file refusal and the SIGKILL crash test (~40 s).
   semnav_add_test(semnav_durability_test

@@ -11,9 +11,11 @@
 #include <iostream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 
+#include "pg_test_server.h"
 #include "semnav/mapio/ros_map.h"
 #include "semnav/storage/map_store.h"
 #include "server_process.h"
@@ -76,6 +78,25 @@ double ToWall(const semnav::OccupancyGrid& g, const Eigen::Vector2d& p) {
   return best;
 }
 
+// The office's occupancy grid as a ROS map file (dir/grid.yaml + grid.pgm), from a server of the
+// office itself; `*truth` the simulated robot's true start, `*grid` the map as loaded back.
+void ExportOffice(const TempDir& dir, json* truth, std::optional<semnav::OccupancyGrid>* grid) {
+  ServerProcess office;
+  ASSERT_EQ(office.Start("", {"--no-camera"}), "");
+  HttpClient http("127.0.0.1", office.port());
+  const auto yaml = http.Request("GET", "/api/v1/map/grid.yaml");
+  const auto pgm = http.Request("GET", "/api/v1/map/grid.pgm");
+  ASSERT_EQ(yaml.status, 200) << yaml.body;
+  ASSERT_EQ(pgm.status, 200);
+  std::ofstream(dir / "grid.yaml") << yaml.body;
+  std::ofstream(dir / "grid.pgm", std::ios::binary) << pgm.body;
+  *truth = Get(http, "/api/v1/state")["sim"]["robot_pose"];
+  ASSERT_EQ(office.Terminate(std::chrono::seconds(30)), 0);
+  auto loaded = semnav::mapio::LoadRosMap((dir / "grid.yaml").string());
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  *grid = std::move(*loaded);
+}
+
 TEST(FrameLive, InitialPoseFlagErrors) {
   for (const std::string bad : {"1,2", "1,2,x", "1,2,3,4", ""}) {
     SCOPED_TRACE(bad);
@@ -90,25 +111,10 @@ TEST(FrameLive, InitialPoseFlagErrors) {
 
 TEST(FrameLive, WrongStartPoseWritesNothingUntilPlacedAtItsTruePose) {
   TempDir dir("frame_live");
-  // The office's occupancy grid as a ROS map file, from a server of the office itself; and the
-  // simulated robot's true start.
   json truth;
-  {
-    ServerProcess office;
-    ASSERT_EQ(office.Start("", {"--no-camera"}), "");
-    HttpClient http("127.0.0.1", office.port());
-    const auto yaml = http.Request("GET", "/api/v1/map/grid.yaml");
-    const auto pgm = http.Request("GET", "/api/v1/map/grid.pgm");
-    ASSERT_EQ(yaml.status, 200) << yaml.body;
-    ASSERT_EQ(pgm.status, 200);
-    std::ofstream(dir / "grid.yaml") << yaml.body;
-    std::ofstream(dir / "grid.pgm", std::ios::binary) << pgm.body;
-    truth = Get(http, "/api/v1/state")["sim"]["robot_pose"];
-    ASSERT_EQ(office.Terminate(std::chrono::seconds(30)), 0);
-  }
+  std::optional<semnav::OccupancyGrid> grid;
+  ASSERT_NO_FATAL_FAILURE(ExportOffice(dir, &truth, &grid));
   const std::string map_file = (dir / "grid.yaml").string();
-  auto grid = semnav::mapio::LoadRosMap(map_file);
-  ASSERT_TRUE(grid) << grid.error().message;
   const double tx = truth["x"], ty = truth["y"], tth = truth["theta"];
   // 1 m off along x and 0.3 rad off: a wrong start in the building.
   const double wx = tx + 1.0, wy = ty, wth = tth + 0.3;
@@ -208,6 +214,86 @@ TEST(FrameLive, WrongStartPoseWritesNothingUntilPlacedAtItsTruePose) {
                                    R"({"label": "Wall"})", {{"content-type", "application/json"}});
   EXPECT_EQ(label2.status, 200) << label2.body;
   EXPECT_EQ(robot.Terminate(std::chrono::seconds(30)), 0);
+}
+
+// Two robots of one building on one PostgreSQL database: robot A, started at its true pose,
+// maps and stores its landmarks; robot B, started on that database 1 m and 0.3 rad off, restores
+// them, maps beside them and is refused a label, and leaves every stored landmark as it was.
+TEST(FramePostgresLiveTest, MisplacedRobotLeavesTheSharedMapAsItWas) {
+  auto pg = semnav::testing::PgTestServer::Start();
+  if (!pg && pg.error().code == semnav::ErrorCode::kNotFound) GTEST_SKIP() << pg.error().message;
+  ASSERT_TRUE(pg) << pg.error().message;
+  auto url = (*pg)->CreateDatabase("building");
+  ASSERT_TRUE(url) << url.error().message;
+  TempDir dir("frame_pg");
+  json truth;
+  std::optional<semnav::OccupancyGrid> grid;
+  ASSERT_NO_FATAL_FAILURE(ExportOffice(dir, &truth, &grid));
+  const std::string map_file = (dir / "grid.yaml").string();
+  const double tx = truth["x"], ty = truth["y"], tth = truth["theta"];
+
+  std::vector<semnav::slam::Landmark> before;
+  {
+    ServerProcess a;
+    ASSERT_EQ(a.Start(*url, {"--map", map_file, "--initial-pose", PoseArg(tx, ty, tth),
+                             "--realtime-factor", "0"}),
+              "");
+    HttpClient http("127.0.0.1", a.port());
+    json landmarks;
+    ASSERT_TRUE(semnav::testing::WaitFirstKeyframe(a, http, &landmarks));
+    const auto stored = WaitSim(a, 5.0, [&] {
+      before = Stored(*url, "office");
+      return Get(http, "/api/v1/health")["map_agreement"]["state"] == "agreeing" &&
+             before.size() == landmarks["landmarks"].size();
+    });
+    ASSERT_TRUE(stored) << stored.failure << " (" << before.size() << " stored)";
+    EXPECT_EQ(a.Terminate(std::chrono::seconds(30)), 0);
+  }
+  ASSERT_FALSE(before.empty());
+
+  ServerProcess b;
+  ASSERT_EQ(b.Start(*url, {"--map", map_file, "--initial-pose", PoseArg(tx + 1.0, ty, tth + 0.3),
+                           "--realtime-factor", "0"}),
+            "");
+  EXPECT_NE(b.output().find("restored " + std::to_string(before.size()) + " landmarks"),
+            std::string::npos)
+      << b.output();
+  HttpClient http("127.0.0.1", b.port());
+  json health, landmarks;
+  const auto disagreeing = WaitSim(b, 5.0, [&] {
+    health = Get(http, "/api/v1/health");
+    return health["map_agreement"]["state"] == "disagreeing";
+  });
+  ASSERT_TRUE(disagreeing) << disagreeing.failure << "\n" << health.dump();
+  ASSERT_TRUE(semnav::testing::WaitFirstKeyframe(b, http, &landmarks));
+  const int id = before.front().id;
+  const auto label = http.Request("PATCH", "/api/v1/landmarks/" + std::to_string(id),
+                                  R"({"label": "Wall"})", {{"content-type", "application/json"}});
+  EXPECT_EQ(label.status, 409) << label.body;
+  // What it mapped (the restored landmarks it refined, the ones it added) is held.
+  const auto held = WaitSim(b, 5.0, [&] {
+    health = Get(http, "/api/v1/health");
+    return health["map_agreement"]["landmarks_held"].get<std::size_t>() > 0;
+  });
+  EXPECT_TRUE(held) << held.failure << "\n" << health.dump();
+  std::cout << "misplaced robot B: " << landmarks["landmarks"].size() << " landmarks on its API, "
+            << health["map_agreement"].dump() << "\n";
+  EXPECT_EQ(b.Terminate(std::chrono::seconds(30)), 0);
+
+  // The shared map is as robot A left it, landmark for landmark.
+  const auto after = Stored(*url, "office");
+  ASSERT_EQ(after.size(), before.size());
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    SCOPED_TRACE("landmark " + std::to_string(after[i].id));
+    EXPECT_EQ(after[i].id, before[i].id);
+    EXPECT_EQ(after[i].label, before[i].label);
+    EXPECT_EQ(after[i].observations, before[i].observations);
+    EXPECT_EQ(after[i].point, before[i].point);
+    EXPECT_EQ(after[i].plane, before[i].plane);
+    EXPECT_EQ(after[i].line_from, before[i].line_from);
+    EXPECT_EQ(after[i].line_to, before[i].line_to);
+  }
+  EXPECT_TRUE((*pg)->Stop());
 }
 
 }  // namespace
