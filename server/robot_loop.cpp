@@ -451,8 +451,9 @@ void RobotLoop::Tick(std::array<double, kStageCount>* stage_s) {
   const double now = robot_->Now();
   const Odometry odom = robot_->odometry();
   // The odometry frame is placed in the map frame at the first odometry (a simulator's is there
-  // from the start; a real robot's arrives with its first message).
-  if (!placed_ && (sim_ || odom.stamp > 0)) {
+  // from the start; a real robot's arrives with its first message); without an initial pose it
+  // is the map frame from the first tick.
+  if (!placed_ && (!options_.initial_pose || sim_ || odom.stamp > 0)) {
     if (options_.initial_pose)
       slam_from_odom_ = Compose(*options_.initial_pose, Inverse(odom.pose));
     placed_ = true;
