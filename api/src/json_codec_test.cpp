@@ -180,6 +180,14 @@ TEST(JsonCodec, GridEventHealthError) {
   EXPECT_TRUE(j["robot"]["streams"][1]["age_s"].is_null());  // never received
   EXPECT_DOUBLE_EQ(j["robot"]["progress"].get<double>(), 0.25);
   EXPECT_TRUE(j["robot"]["clock_origin"].is_null());
+  EXPECT_EQ(j["map_agreement"]["state"], "off");  // no --map
+  h.map_agreement = {"disagreeing", 0.41, "41% of 900", true, 12};
+  j = ToJson(h)["map_agreement"];
+  EXPECT_EQ(j["state"], "disagreeing");
+  EXPECT_DOUBLE_EQ(j["fraction"].get<double>(), 0.41);
+  EXPECT_EQ(j["reason"], "41% of 900");
+  EXPECT_EQ(j["writes_held"], true);
+  EXPECT_EQ(j["landmarks_held"], 12);
 
   j = ErrorJson("not_found", "x");
   EXPECT_EQ(j["error"]["code"], "not_found");
@@ -201,6 +209,22 @@ TEST(JsonCodec, ConfirmTakesExactlyOneOfLandmarkIdAndCandidateId) {
        {"{}", R"({"landmark_id": 1, "candidate_id": 1})", R"({"candidate_id": -1})",
         R"({"candidate_id": "1"})", R"({"cluster": 1})", "[]"}) {
     auto r = ConfirmLabelingFromJson(4, nlohmann::json::parse(body));
+    ASSERT_FALSE(r.has_value()) << body;
+    EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << body;
+  }
+}
+
+TEST(JsonCodec, InitialPoseNeedsFiniteXYAndTheta) {
+  auto pose = SetInitialPoseFromJson(nlohmann::json::parse(R"({"x": 1.5, "y": -2, "theta": 7})"));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  EXPECT_EQ(pose->pose.x, 1.5);
+  EXPECT_EQ(pose->pose.y, -2.0);
+  EXPECT_NEAR(pose->pose.theta, 7.0 - 2 * M_PI, 1e-12);  // wrapped
+  for (const char* body :
+       {"{}", R"({"x": 1, "y": 2})", R"({"x": 1, "theta": 0})", R"({"x": "1", "y": 2, "theta": 0})",
+        R"({"x": 1e7, "y": 2, "theta": 0})", R"({"x": 1, "y": 2, "theta": 1e4})",
+        R"({"x": 1, "y": 2, "theta": 0, "z": 0})", R"({"pose": {"x": 1}})", "[1, 2, 0]"}) {
+    auto r = SetInitialPoseFromJson(nlohmann::json::parse(body));
     ASSERT_FALSE(r.has_value()) << body;
     EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << body;
   }
