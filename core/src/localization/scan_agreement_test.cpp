@@ -114,6 +114,21 @@ TEST(ScanAgreement, ScanAtTheTruePoseAgreesAndOneMetreOrAFifthOfARadianOffDoesNo
   EXPECT_GT(agreement->fraction(), 0.97);
 }
 
+// A localized robot keeps a small pose error: within the tolerance its scans still agree.
+TEST(ScanAgreement, ASmallPoseErrorStillAgrees) {
+  const OccupancyGrid g = Room();
+  const Pose2 truth{5.0, 3.0, 0.4};
+  const LaserScan scan = CastScan(g, truth);
+  const Pose2 close[] = {{5.1, 3.0, 0.4}, {5.0, 2.9, 0.4}, {5.0, 3.0, 0.43}, {5.07, 3.07, 0.38}};
+  for (const Pose2& belief : close) {
+    auto a = *ScanAgreement::Create(g);
+    std::printf("belief (%.2f, %.2f, %.2f): %.0f%% agree\n", belief.x, belief.y, belief.theta,
+                100.0 * Fraction(a.Score(scan, belief)));
+    for (int k = 0; k < 10; ++k) a.Add(scan, belief);
+    EXPECT_EQ(a.state(), AgreementState::kAgreeing) << a.reason();
+  }
+}
+
 TEST(ScanAgreement, UnknownWithoutEnoughBeamsOnTheMap) {
   const OccupancyGrid g = Room();
   LaserScan empty = CastScan(g, {5.0, 3.0, 0.0});
