@@ -4,14 +4,14 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(semnav_server_loop STATIC robot_loop.cpp robot_loop_commands.cpp robot_loop_semantic.cpp
   robot_loop_state.cpp people_pipeline.cpp sim_task_inputs.cpp
-  mapping_worker.cpp camera_driver.cpp loop_stats.cpp)
+  mapping_worker.cpp map_write_gate.cpp camera_driver.cpp loop_stats.cpp)
 target_include_directories(semnav_server_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(semnav_server_loop PRIVATE SEMNAV_VERSION="${PROJECT_VERSION}"
   PUBLIC SEMNAV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 target_link_libraries(semnav_server_loop PUBLIC semnav_robot_sim semnav_sim semnav_core Threads::Threads)
 target_include_directories(semnav_server_loop PUBLIC ${PROJECT_SOURCE_DIR}/api/include)
 semnav_add_test(semnav_server_test SOURCES robot_loop_test.cpp robot_loop_robot_test.cpp loop_stats_test.cpp
-  camera_driver_test.cpp
+  camera_driver_test.cpp map_write_gate_test.cpp
   LIBS semnav_server_loop)
 # The command queue and the event history when the loop falls behind (a robot stalled on
 # purpose; one test through the HTTP API).

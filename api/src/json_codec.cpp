@@ -23,9 +23,11 @@ json TwistJson(const Twist2& t) { return {{"linear", Num(t.linear)}, {"angular",
 namespace {
 
 Result<double> FiniteNumber(const json& j, const std::string& name, double limit) {
-  if (!j.is_number()) return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' must be a number");
+  if (!j.is_number())
+    return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' must be a number");
   const double v = j.get<double>();
-  if (!std::isfinite(v)) return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' must be finite");
+  if (!std::isfinite(v))
+    return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' must be finite");
   if (std::abs(v) > limit) {
     return MakeError(ErrorCode::kInvalidArgument,
                      "field '" + name + "' is out of range (|value| <= " + Dump(limit) + ")");
@@ -36,8 +38,9 @@ Result<double> FiniteNumber(const json& j, const std::string& name, double limit
 Result<int> IdField(const json& j, const std::string& name) {
   if (!j.is_number_integer())
     return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' must be an integer");
-  if (j.is_number_unsigned() ? j.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<int>::max())
-                             : (j.get<std::int64_t>() < 0 || j.get<std::int64_t>() > std::numeric_limits<int>::max()))
+  if (j.is_number_unsigned()
+          ? j.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<int>::max())
+          : (j.get<std::int64_t>() < 0 || j.get<std::int64_t>() > std::numeric_limits<int>::max()))
     return MakeError(ErrorCode::kInvalidArgument, "field '" + name + "' is out of range");
   return static_cast<int>(j.get<std::int64_t>());
 }
@@ -116,28 +119,27 @@ json ToJson(const StateSnapshot& s, bool include_scan) {
               {"pan", Num(c.pan)},
               {"aim_track", c.aim_track ? json(*c.aim_track) : json(nullptr)}};
   }
-  json out = {
-      {"sim_time", Num(s.sim_time)},
-      {"wall_time", Num(s.wall_time)},
-      {"tick", s.tick},
-      {"robot",
-       {{"pose", ToJson(s.robot_pose)},
-        {"velocity", TwistJson(s.robot_velocity)},
-        {"backend", s.robot.backend},
-        {"commands_executed", s.robot.commands_executed},
-        {"pose_source", s.robot.pose_source}}},
-      {"command", TwistJson(s.command)},
-      {"estop", {{"engaged", s.estop_engaged}}},
-      {"teleop_active", s.teleop_active},
-      {"safety",
-       {{"stopped", s.safety.stopped},
-        {"reason", s.safety.reason},
-        {"scale", Num(s.safety.scale)},
-        {"clearance_m", Num(s.safety.clearance)},
-        {"laser_age_s", Num(s.safety.laser_age)},
-        {"odometry_age_s", Num(s.safety.odometry_age)}}},
-      {"people", std::move(people)},
-      {"camera", std::move(camera)}};
+  json out = {{"sim_time", Num(s.sim_time)},
+              {"wall_time", Num(s.wall_time)},
+              {"tick", s.tick},
+              {"robot",
+               {{"pose", ToJson(s.robot_pose)},
+                {"velocity", TwistJson(s.robot_velocity)},
+                {"backend", s.robot.backend},
+                {"commands_executed", s.robot.commands_executed},
+                {"pose_source", s.robot.pose_source}}},
+              {"command", TwistJson(s.command)},
+              {"estop", {{"engaged", s.estop_engaged}}},
+              {"teleop_active", s.teleop_active},
+              {"safety",
+               {{"stopped", s.safety.stopped},
+                {"reason", s.safety.reason},
+                {"scale", Num(s.safety.scale)},
+                {"clearance_m", Num(s.safety.clearance)},
+                {"laser_age_s", Num(s.safety.laser_age)},
+                {"odometry_age_s", Num(s.safety.odometry_age)}}},
+              {"people", std::move(people)},
+              {"camera", std::move(camera)}};
   // Only a simulated robot has ground truth: on a real robot the state has no sim block.
   if (s.simulated) out["sim"] = std::move(sim);
   json tasks = json::array();
@@ -190,7 +192,9 @@ json ToJson(const Event& e) {
 }
 
 json ToJson(const labeling::LabelingRecord& r) {
-  auto vec3 = [](const Eigen::Vector3d& v) { return json::array({Num(v.x()), Num(v.y()), Num(v.z())}); };
+  auto vec3 = [](const Eigen::Vector3d& v) {
+    return json::array({Num(v.x()), Num(v.y()), Num(v.z())});
+  };
   json candidates = json::array();
   for (const auto& c : r.candidates) {
     json cj = {{"candidate_id", c.candidate_id},
@@ -216,7 +220,8 @@ json ToJson(const labeling::LabelingRecord& r) {
               {"candidates", std::move(candidates)},
               {"method", r.method},
               {"ray", nullptr}};
-  if (r.has_ray) out["ray"] = {{"origin", vec3(r.ray_origin)}, {"direction", vec3(r.ray_direction)}};
+  if (r.has_ray)
+    out["ray"] = {{"origin", vec3(r.ray_origin)}, {"direction", vec3(r.ray_direction)}};
   return out;
 }
 
@@ -244,7 +249,8 @@ Result<StartLabeling> LabelingRequestFromJson(const json& j) {
   if (!text) return std::unexpected(text.error());
   r.label = std::move(*text);
   if (auto kind = j.find("kind"); kind != j.end()) {
-    if (!kind->is_string()) return MakeError(ErrorCode::kInvalidArgument, "field 'kind' must be a string");
+    if (!kind->is_string())
+      return MakeError(ErrorCode::kInvalidArgument, "field 'kind' must be a string");
     r.kind = kind->get<std::string>();
     if (r.kind != "plane" && r.kind != "object")
       return MakeError(ErrorCode::kInvalidArgument, "kind must be 'plane' or 'object'");
@@ -255,7 +261,8 @@ Result<StartLabeling> LabelingRequestFromJson(const json& j) {
 Result<int> LandmarkIdFromJson(const json& j) {
   if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
   for (const auto& [key, value] : j.items()) {
-    if (key != "landmark_id") return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+    if (key != "landmark_id")
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
   }
   auto it = j.find("landmark_id");
   if (it == j.end()) return MakeError(ErrorCode::kInvalidArgument, "missing field 'landmark_id'");
@@ -287,7 +294,8 @@ Result<SimUserPoint> SimUserPointFromJson(const json& j) {
   SimUserPoint r;
   auto t = j.find("target");
   if (t == j.end() || !t->is_array() || t->size() != 3)
-    return MakeError(ErrorCode::kInvalidArgument, "field 'target' must be [x, y, z] (m, map frame)");
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "field 'target' must be [x, y, z] (m, map frame)");
   for (int i = 0; i < 3; ++i) {
     auto v = FiniteNumber((*t)[i], "target[" + std::to_string(i) + "]", 1e6);
     if (!v) return std::unexpected(v.error());
@@ -316,6 +324,29 @@ Result<SimUserWalk> SimUserWalkFromJson(const json& j) {
     if (!v) return std::unexpected(v.error());
     r.to[i] = *v;
   }
+  return r;
+}
+
+Result<SetInitialPose> SetInitialPoseFromJson(const json& j) {
+  if (!j.is_object())
+    return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object {x, y, theta}");
+  for (const auto& [key, value] : j.items()) {
+    if (key != "x" && key != "y" && key != "theta")
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+  }
+  SetInitialPose r;
+  double* fields[] = {&r.pose.x, &r.pose.y, &r.pose.theta};
+  const char* names[] = {"x", "y", "theta"};
+  for (int i = 0; i < 3; ++i) {
+    auto it = j.find(names[i]);
+    if (it == j.end())
+      return MakeError(ErrorCode::kInvalidArgument, std::string("missing field '") + names[i] +
+                                                        "' (m, m, rad in the map frame)");
+    auto v = FiniteNumber(*it, names[i], i < 2 ? 1e6 : 1e3);
+    if (!v) return std::unexpected(v.error());
+    *fields[i] = *v;
+  }
+  r.pose.theta = WrapAngle(r.pose.theta);
   return r;
 }
 
@@ -361,7 +392,9 @@ Result<SimUserHoldDoor> SimUserHoldDoorFromJson(const json& j) {
 }
 
 json ToJson(const slam::Landmark& l) {
-  auto vec3 = [](const Eigen::Vector3d& v) { return json::array({Num(v.x()), Num(v.y()), Num(v.z())}); };
+  auto vec3 = [](const Eigen::Vector3d& v) {
+    return json::array({Num(v.x()), Num(v.y()), Num(v.z())});
+  };
   json out = {{"id", l.id},
               {"kind", slam::LandmarkKindName(l.kind)},
               {"label", l.label},
@@ -369,11 +402,13 @@ json ToJson(const slam::Landmark& l) {
               {"last_seen", Num(l.last_seen)},
               {"observations", l.observations}};
   json cov = json::array();
-  for (Eigen::Index i = 0; i < l.covariance_diag.size(); ++i) cov.push_back(Num(l.covariance_diag[i]));
+  for (Eigen::Index i = 0; i < l.covariance_diag.size(); ++i)
+    cov.push_back(Num(l.covariance_diag[i]));
   out["covariance_diag"] = std::move(cov);
   switch (l.kind) {
     case slam::LandmarkKind::kPlane: {
-      out["plane"] = json::array({Num(l.plane[0]), Num(l.plane[1]), Num(l.plane[2]), Num(l.plane[3])});
+      out["plane"] =
+          json::array({Num(l.plane[0]), Num(l.plane[1]), Num(l.plane[2]), Num(l.plane[3])});
       json hull = json::array();
       for (const auto& v : l.hull) hull.push_back(vec3(v));
       out["hull"] = std::move(hull);
@@ -565,7 +600,13 @@ json ToJson(const HealthInfo& h) {
             {"queued_writes", h.database_state.queued_writes},
             {"dropped_writes", h.database_state.dropped_writes},
             {"last_error", h.database_state.last_error}}},
-          {"robot", ToJson(h.robot)}};
+          {"robot", ToJson(h.robot)},
+          {"map_agreement",
+           {{"state", h.map_agreement.state},
+            {"fraction", Num(h.map_agreement.fraction)},
+            {"reason", h.map_agreement.reason},
+            {"writes_held", h.map_agreement.writes_held},
+            {"landmarks_held", h.map_agreement.landmarks_held}}}};
 }
 
 json ToJson(const RobotHealthInfo& r) {
@@ -620,7 +661,6 @@ Result<CmdVel> CmdVelFromJson(const json& j) {
   return out;
 }
 
-
 Result<TaskRequest> TaskRequestFromJson(const json& j) {
   if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
   auto type = j.find("type");
@@ -673,7 +713,8 @@ Result<TaskRequest> TaskRequestFromJson(const json& j) {
   }
   if (auto pose = j.find("pose"); pose != j.end() && !pose->is_null()) {
     if (!pose->is_object())
-      return MakeError(ErrorCode::kInvalidArgument, "field 'pose' must be an object {x, y, theta?}");
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "field 'pose' must be an object {x, y, theta?}");
     for (const auto& [key, value] : pose->items()) {
       if (key != "x" && key != "y" && key != "theta")
         return MakeError(ErrorCode::kInvalidArgument, "unknown field 'pose." + key + "'");
@@ -682,7 +723,8 @@ Result<TaskRequest> TaskRequestFromJson(const json& j) {
     for (const char* key : {"x", "y"}) {
       auto it = pose->find(key);
       if (it == pose->end())
-        return MakeError(ErrorCode::kInvalidArgument, std::string("missing field 'pose.") + key + "'");
+        return MakeError(ErrorCode::kInvalidArgument,
+                         std::string("missing field 'pose.") + key + "'");
       auto v = FiniteNumber(*it, std::string("pose.") + key, 1e6);
       if (!v) return std::unexpected(v.error());
       (key[0] == 'x' ? p.x : p.y) = *v;
@@ -706,7 +748,8 @@ Result<TaskRequest> TaskRequestFromJson(const json& j) {
 Result<std::optional<std::string>> LabelFromJson(const json& j) {
   if (!j.is_object()) return MakeError(ErrorCode::kInvalidArgument, "body must be a JSON object");
   for (const auto& [key, value] : j.items()) {
-    if (key != "label") return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
+    if (key != "label")
+      return MakeError(ErrorCode::kInvalidArgument, "unknown field '" + key + "'");
   }
   auto it = j.find("label");
   if (it == j.end()) return MakeError(ErrorCode::kInvalidArgument, "missing field 'label'");

@@ -154,14 +154,17 @@ TEST(JsonCodec, GridEventHealthError) {
   te.id = 3;
   te.type = "follow";
   te.state = tasks::TaskState::kExecuting;
-  te.notice = tasks::TaskNotice{"phase", "labeling_stop: signal -> approach",
-                                {{"behavior", "labeling_stop"}, {"from", "signal"}, {"to", "approach"}}};
+  te.notice =
+      tasks::TaskNotice{"phase",
+                        "labeling_stop: signal -> approach",
+                        {{"behavior", "labeling_stop"}, {"from", "signal"}, {"to", "approach"}}};
   Event pe{6, 2.0, "task_phase", "phase", te};
   j = ToJson(pe);
   EXPECT_EQ(j["event"], "task_phase");
   EXPECT_EQ(j["task"]["notice"]["kind"], "phase");
   EXPECT_EQ(j["task"]["notice"]["fields"]["to"], "approach");
-  EXPECT_FALSE(ToJson(Event{7, 1.0, "task_update", "x", tasks::TaskEvent{}})["task"].contains("notice"));
+  EXPECT_FALSE(
+      ToJson(Event{7, 1.0, "task_update", "x", tasks::TaskEvent{}})["task"].contains("notice"));
 
   HealthInfo h;
   h.version = "0.1.0";
@@ -190,6 +193,15 @@ TEST(JsonCodec, GridEventHealthError) {
   EXPECT_EQ(j["queued_writes"], 3);
   EXPECT_EQ(j["dropped_writes"], 1);
   EXPECT_EQ(j["last_error"], "cannot connect");
+  j = ToJson(HealthInfo{});
+  EXPECT_EQ(j["map_agreement"]["state"], "off");  // no --map
+  h.map_agreement = {"disagreeing", 0.41, "41% of 900", true, 12};
+  j = ToJson(h)["map_agreement"];
+  EXPECT_EQ(j["state"], "disagreeing");
+  EXPECT_DOUBLE_EQ(j["fraction"].get<double>(), 0.41);
+  EXPECT_EQ(j["reason"], "41% of 900");
+  EXPECT_EQ(j["writes_held"], true);
+  EXPECT_EQ(j["landmarks_held"], 12);
 
   j = ErrorJson("not_found", "x");
   EXPECT_EQ(j["error"]["code"], "not_found");
@@ -211,6 +223,22 @@ TEST(JsonCodec, ConfirmTakesExactlyOneOfLandmarkIdAndCandidateId) {
        {"{}", R"({"landmark_id": 1, "candidate_id": 1})", R"({"candidate_id": -1})",
         R"({"candidate_id": "1"})", R"({"cluster": 1})", "[]"}) {
     auto r = ConfirmLabelingFromJson(4, nlohmann::json::parse(body));
+    ASSERT_FALSE(r.has_value()) << body;
+    EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << body;
+  }
+}
+
+TEST(JsonCodec, InitialPoseNeedsFiniteXYAndTheta) {
+  auto pose = SetInitialPoseFromJson(nlohmann::json::parse(R"({"x": 1.5, "y": -2, "theta": 7})"));
+  ASSERT_TRUE(pose.has_value()) << pose.error().message;
+  EXPECT_EQ(pose->pose.x, 1.5);
+  EXPECT_EQ(pose->pose.y, -2.0);
+  EXPECT_NEAR(pose->pose.theta, 7.0 - 2 * M_PI, 1e-12);  // wrapped
+  for (const char* body :
+       {"{}", R"({"x": 1, "y": 2})", R"({"x": 1, "theta": 0})", R"({"x": "1", "y": 2, "theta": 0})",
+        R"({"x": 1e7, "y": 2, "theta": 0})", R"({"x": 1, "y": 2, "theta": 1e4})",
+        R"({"x": 1, "y": 2, "theta": 0, "z": 0})", R"({"pose": {"x": 1}})", "[1, 2, 0]"}) {
+    auto r = SetInitialPoseFromJson(nlohmann::json::parse(body));
     ASSERT_FALSE(r.has_value()) << body;
     EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument) << body;
   }
