@@ -25,6 +25,8 @@ semnav_add_test(semnav_safety_scenario_test SOURCES safety_scenario_test.cpp LIB
 # browser): track losses and doorway stalls over seeds (SEMNAV_FOLLOW_DOOR_RUNS, default 6).
 semnav_add_test(semnav_follow_door_scenario_test SOURCES follow_door_scenario_test.cpp
   LIBS semnav_server_loop)
+semnav_add_test(semnav_follow_tour_scenario_test SOURCES follow_tour_scenario_test.cpp
+  LIBS semnav_server_loop)
 if(TARGET semnav_follow_door_scenario_test)
   target_compile_definitions(semnav_follow_door_scenario_test PRIVATE
     SEMNAV_SOURCE_ROOT="${PROJECT_SOURCE_DIR}")
