@@ -27,6 +27,10 @@ Status FollowTaskOptions::Validate() const {
   if (!(nonneg(max_newcomer_radius) && max_newcomer_radius >= max_reacquire_radius))
     return bad("max_newcomer_radius must be >= max_reacquire_radius");
   if (!pos(coast_switch_age)) return bad("coast_switch_age must be > 0");
+  if (!nonneg(reacquire_walking_speed)) return bad("reacquire_walking_speed must be >= 0");
+  if (!(nonneg(reacquire_max_turn) && reacquire_max_turn <= M_PI))
+    return bad("reacquire_max_turn must be in [0, pi]");
+  if (!nonneg(reacquire_ambiguity_margin)) return bad("reacquire_ambiguity_margin must be >= 0");
   if (!nonneg(fresh_age)) return bad("fresh_age must be >= 0");
   if (!nonneg(coast_predict_max)) return bad("coast_predict_max must be >= 0");
   if (!nonneg(velocity_smoothing)) return bad("velocity_smoothing must be >= 0");
@@ -277,7 +281,12 @@ const people::Track* FollowTask::Reacquire(const tasks::TickContext& ctx,
   const double reach = options_.reacquire_radius + options_.search_speed * unseen;
   const double radius = std::min(options_.max_reacquire_radius, reach);
   const double newcomer_radius = std::min(options_.max_newcomer_radius, reach);
-  double best = std::numeric_limits<double>::infinity();
+  // The target's walking velocity at its last detection (the state's velocity is not changed by
+  // the tracker's prediction); none when it stood.
+  const Eigen::Vector2d v_last = last.velocity().allFinite() ? last.velocity() : Eigen::Vector2d{};
+  const bool walked = v_last.norm() > options_.reacquire_walking_speed;
+  const double min_cos = std::cos(options_.reacquire_max_turn);
+  double best = std::numeric_limits<double>::infinity(), second = best;
   const people::Track* found = nullptr;
   for (const auto& t : *ctx.people) {
     if (t.id == last.id || !t.state.allFinite()) continue;
@@ -289,11 +298,20 @@ const people::Track* FollowTask::Reacquire(const tasks::TickContext& ctx,
     const bool newcomer =
         t.first_seen >= last.last_update && (p - at_detection).dot(walk_direction_) > 0.0;
     if (d > (newcomer ? newcomer_radius : radius)) continue;
+    // Walking the other way (e.g. someone passing the user head-on): not the person.
+    const double speed = t.velocity().norm();
+    if (walked && speed > options_.reacquire_walking_speed &&
+        t.velocity().dot(v_last) < min_cos * speed * v_last.norm())
+      continue;
     if (d < best) {
+      second = best;
       best = d;
       found = &t;
+    } else {
+      second = std::min(second, d);
     }
   }
+  if (second - best < options_.reacquire_ambiguity_margin) return nullptr;  // ambiguous
   return found;
 }
 

@@ -39,6 +39,15 @@ TEST(FollowTaskOptions, Validate) {
   o = {};
   o.follower.depth = 0;
   EXPECT_FALSE(FollowTask::Create(o));
+  o = {};
+  o.reacquire_max_turn = 4.0;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.reacquire_walking_speed = -0.1;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.reacquire_ambiguity_margin = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(o.Validate());
 }
 
 TEST(FollowTask, StartFailsWithoutAPersonInFront) {
@@ -210,6 +219,69 @@ TEST(FollowTask, SwitchesFromACoastingTrackToTheOneThatSeesThePerson) {
   people = {stale, Track(4, 2.4, 0.6, 0, 1.0, 0.6), Track(9, 5.0, 3.0, 0, 0, 0.6)};
   task.Tick(Ctx(0.6, {}, &people));
   EXPECT_EQ(task.target_id(), 4);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// Someone walking the other way passes the user close by and hides them from the robot for a
+// moment: the user's track coasts on its prediction while the passer-by's track is seen right
+// where the user was last detected. The coasting target is kept (it is the user, seen again
+// where predicted), not replaced by the passer-by, whose motion contradicts the user's.
+TEST(FollowTask, KeepsACoastingTargetWhenSomeoneWalkingTheOtherWayPassesIt) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 5.0, -0.7, -1.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {7.0, -0.5, M_PI}, &people)));
+  task.Tick(Ctx(0.0, {7.0, -0.5, M_PI}, &people));
+  people::Track user = people[0];
+  for (double t = 0.1; t < 1.25; t += 0.1) {
+    // The user's track coasts from t = 0 to t = 0.9 (hidden by the passer-by), then is seen again.
+    people::Track u = user;
+    u.state.head<2>() += t * u.velocity();
+    u.stamp = t;
+    if (t > 0.85) u.last_update = t;
+    people::Track passer = Track(3, 4.3 + 1.1 * t, -0.4, 1.1, 0, t);
+    passer.first_seen = 0.0;
+    people = {u, passer};
+    task.Tick(Ctx(t, {7.0, -0.5, M_PI}, &people));
+    EXPECT_EQ(task.target_id(), 1) << "at t = " << t;
+  }
+  EXPECT_EQ(task.reacquisitions(), 0);
+}
+
+// The target's track is gone; a fresh track where the person was last detected but walking the
+// other way (a passer-by heading back where the user came from) is not the person, a fresh one
+// walking on as the person did is.
+TEST(FollowTask, ReacquisitionRefusesATrackWalkingTheOtherWay) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 1.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people.clear();
+  task.Tick(Ctx(0.2, {}, &people));
+  people = {Track(7, 2.3, -0.3, -1.1, 0.0, 0.4)};
+  task.Tick(Ctx(0.4, {}, &people));
+  EXPECT_EQ(task.target_id(), 1);
+  EXPECT_EQ(task.reacquisitions(), 0);
+  people = {Track(7, 2.1, -0.3, -1.1, 0.0, 0.6), Track(8, 2.55, 0.05, 0.9, 0.1, 0.6)};
+  const auto step = task.Tick(Ctx(0.6, {}, &people));
+  EXPECT_FALSE(step.finished);
+  EXPECT_EQ(task.target_id(), 8);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// Two fresh tracks are about as near where the lost person was last detected: either could be
+// them, so neither is taken; once one of them is gone the other is.
+TEST(FollowTask, ReacquisitionWaitsWhileTheChoiceIsAmbiguous) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 0.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people = {Track(8, 2.3, 0.1, 0, 0, 0.3), Track(9, 1.8, -0.3, 0, 0, 0.3)};
+  task.Tick(Ctx(0.3, {}, &people));
+  EXPECT_EQ(task.target_id(), 1);
+  EXPECT_EQ(task.reacquisitions(), 0);
+  people = {Track(8, 2.3, 0.1, 0, 0, 0.5)};
+  task.Tick(Ctx(0.5, {}, &people));
+  EXPECT_EQ(task.target_id(), 8);
   EXPECT_EQ(task.reacquisitions(), 1);
 }
 

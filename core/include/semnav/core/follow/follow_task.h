@@ -1,8 +1,9 @@
 // The "follow" task: follows one tracked person with the PersonFollower planner (paper §4.1).
 // Target: the given track id, or the confirmed track nearest in front of the robot at Start().
 // When the target's track disappears, the task stops and waits up to `lost_timeout` for a track to
-// reappear near where the person was predicted to be (re-initialized tracking) and adopts it;
-// otherwise it aborts with reason "target lost".
+// reappear near where the person was predicted to be (re-initialized tracking) and adopts it --
+// one moving as the person did (not someone passing them the other way), and only when no other
+// track is about as likely; otherwise it aborts with reason "target lost".
 // Context-aware (paper §6.2, on by default): the ContextMachine (context_behaviors.h) watches the
 // semantic context every tick; during an event's Approach the task drives to the approach pose
 // with the navigation stack (GoToTask: human-aware A* + social forces + DWA), during Execution it
@@ -50,8 +51,18 @@ struct FollowTaskOptions {
   // sight behind the frame, tracked again a few seconds later farther on than
   // max_reacquire_radius).
   double max_newcomer_radius = 4.0;
-  double coast_switch_age = 0.4;      // s without a detection before another track may take over
-  double fresh_age = 0.15;            // s, a track detected this recently is "seen now"
+  double coast_switch_age = 0.4;  // s without a detection before another track may take over
+  // A candidate must agree with the lost target's motion: when the target was walking at its
+  // last detection (faster than reacquire_walking_speed) and the candidate walks too, the
+  // candidate's direction must lie within reacquire_max_turn of the target's then. Someone who
+  // passes the user head-on walks the other way (~pi); a user turning into a door turns ~pi/2.
+  double reacquire_walking_speed = 0.3;  // m/s
+  double reacquire_max_turn = 2.0;       // rad, in [0, pi]
+  // The nearest candidate is adopted only when every other one that passes lies at least this
+  // much farther from where the target was last detected; otherwise the choice is ambiguous and
+  // re-acquisition waits (the robot searches) until it is not.
+  double reacquire_ambiguity_margin = 0.3;  // m
+  double fresh_age = 0.15;                  // s, a track detected this recently is "seen now"
   // A track's constant-velocity prediction is trusted this long past its last detection; the
   // planner then aims at that point with the person standing (for the target: the robot goes to
   // look where the person was last seen instead of stopping or chasing an extrapolation through a
@@ -117,7 +128,8 @@ class FollowTask : public tasks::Task {
 
  private:
   const people::Track* FindTarget(const tasks::TickContext& ctx) const;
-  // A freshly detected track (not `last`) where `last` was last detected, or null.
+  // A freshly detected track (not `last`) where `last` was last detected and moving as it did,
+  // or null (none, or no unambiguous one).
   const people::Track* Reacquire(const tasks::TickContext& ctx, const people::Track& last) const;
   bool OnStructure(const tasks::TickContext& ctx, const Eigen::Vector2d& p) const;
   // `t` as the planner should predict it at `stamp` (coasting limited to coast_predict_max).
