@@ -39,6 +39,12 @@ Status FollowTaskOptions::Validate() const {
   if (!(std::isfinite(face_gain) && face_gain > 0)) return bad("face_gain must be > 0");
   if (!(std::isfinite(face_tolerance) && face_tolerance >= 0))
     return bad("face_tolerance must be >= 0");
+  if (!nonneg(turn_around_distance)) return bad("turn_around_distance must be >= 0");
+  if (!nonneg(turn_around_clearance)) return bad("turn_around_clearance must be >= 0");
+  if (!(std::isfinite(turn_around_done) && std::isfinite(turn_around_angle) &&
+        face_tolerance <= turn_around_done && turn_around_done < turn_around_angle &&
+        turn_around_angle <= M_PI))
+    return bad("need face_tolerance <= turn_around_done < turn_around_angle <= pi");
   if (auto s = context.Validate(); !s) return s;
   if (auto s = approach.Validate(); !s) return s;
   return follower.Validate();
@@ -221,14 +227,49 @@ std::optional<Twist2> FollowTask::RunContext(const tasks::TickContext& ctx,
       look = Eigen::Vector2d(g.x, g.y) +
              0.5 * d * Eigen::Vector2d(std::cos(g.theta), std::sin(g.theta));
     }
-    const double err = WrapAngle(std::atan2(look.y() - r.y, look.x() - r.x) - r.theta);
-    Twist2 cmd;
-    if (std::abs(err) > options_.face_tolerance)
-      cmd.angular = std::clamp(options_.face_gain * err, -options_.follower.limits.max_angular,
-                               options_.follower.limits.max_angular);
-    return cmd;
+    return FaceCommand(r, look);
   }
   return std::nullopt;
+}
+
+Twist2 FollowTask::FaceCommand(const Pose2& r, const Eigen::Vector2d& look) const {
+  const double err = WrapAngle(std::atan2(look.y() - r.y, look.x() - r.x) - r.theta);
+  Twist2 cmd;
+  if (std::abs(err) > options_.face_tolerance)
+    cmd.angular = std::clamp(options_.face_gain * err, -options_.follower.limits.max_angular,
+                             options_.follower.limits.max_angular);
+  return cmd;
+}
+
+bool FollowTask::TurnAround(const tasks::TickContext& ctx, const people::Track& target,
+                            tasks::TaskStep* step) {
+  const Eigen::Vector2d p = target.PredictPosition(ctx.stamp - target.stamp);
+  const Pose2& r = ctx.robot_pose;
+  const double dist = std::hypot(p.x() - r.x, p.y() - r.y);
+  const double bearing = std::abs(WrapAngle(std::atan2(p.y() - r.y, p.x() - r.x) - r.theta));
+  bool crowded = false;  // someone else near the robot: the tree search yields to them
+  if (ctx.people)
+    for (const auto& t : *ctx.people) {
+      if (t.id == target.id || !t.state.allFinite()) continue;
+      const Eigen::Vector2d q = t.PredictPosition(ctx.stamp - t.stamp);
+      crowded = crowded || (std::hypot(q.x() - r.x, q.y() - r.y) < options_.turn_around_clearance &&
+                            !OnStructure(ctx, q));
+    }
+  if (!p.allFinite() || crowded)
+    turning_around_ = false;
+  else if (turning_around_)
+    turning_around_ = bearing > options_.turn_around_done;
+  else
+    turning_around_ = dist > options_.turn_around_distance && bearing > options_.turn_around_angle;
+  if (!turning_around_) return false;
+  step->command = FaceCommand(r, p);
+  feedback_.values["distance_m"] = dist;
+  feedback_.values["target_speed_mps"] = target.velocity().norm();
+  feedback_.paths.erase("planned_trajectory");
+  char buf[120];
+  std::snprintf(buf, sizeof buf, "turning round to person %d at %.2f m behind", target_id_, dist);
+  feedback_.text = buf;
+  return true;
 }
 
 Result<std::unique_ptr<FollowTask>> FollowTask::Create(const FollowTaskOptions& options) {
@@ -390,6 +431,8 @@ tasks::TaskStep FollowTask::Tick(const tasks::TickContext& ctx) {
 
   if (TickBehaviour(ctx, *target, &step)) return step;
   if (!seen_now && Search(ctx, *target, &step)) return step;
+  if (!seen_now) turning_around_ = false;
+  if (seen_now && TurnAround(ctx, *target, &step)) return step;
   detour_ = std::move(detour);
   if (seen_now && Detour(ctx, *target, &step)) return step;
   PlanFollow(ctx, *target, /*searching=*/false, &step);

@@ -48,6 +48,12 @@ TEST(FollowTaskOptions, Validate) {
   o = {};
   o.reacquire_ambiguity_margin = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(o.Validate());
+  o = {};
+  o.turn_around_done = o.turn_around_angle;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.turn_around_done = 0.5 * o.face_tolerance;
+  EXPECT_FALSE(o.Validate());
 }
 
 TEST(FollowTask, StartFailsWithoutAPersonInFront) {
@@ -283,6 +289,42 @@ TEST(FollowTask, ReacquisitionWaitsWhileTheChoiceIsAmbiguous) {
   task.Tick(Ctx(0.5, {}, &people));
   EXPECT_EQ(task.target_id(), 8);
   EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// The user walked back past the robot while it braked for someone: now they are 3 m behind it,
+// walking away. The robot turns round to them in place (backing after them at the reverse speed
+// limit would never catch up), and follows with the tree search once it faces them.
+TEST(FollowTask, TurnsRoundToATargetFarBehindIt) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 1.5, 0.2, 0.0, 0, 0.0)};
+  Pose2 robot{0, 0, 0};
+  ASSERT_TRUE(task.Start(Ctx(0, robot, &people)));
+  double t = 0.0;
+  people = {Track(1, -3.0, 0.2, -1.0, 0, t)};
+  auto step = task.Tick(Ctx(t, robot, &people));
+  EXPECT_EQ(step.command.linear, 0.0);
+  EXPECT_GT(std::abs(step.command.angular), 1.0);
+  EXPECT_NE(task.Feedback().text.find("turning round"), std::string::npos);
+  // The robot turns as commanded; the task hands back to the tree search once it faces them.
+  bool followed = false;
+  for (int k = 0; k < 40 && !followed; ++k) {
+    robot.theta = WrapAngle(robot.theta + 0.1 * step.command.angular);
+    t += 0.1;
+    people = {Track(1, -3.0 - t, 0.2, -1.0, 0, t)};
+    step = task.Tick(Ctx(t, robot, &people));
+    followed = task.Feedback().text.find("following person 1") != std::string::npos;
+    if (!followed) EXPECT_EQ(step.command.linear, 0.0);
+  }
+  EXPECT_TRUE(followed);
+  EXPECT_LT(std::abs(WrapAngle(std::atan2(0.2, -3.0 - t) - robot.theta)), 0.6 + 1e-9);
+  EXPECT_GE(step.command.linear, 0.0);
+  // With someone else beside the robot it leaves the moves to the tree search (which yields).
+  FollowTask crowded;
+  people = {Track(1, 1.5, 0.2, 0.0, 0, 0.0), Track(2, 0.8, -0.9, 0.0, 0, 0.0)};
+  ASSERT_TRUE(crowded.Start(Ctx(0, {0, 0, 0}, &people)));
+  people = {Track(1, -3.0, 0.2, -1.0, 0, 0.0), Track(2, 0.8, -0.9, 0.0, 0, 0.0)};
+  crowded.Tick(Ctx(0.0, {0, 0, 0}, &people));
+  EXPECT_EQ(crowded.Feedback().text.find("turning round"), std::string::npos);
 }
 
 // The user, seen, stands 2.5 m away on the far side of a table (on the map): the straight line

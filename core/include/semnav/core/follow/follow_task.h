@@ -3,7 +3,8 @@
 // When the target's track disappears, the task stops and waits up to `lost_timeout` for a track to
 // reappear near where the person was predicted to be (re-initialized tracking) and adopts it --
 // one moving as the person did (not someone passing them the other way), and only when no other
-// track is about as likely; otherwise it aborts with reason "target lost".
+// track is about as likely; otherwise it aborts with reason "target lost". A seen target far
+// behind the robot is faced by turning in place first (turn_around_*).
 // Context-aware (paper §6.2, on by default): the ContextMachine (context_behaviors.h) watches the
 // semantic context every tick; during an event's Approach the task drives to the approach pose
 // with the navigation stack (GoToTask: human-aware A* + social forces + DWA), during Execution it
@@ -104,6 +105,18 @@ struct FollowTaskOptions {
   nav::GoToTaskOptions approach;  // the navigation stack driving to approach poses
   double face_gain = 1.5;         // 1/s, in-place turn rate per rad of heading error (Execution)
   double face_tolerance = 0.15;   // rad, heading error left alone during Execution
+  // Turn-around: a seen target farther than turn_around_distance at a bearing beyond
+  // turn_around_angle (behind the robot, e.g. after it braked for someone while the user walked
+  // back past it) is faced by turning in place, until the bearing is within turn_around_done;
+  // then the tree search follows again. Its 1.8 s horizon cannot see a half turn pay off: every
+  // slice it prefers backing towards the person at the reverse speed limit (0.3 m/s), without
+  // end, to turning away from them first. Not while another person is within
+  // turn_around_clearance of the robot: the tree search yields to them (backs off, turns away),
+  // which an in-place turn would not.
+  double turn_around_distance = 2.0;   // m
+  double turn_around_clearance = 1.5;  // m
+  double turn_around_angle = 2.0;      // rad, in (turn_around_done, pi]
+  double turn_around_done = 0.6;       // rad, in [face_tolerance, turn_around_angle)
 
   Status Validate() const;
 };
@@ -148,6 +161,11 @@ class FollowTask : public tasks::Task {
   bool Search(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
   // The detour (see FollowTaskOptions::detour_distance); false when not needed or impossible.
   bool Detour(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
+  // The turn-around (see FollowTaskOptions::turn_around_distance); false when not needed.
+  bool TurnAround(const tasks::TickContext& ctx, const people::Track& target,
+                  tasks::TaskStep* step);
+  // An in-place turn of the robot at `r` towards `look` (face_gain, face_tolerance).
+  Twist2 FaceCommand(const Pose2& r, const Eigen::Vector2d& look) const;
   // Runs the context machine; returns the command when a behaviour drives the robot.
   std::optional<Twist2> RunContext(const tasks::TickContext& ctx, const people::Track& target);
   // The target's track now (FindTarget, else a reacquired one); null when there is none.
@@ -182,6 +200,7 @@ class FollowTask : public tasks::Task {
   Eigen::Vector2d detour_goal_{0, 0};        // m, where detour_ drives to
   double slow_since_ = -1.0;                 // s, the robot slower than detour_stall_speed since
   bool search_failed_ = false;               // the search goal was unreachable / reached
+  bool turning_around_ = false;              // turning in place to a target behind the robot
   std::string lost_during_;                  // behaviour + phase the target was lost in
 };
 
