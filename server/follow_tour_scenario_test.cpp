@@ -1,8 +1,9 @@
 // The corridor tour of the viewer's "Map the corridor" scenario, in process: the user walks to
 // x = 12, to x = 19, turns back past the robot and walks to x = 4 while the robot follows; Dana
 // walks the same corridor in a loop. The page starts the tour after a wall-clock delay, which
-// fixes where Dana is when the user turns back; here the tour starts at a sweep of sim times
-// over Dana's whole loop, so every crossing is tried. The robot must end following the user.
+// fixes where Dana is when the user turns back; here the tour starts at chosen sim times over
+// Dana's loop (or a sweep of them), so the crossings are tried. The robot must end following the
+// user.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "robot_loop.h"
 #include "robot_loop_testing.h"
@@ -99,12 +101,22 @@ TourOutcome RunTour(double delay) {
 }
 
 TEST(FollowTour, TheRobotEndsBehindTheUserWhereverDanaCrosses) {
-  // Dana's loop (sim/worlds/office.json) takes ~63 s; the sweep covers it in 3 s steps.
+  // Dana's loop (sim/worlds/office.json) takes ~63 s. By default: three tours spread over it and
+  // three where she passes the user head-on on the way back, hiding them from the robot, just
+  // after it turned (tours starting at 54.5-55.5 s). TOUR_DELAY=D TOUR_SPAN=S [TOUR_STEP=T]
+  // sweep [D, D + S) in steps of T (0.5 s); TOUR_DELAY=0 TOUR_SPAN=63 TOUR_STEP=3 is the whole
+  // loop.
+  std::vector<double> delays = {0.0, 21.0, 42.0, 54.5, 55.0, 55.5};
+  if (const char* only = std::getenv("TOUR_DELAY")) {
+    const char* span = std::getenv("TOUR_SPAN");
+    const char* step = std::getenv("TOUR_STEP");
+    const double first = std::atof(only), dt = step ? std::atof(step) : 0.5;
+    ASSERT_GT(dt, 0.0) << "TOUR_STEP";
+    delays.clear();
+    for (double d = first; d < first + (span ? std::atof(span) : dt); d += dt) delays.push_back(d);
+  }
   int lost = 0;
-  const char* only = std::getenv("TOUR_DELAY");
-  const char* span = std::getenv("TOUR_SPAN");
-  const double step = only ? 0.5 : 3.0, first = only ? std::atof(only) : 0.0;
-  for (double delay = first; delay < (only ? first + std::atof(span) : 63.0); delay += step) {
+  for (const double delay : delays) {
     const TourOutcome o = RunTour(delay);
     std::cout << "tour after " << delay << " s: " << o.state << ", " << o.gap
               << " m from the user, " << o.dana_gap << " m from Dana, " << o.reacquisitions
@@ -114,7 +126,7 @@ TEST(FollowTour, TheRobotEndsBehindTheUserWhereverDanaCrosses) {
                           << " m from the user (" << o.dana_gap << " m from Dana)";
     lost += o.gap >= 2.0;
   }
-  std::cout << lost << " tours of 21 ended away from the user" << std::endl;
+  std::cout << lost << " tours of " << delays.size() << " ended away from the user" << std::endl;
 }
 
 }  // namespace
