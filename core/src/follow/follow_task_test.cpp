@@ -274,6 +274,19 @@ TEST(FollowTask, ReacquisitionRefusesATrackWalkingTheOtherWay) {
   EXPECT_EQ(task.reacquisitions(), 1);
 }
 
+// The person was stopping to turn round when the track lost them (its last estimate: 0.4 m/s
+// onward); a fresh track where they were, walking back, is them.
+TEST(FollowTask, ReacquiresAPersonWhoTurnedRoundAfterStopping) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 0.4, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people = {Track(8, 1.7, -0.2, -1.0, 0.0, 0.5)};
+  task.Tick(Ctx(0.5, {}, &people));
+  EXPECT_EQ(task.target_id(), 8);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
 // Two fresh tracks are about as near where the lost person was last detected: either could be
 // them, so neither is taken; once one of them is gone the other is.
 TEST(FollowTask, ReacquisitionWaitsWhileTheChoiceIsAmbiguous) {

@@ -57,7 +57,9 @@ struct FollowTaskOptions {
   // last detection (faster than reacquire_walking_speed) and the candidate walks too, the
   // candidate's direction must lie within reacquire_max_turn of the target's then. Someone who
   // passes the user head-on walks the other way (~pi); a user turning into a door turns ~pi/2.
-  double reacquire_walking_speed = 0.3;  // m/s
+  // Slower, the target may have been stopping to turn round (the corridor tour's far end: the
+  // track's last estimate 0.4 m/s onward, the user walking back at 1 m/s a moment later).
+  double reacquire_walking_speed = 0.6;  // m/s
   double reacquire_max_turn = 2.0;       // rad, in [0, pi]
   // The nearest candidate is adopted only when every other one that passes lies at least this
   // much farther from where the target was last detected; otherwise the choice is ambiguous and
