@@ -39,6 +39,21 @@ TEST(FollowTaskOptions, Validate) {
   o = {};
   o.follower.depth = 0;
   EXPECT_FALSE(FollowTask::Create(o));
+  o = {};
+  o.reacquire_max_turn = 4.0;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.reacquire_walking_speed = -0.1;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.reacquire_ambiguity_margin = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.turn_around_done = o.turn_around_angle;
+  EXPECT_FALSE(o.Validate());
+  o = {};
+  o.turn_around_done = 0.5 * o.face_tolerance;
+  EXPECT_FALSE(o.Validate());
 }
 
 TEST(FollowTask, StartFailsWithoutAPersonInFront) {
@@ -211,6 +226,118 @@ TEST(FollowTask, SwitchesFromACoastingTrackToTheOneThatSeesThePerson) {
   task.Tick(Ctx(0.6, {}, &people));
   EXPECT_EQ(task.target_id(), 4);
   EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// Someone walking the other way passes the user close by and hides them from the robot for a
+// moment: the user's track coasts on its prediction while the passer-by's track is seen right
+// where the user was last detected. The coasting target is kept (it is the user, seen again
+// where predicted), not replaced by the passer-by, whose motion contradicts the user's.
+TEST(FollowTask, KeepsACoastingTargetWhenSomeoneWalkingTheOtherWayPassesIt) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 5.0, -0.7, -1.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {7.0, -0.5, M_PI}, &people)));
+  task.Tick(Ctx(0.0, {7.0, -0.5, M_PI}, &people));
+  people::Track user = people[0];
+  for (double t = 0.1; t < 1.25; t += 0.1) {
+    // The user's track coasts from t = 0 to t = 0.9 (hidden by the passer-by), then is seen again.
+    people::Track u = user;
+    u.state.head<2>() += t * u.velocity();
+    u.stamp = t;
+    if (t > 0.85) u.last_update = t;
+    people::Track passer = Track(3, 4.3 + 1.1 * t, -0.4, 1.1, 0, t);
+    passer.first_seen = 0.0;
+    people = {u, passer};
+    task.Tick(Ctx(t, {7.0, -0.5, M_PI}, &people));
+    EXPECT_EQ(task.target_id(), 1) << "at t = " << t;
+  }
+  EXPECT_EQ(task.reacquisitions(), 0);
+}
+
+// The target's track is gone; a fresh track where the person was last detected but walking the
+// other way (a passer-by heading back where the user came from) is not the person, a fresh one
+// walking on as the person did is.
+TEST(FollowTask, ReacquisitionRefusesATrackWalkingTheOtherWay) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 1.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people.clear();
+  task.Tick(Ctx(0.2, {}, &people));
+  people = {Track(7, 2.3, -0.3, -1.1, 0.0, 0.4)};
+  task.Tick(Ctx(0.4, {}, &people));
+  EXPECT_EQ(task.target_id(), 1);
+  EXPECT_EQ(task.reacquisitions(), 0);
+  people = {Track(7, 2.1, -0.3, -1.1, 0.0, 0.6), Track(8, 2.55, 0.05, 0.9, 0.1, 0.6)};
+  const auto step = task.Tick(Ctx(0.6, {}, &people));
+  EXPECT_FALSE(step.finished);
+  EXPECT_EQ(task.target_id(), 8);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// The person was stopping to turn round when the track lost them (its last estimate: 0.4 m/s
+// onward); a fresh track where they were, walking back, is them.
+TEST(FollowTask, ReacquiresAPersonWhoTurnedRoundAfterStopping) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 0.4, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people = {Track(8, 1.7, -0.2, -1.0, 0.0, 0.5)};
+  task.Tick(Ctx(0.5, {}, &people));
+  EXPECT_EQ(task.target_id(), 8);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// Two fresh tracks are about as near where the lost person was last detected: either could be
+// them, so neither is taken; once one of them is gone the other is.
+TEST(FollowTask, ReacquisitionWaitsWhileTheChoiceIsAmbiguous) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 2.0, 0, 0.0, 0, 0.0)};
+  ASSERT_TRUE(task.Start(Ctx(0, {}, &people)));
+  task.Tick(Ctx(0.0, {}, &people));
+  people = {Track(8, 2.3, 0.1, 0, 0, 0.3), Track(9, 1.8, -0.3, 0, 0, 0.3)};
+  task.Tick(Ctx(0.3, {}, &people));
+  EXPECT_EQ(task.target_id(), 1);
+  EXPECT_EQ(task.reacquisitions(), 0);
+  people = {Track(8, 2.3, 0.1, 0, 0, 0.5)};
+  task.Tick(Ctx(0.5, {}, &people));
+  EXPECT_EQ(task.target_id(), 8);
+  EXPECT_EQ(task.reacquisitions(), 1);
+}
+
+// The user walked back past the robot while it braked for someone: now they are 3 m behind it,
+// walking away. The robot turns round to them in place (backing after them at the reverse speed
+// limit would never catch up), and follows with the tree search once it faces them.
+TEST(FollowTask, TurnsRoundToATargetFarBehindIt) {
+  FollowTask task;
+  std::vector<people::Track> people = {Track(1, 1.5, 0.2, 0.0, 0, 0.0)};
+  Pose2 robot{0, 0, 0};
+  ASSERT_TRUE(task.Start(Ctx(0, robot, &people)));
+  double t = 0.0;
+  people = {Track(1, -3.0, 0.2, -1.0, 0, t)};
+  auto step = task.Tick(Ctx(t, robot, &people));
+  EXPECT_EQ(step.command.linear, 0.0);
+  EXPECT_GT(std::abs(step.command.angular), 1.0);
+  EXPECT_NE(task.Feedback().text.find("turning round"), std::string::npos);
+  // The robot turns as commanded; the task hands back to the tree search once it faces them.
+  bool followed = false;
+  for (int k = 0; k < 40 && !followed; ++k) {
+    robot.theta = WrapAngle(robot.theta + 0.1 * step.command.angular);
+    t += 0.1;
+    people = {Track(1, -3.0 - t, 0.2, -1.0, 0, t)};
+    step = task.Tick(Ctx(t, robot, &people));
+    followed = task.Feedback().text.find("following person 1") != std::string::npos;
+    if (!followed) EXPECT_EQ(step.command.linear, 0.0);
+  }
+  EXPECT_TRUE(followed);
+  EXPECT_LT(std::abs(WrapAngle(std::atan2(0.2, -3.0 - t) - robot.theta)), 0.6 + 1e-9);
+  EXPECT_GE(step.command.linear, 0.0);
+  // With someone else beside the robot it leaves the moves to the tree search (which yields).
+  FollowTask crowded;
+  people = {Track(1, 1.5, 0.2, 0.0, 0, 0.0), Track(2, 0.8, -0.9, 0.0, 0, 0.0)};
+  ASSERT_TRUE(crowded.Start(Ctx(0, {0, 0, 0}, &people)));
+  people = {Track(1, -3.0, 0.2, -1.0, 0, 0.0), Track(2, 0.8, -0.9, 0.0, 0, 0.0)};
+  crowded.Tick(Ctx(0.0, {0, 0, 0}, &people));
+  EXPECT_EQ(crowded.Feedback().text.find("turning round"), std::string::npos);
 }
 
 // The user, seen, stands 2.5 m away on the far side of a table (on the map): the straight line

@@ -1,8 +1,10 @@
 // The "follow" task: follows one tracked person with the PersonFollower planner (paper §4.1).
 // Target: the given track id, or the confirmed track nearest in front of the robot at Start().
 // When the target's track disappears, the task stops and waits up to `lost_timeout` for a track to
-// reappear near where the person was predicted to be (re-initialized tracking) and adopts it;
-// otherwise it aborts with reason "target lost".
+// reappear near where the person was predicted to be (re-initialized tracking) and adopts it --
+// one moving as the person did (not someone passing them the other way), and only when no other
+// track is about as likely; otherwise it aborts with reason "target lost". A seen target far
+// behind the robot is faced by turning in place first (turn_around_*).
 // Context-aware (paper §6.2, on by default): the ContextMachine (context_behaviors.h) watches the
 // semantic context every tick; during an event's Approach the task drives to the approach pose
 // with the navigation stack (GoToTask: human-aware A* + social forces + DWA), during Execution it
@@ -50,8 +52,20 @@ struct FollowTaskOptions {
   // sight behind the frame, tracked again a few seconds later farther on than
   // max_reacquire_radius).
   double max_newcomer_radius = 4.0;
-  double coast_switch_age = 0.4;      // s without a detection before another track may take over
-  double fresh_age = 0.15;            // s, a track detected this recently is "seen now"
+  double coast_switch_age = 0.4;  // s without a detection before another track may take over
+  // A candidate must agree with the lost target's motion: when the target was walking at its
+  // last detection (faster than reacquire_walking_speed) and the candidate walks too, the
+  // candidate's direction must lie within reacquire_max_turn of the target's then. Someone who
+  // passes the user head-on walks the other way (~pi); a user turning into a door turns ~pi/2.
+  // Slower, the target may have been stopping to turn round (the corridor tour's far end: the
+  // track's last estimate 0.4 m/s onward, the user walking back at 1 m/s a moment later).
+  double reacquire_walking_speed = 0.6;  // m/s
+  double reacquire_max_turn = 2.0;       // rad, in [0, pi]
+  // The nearest candidate is adopted only when every other one that passes lies at least this
+  // much farther from where the target was last detected; otherwise the choice is ambiguous and
+  // re-acquisition waits (the robot searches) until it is not.
+  double reacquire_ambiguity_margin = 0.3;  // m
+  double fresh_age = 0.15;                  // s, a track detected this recently is "seen now"
   // A track's constant-velocity prediction is trusted this long past its last detection; the
   // planner then aims at that point with the person standing (for the target: the robot goes to
   // look where the person was last seen instead of stopping or chasing an extrapolation through a
@@ -93,6 +107,18 @@ struct FollowTaskOptions {
   nav::GoToTaskOptions approach;  // the navigation stack driving to approach poses
   double face_gain = 1.5;         // 1/s, in-place turn rate per rad of heading error (Execution)
   double face_tolerance = 0.15;   // rad, heading error left alone during Execution
+  // Turn-around: a seen target farther than turn_around_distance at a bearing beyond
+  // turn_around_angle (behind the robot, e.g. after it braked for someone while the user walked
+  // back past it) is faced by turning in place, until the bearing is within turn_around_done;
+  // then the tree search follows again. Its 1.8 s horizon cannot see a half turn pay off: every
+  // slice it prefers backing towards the person at the reverse speed limit (0.3 m/s), without
+  // end, to turning away from them first. Not while another person is within
+  // turn_around_clearance of the robot: the tree search yields to them (backs off, turns away),
+  // which an in-place turn would not.
+  double turn_around_distance = 2.0;   // m
+  double turn_around_clearance = 1.5;  // m
+  double turn_around_angle = 2.0;      // rad, in (turn_around_done, pi]
+  double turn_around_done = 0.6;       // rad, in [face_tolerance, turn_around_angle)
 
   Status Validate() const;
 };
@@ -117,7 +143,8 @@ class FollowTask : public tasks::Task {
 
  private:
   const people::Track* FindTarget(const tasks::TickContext& ctx) const;
-  // A freshly detected track (not `last`) where `last` was last detected, or null.
+  // A freshly detected track (not `last`) where `last` was last detected and moving as it did,
+  // or null (none, or no unambiguous one).
   const people::Track* Reacquire(const tasks::TickContext& ctx, const people::Track& last) const;
   bool OnStructure(const tasks::TickContext& ctx, const Eigen::Vector2d& p) const;
   // `t` as the planner should predict it at `stamp` (coasting limited to coast_predict_max).
@@ -136,6 +163,11 @@ class FollowTask : public tasks::Task {
   bool Search(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
   // The detour (see FollowTaskOptions::detour_distance); false when not needed or impossible.
   bool Detour(const tasks::TickContext& ctx, const people::Track& target, tasks::TaskStep* step);
+  // The turn-around (see FollowTaskOptions::turn_around_distance); false when not needed.
+  bool TurnAround(const tasks::TickContext& ctx, const people::Track& target,
+                  tasks::TaskStep* step);
+  // An in-place turn of the robot at `r` towards `look` (face_gain, face_tolerance).
+  Twist2 FaceCommand(const Pose2& r, const Eigen::Vector2d& look) const;
   // Runs the context machine; returns the command when a behaviour drives the robot.
   std::optional<Twist2> RunContext(const tasks::TickContext& ctx, const people::Track& target);
   // The target's track now (FindTarget, else a reacquired one); null when there is none.
@@ -170,6 +202,7 @@ class FollowTask : public tasks::Task {
   Eigen::Vector2d detour_goal_{0, 0};        // m, where detour_ drives to
   double slow_since_ = -1.0;                 // s, the robot slower than detour_stall_speed since
   bool search_failed_ = false;               // the search goal was unreachable / reached
+  bool turning_around_ = false;              // turning in place to a target behind the robot
   std::string lost_during_;                  // behaviour + phase the target was lost in
 };
 
