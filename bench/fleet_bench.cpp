@@ -5,18 +5,19 @@
 // A robot's write load, measured on the simulated office (semnav-server driving a go_to across
 // the corridor, 35 s of sim time): 27 keyframes, 438 landmark upserts, i.e. about one keyframe
 // transaction per 1.25 s carrying ~16 changed landmarks (planes with ~22 hull vertices and wall
-// lines). Robots of one building re-observe the same landmarks: each keyframe here upserts 16
-// landmarks drawn from a pool of kPoolSize shared ids, so writers meet on rows (row locks,
-// deadlocks re-run by the store).
+// lines), and about one new landmark per keyframe on a first drive, fewer once the building is
+// mapped. Robots of one building re-observe the same landmarks: each keyframe here merges 16
+// landmarks drawn from a pool of kPoolSize shared ids, so writers meet on rows (row locks, row
+// version conflicts re-run by the store), and every kNewEvery-th keyframe adds a new one.
 //
 // The program starts a throw-away PostgreSQL server (storage/testing/pg_test_server.h; fsync on,
 // the defaults of initdb) and, after the benchmarks, checks that no write was lost: every
-// landmark's row version equals the number of committed upserts of it (exit code 1 otherwise).
+// landmark's row version equals the number of committed merges of it, every added one has a row
+// of its own (exit code 1 otherwise).
 // Run: ./build/bench/semnav_fleet_bench [--benchmark_filter=...] (exit 77: no PostgreSQL).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
-#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -26,6 +27,7 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,14 +42,19 @@ using semnav::slam::LandmarkKind;
 using semnav::storage::MapStore;
 
 constexpr int kPoolSize = 200;            // landmarks of the building the robots re-observe
-constexpr int kPerKeyframe = 16;          // landmarks one keyframe transaction upserts
+constexpr int kPerKeyframe = 16;          // re-observed landmarks one keyframe merges
+constexpr int kNewEvery = 4;              // keyframes per landmark seen for the first time
 constexpr int kHullVertices = 22;         // per plane
 constexpr double kKeyframePeriod = 1.25;  // s, one robot's keyframe rate while it maps
 
 std::string g_url;
-// Committed upserts per (world, id): what the row versions must add up to.
+// Committed merges per (world, id): what the row versions must add up to.
 std::mutex g_count_mutex;
-std::map<std::string, std::array<long, kPoolSize>> g_committed;
+// Per world: committed writes per row (the row versions must add up to them), the ids AddLandmarks
+// handed out for the pool (index: the pool landmark).
+std::map<std::string, std::map<int, long>> g_committed;
+std::map<std::string, std::vector<int>> g_pool;
+std::map<std::string, std::vector<int>> g_added;  // the ids AddLandmarks handed out
 std::atomic<long> g_failed{0};
 // Per thread count of BM_KeyframeWrites: the wall-clock span of its threads and their keyframes.
 struct Span {
@@ -59,9 +66,8 @@ std::map<int, Span> g_spans;
 
 void Count(const std::string& world, const std::vector<Landmark>& written) {
   std::lock_guard lock(g_count_mutex);
-  auto [it, fresh] = g_committed.try_emplace(world);
-  if (fresh) it->second.fill(0);
-  for (const auto& l : written) ++it->second[l.id];
+  auto& counts = g_committed[world];
+  for (const auto& l : written) ++counts[l.id];
 }
 
 std::unique_ptr<MapStore> Open() {
@@ -105,19 +111,62 @@ Landmark Observed(int id, int robot, long n) {
   return l;
 }
 
-// One keyframe of robot `robot`: kPerKeyframe distinct pool ids, upserted in one transaction.
+// One keyframe of robot `robot`, as a robot's SharedLandmarks stores it: the kPerKeyframe
+// landmarks it re-observed (distinct pool ids) merged into their rows in one transaction
+// (MergeLandmarks: read, merge, write under the row version), and every kNewEvery-th keyframe
+// a landmark it sees for the first time added in another (AddLandmarks: under the world's write
+// lock, against every stored landmark of the world; here nothing matches, so a new row).
 bool Keyframe(MapStore& store, const std::string& world, int robot, long n, std::mt19937& rng) {
-  std::vector<int> ids(kPoolSize);
-  for (int i = 0; i < kPoolSize; ++i) ids[i] = i;
-  std::shuffle(ids.begin(), ids.end(), rng);
+  std::vector<int> pool;
+  {
+    std::lock_guard lock(g_count_mutex);
+    pool = g_pool.at(world);
+  }
+  std::vector<int> index(pool.size());
+  for (std::size_t i = 0; i < index.size(); ++i) index[i] = static_cast<int>(i);
+  std::shuffle(index.begin(), index.end(), rng);
   std::vector<Landmark> batch;
-  for (int i = 0; i < kPerKeyframe; ++i) batch.push_back(Observed(ids[i], robot, n));
-  if (auto s = store.SaveLandmarks(world, batch); !s) {
+  for (int i = 0; i < kPerKeyframe; ++i) {
+    batch.push_back(Observed(index[i], robot, n));
+    batch.back().id = pool[index[i]];
+  }
+  if (auto s = store.MergeLandmarks(world, batch); !s) {
     ++g_failed;
     std::cerr << "robot " << robot << ": keyframe not stored: " << s.error().message << "\n";
     return false;
   }
   Count(world, batch);
+  if (n % kNewEvery != 0) return true;
+  Landmark fresh = Observed(static_cast<int>(rng() % kPoolSize), robot, n);
+  fresh.id = 0;  // the robot's own id: any, unique in the batch
+  auto added = store.AddLandmarks(world, {fresh}, nullptr);
+  if (!added) {
+    ++g_failed;
+    std::cerr << "robot " << robot << ": new landmark not stored: " << added.error().message
+              << "\n";
+    return false;
+  }
+  std::lock_guard lock(g_count_mutex);
+  g_added[world].push_back(added->front());
+  return true;
+}
+
+// The pool of `world`: kPoolSize landmarks added once (new rows, as robots add what they see
+// first), their ids kept in g_pool. False (and an error on `state`) when they cannot be stored.
+bool AddPool(MapStore& store, const std::string& world, benchmark::State& state) {
+  std::vector<Landmark> pool;
+  for (int i = 0; i < kPoolSize; ++i) {
+    pool.push_back(Observed(i, 999, 0));
+    pool.back().id = i;  // the adding robot's own ids
+  }
+  auto ids = store.AddLandmarks(world, pool, nullptr);
+  if (!ids) {
+    state.SkipWithError(ids.error().message.c_str());
+    return false;
+  }
+  std::lock_guard lock(g_count_mutex);
+  g_pool[world] = *ids;
+  for (int id : *ids) ++g_committed[world][id];
   return true;
 }
 
@@ -128,6 +177,15 @@ bool Keyframe(MapStore& store, const std::string& world, int robot, long n, std:
 void BM_KeyframeWrites(benchmark::State& state) {
   const std::string world = "capacity_" + std::to_string(state.threads());
   auto store = Open();
+  // Before the loop's start, which every thread waits for.
+  if (state.thread_index() == 0) {
+    bool fresh;
+    {
+      std::lock_guard lock(g_count_mutex);
+      fresh = !g_pool.count(world);
+    }
+    if (fresh && !AddPool(*store, world, state)) return;
+  }
   std::mt19937 rng(1234 + state.thread_index());
   long n = 0;
   const auto t0 = std::chrono::steady_clock::now();
@@ -163,14 +221,8 @@ void BM_LabelToOtherRobot(benchmark::State& state) {
     return;
   }
   std::mt19937 rng(99);
-  if (!Keyframe(*writer, world, 999, 0, rng)) return;  // some landmarks to label
-  std::vector<Landmark> pool;
-  for (int i = 0; i < kPoolSize; ++i) pool.push_back(Observed(i, 999, 0));
-  if (auto s = writer->SaveLandmarks(world, pool); !s) {
-    state.SkipWithError(s.error().message.c_str());
-    return;
-  }
-  Count(world, pool);
+  if (!AddPool(*writer, world, state)) return;  // landmarks to label
+  const std::vector<int> pool = g_pool.at(world);
   std::atomic<bool> stop{false};
   std::vector<std::thread> mapping;
   for (int r = 0; r < robots; ++r)
@@ -193,7 +245,7 @@ void BM_LabelToOtherRobot(benchmark::State& state) {
   std::vector<double> ms;
   int label = 0;
   for (auto _ : state) {
-    const int id = static_cast<int>(rng() % kPoolSize);
+    const int id = pool[rng() % pool.size()];
     const auto t0 = std::chrono::steady_clock::now();
     if (auto s = writer->SetLandmarkLabel(world, id, "Room " + std::to_string(label++)); !s) {
       ++g_failed;
@@ -233,7 +285,6 @@ void BM_LabelToOtherRobot(benchmark::State& state) {
 }
 BENCHMARK(BM_LabelToOtherRobot)->Arg(0)->Arg(16)->Arg(64)->Iterations(200)->UseRealTime();
 
-// Every committed upsert is in the row versions (1 at the insert, +1 per update).
 void PrintCapacity() {
   for (const auto& [threads, span] : g_spans) {
     const double s = std::chrono::duration<double>(span.last_end - span.start).count();
@@ -241,29 +292,46 @@ void PrintCapacity() {
     const double rate = static_cast<double>(span.keyframes) / s;
     std::printf(
         "capacity, %d robots writing at once: %ld keyframes in %.2f s = %.0f keyframes/s "
-        "(%.0f landmark upserts/s), enough for %.0f robots mapping at one keyframe per %.2f s\n",
+        "(%.0f landmark merges/s), enough for %.0f robots mapping at one keyframe per %.2f s\n",
         threads, span.keyframes, s, rate, rate * kPerKeyframe, rate * kKeyframePeriod,
         kKeyframePeriod);
   }
 }
 
+// Every committed write is in the row versions (1 at the insert, +1 per merge or label), every
+// added landmark in a row of its own.
 int CheckNothingLost() {
   auto store = Open();
   long lost = 0, checked = 0;
   for (const auto& [world, counts] : g_committed)
-    for (int id = 0; id < kPoolSize; ++id) {
-      if (counts[id] == 0) continue;
+    for (const auto& [id, count] : counts) {
       auto v = store->LandmarkRowVersion(world, id);
       const long have = v && *v ? static_cast<long>(**v) : 0;
       ++checked;
-      if (have != counts[id]) {
+      if (have != count) {
         ++lost;
-        std::cerr << world << " landmark " << id << ": " << counts[id]
-                  << " committed upserts, row version " << have << "\n";
+        std::cerr << world << " landmark " << id << ": " << count
+                  << " committed merges, row version " << have << "\n";
       }
     }
-  std::cout << "fleet: " << checked << " landmarks checked, " << lost
-            << " with lost or extra writes, " << g_failed << " writes failed\n";
+  // Every added landmark got a row of its own, written once.
+  long added = 0, bad_added = 0;
+  for (const auto& [world, ids] : g_added) {
+    std::set<int> distinct(ids.begin(), ids.end());
+    bad_added += static_cast<long>(ids.size() - distinct.size());
+    for (int id : ids) {
+      ++added;
+      auto v = store->LandmarkRowVersion(world, id);
+      if (!(v && *v && **v == 1)) {
+        ++bad_added;
+        std::cerr << world << " added landmark " << id << ": row version "
+                  << (v && *v ? std::to_string(**v) : "none") << "\n";
+      }
+    }
+  }
+  lost += bad_added;
+  std::cout << "fleet: " << checked << " merged landmarks and " << added << " added ones checked, "
+            << lost << " with lost or extra writes, " << g_failed << " writes failed\n";
   return lost == 0 && g_failed == 0 ? 0 : 1;
 }
 

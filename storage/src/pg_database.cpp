@@ -588,9 +588,15 @@ Status PgDatabase::MergeLandmarks(const std::string& world,
   if (auto s = internal::ValidateBatch(world, landmarks, {}); !s) return s;
   std::lock_guard lock(mu_);
   if (conn_ == nullptr) return Closed();
+  // Rows are locked in id order (MergeLandmark reads FOR UPDATE), as in SaveLandmarks: two
+  // robots merging overlapping batches wait for each other, never deadlock or re-run.
+  std::vector<const slam::Landmark*> ordered;
+  for (const auto& l : landmarks) ordered.push_back(&l);
+  std::stable_sort(ordered.begin(), ordered.end(),
+                   [](const slam::Landmark* a, const slam::Landmark* b) { return a->id < b->id; });
   return InTransaction("merge landmarks", [&]() -> Status {
-    for (const auto& l : landmarks) {
-      if (auto s = MergeLandmark(world, l); !s) return s;
+    for (const slam::Landmark* l : ordered) {
+      if (auto s = MergeLandmark(world, *l); !s) return s;
     }
     return OkStatus();
   });
@@ -600,7 +606,12 @@ Status PgDatabase::MergeLandmark(const std::string& world, const slam::Landmark&
   const std::string what = "merge landmark " + std::to_string(l.id) + " of '" + world + "'";
   PgParams q;
   q.Text(1, world).Int64(2, l.id);
-  auto read = Run(conn_, internal::kLoadLandmarkVersionedSql, q, what);
+  // The row stays locked until the commit: no other robot writes it between the read and the
+  // write. A row another robot creates meanwhile still makes the write's row version check fail
+  // (and the transaction run again).
+  static const std::string kLockRowSql =
+      std::string(internal::kLoadLandmarkVersionedSql) + " FOR UPDATE";
+  auto read = Run(conn_, kLockRowSql.c_str(), q, what);
   if (!read) return std::unexpected(read.error());
   slam::Landmark merged = l;
   std::int64_t version = 0;  // no row yet

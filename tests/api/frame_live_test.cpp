@@ -120,9 +120,9 @@ TEST(FrameLive, WrongStartPoseWritesNothingUntilPlacedAtItsTruePose) {
   const double wx = tx + 1.0, wy = ty, wth = tth + 0.3;
 
   ServerProcess robot;
-  ASSERT_EQ(robot.Start("", {"--map", map_file, "--initial-pose", PoseArg(wx, wy, wth),
-                             "--realtime-factor", "0"}),
-            "");
+  // Paced (sim time never runs ahead of wall time): the held landmarks are written by the
+  // label-writer thread, off the simulation's clock, and the waits below are in sim time.
+  ASSERT_EQ(robot.Start("", {"--map", map_file, "--initial-pose", PoseArg(wx, wy, wth)}), "");
   HttpClient http("127.0.0.1", robot.port());
   json health;
   const auto agreement = [&] {
@@ -235,8 +235,9 @@ TEST(FramePostgresLiveTest, MisplacedRobotLeavesTheSharedMapAsItWas) {
   std::vector<semnav::slam::Landmark> before;
   {
     ServerProcess a;
+    // Paced, as above; an outbox file of the test's own.
     ASSERT_EQ(a.Start(*url, {"--map", map_file, "--initial-pose", PoseArg(tx, ty, tth),
-                             "--realtime-factor", "0"}),
+                             "--db-outbox", (dir / "a.outbox.db").string()}),
               "");
     HttpClient http("127.0.0.1", a.port());
     json landmarks;
@@ -253,7 +254,7 @@ TEST(FramePostgresLiveTest, MisplacedRobotLeavesTheSharedMapAsItWas) {
 
   ServerProcess b;
   ASSERT_EQ(b.Start(*url, {"--map", map_file, "--initial-pose", PoseArg(tx + 1.0, ty, tth + 0.3),
-                           "--realtime-factor", "0"}),
+                           "--db-outbox", (dir / "b.outbox.db").string()}),
             "");
   EXPECT_NE(b.output().find("restored " + std::to_string(before.size()) + " landmarks"),
             std::string::npos)

@@ -9,8 +9,8 @@
 import { spawn } from 'node:child_process';
 import path from 'node:path';
 import {
-  artifacts, check, clientPoint, fail, finish, flag, getJson, newContext, nextFrames, Server, test, waitLive, waitSim,
-  watchPage, WAIT_MS,
+  artifacts, check, clientPoint, fail, finish, flag, getJson, newContext, nextFrames, Server, test, tmp, waitLive,
+  waitSim, watchPage, WAIT_MS,
 } from './harness.mjs';
 
 const pgServerPath = flag('--pg-server');
@@ -55,7 +55,10 @@ try {
 }
 console.log(`postgres: ${pg.url.replace(/:[^:@/]*@/, '@')}`);
 
-const robots = [new Server('fleet-a', ['--realtime-factor', '1']), new Server('fleet-b', ['--realtime-factor', '1'])];
+// Each robot has its own outbox file (where writes wait while the database is away; a second
+// server on one file is refused).
+const robots = ['fleet-a', 'fleet-b'].map((name) =>
+  new Server(name, ['--realtime-factor', '1', '--db-outbox', path.join(tmp, `${name}.outbox.db`)]));
 for (const r of robots) r.db = pg.url;
 const [a, b] = robots;
 let context = null;
