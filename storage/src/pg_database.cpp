@@ -539,6 +539,19 @@ Result<std::optional<std::string>> PgDatabase::MapUpdatedAt(const std::string& w
   return QueryOptionalText(conn_, internal::kMapTimeSql, world_name, "read map time");
 }
 
+namespace {
+
+// `landmarks` in id order: the order every write locks rows in.
+std::vector<const slam::Landmark*> ById(const std::vector<slam::Landmark>& landmarks) {
+  std::vector<const slam::Landmark*> ordered;
+  for (const auto& l : landmarks) ordered.push_back(&l);
+  std::stable_sort(ordered.begin(), ordered.end(),
+                   [](const slam::Landmark* a, const slam::Landmark* b) { return a->id < b->id; });
+  return ordered;
+}
+
+}  // namespace
+
 Status PgDatabase::SaveLandmarks(const std::string& world,
                                  const std::vector<slam::Landmark>& landmarks,
                                  const std::vector<int>& removed) {
@@ -548,10 +561,7 @@ Status PgDatabase::SaveLandmarks(const std::string& world,
   // Rows are locked in id order (upserts, then removals), the same order in every robot's
   // transaction, so two robots writing overlapping batches wait for each other instead of
   // deadlocking (PostgreSQL finds a deadlock only after deadlock_timeout, 1 s, then aborts one).
-  std::vector<const slam::Landmark*> ordered;
-  for (const auto& l : landmarks) ordered.push_back(&l);
-  std::stable_sort(ordered.begin(), ordered.end(),
-                   [](const slam::Landmark* a, const slam::Landmark* b) { return a->id < b->id; });
+  const std::vector<const slam::Landmark*> ordered = ById(landmarks);
   std::vector<int> removed_ordered = removed;
   std::sort(removed_ordered.begin(), removed_ordered.end());
   return InTransaction("save landmarks", [&]() -> Status {
@@ -590,10 +600,7 @@ Status PgDatabase::MergeLandmarks(const std::string& world,
   if (conn_ == nullptr) return Closed();
   // Rows are locked in id order (MergeLandmark reads FOR UPDATE), as in SaveLandmarks: two
   // robots merging overlapping batches wait for each other, never deadlock or re-run.
-  std::vector<const slam::Landmark*> ordered;
-  for (const auto& l : landmarks) ordered.push_back(&l);
-  std::stable_sort(ordered.begin(), ordered.end(),
-                   [](const slam::Landmark* a, const slam::Landmark* b) { return a->id < b->id; });
+  const std::vector<const slam::Landmark*> ordered = ById(landmarks);
   return InTransaction("merge landmarks", [&]() -> Status {
     for (const slam::Landmark* l : ordered) {
       if (auto s = MergeLandmark(world, *l); !s) return s;
