@@ -8,7 +8,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <iostream>
@@ -23,13 +22,6 @@ constexpr int kSkip = 77;
 volatile sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }
 
-bool ValidName(const std::string& s) {
-  if (s.empty() || s.size() > 63) return false;
-  for (char c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
-  return true;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -43,12 +35,7 @@ int main(int argc, char** argv) {
                    "when stdin closes or on SIGTERM/SIGINT (exit 77: PostgreSQL is missing).\n";
       return 0;
     }
-    if (!ValidName(a)) {
-      std::cerr << "semnav-pg-test-server: bad database name '" << a
-                << "' (letters, digits and '_', at most 63)\n";
-      return 1;
-    }
-    names.push_back(a);
+    names.push_back(a);  // PgTestServer::CreateDatabase checks the name
   }
   if (names.empty()) names.push_back("semnav");
   struct sigaction sa {};
