@@ -84,14 +84,52 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
       Math.abs(l.plane[2]) > 0.7 && Math.abs(-l.plane[3] / l.plane[2] - 0.75) < 0.05 &&
       l.hull.some((v) => Math.abs(v[0] - 14.5) < 0.8 && Math.abs(v[1] - 4.8) < 0.4));
     check(table, 'lab_table_1 is not mapped as a surface at 0.75 m');
-    const tc = table.hull.reduce((a, v) => [a[0] + v[0] / table.hull.length, a[1] + v[1] / table.hull.length], [0, 0]);
-    const inside = [[0.25, 0.12], [-0.25, 0.12], [0.25, -0.12], [-0.25, -0.12]].map(([dx, dy]) => [tc[0] + dx, tc[1] + dy]);
+    // Four points well inside the mapped hull (0.1 m from its edges), spread over it, and clear of
+    // what is drawn over the table: the object landmarks with their labels (the cans) and people.
+    // Measured: a fixed pattern around the hull's vertex mean landed on the "Can" label when the
+    // mapped hull came out lopsided (4 of 12 runs).
+    const inHull = (x, y) => {
+      let c = false;
+      const h = table.hull;
+      for (let i = 0, j = h.length - 1; i < h.length; j = i++) {
+        if ((h[i][1] > y) !== (h[j][1] > y) &&
+            x < ((h[j][0] - h[i][0]) * (y - h[i][1])) / (h[j][1] - h[i][1]) + h[i][0]) c = !c;
+      }
+      return c;
+    };
+    const deep = (x, y) => [[0, 0], [0.1, 0], [-0.1, 0], [0, 0.1], [0, -0.1]].every(([dx, dy]) => inHull(x + dx, y + dy));
+    const xs = table.hull.map((v) => v[0]), ys = table.hull.map((v) => v[1]);
+    const grid = [];
+    for (let x = Math.min(...xs); x <= Math.max(...xs); x += 0.05)
+      for (let y = Math.min(...ys); y <= Math.max(...ys); y += 0.05) if (deep(x, y)) grid.push([x, y]);
+    const drawnOver = [
+      ...(await getJson(base, '/api/v1/landmarks?kind=object')).landmarks.map((l) => l.point),
+      ...(await page.evaluate(() => (window.semnav.lastState.people || []).map((q) => [q.x, q.y]))),
+    ];
+    const clearOf = await page.evaluate(([pts, over]) => pts.map(([x, y]) => {
+      const q = window.semnav.worldToScreen(x, y);
+      const r = document.getElementById('map').getBoundingClientRect();
+      if (q.x < 20 || q.y < 20 || q.x > r.width - 20 || q.y > r.height - 20) return false;  // on screen
+      return over.every(([ox, oy]) => {
+        const o = window.semnav.worldToScreen(ox, oy);
+        return Math.hypot(o.x - q.x, o.y - q.y) > 80;  // px: a label, a person's disc
+      });
+    }), [grid, drawnOver]);
+    const free = grid.filter((_, i) => clearOf[i]);
+    check(free.length >= 4, `only ${free.length} points inside the table's hull clear of the objects and people drawn on it`);
+    const inside = [free[0]];  // spread: each next point the farthest from those taken
+    while (inside.length < 4) {
+      const far = (p) => Math.min(...inside.map((q) => Math.hypot(p[0] - q[0], p[1] - q[1])));
+      inside.push(free.reduce((a, p) => (far(p) > far(a) ? p : a)));
+    }
     const fill = '([r, g, b]) => r - b > 25 && g - b > 10 && r > g';
+    const seen = [];
     const fillAt = async () => {
       let n = 0;
       for (const [x, y] of inside) {
         const q = await page.evaluate(([wx, wy]) => window.semnav.worldToScreen(wx, wy), [x, y]);
         if ((await countPixels(page, q.x, q.y, 1, 1, fill)) > 0) n++;
+        seen.push(JSON.stringify((await samplePixels(page, [q]))[0]));
       }
       return n;
     };
@@ -106,7 +144,7 @@ await session(server, 'objects', { viewport: { width: 1280, height: 800 } }, asy
     await page.setChecked('#layers-panel input[data-layer="camera"]', true);
     await page.click('#layers');
     console.log(`     table top ${table.id}: orange at ${shown}/4 points inside, ${hidden}/4 with the tables layer hidden`);
-    check(shown === 4 && hidden === 0, `table fill at ${shown}/4 points, ${hidden}/4 hidden`);
+    check(shown === 4 && hidden === 0, `table fill at ${shown}/4 points, ${hidden}/4 hidden: points ${JSON.stringify(inside)}, pixels ${seen.join(' ')}, hull ${JSON.stringify(table.hull)}`);
     check(problems.length === 0, problems.join('; '));
   });
 
