@@ -561,6 +561,7 @@ void RobotLoop::GateCommand(double now, const Odometry& odom,
   sensors.people = &people_odom;
   sensors.odometry_stamp = odom.stamp;
   sensors.odometry_pose = odom.pose;
+  sensors.odometry_twist = odom.twist;
   AimCamera(now, robot_pose);
   const Twist2 requested = teleop ? gate_.Output(now) : autonomous;
   command_ = gate_.Filter(autonomous, now, sensors);

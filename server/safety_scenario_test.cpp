@@ -7,7 +7,8 @@
 // CTest runs seeds 1-12 (~1 min of CPU).
 // Horizons: go_to until it ends or 12 s, follow 8 s (the user walks off down the corridor).
 // SEMNAV_SAFETY_SEEDS=N runs N seeds (default 12), from SEMNAV_SAFETY_FIRST_SEED (1);
-// SEMNAV_SAFETY_TRACE=1 prints every sample with a person closer than 0.12 m to the base.
+// SEMNAV_SAFETY_TRACE=1 prints every sample with a person closer than 0.12 m to the base (and the
+// tracks within 1.2 m).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -130,6 +131,11 @@ SeedResult RunSeed(std::uint64_t seed) {
               s->command.linear, s->command.angular, s->safety.reason.c_str(), s->safety.scale,
               s->safety.clearance, person.name.c_str(), person.x, person.y,
               std::hypot(person.x - p.x, person.y - p.y) - kBaseRadius - kPersonRadius);
+    if (std::getenv("SEMNAV_SAFETY_TRACE"))
+      for (const auto& t : s->people)
+        if (std::hypot(t.x - p.x, t.y - p.y) < 1.2)
+          std::printf("      track %d (%.3f, %.3f) v (%.2f, %.2f)\n", t.track_id, t.x, t.y, t.vx,
+                      t.vy);
     if (s->sim->contacts > r.contacts) {  // what the robot did when it touched something
       std::printf(
           "  contact at t=%.2f: base (%.2f, %.2f, %.2f) v=(%.2f, %.2f) cmd=(%.2f, %.2f) "

@@ -33,6 +33,7 @@ const tasks::TickContext& SimTaskInputs::Update(sim::Simulator& sim, const Occup
   sensors_.people = &gate_people_;
   sensors_.odometry_stamp = odom_.stamp;
   sensors_.odometry_pose = odom_.pose;
+  sensors_.odometry_twist = odom_.twist;
   ctx_ = {};
   ctx_.stamp = now;
   ctx_.robot_pose = odom_.pose;

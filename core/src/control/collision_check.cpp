@@ -17,16 +17,10 @@ Status CollisionCheckOptions::Validate() const {
     return bad("person_radius must be >= 0");
   if (!(std::isfinite(person_predict_min_speed) && person_predict_min_speed >= 0))
     return bad("person_predict_min_speed must be >= 0");
+  if (!(std::isfinite(person_lag_time) && person_lag_time >= 0))
+    return bad("person_lag_time must be >= 0");
   return OkStatus();
 }
-
-namespace {
-// Braking time (s) with both velocities ramping to zero together.
-double BrakingTime(const Twist2& c, const UnicycleLimits& l) {
-  return std::max(std::abs(c.linear) / l.max_linear_accel,
-                  std::abs(c.angular) / l.max_angular_accel);
-}
-}  // namespace
 
 void AppendPersonOutline(const Eigen::Vector2d& centre, const CollisionCheckOptions& options,
                          std::vector<Eigen::Vector2d>* out) {
@@ -41,75 +35,129 @@ void AppendPersonOutline(const Eigen::Vector2d& centre, const CollisionCheckOpti
 double StoppingLength(const Twist2& command, const UnicycleLimits& limits,
                       const CollisionCheckOptions& options) {
   const double v = std::abs(command.linear);
-  return v * options.reaction_time + 0.5 * v * BrakingTime(command, limits);
+  return v * options.reaction_time + 0.5 * v * v / limits.max_linear_accel;
 }
 
-CollisionVerdict CheckCommand(const Twist2& command, const std::vector<Eigen::Vector2d>& obstacles,
+namespace {
+
+constexpr double kSimDt = 0.005;  // s, forward-simulation step of the base
+
+// The base's centre (base frame now) every `step` of travel, and its path length, from rest pose
+// and velocity `current`: towards `command` for reaction_time, then braked to rest.
+struct BasePath {
+  std::vector<Eigen::Vector2d> centres;  // the last one is where it comes to rest
+  std::vector<double> lengths;           // path length (m) at each centre
+  double length = 0.0;
+};
+
+BasePath SimulateBase(const Twist2& command, const Twist2& current, const UnicycleLimits& limits,
+                      const CollisionCheckOptions& options) {
+  BasePath path;
+  Twist2 vel = current;
+  Pose2 pose{0.0, 0.0, 0.0};
+  double sampled = 0.0;
+  // Bounded: braking from any velocity within the limits takes max/accel seconds per component.
+  const double t_max =
+      options.reaction_time +
+      std::max(std::abs(current.linear), std::abs(command.linear)) / limits.max_linear_accel +
+      std::max(std::abs(current.angular), std::abs(command.angular)) / limits.max_angular_accel +
+      1.0;
+  for (double t = 0.0; t < t_max; t += kSimDt) {
+    const bool reacting = t < options.reaction_time;
+    if (!reacting && vel.linear == 0.0 && vel.angular == 0.0) break;
+    vel = StepVelocity(vel, reacting ? command : Twist2{}, kSimDt, limits);
+    pose = IntegrateUnicycle(pose, vel, kSimDt);
+    path.length += std::abs(vel.linear) * kSimDt;
+    if (path.length - sampled >= options.step) {
+      path.centres.emplace_back(pose.x, pose.y);
+      path.lengths.push_back(path.length);
+      sampled = path.length;
+    }
+  }
+  if (path.length > sampled) {
+    path.centres.emplace_back(pose.x, pose.y);
+    path.lengths.push_back(path.length);
+  }
+  return path;
+}
+
+// Path length up to the first footprint position that comes too close (infinity: none). A
+// position is a hit when it comes closer to the nearest return than the grown footprint allows,
+// or -- already inside the margin -- closer than the robot is now: the clearance may not shrink,
+// but the robot may move along a wall or a body inside the margin (a per-point "closer to any
+// return" rule refuses that: the returns ahead along a wall or a body outline always come closer;
+// measured, it held a go_to beside the user for good). The same rule as DWA's (control/dwa.cpp),
+// so the planner and the gate agree at the margin. Returns already inside the bare footprint (a
+// person's predicted outline, a track that jumped) do not lower that limit for the others: the
+// robot may move away from them but not towards any other return closer than its bare footprint.
+// Measured: with the limit taken from a predicted outline close to the centre, the base could
+// drive into a walker standing beside it.
+double FreeLength(const BasePath& path, const std::vector<Eigen::Vector2d>& near, double limit,
+                  const CollisionCheckOptions& options) {
+  double previous = 0.0;
+  for (size_t k = 0; k < path.centres.size(); ++k) {
+    const Eigen::Vector2d& centre = path.centres[k];
+    for (const auto& p : near) {
+      const double now = p.norm(), then = (p - centre).norm();
+      if (now < options.robot_radius ? then < now - 1e-9 : then < limit) return previous;
+    }
+    previous = path.lengths[k];
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+CollisionVerdict CheckCommand(const Twist2& command, const Twist2& current,
+                              const std::vector<Eigen::Vector2d>& obstacles,
                               const UnicycleLimits& limits, const CollisionCheckOptions& options) {
   CollisionVerdict out;
   const double r = options.robot_radius + options.margin;
   for (const auto& p : obstacles)
     if (p.allFinite()) out.clearance = std::min(out.clearance, p.norm() - options.robot_radius);
-  const double v = std::abs(command.linear);
-  out.stopping_length = StoppingLength(command, limits, options);
-  if (!(v > 0) || !std::isfinite(command.angular)) return out;  // in place: footprint stays put
+  if (!std::isfinite(command.linear) || !std::isfinite(command.angular) ||
+      !std::isfinite(current.linear) || !std::isfinite(current.angular))
+    return out;
+  const BasePath full = SimulateBase(command, current, limits, options);
+  out.stopping_length = full.length;
+  if (!(full.length > 0)) return out;  // at rest, in place: the footprint stays put
 
-  // The obstacle points the stopping path can reach.
-  const double reach = out.stopping_length + options.step + r;
+  // The obstacle points a stopping path can reach (braking at once is the shortest, the unscaled
+  // command's the longest of the scaled ones; reacting to a slower command never goes further).
+  const double reach =
+      std::max(full.length, StoppingLength(current, limits, options)) + options.step + r;
   std::vector<Eigen::Vector2d> near;
   for (const auto& p : obstacles)
     if (p.allFinite() && p.norm() <= reach) near.push_back(p);
   if (near.empty()) return out;
-
-  // A footprint position is a hit when it comes closer to the nearest return than the grown
-  // footprint allows, or -- already inside the margin -- closer than the robot is now: the
-  // clearance may not shrink, but the robot may move along a wall or a body inside the margin
-  // (a per-point "closer to any return" rule refuses that: the returns ahead along a wall or a
-  // body outline always come closer; measured, it held a go_to beside the user for good). The
-  // same rule as DWA's (control/dwa.cpp), so the planner and the gate agree at the margin.
-  // Returns already inside the bare footprint (a person's predicted outline, a track that jumped)
-  // do not lower that limit for the others: the robot may move away from them but not towards
-  // any other return closer than its bare footprint. Measured: with the limit taken from a
-  // predicted outline close to the centre, the base could drive into a walker standing beside it.
   double nearest = std::numeric_limits<double>::infinity();
   for (const auto& p : near) nearest = std::min(nearest, p.norm());
   const double limit = std::min(r, std::max(nearest, options.robot_radius)) - 1e-9;
 
-  // Unit-speed motion along the command's arc (backwards for v < 0): arc length = time.
-  const Twist2 unit{command.linear > 0 ? 1.0 : -1.0, command.angular / v};
-  const Pose2 origin{0.0, 0.0, 0.0};
-  const int samples = static_cast<int>(std::ceil(out.stopping_length / options.step));
-  double previous = 0.0;
-  for (int k = 1; k <= samples; ++k) {
-    const double u = std::min(out.stopping_length, k * options.step);
-    const Pose2 c = IntegrateUnicycle(origin, unit, u);
-    const Eigen::Vector2d centre(c.x, c.y);
-    bool hit = false;
-    for (const auto& p : near) {
-      const double now = p.norm(), then = (p - centre).norm();
-      if (now < options.robot_radius ? then < now - 1e-9 : then < limit) {
-        hit = true;
-        break;
-      }
-    }
-    if (hit) {
-      out.free_length = previous;
-      break;
-    }
-    previous = u;
-  }
+  out.free_length = FreeLength(full, near, limit, options);
   if (!std::isfinite(out.free_length)) return out;
-
-  // The largest scale s whose stopping path s*v*t_r + s^2*v*t_b/2 fits in free_length.
-  const double a = 0.5 * v * BrakingTime(command, limits);
-  const double b = v * options.reaction_time;
-  double s = 0.0;
-  if (a > 0)
-    s = (-b + std::sqrt(b * b + 4.0 * a * out.free_length)) / (2.0 * a);
-  else if (b > 0)
-    s = out.free_length / b;
-  out.scale = std::clamp(s, 0.0, 1.0);
+  auto free = [&](double s) {
+    const Twist2 scaled{s * command.linear, s * command.angular};
+    return !std::isfinite(
+        FreeLength(SimulateBase(scaled, current, limits, options), near, limit, options));
+  };
+  // The largest free scale, by bisection (1 % of the command's speed).
+  if (!free(0.0)) {
+    out.scale = 0.0;
+    return out;
+  }
+  double lo = 0.0, hi = 1.0;
+  for (int i = 0; i < 7; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (free(mid) ? lo : hi) = mid;
+  }
+  out.scale = lo;
   return out;
+}
+
+CollisionVerdict CheckCommand(const Twist2& command, const std::vector<Eigen::Vector2d>& obstacles,
+                              const UnicycleLimits& limits, const CollisionCheckOptions& options) {
+  return CheckCommand(command, command, obstacles, limits, options);
 }
 
 }  // namespace semnav

@@ -48,9 +48,12 @@ TEST(CollisionCheck, StoppingLengthIsReactionPlusBraking) {
   o.reaction_time = 0.1;
   EXPECT_NEAR(StoppingLength({1.0, 0.0}, l, o), 0.1 + 0.5, 1e-12);
   EXPECT_NEAR(StoppingLength({-0.3, 0.0}, l, o), 0.03 + 0.045, 1e-12);
-  // A fast turn brakes longer than its linear speed alone would: 1.5 / 3 = 0.5 s > 0.2 s.
-  EXPECT_NEAR(StoppingLength({0.2, 1.5}, l, o), 0.02 + 0.5 * 0.2 * 0.5, 1e-12);
+  // The rotation brakes at its own limit: a fast turn does not lengthen the path.
+  EXPECT_NEAR(StoppingLength({0.2, 1.5}, l, o), 0.02 + 0.02, 1e-12);
   EXPECT_EQ(StoppingLength({0.0, 1.0}, l, o), 0.0);
+  // The simulated path of a steady base is that length.
+  EXPECT_NEAR(CheckCommand({1.0, 0.0}, WallAt(0.8), l, o).stopping_length, 0.6, 0.006);
+  EXPECT_NEAR(CheckCommand({0.2, 1.5}, WallAt(0.8), l, o).stopping_length, 0.04, 0.002);
 }
 
 TEST(CollisionCheck, FreePathPassesUnchanged) {
@@ -65,17 +68,40 @@ TEST(CollisionCheck, WallAheadScalesToTheLargestSafeStop) {
   UnicycleLimits l;
   CollisionCheckOptions o;
   o.margin = 0.05;  // the geometry below is laid out for 5 cm (default 2 cm)
-  // Stopping from 1 m/s needs 0.05 + 0.5 = 0.55 m; the grown footprint (0.35 m) has ~0.45 m.
-  const auto v = CheckCommand({1.0, 0.2}, WallAt(0.8), l, o);
+  // At 1 m/s, holding the command stops in 0.05 + 0.5 = 0.55 m, braking at once in 0.5 m; the
+  // grown footprint (0.35 m) has ~0.52 m: the command is slowed, and the base brakes.
+  const auto v = CheckCommand({1.0, 0.0}, WallAt(0.875), l, o);
   ASSERT_LT(v.scale, 1.0);
-  EXPECT_GT(v.scale, 0.5);
-  EXPECT_NEAR(v.free_length, 0.45, 0.03);
-  EXPECT_NEAR(v.stopping_length, 0.05 + 0.5, 1e-9);
-  // The scaled command stops within the free length; a slightly faster one would not.
-  EXPECT_LE(StoppingLength({v.scale, 0.2 * v.scale}, l, o), v.free_length + 1e-9);
-  EXPECT_GT(StoppingLength({v.scale * 1.05, 0.2 * v.scale * 1.05}, l, o), v.free_length);
+  EXPECT_GT(v.scale, 0.0);
+  EXPECT_NEAR(v.free_length, 0.52, 0.021);
+  EXPECT_NEAR(v.stopping_length, 0.55, 0.006);
+  // The scaled command's stopping path (from 1 m/s) is free; a slightly faster one's is not.
+  EXPECT_FALSE(
+      std::isfinite(CheckCommand({v.scale, 0.0}, {1.0, 0.0}, WallAt(0.875), l, o).free_length));
+  EXPECT_TRUE(std::isfinite(
+      CheckCommand({v.scale + 0.05, 0.0}, {1.0, 0.0}, WallAt(0.875), l, o).free_length));
+  // Closer, the base cannot stop in time even braking now: a stop.
+  EXPECT_EQ(CheckCommand({1.0, 0.2}, WallAt(0.8), l, o).scale, 0.0);
   // A slow command that can stop in time passes unchanged.
   EXPECT_EQ(CheckCommand({0.3, 0.0}, WallAt(0.8), l, o).scale, 1.0);
+}
+
+// The stopping path starts at the base's velocity, not at the command's: a command that drops
+// faster than the base can brake is checked where the base really goes.
+TEST(CollisionCheck, TheBaseBrakesFromItsOwnVelocity) {
+  UnicycleLimits l;
+  CollisionCheckOptions o;
+  // A body 0.30 m beyond the grown footprint's rim, straight ahead.
+  std::vector<Eigen::Vector2d> body;
+  AppendPersonOutline(Eigen::Vector2d(0.92, 0.0), o, &body);
+  // Steady at 0.3 m/s: 0.015 + 0.045 m to stop, free.
+  EXPECT_EQ(CheckCommand({0.3, 0.0}, body, l, o).scale, 1.0);
+  // The same command while the base still drives 0.8 m/s: 0.32 m of braking, not free.
+  const auto late = CheckCommand({0.3, 0.0}, {0.8, 0.0}, body, l, o);
+  EXPECT_LT(late.scale, 1.0);
+  EXPECT_NEAR(late.stopping_length, 0.039 + 0.75 * 0.75 / 2, 0.005);  // 0.05 s ramping to 0.75
+  // Speeding up from 0.3 m/s to 0.8: the base is not there yet, 0.06 m to stop.
+  EXPECT_EQ(CheckCommand({0.8, 0.0}, {0.3, 0.0}, body, l, o).scale, 1.0);
 }
 
 TEST(CollisionCheck, PersonSteppingInFrontStopsTheRobot) {
@@ -84,15 +110,17 @@ TEST(CollisionCheck, PersonSteppingInFrontStopsTheRobot) {
   o.margin = 0.05;  // the geometry below is laid out for 5 cm (default 2 cm)
   // Far ahead: full speed is fine.
   EXPECT_EQ(CheckCommand({0.8, 0.0}, PersonAt({2.5, 0.0}), l, o).scale, 1.0);
-  // The person steps in 0.5 m ahead (legs 0.44 m): the footprint + margin has 0.09 m left.
-  const auto near = CheckCommand({0.8, 0.0}, PersonAt({0.5, 0.0}), l, o);
+  // Legs 0.68 m ahead: holding 0.8 m/s stops in 0.36 m, braking at once in 0.32 m; the
+  // footprint + margin has 0.34 m: slowed.
+  const auto near = CheckCommand({0.8, 0.0}, PersonAt({0.74, 0.0}), l, o);
   EXPECT_GT(near.scale, 0.0);
-  EXPECT_LT(near.scale, 0.6);
-  EXPECT_NEAR(near.free_length, 0.10, 0.021);
-  EXPECT_LE(StoppingLength({0.8 * near.scale, 0.0}, l, o), near.free_length + 1e-9);
-  EXPECT_NEAR(near.clearance, 0.15, 0.01);
-  // Right at the margin: stop.
-  EXPECT_EQ(CheckCommand({0.8, 0.0}, PersonAt({0.40, 0.0}), l, o).scale, 0.0);
+  EXPECT_LT(near.scale, 1.0);
+  EXPECT_NEAR(near.free_length, 0.34, 0.021);
+  EXPECT_NEAR(near.clearance, std::hypot(0.74, 0.1) - 0.06 - 0.3, 0.01);
+  // The person steps in 0.5 m ahead (legs 0.44 m): 0.09 m left, a stop.
+  EXPECT_EQ(CheckCommand({0.8, 0.0}, PersonAt({0.5, 0.0}), l, o).scale, 0.0);
+  // At 0.3 m/s the same person leaves room: 0.015 + 0.045 m to stop.
+  EXPECT_EQ(CheckCommand({0.3, 0.0}, PersonAt({0.5, 0.0}), l, o).scale, 1.0);
   // Ahead to the left, beside the path: the straight command passes; turning into them does not.
   EXPECT_EQ(CheckCommand({0.8, 0.0}, PersonAt({0.45, 0.55}), l, o).scale, 1.0);
   EXPECT_LT(CheckCommand({0.8, 1.5}, PersonAt({0.45, 0.55}), l, o).scale, 1.0);

@@ -133,6 +133,16 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
   }
   // 4. The collision check against the newest scans, in the current base frame.
   if (sensors && sensors->front_scan) {
+    // Where the base's stopping path starts: its measured velocity, or the last output where
+    // that is faster (per component; the base may still be speeding up to it).
+    Twist2 current = last_;
+    if (sensors->odometry_twist && std::isfinite(sensors->odometry_twist->linear) &&
+        std::isfinite(sensors->odometry_twist->angular)) {
+      if (std::abs(sensors->odometry_twist->linear) > std::abs(current.linear))
+        current.linear = sensors->odometry_twist->linear;
+      if (std::abs(sensors->odometry_twist->angular) > std::abs(current.angular))
+        current.angular = sensors->odometry_twist->angular;
+    }
     std::vector<Eigen::Vector2d> points;
     const Pose2 base_from_odom = Inverse(sensors->odometry_pose);
     AppendScanPoints(*sensors->front_scan, Compose(base_from_odom, sensors->front_scan_pose),
@@ -141,10 +151,11 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
       AppendScanPoints(*sensors->back_scan, Compose(base_from_odom, sensors->back_scan_pose),
                        &points);
     if (sensors->people) {
-      // Where each person is and will be while the command stops: now, halfway, at rest.
+      // Where each person is and will be while the command stops: now, halfway, at rest (and,
+      // walking, where they may have stopped).
       const double t_stop = options_.collision.reaction_time +
-                            std::max(std::abs(out.linear) / options_.limits.max_linear_accel,
-                                     std::abs(out.angular) / options_.limits.max_angular_accel);
+                            std::max(std::abs(out.linear), std::abs(current.linear)) /
+                                options_.limits.max_linear_accel;
       const Eigen::Matrix2d r = Eigen::Rotation2Dd(base_from_odom.theta).toRotationMatrix();
       for (const GatePerson& p : *sensors->people) {
         const Eigen::Vector2d c = TransformPoint(base_from_odom, p.position);
@@ -154,9 +165,13 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
             walking ? Eigen::Vector2d(r * p.velocity) : Eigen::Vector2d::Zero();
         for (double f : {0.0, 0.5, 1.0})
           AppendPersonOutline(c + f * t_stop * v, options_.collision, &points);
+        if (walking)  // where a walker who just stopped stands: the track runs on past them
+          AppendPersonOutline(c - options_.collision.person_lag_time * v, options_.collision,
+                              &points);
       }
     }
-    const CollisionVerdict v = CheckCommand(out, points, options_.limits, options_.collision);
+    const CollisionVerdict v =
+        CheckCommand(out, current, points, options_.limits, options_.collision);
     st.clearance = v.clearance;
     if (!st.stopped && v.scale < 1.0) {
       st.scale = v.scale;
@@ -165,9 +180,17 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
         // footprint), so a planner whose arc is refused can still turn away: a robot pressed
         // against a wall (odometry drift) whose planner finds its arcs free would otherwise
         // stand there for good.
+        // A base still rolling straightens or bends its braking path by turning: the turn is
+        // kept only where that path is no worse than braking straight.
         const double turn = out.angular;
         stop(SafetyStop::kCollision);
-        out.angular = turn;
+        if (turn != 0.0) {
+          const auto turning =
+              CheckCommand({0.0, turn}, current, points, options_.limits, options_.collision);
+          const auto straight =
+              CheckCommand({0.0, 0.0}, current, points, options_.limits, options_.collision);
+          if (turning.free_length >= straight.free_length) out.angular = turn;
+        }
         st.scale = 0.0;
       } else {
         out = {out.linear * v.scale, out.angular * v.scale};

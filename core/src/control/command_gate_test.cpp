@@ -189,19 +189,20 @@ TEST(CommandGate, PersonSteppingInFrontStopsTheCommand) {
   RampTo(gate, {0.8, 0.0}, &t, in, ScanOf(0.0, 5.0));
   EXPECT_NEAR(gate.status().clearance, 4.7, 0.01);
   EXPECT_EQ(gate.status().scale, 1.0);
-  // A person (two legs) steps in 0.45 m ahead of the base centre.
+  // A person (two legs) steps in 0.74 m ahead of the base centre: braking at once still fits.
   t += 0.025;
-  const LaserScan person = ScanOf(t, 5.0, {{{0.45, 0.1}, 0.06}, {{0.45, -0.1}, 0.06}});
+  const LaserScan person = ScanOf(t, 5.0, {{{0.74, 0.1}, 0.06}, {{0.74, -0.1}, 0.06}});
   in.front_scan = &person;
   in.odometry_stamp = t;
   const Twist2 out = gate.Filter({0.8, 0.0}, t, in);
-  EXPECT_LT(out.linear, 0.3);
+  EXPECT_LT(out.linear, 0.8);
   EXPECT_GT(out.linear, 0.0);
   EXPECT_EQ(gate.status().reason, "obstacle ahead");
   EXPECT_FALSE(gate.status().stopped);
-  EXPECT_LT(gate.status().scale, 0.4);
-  // Closer still: a full stop, reported as one; the command's rotation stays (turning in place
-  // never moves the footprint), and turning away in place is allowed.
+  EXPECT_LT(gate.status().scale, 1.0);
+  // Closer still: a full stop, reported as one; the command's rotation stays while the base
+  // still rolls (turning away brakes no worse than straight), and turning away in place is
+  // allowed.
   t += 0.025;
   const LaserScan closer = ScanOf(t, 5.0, {{{0.40, 0.1}, 0.06}, {{0.40, -0.1}, 0.06}});
   in.front_scan = &closer;
@@ -214,8 +215,35 @@ TEST(CommandGate, PersonSteppingInFrontStopsTheCommand) {
   EXPECT_EQ(gate.status().reason, "obstacle ahead");
   t += 0.025;
   in.odometry_stamp = t;
+  in.odometry_twist = Twist2{0.0, 0.075};                            // the base has come to rest
   EXPECT_NEAR(gate.Filter({0.0, 1.0}, t, in).angular, 0.15, 1e-12);  // ramping, not blocked
   EXPECT_FALSE(gate.status().stopped);
+}
+
+// The stopping path starts at the base's measured velocity. After a stop the gate's own output
+// is zero while the base still rolls at 0.6 m/s: a slow command that would stop in time from
+// the gate's output is refused, because the base is not there (measured in the randomized
+// scenario test: the base drove into a person standing beside its path this way).
+TEST(CommandGate, TheBaseBrakesFromItsMeasuredVelocity) {
+  CommandGate gate;
+  GateSensors in;
+  double t = 0.0;
+  RampTo(gate, {0.0, 0.0}, &t, in, ScanOf(0.0, 5.0));
+  const std::vector<GatePerson> people = {{{0.76, 0.0}, {0.0, 0.0}}};  // 0.14 m beyond the rim
+  in.people = &people;
+  const LaserScan scan = ScanOf(t, 5.0);
+  in.front_scan = &scan;
+  t += 0.025;
+  in.odometry_stamp = t;
+  in.odometry_twist = Twist2{0.0, 0.0};
+  EXPECT_GT(gate.Filter({0.3, 0.0}, t, in).linear, 0.0);  // at rest: 0.3 m/s is fine
+  EXPECT_EQ(gate.status().scale, 1.0);
+  in.odometry_twist = Twist2{0.6, 0.0};  // the base still rolls at 0.6 m/s (0.21 m to stop)
+  t += 0.025;
+  in.odometry_stamp = t;
+  EXPECT_EQ(gate.Filter({0.3, 0.0}, t, in).linear, 0.0);
+  EXPECT_TRUE(gate.status().stopped);
+  EXPECT_EQ(gate.status().reason, "obstacle ahead");
 }
 
 // The newest scan is moved into the current base frame by odometry: a wall 2 m ahead seen from
@@ -293,10 +321,37 @@ TEST(CommandGate, APersonSteppingInIsAnticipated) {
   EXPECT_EQ(gate.status().reason, "obstacle ahead");
 }
 
+// A walking track also counts a little behind itself: the tracker runs on past a person who
+// stops. Walking away ahead at 0.7 m/s, 0.80 m ahead: the body 0.07 m back leaves 0.11 m, less
+// than the 0.15 m the base needs to stop from 0.5 m/s.
+TEST(CommandGate, AWalkerWhoStoppedBehindTheTrackIsAnticipated) {
+  CommandGate gate;
+  GateSensors in;
+  double t = 0.0;
+  RampTo(gate, {0.5, 0.0}, &t, in, ScanOf(0.0, 5.0));
+  std::vector<GatePerson> people = {{{0.80, 0.0}, {0.0, 0.0}}};  // standing: 0.18 m free
+  in.people = &people;
+  const LaserScan clear = ScanOf(t + 0.05, 5.0);
+  in.front_scan = &clear;
+  t += 0.025;
+  in.odometry_stamp = t;
+  gate.Filter({0.5, 0.0}, t, in);
+  EXPECT_EQ(gate.status().scale, 1.0);
+  people[0].velocity = {0.7, 0.0};
+  t += 0.025;
+  in.odometry_stamp = t;
+  gate.Filter({0.5, 0.0}, t, in);
+  EXPECT_LT(gate.status().scale, 1.0);
+  EXPECT_EQ(gate.status().reason, "obstacle ahead");
+}
+
 TEST(CommandGate, OptionsValidate) {
   CommandGateOptions o;
   EXPECT_TRUE(o.Validate().has_value());
   o.max_sensor_age = 0.0;
+  EXPECT_FALSE(o.Validate().has_value());
+  o = {};
+  o.collision.person_lag_time = -1.0;
   EXPECT_FALSE(o.Validate().has_value());
   o = {};
   o.collision.margin = -1;

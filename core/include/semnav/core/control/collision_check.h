@@ -1,15 +1,18 @@
 // The last collision check on a velocity command before it leaves for the base (motion safety).
-// The command (v, w) is forward-simulated along its own arc: held for reaction_time, then
-// braked to a stop keeping its curvature, within the acceleration limits. If the footprint circle
-// grown by `margin` would come closer to a laser return than it is now on that stopping path, the
-// command is scaled down -- v and w together, so the arc stays the same and the stopping path
-// becomes a prefix of it -- to the largest factor whose stopping path is still free (zero when the
-// robot is already touching the margin and moving closer). Inside the margin the path is free
-// while the clearance (to the nearest return) does not shrink: moving away, or along a wall or a
-// body, passes; coming closer does not (DWA's rule, so planner and gate agree at the margin).
-// A return already inside the bare footprint may not come closer, and does not lower the limit
-// for the others below the bare footprint (the gate only; DWA keeps the plain rule).
-// Rotation in place never moves the circular footprint and always passes.
+// The base is forward-simulated as it moves: from its velocity now (measured), towards the
+// command for reaction_time, then braked to rest -- v and w each ramping at its own acceleration
+// limit, as the base does (StepVelocity), so a command that drops faster than the base can brake,
+// or that straightens an arc, is checked where the base really goes, not along the command's own
+// arc. If the footprint circle grown by `margin` would come closer to an obstacle point than it is
+// now on that stopping path, the command is scaled down (v and w together) to the largest factor
+// whose stopping path is still free (zero when braking at once is not free either). Inside the
+// margin the path is free while the clearance (to the nearest return) does not shrink: moving
+// away, or along a wall or a body, passes; coming closer does not (DWA's rule, so planner and gate
+// agree at the margin). A return already inside the bare footprint may not come closer, and does
+// not lower the limit for the others below the bare footprint (the gate only; DWA keeps the plain
+// rule). A base at rest turning in place never moves the circular footprint and always passes.
+// Measured: checking the command's own arc from the command's speed let the base (at 0.5 m/s,
+// commanded 0.3 m/s and then straight) drive into a person standing beside its path.
 // Pure: obstacle points come in the base frame (x forward, y left), from the newest scans.
 #pragma once
 
@@ -50,23 +53,30 @@ struct CollisionCheckOptions {
   // legs: measured, predicting it too (0.1-0.3 m/s of noise) blocked go_to tasks beside a user
   // standing in the corridor.
   double person_predict_min_speed = 0.3;
+  // s: such a walking person also counts this far behind their track along its velocity. The
+  // tracker's constant-velocity filter runs on past a person who stops: measured in the
+  // randomized scenario test, a walker tracked at 0.69 m/s had stopped 0.06 m behind the track
+  // (more than person_radius leaves for it), and the base, turning towards where they stood,
+  // came within 1 cm (0 s); 0.1 s kept 4-14 cm there. 0.15 s held the follower back at door 214
+  // while a walker crossed until it lost its user (FollowThroughDoors, seed 5).
+  double person_lag_time = 0.1;
 
   Status Validate() const;
 };
 
 struct CollisionVerdict {
   double scale = 1.0;  // factor applied to (v, w): 1 unchanged, 0 stopped
-  // m, path length along the command's arc that stays free (infinity: free beyond the stopping
-  // path of the command).
+  // m, path length along the unscaled command's stopping path that stays free (infinity: all of
+  // it).
   double free_length = std::numeric_limits<double>::infinity();
-  double stopping_length = 0.0;  // m, path the unscaled command needs to stop (reaction + brake)
+  double stopping_length = 0.0;  // m, the unscaled command's stopping path (reaction + brake)
   // m, distance from the footprint rim to the nearest obstacle point now (negative: inside).
   double clearance = std::numeric_limits<double>::infinity();
 };
 
-// Path length (m) that `command` needs to come to rest: |v| * reaction_time, then braking with
-// both velocities ramping to zero together (the slower of |v| / max_linear_accel and
-// |w| / max_angular_accel sets the braking time).
+// Path length (m) that a base driving `command` steadily needs to come to rest: |v| *
+// reaction_time, then braking at max_linear_accel (the rotation brakes at its own limit and does
+// not lengthen the path).
 double StoppingLength(const Twist2& command, const UnicycleLimits& limits,
                       const CollisionCheckOptions& options);
 
@@ -75,8 +85,12 @@ double StoppingLength(const Twist2& command, const UnicycleLimits& limits,
 void AppendPersonOutline(const Eigen::Vector2d& centre, const CollisionCheckOptions& options,
                          std::vector<Eigen::Vector2d>* out);
 
-// Checks `command` (already within the velocity limits) against `obstacles` (base frame, m).
-// Non-finite points are ignored.
+// Checks `command` (already within the velocity limits) against `obstacles` (base frame, m) for
+// a base moving at `current` now (its measured velocity). Non-finite points are ignored.
+CollisionVerdict CheckCommand(const Twist2& command, const Twist2& current,
+                              const std::vector<Eigen::Vector2d>& obstacles,
+                              const UnicycleLimits& limits, const CollisionCheckOptions& options);
+// The same for a base already driving `command` steadily.
 CollisionVerdict CheckCommand(const Twist2& command, const std::vector<Eigen::Vector2d>& obstacles,
                               const UnicycleLimits& limits, const CollisionCheckOptions& options);
 

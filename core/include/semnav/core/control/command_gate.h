@@ -7,10 +7,11 @@
 //   3. stale sensors -> zero: the newest front scan or odometry older than max_sensor_age (or
 //      none yet);
 //   4. the collision check (collision_check.h) against the newest front and back scans, moved
-//      into the current base frame by odometry, and the tracked people's bodies: the command is
-//      scaled down (v and w together) so the robot can stop before the grown footprint reaches a
-//      return; if it cannot, the translation stops and the command's rotation is kept (turning
-//      in place never moves the circular footprint).
+//      into the current base frame by odometry, and the tracked people's bodies, with the base's
+//      stopping path simulated from its measured velocity: the command is scaled down (v and w
+//      together) so the robot can stop before the grown footprint reaches a return; if it
+//      cannot, the translation stops and the command's rotation is kept while turning brakes no
+//      worse than braking straight (turning in place never moves the circular footprint).
 // Stops 2-4 are applied at once, not rate-limited: the base brakes as hard as it can, which is
 // what an emergency stop is for. The deadman lapse and a task ending are ordinary zero requests
 // and ramp down at the deceleration limit. Time is passed in, never read.
@@ -57,6 +58,11 @@ struct GateSensors {
   const std::vector<GatePerson>* people = nullptr;
   std::optional<double> odometry_stamp;  // s, newest odometry (nullopt: none yet)
   Pose2 odometry_pose;                   // odometry-frame base pose now
+  // m/s, rad/s: the base's measured velocity now (odometry twist; nullopt: not measured). The
+  // collision check starts the base's stopping path from it, or from the gate's last output
+  // when that is faster (a base still speeding up to it): a base brakes at its limits, so a
+  // command that drops faster than that is not where the base goes.
+  std::optional<Twist2> odometry_twist;
 };
 
 // What a planner assumes about the base and the people when it forward-simulates its commands.
