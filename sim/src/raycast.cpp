@@ -1,6 +1,7 @@
 #include "semnav/sim/raycast.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <limits>
@@ -435,6 +436,106 @@ bool Scene::CastStatic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
     }
   }
   return true;
+}
+
+Status FrameCastOptions::Validate() const {
+  if (!(tile_px >= 0 && tile_px <= 256))
+    return MakeError(ErrorCode::kInvalidArgument, "camera.cast.tile_px must be in [0, 256] px");
+  if (!(near_clip > 0 && near_clip <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "camera.cast.near_clip must be in (0, 1] m");
+  return OkStatus();
+}
+
+FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
+                         const CameraIntrinsics& k, std::uint8_t mask, double t_max,
+                         const FrameCastOptions& options)
+    : scene_(scene), o_(cam.translation()), t_max_(t_max), tile_(std::max(1, options.tile_px)) {
+  tiles_x_ = (k.width + tile_ - 1) / tile_;
+  const int tiles_y = (k.height + tile_ - 1) / tile_;
+  const Eigen::Isometry3d to_cam = cam.inverse();
+  const double zc = options.near_clip;
+  // A pixel centre's ray (x, y, 1) has |x| <= tx, |y| <= ty: a point of it nearer than zc lies
+  // within r0 of the optical centre.
+  const double tx = std::max(k.cx, k.width - 1 - k.cx) / k.fx;
+  const double ty = std::max(k.cy, k.height - 1 - k.cy) / k.fy;
+  const double r0 = 1.01 * zc * std::sqrt(1.0 + tx * tx + ty * ty);
+  std::vector<Entry> found;
+  auto add = [&](const Prim& p) {
+    if (!(p.visibility & mask)) return;
+    const Eigen::Vector2d mn = p.BoxMin(), mx = p.BoxMax();
+    const Eigen::Vector3d lo(mn.x(), mn.y(), p.ZMin()), hi(mx.x(), mx.y(), p.ZMax());
+    std::array<Eigen::Vector3d, 8> c;
+    double z_min = kInf, z_max = -kInf;
+    for (int i = 0; i < 8; ++i) {
+      c[i] = to_cam * Eigen::Vector3d((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(),
+                                      (i & 4) ? hi.z() : lo.z());
+      z_min = std::min(z_min, c[i].z());
+      z_max = std::max(z_max, c[i].z());
+    }
+    if (z_max < 0) return;  // behind the camera
+    Entry e{&p, 0.0, 0, k.width - 1, 0, k.height - 1};
+    if ((o_.cwiseMax(lo).cwiseMin(hi) - o_).norm() > r0) {
+      // Every hit is at depth >= zc: the rectangle of the box clipped there (its corners in
+      // front and its edges' crossings of the clip plane, projected).
+      e.z_near = std::max(zc, z_min);
+      double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
+      auto take = [&](const Eigen::Vector3d& q) {
+        const double pu = k.fx * q.x() / q.z() + k.cx, pv = k.fy * q.y() / q.z() + k.cy;
+        u0 = std::min(u0, pu), u1 = std::max(u1, pu), v0 = std::min(v0, pv), v1 = std::max(v1, pv);
+      };
+      for (int i = 0; i < 8; ++i) {
+        if (c[i].z() >= zc) take(c[i]);
+        for (int bit : {1, 2, 4}) {
+          const int j = i | bit;
+          if (j == i || (c[i].z() < zc) == (c[j].z() < zc)) continue;
+          const double s = (zc - c[i].z()) / (c[j].z() - c[i].z());
+          Eigen::Vector3d q = c[i] + s * (c[j] - c[i]);
+          q.z() = zc;
+          take(q);
+        }
+      }
+      if (!(u0 <= u1)) return;  // nothing in front of the clip plane
+      auto px = [](double x, int n) { return static_cast<int>(std::clamp(x, -1.0, n + 0.0)); };
+      e.u0 = std::max(0, px(std::floor(u0) - 1, k.width));
+      e.u1 = std::min(k.width - 1, px(std::ceil(u1) + 1, k.width));
+      e.v0 = std::max(0, px(std::floor(v0) - 1, k.height));
+      e.v1 = std::min(k.height - 1, px(std::ceil(v1) + 1, k.height));
+      if (e.u0 > e.u1 || e.v0 > e.v1) return;  // outside the image
+    }
+    e.z_near = e.z_near * (1.0 - 1e-9) - 1e-9;  // the intersection's rounding
+    if (e.z_near >= t_max) return;
+    found.push_back(e);
+  };
+  // Dynamic prims first: Scene::Cast tests them before the static ones.
+  for (const Prim& p : scene.dynamic_) add(p);
+  for (const Prim& p : scene.static_) add(p);
+  std::stable_sort(found.begin(), found.end(),
+                   [](const Entry& a, const Entry& b) { return a.z_near < b.z_near; });
+  offsets_.assign(static_cast<size_t>(tiles_x_) * tiles_y + 1, 0);
+  auto for_tiles = [&](const Entry& e, auto&& f) {
+    for (int j = e.v0 / tile_; j <= e.v1 / tile_; ++j)
+      for (int i = e.u0 / tile_; i <= e.u1 / tile_; ++i) f(static_cast<size_t>(j) * tiles_x_ + i);
+  };
+  for (const Entry& e : found) for_tiles(e, [&](size_t t) { ++offsets_[t + 1]; });
+  for (size_t t = 1; t < offsets_.size(); ++t) offsets_[t] += offsets_[t - 1];
+  entries_.resize(static_cast<size_t>(offsets_.back()));
+  std::vector<int> next(offsets_.begin(), offsets_.end() - 1);
+  for (const Entry& e : found) for_tiles(e, [&](size_t t) { entries_[next[t]++] = e; });
+}
+
+Hit FrameCaster::Cast(int u, int v, const Eigen::Vector3d& d) const {
+  Hit best;
+  best.t = t_max_;
+  const double t_end = scene_.CastFloor(o_, d, 0.0, true, &best);
+  const size_t tile = static_cast<size_t>(v / tile_) * tiles_x_ + u / tile_;
+  for (int k = offsets_[tile]; k < offsets_[tile + 1]; ++k) {
+    const Entry& e = entries_[k];
+    if (e.z_near > t_end || e.z_near >= best.t) break;  // this one and the rest are farther
+    if (u < e.u0 || u > e.u1 || v < e.v0 || v > e.v1) continue;
+    TakeIfNearer(*e.prim, e.prim->Intersect(o_, d, 0.0), &best);
+  }
+  if (best.kind == SurfaceKind::kNone) best.t = kInf;
+  return best;
 }
 
 }  // namespace semnav::sim

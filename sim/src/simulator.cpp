@@ -107,7 +107,7 @@ Status CameraOptions::Validate() const {
   if (!(blur_sigma >= 0 && blur_sigma <= 10)) return Bad("camera.blur_sigma must be in [0, 10] px");
   if (!(skeleton_min_range >= 0 && skeleton_max_range > skeleton_min_range))
     return Bad("camera.skeleton_max_range must exceed skeleton_min_range");
-  return OkStatus();
+  return cast.Validate();
 }
 
 Status OdometryNoise::Validate() const {
@@ -956,29 +956,22 @@ struct GrayInputs {
   std::vector<int>& sign_owner;    // the door sign hit, -1 for none
 };
 
-// Casts every pixel's ray from the camera pose `cam` (map frame): depth points in the optical
-// frame with depth noise into `points`, and the gray image's inputs. Noise draws in pixel order.
-void CastPixels(const Scene& scene, const CameraOptions& c, const CameraIntrinsics& k,
-                const Eigen::Isometry3d& cam, const std::vector<ImageRect>& rects,
-                NormalStream& unit, GrayInputs& gray, std::vector<Eigen::Vector3f>* points) {
+// Casts every pixel's ray from the camera pose `cam` (map frame) with cast(u, v, d): depth points
+// in the optical frame with depth noise into `points`, and the gray image's inputs. Noise draws
+// in pixel order.
+template <class CastFn>
+void CastPixels(const CameraOptions& c, const CameraIntrinsics& k, const Eigen::Isometry3d& cam,
+                NormalStream& unit, GrayInputs& gray, std::vector<Eigen::Vector3f>* points,
+                CastFn&& cast) {
   const Eigen::Matrix3d r = cam.linear();
-  const Eigen::Vector3d o = cam.translation();
   const bool depth_noise = c.depth_sigma0 > 0 || c.depth_sigma2 > 0;
-  std::vector<int> row_groups, pixel_groups(rects.size());
   for (int v = 0; v < k.height; ++v) {
     const double y = (v - k.cy) / k.fy;
-    row_groups.clear();
-    for (size_t g = 0; g < rects.size(); ++g)
-      if (v >= rects[g].v0 && v <= rects[g].v1) row_groups.push_back(static_cast<int>(g));
     for (int u = 0; u < k.width; ++u) {
-      int n_groups = 0;
-      for (int g : row_groups)
-        if (u >= rects[g].u0 && u <= rects[g].u1) pixel_groups[n_groups++] = g;
       const Eigen::Vector3d ray_opt((u - k.cx) / k.fx, y, 1.0);
       // With d = R * ray_opt (ray_opt.z = 1) the ray parameter is the optical depth z.
       const Eigen::Vector3d d = r * ray_opt;
-      const Hit hit =
-          scene.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true, pixel_groups.data(), n_groups);
+      const Hit hit = cast(u, v, d);
       const size_t idx = static_cast<size_t>(v) * k.width + u;
       gray.sign_owner[idx] = hit.kind == SurfaceKind::kDoorSign ? hit.owner : -1;
       if (!hit.hit()) {
@@ -1025,11 +1018,27 @@ RgbdFrame RgbdExposure::Render() const {
   gray_noise.resize(n);
   sign_owner.resize(n);
   NormalStream unit(noise_seed_, fixed_->normal_table, fixed_->normal_table_bits);
-  // Each pixel only tests the people/doors whose image bounds cover it.
   const Eigen::Isometry3d map_to_cam = cam.inverse();
-  const std::vector<ImageRect> rects = GroupImageRects(scene_.groups(), map_to_cam, k);
   GrayInputs gray{albedo, hit_z, gray_noise, sign_owner};
-  CastPixels(scene_, c, k, cam, rects, unit, gray, &f.points);
+  if (c.cast.tile_px > 0) {
+    const FrameCaster caster(scene_, cam, k, kSeenByCamera, c.render_range, c.cast);
+    CastPixels(c, k, cam, unit, gray, &f.points,
+               [&](int u, int v, const Eigen::Vector3d& d) { return caster.Cast(u, v, d); });
+  } else {
+    // The reference: each ray traverses the scene's grid and tests the people/doors whose image
+    // bounds cover its pixel.
+    const std::vector<ImageRect> rects = GroupImageRects(scene_.groups(), map_to_cam, k);
+    std::vector<int> pixel_groups(rects.size());
+    const Eigen::Vector3d o = cam.translation();
+    CastPixels(c, k, cam, unit, gray, &f.points, [&](int u, int v, const Eigen::Vector3d& d) {
+      int n_groups = 0;
+      for (size_t g = 0; g < rects.size(); ++g)
+        if (v >= rects[g].v0 && v <= rects[g].v1 && u >= rects[g].u0 && u <= rects[g].u1)
+          pixel_groups[n_groups++] = static_cast<int>(g);
+      return scene_.Cast(o, d, 0.0, c.render_range, kSeenByCamera, true, pixel_groups.data(),
+                         n_groups);
+    });
+  }
   internal::PaintSigns(fixed_->world, map_to_cam, k, sign_owner, &albedo);
   internal::ShadeByIncidence(k, hit_z, c.shading, &albedo);
   internal::BlurImage(k.width, k.height, c.blur_sigma, &albedo);

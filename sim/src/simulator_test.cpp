@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <future>
+#include <iostream>
 #include <optional>
 #include <string>
 #include <thread>
@@ -434,6 +435,88 @@ TEST(SimulatorTest, CameraExposureRendersTheInlineFrameOnAnotherThreadLater) {
       EXPECT_EQ(f->gray, inline_frames.at(static_cast<size_t>(i / 4)).gray);
     }
   }
+}
+
+// The tiled cast (FrameCaster, the default) against the reference (every ray through the scene's
+// grid, Scene::Cast) on poses of the office world facing people and door leaves: the same hit
+// (surface, owner, albedo, depth) on every pixel and, with the default noise, the same frames.
+TEST(SimulatorTest, TiledCameraCastMatchesTheGridReference) {
+  auto world = ParseWorld(DefaultWorldJson());
+  ASSERT_TRUE(world.has_value());
+  struct View {
+    Pose2 start;
+    double pan;
+  };
+  const std::vector<View> views = {
+      {{2.0, 0.5, 0.0}, 0.0},       // the start: the user 1.2 m ahead, the corridor's doors
+      {{1.0, 0.0, 0.0}, 0.5},       // down the corridor, panned left at the open leaves
+      {{9.5, 0.0, -1.5708}, 0.0},   // through the conference-room door: its leaf, Bob and Carol
+      {{9.5, -2.5, -1.5708}, 0.3},  // in the conference room at Bob and Carol
+      {{13.5, 3.0, 0.5}, 0.0},      // the lab: tables and cans
+      {{7.5, 0.3, 3.1416}, -0.4},   // back down the corridor at the user and Dana
+  };
+  int person_px = 0, leaf_px = 0, sign_px = 0, frames = 0;
+  for (const View& view : views) {
+    World w = *world;
+    w.robot.start = view.start;
+    SimulatorOptions reference_options;       // default noise: depth, gray and the noise stream
+    reference_options.enable_camera = false;  // rendered below
+    reference_options.camera.cast.tile_px = 0;
+    SimulatorOptions tiled_options = reference_options;
+    tiled_options.camera.cast = FrameCastOptions{};
+    auto reference = MustCreate(w, reference_options);
+    auto tiled = MustCreate(w, tiled_options);
+    ASSERT_TRUE(reference && tiled);
+    for (Simulator* s : {reference.get(), tiled.get()}) s->SetCameraPan(view.pan);
+    for (int step = 0; step < 60; ++step) {
+      for (Simulator* s : {reference.get(), tiled.get()}) s->Step();  // people walk, leaves swing
+      if (step % 30 != 29) continue;
+      ++frames;
+      // Per pixel: the reference's hit against the tiled cast's.
+      const Scene& scene = tiled->scene();
+      const Pose2 p = tiled->true_pose();
+      Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+      base.linear() = Eigen::AngleAxisd(p.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      base.translation() = Eigen::Vector3d(p.x, p.y, 0.0);
+      const Eigen::Isometry3d cam = base * tiled->CameraInBase();
+      const CameraIntrinsics k = tiled->Intrinsics();
+      const double range = tiled_options.camera.render_range;
+      const FrameCaster caster(scene, cam, k, kSeenByCamera, range, tiled_options.camera.cast);
+      int differ = 0;
+      for (int v = 0; v < k.height; ++v)
+        for (int u = 0; u < k.width; ++u) {
+          const Eigen::Vector3d d =
+              cam.linear() * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+          Hit want = scene.Cast(cam.translation(), d, 0.0, range, kSeenByCamera, true);
+          if (!want.hit()) want.t = INFINITY;
+          const Hit got = caster.Cast(u, v, d);
+          const bool same = got.kind == want.kind && got.owner == want.owner &&
+                            got.albedo == want.albedo && got.t == want.t;
+          if (!same && ++differ <= 3)
+            ADD_FAILURE() << "pixel " << u << "," << v << ": kind " << int(got.kind) << " vs "
+                          << int(want.kind) << ", t " << got.t << " vs " << want.t;
+          person_px += want.kind >= SurfaceKind::kPersonLeg;
+          leaf_px += want.kind == SurfaceKind::kDoorLeaf;
+          sign_px += want.kind == SurfaceKind::kDoorSign;
+        }
+      EXPECT_EQ(differ, 0) << "view at " << view.start.x << "," << view.start.y << " step " << step;
+      // The rendered frames: points and gray bit for bit.
+      std::mt19937_64 rng_a(7 + step), rng_b(7 + step);
+      const RgbdFrame a = reference->RenderRgbd(&rng_a), b = tiled->RenderRgbd(&rng_b);
+      ASSERT_EQ(a.points.size(), b.points.size());
+      EXPECT_EQ(
+          0, std::memcmp(a.points.data(), b.points.data(), a.points.size() * sizeof(a.points[0])))
+          << "view at " << view.start.x << "," << view.start.y << " step " << step;
+      EXPECT_EQ(a.gray, b.gray) << "view at " << view.start.x << "," << view.start.y;
+    }
+  }
+  EXPECT_EQ(frames, 12);
+  // The views see people, door leaves and signs (several thousand pixels each).
+  EXPECT_GT(person_px, 5000);
+  EXPECT_GT(leaf_px, 2000);
+  EXPECT_GT(sign_px, 200);
+  std::cout << "pixels compared: " << frames * 640 * 480 << ", person " << person_px << ", leaf "
+            << leaf_px << ", sign " << sign_px << "\n";
 }
 
 TEST(SimulatorTest, WalkerReachesItsWaypointAndSpringDoorCloses) {

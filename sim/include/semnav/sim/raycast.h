@@ -7,8 +7,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <vector>
+
+#include "semnav/core/status.h"
+#include "semnav/core/types.h"
 
 namespace semnav::sim {
 
@@ -44,10 +48,10 @@ struct Prim {
   int owner = -1;                // e.g. person index / door index, -1 if none
   Eigen::Vector2d center{0, 0};  // m (sphere: xy of the centre)
   double cos_yaw = 1.0, sin_yaw = 0.0;
-  double a = 0.0;             // m: box half length / ellipse semi-axis along yaw / radius
-  double b = 0.0;             // m: box half width / ellipse semi-axis across yaw
+  double a = 0.0;                   // m: box half length / ellipse semi-axis along yaw / radius
+  double b = 0.0;                   // m: box half width / ellipse semi-axis across yaw
   double inv_a = 0.0, inv_b = 0.0;  // 1/a, 1/b (set by the factories)
-  double z0 = 0.0, z1 = 0.0;  // m: prism z range (sphere: z0 = centre height, z1 unused)
+  double z0 = 0.0, z1 = 0.0;        // m: prism z range (sphere: z0 = centre height, z1 unused)
   Eigen::Vector3d p0{0, 0, 0}, p1{0, 0, 0};  // m: capsule axis end points (capsule only)
 
   static Prim Box(const Eigen::Vector2d& c, double half_len, double half_wid, double yaw, double z0,
@@ -86,6 +90,8 @@ struct Hit {
   bool hit() const { return kind != SurfaceKind::kNone; }
 };
 
+class FrameCaster;
+
 class Scene {
  public:
   // Builds the static grid. cell_size in m.
@@ -118,6 +124,7 @@ class Scene {
   int floor_albedo = 90;
 
  private:
+  friend class FrameCaster;  // the floor step (CastFloor) for its pixels
   // Cast's steps, each lowering best->t to a nearer hit: the floor (returns how far the ray
   // stays below the world's top, capped at best->t), the dynamic groups, and the static grid
   // traversal (false when the ray misses the grid's bounds).
@@ -139,6 +146,53 @@ class Scene {
   double z_top_all_ = 0.0;  // static and dynamic
   std::vector<int> offsets_;
   std::vector<int> cells_;
+};
+
+// Options of FrameCaster, the camera's tiled cast.
+struct FrameCastOptions {
+  // px, side of the square image tiles the prims are binned into; 0: no tiles, every pixel's ray
+  // traverses the scene's grid (Scene::Cast, the reference the tiled cast is tested against).
+  int tile_px = 16;
+  // m, depth of the clip plane the prims' bounding boxes are projected behind; a box that comes
+  // nearer the optical centre than this plane's corners covers the whole image.
+  double near_clip = 0.05;
+
+  Status Validate() const;
+};
+
+// All the rays of one pinhole camera frame against a Scene, from one optical centre. Per frame,
+// each prim with (visibility & mask) gets its image rectangle (its bounding box, clipped to depth
+// >= near_clip, projected and grown by a pixel) and a lower bound of its depth (the nearest
+// corner). Prims are binned nearest first into image tiles; a pixel tests its tile's prims in
+// that order, those whose rectangle holds it, and stops at the first that cannot come nearer
+// than its hit so far. No per-ray grid traversal, dynamic groups are not tested as groups.
+class FrameCaster {
+ public:
+  // `cam`: optical frame in the map frame (z forward, x right, y down); rays stop at t_max.
+  // The scene must outlive the caster.
+  FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam, const CameraIntrinsics& k,
+              std::uint8_t mask, double t_max, const FrameCastOptions& options);
+
+  // The first hit of pixel (u, v)'s ray o + t d, d = R (x, y, 1) with (x, y) its normalized image
+  // coordinates (t is the optical depth): Scene::Cast(o, d, 0, t_max, mask, true) up to which of
+  // two surfaces hit at exactly the same t is reported; t = +inf when nothing is hit.
+  Hit Cast(int u, int v, const Eigen::Vector3d& d) const;
+
+  // Prims binned, summed over the tiles (for the benchmark's account of the work).
+  std::size_t binned() const { return entries_.size(); }
+
+ private:
+  struct Entry {
+    const Prim* prim;
+    double z_near;       // m, lower bound of the optical depth of any hit on the prim
+    int u0, u1, v0, v1;  // px, inclusive image rectangle
+  };
+  const Scene& scene_;
+  Eigen::Vector3d o_;
+  double t_max_;
+  int tile_, tiles_x_;
+  std::vector<Entry> entries_;  // per tile, nearest first
+  std::vector<int> offsets_;    // tile k: entries_[offsets_[k] .. offsets_[k + 1])
 };
 
 }  // namespace semnav::sim

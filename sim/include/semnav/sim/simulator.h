@@ -74,6 +74,9 @@ struct CameraOptions {
   double skeleton_max_range = 4.5;  // m
   double joint_sigma = 0.02;        // m, per-axis joint noise
   double pointing_error = 0.035;    // rad, sigma of the natural aiming error of a pointing arm
+  // How the frame's rays are cast (raycast.h FrameCaster): prims binned into image tiles;
+  // cast.tile_px = 0 casts each ray through the scene's grid (the reference).
+  FrameCastOptions cast;
 
   Status Validate() const;
 };
@@ -99,8 +102,8 @@ struct PeopleOptions {
   // randomized safety test's walkers crossed 0.5 m in front of a robot driving at 0.7-1 m/s,
   // which no base braking at 1 m/s^2 can avoid (1-3 contacts in 40 seeds); 0 disables.
   double robot_anticipation = 0.5;
-  double door_speed = 2.0;        // rad/s, door leaf swing speed (spring closing and opening)
-  double stride_cycle = 1.4;      // m walked per full gait cycle (two steps)
+  double door_speed = 2.0;    // rad/s, door leaf swing speed (spring closing and opening)
+  double stride_cycle = 1.4;  // m walked per full gait cycle (two steps)
   // m/s^2, how hard a walker slows down to stop at the end of a walk that no other walk follows
   // (a wait, a point, the script's end, a user goal): gait termination takes people two to three
   // steps at the fastest (~1 s from 1.3 m/s). 0: they stop dead (infinite deceleration).
