@@ -9,10 +9,11 @@
 
 namespace {
 
-std::unique_ptr<semnav::sim::Simulator> MakeSim(bool camera) {
+std::unique_ptr<semnav::sim::Simulator> MakeSim(bool camera, int tile_px = -1) {
   auto world = semnav::sim::ParseWorld(semnav::sim::DefaultWorldJson());
   if (!world) std::abort();
   semnav::sim::SimulatorOptions o;
+  if (tile_px >= 0) o.camera.cast.tile_px = tile_px;
   o.enable_camera = camera;
   o.enable_skeletons = camera;
   auto sim = semnav::sim::Simulator::Create(*world, o);
@@ -53,6 +54,18 @@ void BM_CameraFrame(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CameraFrame)->Unit(benchmark::kMillisecond);
+
+// The same frame by tile size (camera.cast.tile_px); 0 is the reference, every ray through the
+// scene's grid.
+void BM_CameraFrameByTile(benchmark::State& state) {
+  auto sim = MakeSim(true, static_cast<int>(state.range(0)));
+  std::mt19937_64 rng(1);
+  for (auto _ : state) {
+    auto f = sim->RenderRgbd(&rng);
+    benchmark::DoNotOptimize(f);
+  }
+}
+BENCHMARK(BM_CameraFrameByTile)->Arg(0)->Arg(8)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
 
 void BM_SkeletonFrame(benchmark::State& state) {
   auto sim = MakeSim(true);

@@ -340,8 +340,8 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   return best;
 }
 
-double Scene::CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
-                        bool floor, Hit* best) const {
+inline double Scene::CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                               bool floor, Hit* best) const {
   // Analytic floor, and the world's top: nothing is hit above z_top.
   if (d.z() < 0 && o.z() > 0) {
     const double tf = -o.z() / d.z();
@@ -473,15 +473,17 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
       z_max = std::max(z_max, c[i].z());
     }
     if (z_max < 0) return;  // behind the camera
-    Entry e{&p, 0.0, 0, k.width - 1, 0, k.height - 1};
+    double z_near = 0.0;
+    int u0 = 0, u1 = k.width - 1, v0 = 0, v1 = k.height - 1;
     if ((o_.cwiseMax(lo).cwiseMin(hi) - o_).norm() > r0) {
       // Every hit is at depth >= zc: the rectangle of the box clipped there (its corners in
       // front and its edges' crossings of the clip plane, projected).
-      e.z_near = std::max(zc, z_min);
-      double u0 = kInf, u1 = -kInf, v0 = kInf, v1 = -kInf;
+      z_near = std::max(zc, z_min);
+      double pu0 = kInf, pu1 = -kInf, pv0 = kInf, pv1 = -kInf;
       auto take = [&](const Eigen::Vector3d& q) {
         const double pu = k.fx * q.x() / q.z() + k.cx, pv = k.fy * q.y() / q.z() + k.cy;
-        u0 = std::min(u0, pu), u1 = std::max(u1, pu), v0 = std::min(v0, pv), v1 = std::max(v1, pv);
+        pu0 = std::min(pu0, pu), pu1 = std::max(pu1, pu);
+        pv0 = std::min(pv0, pv), pv1 = std::max(pv1, pv);
       };
       for (int i = 0; i < 8; ++i) {
         if (c[i].z() >= zc) take(c[i]);
@@ -494,17 +496,44 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
           take(q);
         }
       }
-      if (!(u0 <= u1)) return;  // nothing in front of the clip plane
+      if (!(pu0 <= pu1)) return;  // nothing in front of the clip plane
       auto px = [](double x, int n) { return static_cast<int>(std::clamp(x, -1.0, n + 0.0)); };
-      e.u0 = std::max(0, px(std::floor(u0) - 1, k.width));
-      e.u1 = std::min(k.width - 1, px(std::ceil(u1) + 1, k.width));
-      e.v0 = std::max(0, px(std::floor(v0) - 1, k.height));
-      e.v1 = std::min(k.height - 1, px(std::ceil(v1) + 1, k.height));
-      if (e.u0 > e.u1 || e.v0 > e.v1) return;  // outside the image
+      u0 = std::max(0, px(std::floor(pu0) - 1, k.width));
+      u1 = std::min(k.width - 1, px(std::ceil(pu1) + 1, k.width));
+      v0 = std::max(0, px(std::floor(pv0) - 1, k.height));
+      v1 = std::min(k.height - 1, px(std::ceil(pv1) + 1, k.height));
+      if (u0 > u1 || v0 > v1) return;  // outside the image
     }
-    e.z_near = e.z_near * (1.0 - 1e-9) - 1e-9;  // the intersection's rounding
-    if (e.z_near >= t_max) return;
-    found.push_back(e);
+    z_near = z_near * (1.0 - 1e-9) - 1e-9;  // the intersection's rounding
+    if (z_near >= t_max) return;
+    found.push_back({z_near, static_cast<int>(prepared_.size()), static_cast<std::int16_t>(u0),
+                     static_cast<std::int16_t>(u1), static_cast<std::int16_t>(v0),
+                     static_cast<std::int16_t>(v1)});
+    // What Prim::Intersect computes from the origin alone, in its order of operations.
+    Prepared q{};
+    q.prim = &p;
+    q.shape = p.shape;
+    q.z_inside = o_.z() >= p.z0 && o_.z() <= p.z1;
+    q.z_lo = p.z0 - o_.z();
+    q.z_hi = p.z1 - o_.z();
+    q.cos_yaw = p.cos_yaw;
+    q.sin_yaw = p.sin_yaw;
+    q.inv_a = p.inv_a;
+    q.inv_b = p.inv_b;
+    const double px = o_.x() - p.center.x(), py = o_.y() - p.center.y();
+    const double lx = p.cos_yaw * px + p.sin_yaw * py, ly = -p.sin_yaw * px + p.cos_yaw * py;
+    if (p.shape == Shape::kBox) {
+      q.px = lx, q.py = ly;
+      q.x_lo = -p.a - lx, q.x_hi = p.a - lx, q.y_lo = -p.b - ly, q.y_hi = p.b - ly;
+      q.x_inside = lx >= -p.a && lx <= p.a;
+      q.y_inside = ly >= -p.b && ly <= p.b;
+    } else if (p.shape == Shape::kCylinder || p.shape == Shape::kEllipse) {
+      q.px = p.shape == Shape::kCylinder ? px * p.inv_a : lx * p.inv_a;
+      q.py = p.shape == Shape::kCylinder ? py * p.inv_a : ly * p.inv_b;
+      q.c = q.px * q.px + q.py * q.py - 1.0;
+      q.x_inside = q.px * q.px + q.py * q.py <= 1.0;
+    }
+    prepared_.push_back(q);
   };
   // Dynamic prims first: Scene::Cast tests them before the static ones.
   for (const Prim& p : scene.dynamic_) add(p);
@@ -523,16 +552,84 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
   for (const Entry& e : found) for_tiles(e, [&](size_t t) { entries_[next[t]++] = e; });
 }
 
+namespace {
+// Slab with the bounds given minus the origin (lo_b - p, hi_b - p) and the inverse direction.
+inline bool SlabFrom(double lo_off, double hi_off, double inv, double* lo, double* hi) {
+  double t0 = lo_off * inv, t1 = hi_off * inv;
+  if (t0 > t1) std::swap(t0, t1);
+  *lo = std::max(*lo, t0);
+  *hi = std::min(*hi, t1);
+  return *lo <= *hi;
+}
+
+// UnitCircle with the origin's constant term c = px^2 + py^2 - 1 given.
+inline bool UnitCircleFrom(double px, double py, double c, bool inside, double qx, double qy,
+                           double* lo, double* hi) {
+  const double a = qx * qx + qy * qy;
+  if (a < 1e-24) return inside;
+  const double b = px * qx + py * qy;
+  const double disc = b * b - a * c;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  *lo = std::max(*lo, (-b - s) / a);
+  *hi = std::min(*hi, (-b + s) / a);
+  return *lo <= *hi;
+}
+}  // namespace
+
+inline double FrameCaster::Intersect(const Prepared& p, const Eigen::Vector3d& d,
+                                     double inv_dz) const {
+  double lo = -kInf, hi = kInf;
+  switch (p.shape) {
+    case Shape::kBox: {
+      const double qx = p.cos_yaw * d.x() + p.sin_yaw * d.y();
+      const double qy = -p.sin_yaw * d.x() + p.cos_yaw * d.y();
+      if (std::abs(qx) < 1e-15) {
+        if (!p.x_inside) return kInf;
+      } else if (!SlabFrom(p.x_lo, p.x_hi, 1.0 / qx, &lo, &hi)) {
+        return kInf;
+      }
+      if (std::abs(qy) < 1e-15) {
+        if (!p.y_inside) return kInf;
+      } else if (!SlabFrom(p.y_lo, p.y_hi, 1.0 / qy, &lo, &hi)) {
+        return kInf;
+      }
+      break;
+    }
+    case Shape::kCylinder:
+      if (!UnitCircleFrom(p.px, p.py, p.c, p.x_inside, d.x() * p.inv_a, d.y() * p.inv_a, &lo, &hi))
+        return kInf;
+      break;
+    case Shape::kEllipse: {
+      const double qx = p.cos_yaw * d.x() + p.sin_yaw * d.y();
+      const double qy = -p.sin_yaw * d.x() + p.cos_yaw * d.y();
+      if (!UnitCircleFrom(p.px, p.py, p.c, p.x_inside, qx * p.inv_a, qy * p.inv_b, &lo, &hi))
+        return kInf;
+      break;
+    }
+    default:
+      return p.prim->Intersect(o_, d, 0.0);
+  }
+  if (std::abs(d.z()) < 1e-15) {
+    if (!p.z_inside) return kInf;
+  } else if (!SlabFrom(p.z_lo, p.z_hi, inv_dz, &lo, &hi)) {
+    return kInf;
+  }
+  return lo >= 0.0 ? lo : kInf;
+}
+
 Hit FrameCaster::Cast(int u, int v, const Eigen::Vector3d& d) const {
   Hit best;
   best.t = t_max_;
   const double t_end = scene_.CastFloor(o_, d, 0.0, true, &best);
+  const double inv_dz = 1.0 / d.z();
   const size_t tile = static_cast<size_t>(v / tile_) * tiles_x_ + u / tile_;
   for (int k = offsets_[tile]; k < offsets_[tile + 1]; ++k) {
     const Entry& e = entries_[k];
     if (e.z_near > t_end || e.z_near >= best.t) break;  // this one and the rest are farther
     if (u < e.u0 || u > e.u1 || v < e.v0 || v > e.v1) continue;
-    TakeIfNearer(*e.prim, e.prim->Intersect(o_, d, 0.0), &best);
+    const Prepared& p = prepared_[e.prepared];
+    TakeIfNearer(*p.prim, Intersect(p, d, inv_dz), &best);
   }
   if (best.kind == SurfaceKind::kNone) best.t = kInf;
   return best;

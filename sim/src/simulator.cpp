@@ -1011,8 +1011,11 @@ RgbdFrame RgbdExposure::Render() const {
   // Gray image formation: albedo (sign plates painted in), shading, blur, then the noise drawn
   // in the ray loop (same stream order as the depth noise). Per-thread scratch buffers, every
   // pixel written in the loop (fresh 5 MB per frame cost ~20% in page faults).
-  thread_local std::vector<float> albedo, hit_z, gray_noise;
-  thread_local std::vector<int> sign_owner;
+  thread_local std::vector<float> tls_albedo, tls_hit_z, tls_gray_noise;
+  thread_local std::vector<int> tls_sign_owner;
+  // Looked up once: in the shared library each thread_local access is a __tls_get_addr call.
+  std::vector<float>&albedo = tls_albedo, &hit_z = tls_hit_z, &gray_noise = tls_gray_noise;
+  std::vector<int>& sign_owner = tls_sign_owner;
   albedo.resize(n);
   hit_z.resize(n);
   gray_noise.resize(n);
@@ -1042,9 +1045,12 @@ RgbdFrame RgbdExposure::Render() const {
   internal::PaintSigns(fixed_->world, map_to_cam, k, sign_owner, &albedo);
   internal::ShadeByIncidence(k, hit_z, c.shading, &albedo);
   internal::BlurImage(k.width, k.height, c.blur_sigma, &albedo);
+  const float* a = albedo.data();
+  const float* noise = gray_noise.data();
+  std::uint8_t* out = f.gray.data();
   for (size_t idx = 0; idx < n; ++idx)
-    f.gray[idx] = static_cast<std::uint8_t>(
-        std::clamp(albedo[idx] + gray_noise[idx] + 0.5f, 0.0f, 255.0f));  // round half up
+    out[idx] = static_cast<std::uint8_t>(
+        std::clamp(a[idx] + noise[idx] + 0.5f, 0.0f, 255.0f));  // round half up
   return f;
 }
 

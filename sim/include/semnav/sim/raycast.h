@@ -178,19 +178,33 @@ class FrameCaster {
   // two surfaces hit at exactly the same t is reported; t = +inf when nothing is hit.
   Hit Cast(int u, int v, const Eigen::Vector3d& d) const;
 
-  // Prims binned, summed over the tiles (for the benchmark's account of the work).
-  std::size_t binned() const { return entries_.size(); }
-
  private:
-  struct Entry {
+  // A prim's ray test with what does not depend on the ray worked out once for the frame's
+  // origin: the same arithmetic as Prim::Intersect, so the same t to the bit.
+  struct Prepared {
     const Prim* prim;
-    double z_near;       // m, lower bound of the optical depth of any hit on the prim
-    int u0, u1, v0, v1;  // px, inclusive image rectangle
+    Shape shape;
+    bool z_inside;                  // the origin's z is within [z0, z1] (rays with d.z ~ 0)
+    bool x_inside, y_inside;        // box: within the slabs; circles: within the unit circle
+    double cos_yaw, sin_yaw;        // box, ellipse
+    double px, py;                  // the origin in the prim's frame (circles: scaled to unit)
+    double x_lo, x_hi, y_lo, y_hi;  // box: slab bounds minus the origin (-a - px, ...)
+    double inv_a, inv_b;
+    double c;           // circles: px^2 + py^2 - 1
+    double z_lo, z_hi;  // z0 - o.z, z1 - o.z
   };
+  struct Entry {
+    double z_near;                // m, lower bound of the optical depth of any hit on the prim
+    int prepared;                 // index into prepared_
+    std::int16_t u0, u1, v0, v1;  // px, inclusive image rectangle
+  };
+  double Intersect(const Prepared& p, const Eigen::Vector3d& d, double inv_dz) const;
+
   const Scene& scene_;
   Eigen::Vector3d o_;
   double t_max_;
   int tile_, tiles_x_;
+  std::vector<Prepared> prepared_;
   std::vector<Entry> entries_;  // per tile, nearest first
   std::vector<int> offsets_;    // tile k: entries_[offsets_[k] .. offsets_[k + 1])
 };
