@@ -532,6 +532,15 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
       q.py = p.shape == Shape::kCylinder ? py * p.inv_a : ly * p.inv_b;
       q.c = q.px * q.px + q.py * q.py - 1.0;
       q.x_inside = q.px * q.px + q.py * q.py <= 1.0;
+    } else if (p.shape == Shape::kSphere) {
+      q.px = px, q.py = py, q.pz = o_.z() - p.z0;
+      q.c = px * px + py * py + q.pz * q.pz - p.a * p.a;
+    } else {  // capsule
+      q.ba = p.p1 - p.p0, q.oa = o_ - p.p0, q.ob = o_ - p.p1;
+      q.baba = q.ba.dot(q.ba), q.baoa = q.ba.dot(q.oa);
+      q.c = q.baba * q.oa.dot(q.oa) - q.baoa * q.baoa - p.a * p.a * q.baba;
+      q.cc_a = q.oa.dot(q.oa) - p.a * p.a;
+      q.cc_b = q.ob.dot(q.ob) - p.a * p.a;
     }
     prepared_.push_back(q);
   };
@@ -607,8 +616,36 @@ inline double FrameCaster::Intersect(const Prepared& p, const Eigen::Vector3d& d
         return kInf;
       break;
     }
-    default:
-      return p.prim->Intersect(o_, d, 0.0);
+    case Shape::kSphere: {
+      const double qa = d.squaredNorm();
+      const double qb = p.px * d.x() + p.py * d.y() + p.pz * d.z();
+      const double disc = qb * qb - qa * p.c;
+      if (disc < 0 || qa < 1e-24) return kInf;
+      const double t = (-qb - std::sqrt(disc)) / qa;
+      return t >= 0.0 ? t : kInf;
+    }
+    case Shape::kCapsule: {
+      const double bard = p.ba.dot(d), rdoa = d.dot(p.oa), rdrd = d.dot(d);
+      const double qa = p.baba * rdrd - bard * bard;
+      const double qb = p.baba * rdoa - p.baoa * bard;
+      if (qa > 1e-18) {
+        const double h = qb * qb - qa * p.c;
+        if (h >= 0) {
+          const double t = (-qb - std::sqrt(h)) / qa;
+          const double y = p.baoa + t * bard;
+          if (y > 0 && y < p.baba && t >= 0.0) return t;
+        }
+      }
+      double best = kInf;  // the end spheres
+      for (int end = 0; end < 2; ++end) {
+        const double b = d.dot(end == 0 ? p.oa : p.ob), cc = end == 0 ? p.cc_a : p.cc_b;
+        const double h = b * b - rdrd * cc;
+        if (h < 0) continue;
+        const double t = (-b - std::sqrt(h)) / rdrd;
+        if (t >= 0.0 && t < best) best = t;
+      }
+      return best;
+    }
   }
   if (std::abs(d.z()) < 1e-15) {
     if (!p.z_inside) return kInf;

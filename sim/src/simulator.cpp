@@ -974,6 +974,7 @@ void CastPixels(const CameraOptions& c, const CameraIntrinsics& k, const Eigen::
       const Hit hit = cast(u, v, d);
       const size_t idx = static_cast<size_t>(v) * k.width + u;
       gray.sign_owner[idx] = hit.kind == SurfaceKind::kDoorSign ? hit.owner : -1;
+      (*points)[idx] = Eigen::Vector3f(kNaN, kNaN, kNaN);  // no depth unless set below
       if (!hit.hit()) {
         gray.albedo[idx] = 0.0f;
         gray.hit_z[idx] = kNaN;
@@ -1006,7 +1007,7 @@ RgbdFrame RgbdExposure::Render() const {
   const CameraIntrinsics& k = f.intrinsics;
   const Eigen::Isometry3d cam = base_in_map_ * f.camera_in_base;
   const size_t n = static_cast<size_t>(k.width) * k.height;
-  f.points.assign(n, Eigen::Vector3f(kNaN, kNaN, kNaN));
+  f.points.resize(n);  // every point written by CastPixels
   f.gray.assign(n, 0);
   // Gray image formation: albedo (sign plates painted in), shading, blur, then the noise drawn
   // in the ray loop (same stream order as the depth noise). Per-thread scratch buffers, every

@@ -190,8 +190,12 @@ class FrameCaster {
     double px, py;                  // the origin in the prim's frame (circles: scaled to unit)
     double x_lo, x_hi, y_lo, y_hi;  // box: slab bounds minus the origin (-a - px, ...)
     double inv_a, inv_b;
-    double c;           // circles: px^2 + py^2 - 1
+    double c;           // circles: px^2 + py^2 - 1; sphere, capsule: the quadratic's constant
     double z_lo, z_hi;  // z0 - o.z, z1 - o.z
+    double pz;          // sphere: o.z - centre z
+    // Capsule: axis p1 - p0, origin minus each end, their products, end-sphere constants.
+    Eigen::Vector3d ba, oa, ob;
+    double baba, baoa, cc_a, cc_b;
   };
   struct Entry {
     double z_near;                // m, lower bound of the optical depth of any hit on the prim
