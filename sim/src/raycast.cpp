@@ -452,6 +452,10 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
     : scene_(scene), o_(cam.translation()), t_max_(t_max), tile_(std::max(1, options.tile_px)) {
   tiles_x_ = (k.width + tile_ - 1) / tile_;
   const int tiles_y = (k.height + tile_ - 1) / tile_;
+  tile_of_u_.resize(k.width);
+  tile_of_v_.resize(k.height);
+  for (int u = 0; u < k.width; ++u) tile_of_u_[u] = u / tile_;
+  for (int v = 0; v < k.height; ++v) tile_of_v_[v] = v / tile_ * tiles_x_;
   const Eigen::Isometry3d to_cam = cam.inverse();
   const double zc = options.near_clip;
   // A pixel centre's ray (x, y, 1) has |x| <= tx, |y| <= ty: a point of it nearer than zc lies
@@ -660,7 +664,7 @@ Hit FrameCaster::Cast(int u, int v, const Eigen::Vector3d& d) const {
   best.t = t_max_;
   const double t_end = scene_.CastFloor(o_, d, 0.0, true, &best);
   const double inv_dz = 1.0 / d.z();
-  const size_t tile = static_cast<size_t>(v / tile_) * tiles_x_ + u / tile_;
+  const size_t tile = static_cast<size_t>(tile_of_v_[v] + tile_of_u_[u]);
   for (int k = offsets_[tile]; k < offsets_[tile + 1]; ++k) {
     const Entry& e = entries_[k];
     if (e.z_near > t_end || e.z_near >= best.t) break;  // this one and the rest are farther

@@ -209,8 +209,9 @@ class FrameCaster {
   double t_max_;
   int tile_, tiles_x_;
   std::vector<Prepared> prepared_;
-  std::vector<Entry> entries_;  // per tile, nearest first
-  std::vector<int> offsets_;    // tile k: entries_[offsets_[k] .. offsets_[k + 1])
+  std::vector<Entry> entries_;              // per tile, nearest first
+  std::vector<int> offsets_;                // tile k: entries_[offsets_[k] .. offsets_[k + 1])
+  std::vector<int> tile_of_u_, tile_of_v_;  // a pixel's tile: tile_of_v_[v] + tile_of_u_[u]
 };
 
 }  // namespace semnav::sim
