@@ -787,6 +787,17 @@ TEST(SimulatorTest, CreateRejectsBadOptionsAndCollidingStart) {
   o = SimulatorOptions{};
   o.front_laser.beams = 0;
   EXPECT_FALSE(Simulator::Create(World{}, o).has_value());
+  for (auto bad_cast : {FrameCastOptions{-1, 0.05}, FrameCastOptions{257, 0.05},
+                        FrameCastOptions{16, 0.0}, FrameCastOptions{16, NAN}}) {
+    o = SimulatorOptions{};
+    o.camera.cast = bad_cast;
+    auto s = Simulator::Create(World{}, o);
+    ASSERT_FALSE(s.has_value());
+    EXPECT_NE(s.error().message.find("camera.cast"), std::string::npos) << s.error().message;
+  }
+  o = SimulatorOptions{};
+  o.camera.cast.tile_px = 0;  // the reference cast
+  EXPECT_TRUE(Simulator::Create(World{}, o).has_value());
   EXPECT_TRUE(Simulator::Create(World{}, SimulatorOptions{}).has_value());
 }
 

@@ -3,7 +3,8 @@
 // z = 0. A ray hits a prism where its xy-interval inside the 2D shape overlaps its z-interval
 // inside [z0, z1]; planar lasers are the same test with dz = 0. Static prisms live in a uniform 2D
 // grid (Amanatides-Woo traversal); dynamic ones (people, door leaves) are grouped behind a bounding
-// circle and tested linearly.
+// circle and tested linearly. A camera frame's rays all leave one optical centre: FrameCaster
+// bins the prims into image tiles by their projected bounds instead, nearest first.
 #pragma once
 
 #include <Eigen/Core>
