@@ -1,6 +1,7 @@
 #include "semnav/sim/raycast.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <limits>
@@ -339,8 +340,8 @@ Hit Scene::Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min
   return best;
 }
 
-double Scene::CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
-                        bool floor, Hit* best) const {
+inline double Scene::CastFloor(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                               bool floor, Hit* best) const {
   // Analytic floor, and the world's top: nothing is hit above z_top.
   if (d.z() < 0 && o.z() > 0) {
     const double tf = -o.z() / d.z();
@@ -435,6 +436,244 @@ bool Scene::CastStatic(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doubl
     }
   }
   return true;
+}
+
+Status FrameCastOptions::Validate() const {
+  if (!(tile_px >= 0 && tile_px <= 256))
+    return MakeError(ErrorCode::kInvalidArgument, "camera.cast.tile_px must be in [0, 256] px");
+  if (!(near_clip > 0 && near_clip <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "camera.cast.near_clip must be in (0, 1] m");
+  return OkStatus();
+}
+
+FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
+                         const CameraIntrinsics& k, std::uint8_t mask, double t_max,
+                         const FrameCastOptions& options)
+    : scene_(scene), o_(cam.translation()), t_max_(t_max), tile_(std::max(1, options.tile_px)) {
+  tiles_x_ = (k.width + tile_ - 1) / tile_;
+  const int tiles_y = (k.height + tile_ - 1) / tile_;
+  tile_of_u_.resize(k.width);
+  tile_of_v_.resize(k.height);
+  for (int u = 0; u < k.width; ++u) tile_of_u_[u] = u / tile_;
+  for (int v = 0; v < k.height; ++v) tile_of_v_[v] = v / tile_ * tiles_x_;
+  const Eigen::Isometry3d to_cam = cam.inverse();
+  const double zc = options.near_clip;
+  // A pixel centre's ray (x, y, 1) has |x| <= tx, |y| <= ty: a point of it nearer than zc lies
+  // within r0 of the optical centre.
+  const double tx = std::max(k.cx, k.width - 1 - k.cx) / k.fx;
+  const double ty = std::max(k.cy, k.height - 1 - k.cy) / k.fy;
+  const double r0 = 1.01 * zc * std::sqrt(1.0 + tx * tx + ty * ty);
+  std::vector<Entry> found;
+  auto add = [&](const Prim& p) {
+    if (!(p.visibility & mask)) return;
+    const Eigen::Vector2d mn = p.BoxMin(), mx = p.BoxMax();
+    const Eigen::Vector3d lo(mn.x(), mn.y(), p.ZMin()), hi(mx.x(), mx.y(), p.ZMax());
+    std::array<Eigen::Vector3d, 8> c;
+    double z_min = kInf, z_max = -kInf;
+    for (int i = 0; i < 8; ++i) {
+      c[i] = to_cam * Eigen::Vector3d((i & 1) ? hi.x() : lo.x(), (i & 2) ? hi.y() : lo.y(),
+                                      (i & 4) ? hi.z() : lo.z());
+      z_min = std::min(z_min, c[i].z());
+      z_max = std::max(z_max, c[i].z());
+    }
+    if (z_max < 0) return;  // behind the camera
+    double z_near = 0.0;
+    int u0 = 0, u1 = k.width - 1, v0 = 0, v1 = k.height - 1;
+    if ((o_.cwiseMax(lo).cwiseMin(hi) - o_).norm() > r0) {
+      // Every hit is at depth >= zc: the rectangle of the box clipped there (its corners in
+      // front and its edges' crossings of the clip plane, projected).
+      z_near = std::max(zc, z_min);
+      double pu0 = kInf, pu1 = -kInf, pv0 = kInf, pv1 = -kInf;
+      auto take = [&](const Eigen::Vector3d& q) {
+        const double pu = k.fx * q.x() / q.z() + k.cx, pv = k.fy * q.y() / q.z() + k.cy;
+        pu0 = std::min(pu0, pu), pu1 = std::max(pu1, pu);
+        pv0 = std::min(pv0, pv), pv1 = std::max(pv1, pv);
+      };
+      for (int i = 0; i < 8; ++i) {
+        if (c[i].z() >= zc) take(c[i]);
+        for (int bit : {1, 2, 4}) {
+          const int j = i | bit;
+          if (j == i || (c[i].z() < zc) == (c[j].z() < zc)) continue;
+          const double s = (zc - c[i].z()) / (c[j].z() - c[i].z());
+          Eigen::Vector3d q = c[i] + s * (c[j] - c[i]);
+          q.z() = zc;
+          take(q);
+        }
+      }
+      if (!(pu0 <= pu1)) return;  // nothing in front of the clip plane
+      auto px = [](double x, int n) { return static_cast<int>(std::clamp(x, -1.0, n + 0.0)); };
+      u0 = std::max(0, px(std::floor(pu0) - 1, k.width));
+      u1 = std::min(k.width - 1, px(std::ceil(pu1) + 1, k.width));
+      v0 = std::max(0, px(std::floor(pv0) - 1, k.height));
+      v1 = std::min(k.height - 1, px(std::ceil(pv1) + 1, k.height));
+      if (u0 > u1 || v0 > v1) return;  // outside the image
+    }
+    z_near = z_near * (1.0 - 1e-9) - 1e-9;  // the intersection's rounding
+    if (z_near >= t_max) return;
+    found.push_back({z_near, static_cast<int>(prepared_.size()), static_cast<std::int16_t>(u0),
+                     static_cast<std::int16_t>(u1), static_cast<std::int16_t>(v0),
+                     static_cast<std::int16_t>(v1)});
+    // What Prim::Intersect computes from the origin alone, in its order of operations.
+    Prepared q{};
+    q.prim = &p;
+    q.shape = p.shape;
+    q.z_inside = o_.z() >= p.z0 && o_.z() <= p.z1;
+    q.z_lo = p.z0 - o_.z();
+    q.z_hi = p.z1 - o_.z();
+    q.cos_yaw = p.cos_yaw;
+    q.sin_yaw = p.sin_yaw;
+    q.inv_a = p.inv_a;
+    q.inv_b = p.inv_b;
+    const double px = o_.x() - p.center.x(), py = o_.y() - p.center.y();
+    const double lx = p.cos_yaw * px + p.sin_yaw * py, ly = -p.sin_yaw * px + p.cos_yaw * py;
+    if (p.shape == Shape::kBox) {
+      q.px = lx, q.py = ly;
+      q.x_lo = -p.a - lx, q.x_hi = p.a - lx, q.y_lo = -p.b - ly, q.y_hi = p.b - ly;
+      q.x_inside = lx >= -p.a && lx <= p.a;
+      q.y_inside = ly >= -p.b && ly <= p.b;
+    } else if (p.shape == Shape::kCylinder || p.shape == Shape::kEllipse) {
+      q.px = p.shape == Shape::kCylinder ? px * p.inv_a : lx * p.inv_a;
+      q.py = p.shape == Shape::kCylinder ? py * p.inv_a : ly * p.inv_b;
+      q.c = q.px * q.px + q.py * q.py - 1.0;
+      q.x_inside = q.px * q.px + q.py * q.py <= 1.0;
+    } else if (p.shape == Shape::kSphere) {
+      q.px = px, q.py = py, q.pz = o_.z() - p.z0;
+      q.c = px * px + py * py + q.pz * q.pz - p.a * p.a;
+    } else {  // capsule
+      q.ba = p.p1 - p.p0, q.oa = o_ - p.p0, q.ob = o_ - p.p1;
+      q.baba = q.ba.dot(q.ba), q.baoa = q.ba.dot(q.oa);
+      q.c = q.baba * q.oa.dot(q.oa) - q.baoa * q.baoa - p.a * p.a * q.baba;
+      q.cc_a = q.oa.dot(q.oa) - p.a * p.a;
+      q.cc_b = q.ob.dot(q.ob) - p.a * p.a;
+    }
+    prepared_.push_back(q);
+  };
+  // Dynamic prims first: Scene::Cast tests them before the static ones.
+  for (const Prim& p : scene.dynamic_) add(p);
+  for (const Prim& p : scene.static_) add(p);
+  std::stable_sort(found.begin(), found.end(),
+                   [](const Entry& a, const Entry& b) { return a.z_near < b.z_near; });
+  offsets_.assign(static_cast<size_t>(tiles_x_) * tiles_y + 1, 0);
+  auto for_tiles = [&](const Entry& e, auto&& f) {
+    for (int j = e.v0 / tile_; j <= e.v1 / tile_; ++j)
+      for (int i = e.u0 / tile_; i <= e.u1 / tile_; ++i) f(static_cast<size_t>(j) * tiles_x_ + i);
+  };
+  for (const Entry& e : found) for_tiles(e, [&](size_t t) { ++offsets_[t + 1]; });
+  for (size_t t = 1; t < offsets_.size(); ++t) offsets_[t] += offsets_[t - 1];
+  entries_.resize(static_cast<size_t>(offsets_.back()));
+  std::vector<int> next(offsets_.begin(), offsets_.end() - 1);
+  for (const Entry& e : found) for_tiles(e, [&](size_t t) { entries_[next[t]++] = e; });
+}
+
+namespace {
+// Slab with the bounds given minus the origin (lo_b - p, hi_b - p) and the inverse direction.
+inline bool SlabFrom(double lo_off, double hi_off, double inv, double* lo, double* hi) {
+  double t0 = lo_off * inv, t1 = hi_off * inv;
+  if (t0 > t1) std::swap(t0, t1);
+  *lo = std::max(*lo, t0);
+  *hi = std::min(*hi, t1);
+  return *lo <= *hi;
+}
+
+// UnitCircle with the origin's constant term c = px^2 + py^2 - 1 given.
+inline bool UnitCircleFrom(double px, double py, double c, bool inside, double qx, double qy,
+                           double* lo, double* hi) {
+  const double a = qx * qx + qy * qy;
+  if (a < 1e-24) return inside;
+  const double b = px * qx + py * qy;
+  const double disc = b * b - a * c;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  *lo = std::max(*lo, (-b - s) / a);
+  *hi = std::min(*hi, (-b + s) / a);
+  return *lo <= *hi;
+}
+}  // namespace
+
+inline double FrameCaster::Intersect(const Prepared& p, const Eigen::Vector3d& d,
+                                     double inv_dz) const {
+  double lo = -kInf, hi = kInf;
+  switch (p.shape) {
+    case Shape::kBox: {
+      const double qx = p.cos_yaw * d.x() + p.sin_yaw * d.y();
+      const double qy = -p.sin_yaw * d.x() + p.cos_yaw * d.y();
+      if (std::abs(qx) < 1e-15) {
+        if (!p.x_inside) return kInf;
+      } else if (!SlabFrom(p.x_lo, p.x_hi, 1.0 / qx, &lo, &hi)) {
+        return kInf;
+      }
+      if (std::abs(qy) < 1e-15) {
+        if (!p.y_inside) return kInf;
+      } else if (!SlabFrom(p.y_lo, p.y_hi, 1.0 / qy, &lo, &hi)) {
+        return kInf;
+      }
+      break;
+    }
+    case Shape::kCylinder:
+      if (!UnitCircleFrom(p.px, p.py, p.c, p.x_inside, d.x() * p.inv_a, d.y() * p.inv_a, &lo, &hi))
+        return kInf;
+      break;
+    case Shape::kEllipse: {
+      const double qx = p.cos_yaw * d.x() + p.sin_yaw * d.y();
+      const double qy = -p.sin_yaw * d.x() + p.cos_yaw * d.y();
+      if (!UnitCircleFrom(p.px, p.py, p.c, p.x_inside, qx * p.inv_a, qy * p.inv_b, &lo, &hi))
+        return kInf;
+      break;
+    }
+    case Shape::kSphere: {
+      const double qa = d.squaredNorm();
+      const double qb = p.px * d.x() + p.py * d.y() + p.pz * d.z();
+      const double disc = qb * qb - qa * p.c;
+      if (disc < 0 || qa < 1e-24) return kInf;
+      const double t = (-qb - std::sqrt(disc)) / qa;
+      return t >= 0.0 ? t : kInf;
+    }
+    case Shape::kCapsule: {
+      const double bard = p.ba.dot(d), rdoa = d.dot(p.oa), rdrd = d.dot(d);
+      const double qa = p.baba * rdrd - bard * bard;
+      const double qb = p.baba * rdoa - p.baoa * bard;
+      if (qa > 1e-18) {
+        const double h = qb * qb - qa * p.c;
+        if (h >= 0) {
+          const double t = (-qb - std::sqrt(h)) / qa;
+          const double y = p.baoa + t * bard;
+          if (y > 0 && y < p.baba && t >= 0.0) return t;
+        }
+      }
+      double best = kInf;  // the end spheres
+      for (int end = 0; end < 2; ++end) {
+        const double b = d.dot(end == 0 ? p.oa : p.ob), cc = end == 0 ? p.cc_a : p.cc_b;
+        const double h = b * b - rdrd * cc;
+        if (h < 0) continue;
+        const double t = (-b - std::sqrt(h)) / rdrd;
+        if (t >= 0.0 && t < best) best = t;
+      }
+      return best;
+    }
+  }
+  if (std::abs(d.z()) < 1e-15) {
+    if (!p.z_inside) return kInf;
+  } else if (!SlabFrom(p.z_lo, p.z_hi, inv_dz, &lo, &hi)) {
+    return kInf;
+  }
+  return lo >= 0.0 ? lo : kInf;
+}
+
+Hit FrameCaster::Cast(int u, int v, const Eigen::Vector3d& d) const {
+  Hit best;
+  best.t = t_max_;
+  const double t_end = scene_.CastFloor(o_, d, 0.0, true, &best);
+  const double inv_dz = 1.0 / d.z();
+  const size_t tile = static_cast<size_t>(tile_of_v_[v] + tile_of_u_[u]);
+  for (int k = offsets_[tile]; k < offsets_[tile + 1]; ++k) {
+    const Entry& e = entries_[k];
+    if (e.z_near > t_end || e.z_near >= best.t) break;  // this one and the rest are farther
+    if (u < e.u0 || u > e.u1 || v < e.v0 || v > e.v1) continue;
+    const Prepared& p = prepared_[e.prepared];
+    TakeIfNearer(*p.prim, Intersect(p, d, inv_dz), &best);
+  }
+  if (best.kind == SurfaceKind::kNone) best.t = kInf;
+  return best;
 }
 
 }  // namespace semnav::sim
