@@ -232,7 +232,9 @@ struct Workspace {
   }
 };
 
-Workspace& ThreadWorkspace() {
+// Not inlined: the searches then reach the workspace through the returned reference, not through
+// the thread-local's address (a __tls_get_addr call at each use in a shared library).
+[[gnu::noinline]] Workspace& ThreadWorkspace() {
   thread_local Workspace w;
   return w;
 }
