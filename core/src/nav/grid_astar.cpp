@@ -46,10 +46,11 @@ Status ValidateGrid(const TraversabilityGrid& g) {
   if (!g.cost.empty()) {
     if (g.cost.size() != n)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer size != width*height");
-    // Branch-free (vectorized) scan: NaN fails both comparisons.
-    bool ok = true;
-    for (double c : g.cost) ok &= (c >= 0.0) & (c <= std::numeric_limits<double>::max());
-    if (!ok)
+    // Counts the bad values in a double sum, the form GCC vectorizes without -march flags (a
+    // boolean reduction it leaves scalar); NaN fails both comparisons.
+    double bad = 0.0;
+    for (double c : g.cost) bad += c >= 0.0 && c <= std::numeric_limits<double>::max() ? 0.0 : 1.0;
+    if (bad != 0.0)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer values must be finite and >= 0");
   }
   return OkStatus();
@@ -78,74 +79,31 @@ struct Node {
   std::uint32_t stamp;
 };
 
-struct HeapEntry {
+struct OpenEntry {
   double f;
   double g;
   std::int32_t index;
 };
 
-// Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions). Branch-free.
-inline bool PopsBefore(const HeapEntry& a, const HeapEntry& b) {
-  return (a.f < b.f) | ((a.f == b.f) & (a.g > b.g));
+// Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions); among equal
+// f and g the lower cell index (a total order: the same search pops in the same order whatever
+// the bucket width). Branch-free.
+inline bool PopsBefore(const OpenEntry& a, const OpenEntry& b) {
+  return (a.f < b.f) | ((a.f == b.f) & ((a.g > b.g) | ((a.g == b.g) & (a.index < b.index))));
 }
 
-// Binary min-heap on PopsBefore (duplicates allowed; an expanded cell's later entries are
-// skipped when popped). Pop moves the hole to a leaf along the better children (one comparison
-// per level, no unpredictable branch), then sifts the last entry up from there.
-class OpenHeap {
- public:
-  void Clear() { v_.clear(); }
-  bool Empty() const { return v_.empty(); }
-  void Push(const HeapEntry& e) {
-    size_t i = v_.size();
-    v_.push_back(e);
-    SiftUp(i, e);
-  }
-  HeapEntry Pop() {
-    const HeapEntry top = v_[0];
-    const HeapEntry last = v_.back();
-    v_.pop_back();
-    const size_t n = v_.size();
-    if (n == 0) return top;
-    HeapEntry* v = v_.data();
-    size_t i = 0;
-    for (size_t c = 1; c + 1 < n; c = 2 * i + 1) {
-      c += PopsBefore(v[c + 1], v[c]);
-      v[i] = v[c];
-      i = c;
-    }
-    if (2 * i + 1 < n) {
-      v[i] = v[2 * i + 1];
-      i = 2 * i + 1;
-    }
-    SiftUp(i, last);
-    return top;
-  }
-
- private:
-  void SiftUp(size_t i, const HeapEntry& e) {
-    HeapEntry* v = v_.data();
-    while (i > 0) {
-      const size_t p = (i - 1) / 2;
-      if (!PopsBefore(e, v[p])) break;
-      v[i] = v[p];
-      i = p;
-    }
-    v[i] = e;
-  }
-  std::vector<HeapEntry> v_;
-};
-
 // The open list: a bucket queue over f (bucket width `width`, f is non-decreasing in pop order
-// with a consistent heuristic) whose current bucket is an exact heap, so entries pop in exactly
-// PopsBefore order while a push to a later bucket is an append. Buckets beyond the ring go to an
-// overflow list, moved into the ring when it reaches them.
+// with a consistent heuristic) whose current bucket is kept sorted, popped from its back, so
+// entries pop in exactly PopsBefore order while a push to a later bucket is an append. Buckets
+// are narrow, so a bucket holds a few entries when it becomes current (sorted once, then) and a
+// push into the current bucket (an insertion near its back, f rising) is rare. Buckets beyond
+// the ring go to an overflow list, moved into the ring when it reaches them.
 class OpenList {
  public:
   void Clear(double base, double width) {
     // Buckets below cur_ were emptied by Advance; only (cur_, hi_] can hold entries.
     for (size_t b = cur_ + 1; b <= hi_ && b - cur_ <= kRing; ++b) ring_[b & (kRing - 1)].clear();
-    heap_.Clear();
+    current_.clear();
     overflow_.clear();
     base_ = base;
     inv_width_ = 1.0 / width;
@@ -154,11 +112,11 @@ class OpenList {
     overflow_min_ = kNone;
   }
   bool Empty() const { return count_ == 0; }
-  [[gnu::always_inline]] void Push(const HeapEntry& e) {
+  [[gnu::always_inline]] void Push(const OpenEntry& e) {
     ++count_;
     const size_t b = Bucket(e.f);
     if (b <= cur_) {
-      heap_.Push(e);
+      InsertCurrent(e);
     } else if (b - cur_ < kRing) {
       ring_[b & (kRing - 1)].push_back(e);
       hi_ = std::max(hi_, b);
@@ -167,13 +125,13 @@ class OpenList {
       overflow_min_ = std::min(overflow_min_, b);
     }
   }
-  [[gnu::always_inline]] HeapEntry Pop() {
-    while (heap_.Empty()) {
-      if (count_ == overflow_.size()) cur_ = overflow_min_ - 1;  // ring empty: skip to overflow
-      Advance();
-    }
+  // Precondition: !Empty().
+  [[gnu::always_inline]] OpenEntry Pop() {
+    if (current_.empty()) Advance();
     --count_;
-    return heap_.Pop();
+    const OpenEntry e = current_.back();
+    current_.pop_back();
+    return e;
   }
 
  private:
@@ -184,31 +142,45 @@ class OpenList {
     const double b = (f - base_) * inv_width_;
     return b > 0.0 ? (b < 1e18 ? static_cast<size_t>(b) : kNone - 1) : 0;
   }
+  [[gnu::noinline]] void InsertCurrent(const OpenEntry& e) {
+    // current_ is sorted so that each entry pops before the ones in front of it.
+    auto at =
+        std::upper_bound(current_.begin(), current_.end(), e,
+                         [](const OpenEntry& a, const OpenEntry& b) { return PopsBefore(b, a); });
+    current_.insert(at, e);
+  }
+  // Makes the next non-empty bucket current. Precondition: current_ empty, count_ > 0.
   [[gnu::noinline]] void Advance() {
-    ++cur_;
-    if (overflow_min_ != kNone && overflow_min_ - cur_ < kRing) {
-      std::vector<HeapEntry> keep;
-      overflow_min_ = kNone;
-      for (const HeapEntry& e : overflow_) {
-        const size_t b = Bucket(e.f);
-        if (b - cur_ < kRing) {
-          ring_[b & (kRing - 1)].push_back(e);
-          hi_ = std::max(hi_, b);
-        } else {
-          keep.push_back(e);
-          overflow_min_ = std::min(overflow_min_, b);
+    for (;;) {
+      if (count_ == overflow_.size()) cur_ = overflow_min_ - 1;  // ring empty: skip to overflow
+      ++cur_;
+      if (overflow_min_ != kNone && overflow_min_ - cur_ < kRing) {
+        std::vector<OpenEntry> keep;
+        overflow_min_ = kNone;
+        for (const OpenEntry& e : overflow_) {
+          const size_t b = Bucket(e.f);
+          if (b - cur_ < kRing) {
+            ring_[b & (kRing - 1)].push_back(e);
+            hi_ = std::max(hi_, b);
+          } else {
+            keep.push_back(e);
+            overflow_min_ = std::min(overflow_min_, b);
+          }
         }
+        overflow_.swap(keep);
       }
-      overflow_.swap(keep);
+      auto& bucket = ring_[cur_ & (kRing - 1)];
+      if (bucket.empty()) continue;
+      current_.swap(bucket);  // the emptied current_ keeps its capacity for the bucket
+      std::sort(current_.begin(), current_.end(),
+                [](const OpenEntry& a, const OpenEntry& b) { return PopsBefore(b, a); });
+      return;
     }
-    auto& bucket = ring_[cur_ & (kRing - 1)];
-    for (const HeapEntry& e : bucket) heap_.Push(e);
-    bucket.clear();
   }
 
-  std::vector<HeapEntry> ring_[kRing];
-  OpenHeap heap_;
-  std::vector<HeapEntry> overflow_;
+  std::vector<OpenEntry> ring_[kRing];
+  std::vector<OpenEntry> current_;
+  std::vector<OpenEntry> overflow_;
   double base_ = 0.0, inv_width_ = 1.0;
   size_t cur_ = 0, hi_ = 0, count_ = 0, overflow_min_ = kNone;
 };
@@ -312,7 +284,7 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
   ws.open.Push({h_start, 0.0, si});
   int expansions = 0;
   while (!ws.open.Empty()) {
-    const HeapEntry top = ws.open.Pop();
+    const OpenEntry top = ws.open.Pop();
     const std::int32_t ui = top.index;
     if (nodes[ui].stamp == closed_stamp) continue;
     nodes[ui].stamp = closed_stamp;
@@ -322,17 +294,34 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
     const int row = n < (size_t{1} << 26) ? static_cast<int>((ui + 0.5) * inv_w) : ui / w;
     const int col = ui - row * w;
     const double cu = kHasCost ? cost[ui] : 0.0;
-    for (unsigned m = AllowedMoves(grid, col, row, ui, corner_cutting); m; m &= m - 1) {
-      const int k = __builtin_ctz(m);
-      const std::int32_t ni = ui + d_index[k];
-      Node& v = nodes[ni];
-      if (v.stamp == closed_stamp) continue;
+    // The eight moves are tested without branches (a disallowed move reads the expanded cell
+    // itself, which is closed); the improved neighbours are gathered in move order, then
+    // written and pushed.
+    const unsigned moves = AllowedMoves(grid, col, row, ui, corner_cutting);
+    std::int32_t improved_index[8];
+    int improved_move[8];
+    double improved_g[8];
+    int improved = 0;
+#pragma GCC unroll 8
+    for (int k = 0; k < 8; ++k) {
+      const std::int32_t ni = ui + (d_index[k] & -static_cast<std::int32_t>((moves >> k) & 1u));
+      const Node v = nodes[ni];
       double edge = length_term[k];
       if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
       const double ng = gu + edge;
-      // Untouched cells count as g = +inf (an edge cost overflowing to +inf reaches nothing).
-      if (!(ng < (v.stamp == open_stamp ? v.g : std::numeric_limits<double>::infinity()))) continue;
-      v = Node{ng, ui, open_stamp};
+      improved_index[improved] = ni;
+      improved_move[improved] = k;
+      improved_g[improved] = ng;
+      // Open: improved if ng < g; untouched: reached if ng is finite (an edge cost overflowing
+      // to +inf reaches nothing); closed: never.
+      improved += (v.stamp != closed_stamp) & (ng < std::numeric_limits<double>::infinity()) &
+                  ((v.stamp != open_stamp) | (ng < v.g));
+    }
+    for (int j = 0; j < improved; ++j) {
+      const std::int32_t ni = improved_index[j];
+      const int k = improved_move[j];
+      const double ng = improved_g[j];
+      nodes[ni] = Node{ng, ui, open_stamp};
       ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ng, ni});
     }
   }
