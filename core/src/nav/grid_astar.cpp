@@ -71,14 +71,6 @@ Status CheckEndpoints(const TraversabilityGrid& grid, const Eigen::Vector2i& sta
 
 const double kDiag = std::sqrt(2.0);
 
-// Per-cell search state. stamp says which search touched the cell and how: open_stamp (reached,
-// g and parent valid), open_stamp + 1 (expanded); any other value: untouched by this search.
-struct Node {
-  double g;
-  std::int32_t parent;
-  std::uint32_t stamp;
-};
-
 struct OpenEntry {
   double f;
   double g;
@@ -185,21 +177,29 @@ class OpenList {
   size_t cur_ = 0, hi_ = 0, count_ = 0, overflow_min_ = kNone;
 };
 
-// The memory of the searches on one thread, kept between them: grown to the largest grid
-// searched (16 bytes per cell), never cleared cell by cell (the stamps tell the searches apart).
-struct Workspace {
-  std::vector<Node> nodes;
-  OpenList open;
-  std::uint32_t open_stamp = 0;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
-  // Readies the nodes of an n-cell grid for a new search.
+// The memory of the searches on one thread, kept between them: grown to the largest grid
+// searched (16 bytes per cell). g[i] is +inf for a cell the search has not reached, -inf once it
+// is expanded, its best cost so far while open: a relaxation is one comparison (ng < g[i]), a
+// popped entry is current iff its g equals the cell's. A search resets only the cells the
+// previous one reached (`touched`).
+struct Workspace {
+  std::vector<double> g;
+  std::vector<std::int32_t> parent;   // valid where g is not +inf
+  std::vector<std::int32_t> touched;  // [0, touched_count): the cells whose g is not +inf
+  size_t touched_count = 0;
+  OpenList open;
+
+  // Readies an n-cell grid for a new search.
   void Begin(size_t n, double f_start, double bucket_width) {
-    if (nodes.size() < n) nodes.resize(n, Node{0.0, -1, 0});
-    if (open_stamp >= std::numeric_limits<std::uint32_t>::max() - 3) {
-      for (Node& x : nodes) x.stamp = 0;
-      open_stamp = 0;
+    for (size_t i = 0; i < touched_count; ++i) g[touched[i]] = kInf;
+    touched_count = 0;
+    if (g.size() < n) {
+      g.resize(n, kInf);
+      parent.resize(n);
+      touched.resize(n);
     }
-    open_stamp += 2;
     open.Clear(f_start, bucket_width);
   }
 };
@@ -241,12 +241,19 @@ inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, s
   return f & (0x0Fu | se << 4 | ne << 5 | sw << 6 | nw << 7);
 }
 
+struct SearchResult {
+  int expansions = 0;
+  bool found = false;  // the goal was expanded
+  double cost = 0.0;   // the goal's g
+};
+
 // A* over the 8-connected grid from start until the goal is expanded (or the open set empties);
-// the result is in ws.nodes. Returns the number of expansions. Instantiated per cost layer
-// (with / without) and heuristic so the inner loop carries no option branches.
+// the path is in ws.parent. Instantiated per cost layer (with / without) and heuristic so the
+// inner loop carries no option branches.
 template <bool kHasCost, bool kOctile>
-int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
+SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                        const Eigen::Vector2i& goal, const GridAStarOptions& options,
+                        Workspace& ws) {
   const int w = grid.width;
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(grid.height);
   const double res = grid.resolution;
@@ -276,60 +283,63 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
 
   const double h_start = heuristic(start.x(), start.y());
   ws.Begin(n, h_start, options.bucket_width * options.length_weight * res);
-  Node* nodes = ws.nodes.data();
-  const std::uint32_t open_stamp = ws.open_stamp, closed_stamp = open_stamp + 1;
+  double* g = ws.g.data();
+  std::int32_t* parent = ws.parent.data();
+  std::int32_t* touched = ws.touched.data();
+  size_t touched_count = 0;
   const auto si = static_cast<std::int32_t>(grid.Index(start));
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  nodes[si] = Node{0.0, -1, open_stamp};
+  g[si] = 0.0;
+  parent[si] = -1;
+  touched[touched_count++] = si;
   ws.open.Push({h_start, 0.0, si});
-  int expansions = 0;
+  SearchResult result;
   while (!ws.open.Empty()) {
     const OpenEntry top = ws.open.Pop();
     const std::int32_t ui = top.index;
-    if (nodes[ui].stamp == closed_stamp) continue;
-    nodes[ui].stamp = closed_stamp;
-    ++expansions;
-    if (ui == gi) break;
-    const double gu = nodes[ui].g;
+    if (top.g != g[ui]) continue;  // superseded by a cheaper entry, or the cell is expanded
+    const double gu = top.g;
+    g[ui] = -kInf;
+    ++result.expansions;
+    if (ui == gi) {
+      result.found = true;
+      result.cost = gu;
+      break;
+    }
     const int row = n < (size_t{1} << 26) ? static_cast<int>((ui + 0.5) * inv_w) : ui / w;
     const int col = ui - row * w;
     const double cu = kHasCost ? cost[ui] : 0.0;
     // The eight moves are tested without branches (a disallowed move reads the expanded cell
-    // itself, which is closed); the improved neighbours are gathered in move order, then
-    // written and pushed.
+    // itself, whose g is -inf), then the improved neighbours written and pushed in move order.
+    // An edge cost overflowing to +inf reaches nothing.
     const unsigned moves = AllowedMoves(grid, col, row, ui, corner_cutting);
-    std::int32_t improved_index[8];
-    int improved_move[8];
-    double improved_g[8];
-    int improved = 0;
+    double ng[8];
+    unsigned improved = 0;
 #pragma GCC unroll 8
     for (int k = 0; k < 8; ++k) {
       const std::int32_t ni = ui + (d_index[k] & -static_cast<std::int32_t>((moves >> k) & 1u));
-      const Node v = nodes[ni];
       double edge = length_term[k];
       if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
-      const double ng = gu + edge;
-      improved_index[improved] = ni;
-      improved_move[improved] = k;
-      improved_g[improved] = ng;
-      // Open: improved if ng < g; untouched: reached if ng is finite (an edge cost overflowing
-      // to +inf reaches nothing); closed: never.
-      improved += (v.stamp != closed_stamp) & (ng < std::numeric_limits<double>::infinity()) &
-                  ((v.stamp != open_stamp) | (ng < v.g));
+      ng[k] = gu + edge;
+      improved |= static_cast<unsigned>(ng[k] < g[ni]) << k;
     }
-    for (int j = 0; j < improved; ++j) {
-      const std::int32_t ni = improved_index[j];
-      const int k = improved_move[j];
-      const double ng = improved_g[j];
-      nodes[ni] = Node{ng, ui, open_stamp};
-      ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ng, ni});
+    for (; improved; improved &= improved - 1) {
+      const int k = __builtin_ctz(improved);
+      const std::int32_t ni = ui + d_index[k];
+      touched[touched_count] = ni;
+      touched_count += g[ni] == kInf;
+      g[ni] = ng[k];
+      parent[ni] = ui;
+      ws.open.Push({ng[k] + heuristic(col + kDx[k], row + kDy[k]), ng[k], ni});
     }
   }
-  return expansions;
+  ws.touched_count = touched_count;
+  return result;
 }
 
-int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
+SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                        const Eigen::Vector2i& goal, const GridAStarOptions& options,
+                        Workspace& ws) {
   const bool has_cost = !grid.cost.empty() && options.cost_weight > 0.0;
   const bool octile = options.heuristic == GridHeuristic::kOctile;
   if (has_cost)
@@ -348,17 +358,17 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
   if (auto s = CheckEndpoints(grid, start, goal); !s) return std::unexpected(s.error());
 
   Workspace& ws = ThreadWorkspace();
-  const int expansions = SearchGrid(grid, start, goal, options, ws);
-  const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  if (ws.nodes[gi].stamp != ws.open_stamp + 1)
+  const SearchResult r = SearchGrid(grid, start, goal, options, ws);
+  if (!r.found)
     return MakeError(ErrorCode::kNotFound,
                      "no path from " + CellStr(start) + " to " + CellStr(goal));
 
   const int w = grid.width;
   GridPath path;
-  path.cost = ws.nodes[gi].g;
-  path.expansions = expansions;
-  for (std::int32_t i = gi; i != -1; i = ws.nodes[i].parent) path.cells.emplace_back(i % w, i / w);
+  path.cost = r.cost;
+  path.expansions = r.expansions;
+  for (std::int32_t i = static_cast<std::int32_t>(grid.Index(goal)); i != -1; i = ws.parent[i])
+    path.cells.emplace_back(i % w, i / w);
   std::reverse(path.cells.begin(), path.cells.end());
   for (size_t i = 1; i < path.cells.size(); ++i) {
     const Eigen::Vector2i d = path.cells[i] - path.cells[i - 1];
