@@ -177,10 +177,41 @@ class OpenList {
   size_t cur_ = 0, hi_ = 0, count_ = 0, overflow_min_ = kNone;
 };
 
+// Moves k = 0..7: E, W, S, N (orthogonal), then SE, NE, SW, NW; a diagonal k needs the
+// orthogonal moves kSide1[k], kSide2[k] free (or one of them with corner cutting).
+constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+
+// Bit k set: move k from (col, row) is allowed (target in bounds, free, corner rule met).
+// interior: the cell is not on the grid's border.
+inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, std::int32_t index,
+                             bool interior, bool corner_cutting) {
+  const int w = grid.width;
+  const std::uint8_t* b = grid.blocked.data();
+  unsigned f = 0;
+  if (interior) {
+    const std::uint8_t* c = b + index;
+    f = (c[1] == 0) | (c[-1] == 0) << 1 | (c[w] == 0) << 2 | (c[-w] == 0) << 3 |
+        (c[w + 1] == 0) << 4 | (c[1 - w] == 0) << 5 | (c[w - 1] == 0) << 6 | (c[-w - 1] == 0) << 7;
+  } else {
+    for (int k = 0; k < 8; ++k) {
+      const int nc = col + kDx[k], nr = row + kDy[k];
+      if (nc >= 0 && nr >= 0 && nc < w && nr < grid.height &&
+          b[static_cast<size_t>(nr) * w + nc] == 0)
+        f |= 1u << k;
+    }
+  }
+  const unsigned e = f & 1u, wv = (f >> 1) & 1u, s = (f >> 2) & 1u, n = (f >> 3) & 1u;
+  const unsigned se = corner_cutting ? (e | s) : (e & s), ne = corner_cutting ? (e | n) : (e & n),
+                 sw = corner_cutting ? (wv | s) : (wv & s),
+                 nw = corner_cutting ? (wv | n) : (wv & n);
+  return f & (0x0Fu | se << 4 | ne << 5 | sw << 6 | nw << 7);
+}
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // The memory of the searches on one thread, kept between them: grown to the largest grid
-// searched (16 bytes per cell). g[i] is +inf for a cell the search has not reached, -inf once it
+// searched (18 bytes per cell). g[i] is +inf for a cell the search has not reached, -inf once it
 // is expanded, its best cost so far while open: a relaxation is one comparison (ng < g[i]), a
 // popped entry is current iff its g equals the cell's. A search resets only the cells the
 // previous one reached (`touched`).
@@ -190,6 +221,32 @@ struct Workspace {
   std::vector<std::int32_t> touched;  // [0, touched_count): the cells whose g is not +inf
   size_t touched_count = 0;
   OpenList open;
+  // The allowed moves (AllowedMoves) of every cell of the last blocked mask searched, and a
+  // copy of that mask: recomputed only when the mask (compared by content), its width or the
+  // corner rule changes.
+  std::vector<std::uint8_t> moves;
+  std::vector<std::uint8_t> moves_blocked;
+  int moves_width = 0;
+  bool moves_corner_cutting = false;
+
+  const std::uint8_t* Moves(const TraversabilityGrid& grid, bool corner_cutting) {
+    if (grid.width != moves_width || corner_cutting != moves_corner_cutting ||
+        grid.blocked != moves_blocked) {
+      moves_blocked = grid.blocked;
+      moves_width = grid.width;
+      moves_corner_cutting = corner_cutting;
+      moves.resize(grid.blocked.size());
+      const int w = grid.width;
+      for (int row = 0; row < grid.height; ++row)
+        for (int col = 0; col < w; ++col) {
+          const auto i = static_cast<std::int32_t>(static_cast<size_t>(row) * w + col);
+          const bool interior = col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height;
+          moves[i] =
+              static_cast<std::uint8_t>(AllowedMoves(grid, col, row, i, interior, corner_cutting));
+        }
+    }
+    return moves.data();
+  }
 
   // Readies an n-cell grid for a new search.
   void Begin(size_t n, double f_start, double bucket_width) {
@@ -209,36 +266,6 @@ struct Workspace {
 [[gnu::noinline]] Workspace& ThreadWorkspace() {
   thread_local Workspace w;
   return w;
-}
-
-// Moves k = 0..7: E, W, S, N (orthogonal), then SE, NE, SW, NW; a diagonal k needs the
-// orthogonal moves kSide1[k], kSide2[k] free (or one of them with corner cutting).
-constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-
-// Bit k set: move k from (col, row) is allowed (target in bounds, free, corner rule met).
-inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, std::int32_t index,
-                             bool corner_cutting) {
-  const int w = grid.width;
-  const std::uint8_t* b = grid.blocked.data();
-  unsigned f = 0;
-  if (col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height) {
-    const std::uint8_t* c = b + index;
-    f = (c[1] == 0) | (c[-1] == 0) << 1 | (c[w] == 0) << 2 | (c[-w] == 0) << 3 |
-        (c[w + 1] == 0) << 4 | (c[1 - w] == 0) << 5 | (c[w - 1] == 0) << 6 | (c[-w - 1] == 0) << 7;
-  } else {
-    for (int k = 0; k < 8; ++k) {
-      const int nc = col + kDx[k], nr = row + kDy[k];
-      if (nc >= 0 && nr >= 0 && nc < w && nr < grid.height &&
-          b[static_cast<size_t>(nr) * w + nc] == 0)
-        f |= 1u << k;
-    }
-  }
-  const unsigned e = f & 1u, wv = (f >> 1) & 1u, s = (f >> 2) & 1u, n = (f >> 3) & 1u;
-  const unsigned se = corner_cutting ? (e | s) : (e & s), ne = corner_cutting ? (e | n) : (e & n),
-                 sw = corner_cutting ? (wv | s) : (wv & s),
-                 nw = corner_cutting ? (wv | n) : (wv & n);
-  return f & (0x0Fu | se << 4 | ne << 5 | sw << 6 | nw << 7);
 }
 
 struct SearchResult {
@@ -283,6 +310,7 @@ SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& s
 
   const double h_start = heuristic(start.x(), start.y());
   ws.Begin(n, h_start, options.bucket_width * options.length_weight * res);
+  const std::uint8_t* allowed_moves = ws.Moves(grid, corner_cutting);
   double* g = ws.g.data();
   std::int32_t* parent = ws.parent.data();
   std::int32_t* touched = ws.touched.data();
@@ -309,19 +337,40 @@ SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& s
     const int row = n < (size_t{1} << 26) ? static_cast<int>((ui + 0.5) * inv_w) : ui / w;
     const int col = ui - row * w;
     const double cu = kHasCost ? cost[ui] : 0.0;
-    // The eight moves are tested without branches (a disallowed move reads the expanded cell
-    // itself, whose g is -inf), then the improved neighbours written and pushed in move order.
-    // An edge cost overflowing to +inf reaches nothing.
-    const unsigned moves = AllowedMoves(grid, col, row, ui, corner_cutting);
+    // The eight moves are tested without branches, then the improved neighbours written and
+    // pushed in move order. An edge cost overflowing to +inf reaches nothing.
+    const bool interior = col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height;
+    const unsigned moves = allowed_moves[ui];
     double ng[8];
     unsigned improved = 0;
+    if (interior) {
+      // All eight neighbours are in the grid: read at fixed offsets from the cell and its rows
+      // above and below, then keep the allowed moves.
+      const double* gc = g + ui;
+      const double* gn[8] = {gc + 1,     gc - 1,     gc + w,     gc - w,
+                             gc + w + 1, gc - w + 1, gc + w - 1, gc - w - 1};
+      // Without a cost layer cc points into g (never read through).
+      const double* cc = kHasCost ? cost + ui : gc;
+      const double* cn[8] = {cc + 1,     cc - 1,     cc + w,     cc - w,
+                             cc + w + 1, cc - w + 1, cc + w - 1, cc - w - 1};
 #pragma GCC unroll 8
-    for (int k = 0; k < 8; ++k) {
-      const std::int32_t ni = ui + (d_index[k] & -static_cast<std::int32_t>((moves >> k) & 1u));
-      double edge = length_term[k];
-      if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
-      ng[k] = gu + edge;
-      improved |= static_cast<unsigned>(ng[k] < g[ni]) << k;
+      for (int k = 0; k < 8; ++k) {
+        double edge = length_term[k];
+        if constexpr (kHasCost) edge += cost_factor[k] * (cu + *cn[k]);
+        ng[k] = gu + edge;
+        improved |= static_cast<unsigned>(ng[k] < *gn[k]) << k;
+      }
+      improved &= moves;
+    } else {
+      // A disallowed move reads the expanded cell itself, whose g is -inf.
+#pragma GCC unroll 8
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t ni = ui + (d_index[k] & -static_cast<std::int32_t>((moves >> k) & 1u));
+        double edge = length_term[k];
+        if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
+        ng[k] = gu + edge;
+        improved |= static_cast<unsigned>(ng[k] < g[ni]) << k;
+      }
     }
     for (; improved; improved &= improved - 1) {
       const int k = __builtin_ctz(improved);

@@ -239,6 +239,39 @@ TEST(GridAStar, MatchesReferenceOnRandomGridsWithCosts) {
   EXPECT_GT(solved, 60);
 }
 
+// Grids of one size whose blocked masks differ follow one another (and the corner rule flips):
+// each search must use its own grid's moves, not those of the search before on this thread.
+TEST(GridAStar, SameSizeGridsWithOtherObstaclesAreSearchedOnTheirOwnMasks) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int solved = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    TraversabilityGrid g;
+    g.width = 19;
+    g.height = 15;
+    for (int i = 0; i < g.width * g.height; ++i) g.blocked.push_back(u(rng) < 0.3 ? 1 : 0);
+    const Eigen::Vector2i s(0, 0), t(g.width - 1, g.height - 1);
+    g.blocked[g.Index(s)] = g.blocked[g.Index(t)] = 0;
+    GridAStarOptions o;
+    o.allow_corner_cutting = trial % 3 == 0;
+    auto p = PlanGridPath(g, s, t, o);
+    if (o.allow_corner_cutting) {
+      if (p) CheckPath(g, *p, true);
+      continue;  // ReferenceCost follows the Moving AI corner rule only
+    }
+    const double ref = ReferenceCost(g, s, t, o);
+    if (!std::isfinite(ref)) {
+      ASSERT_FALSE(p);
+      continue;
+    }
+    ASSERT_TRUE(p) << p.error().message;
+    EXPECT_NEAR(p->cost, ref, 1e-9) << "trial " << trial;
+    EXPECT_NEAR(CheckPath(g, *p), p->length, 1e-9);
+    ++solved;
+  }
+  EXPECT_GT(solved, 5);
+}
+
 // Finite but huge costs: the only way is through a cell of cost 1e300, whose f lies far beyond
 // every bucket of the open list (the search must still reach the goal); an edge between two cells
 // of the largest finite cost overflows to +inf and blocks like an obstacle.
