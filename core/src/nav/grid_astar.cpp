@@ -1,6 +1,7 @@
 #include "semnav/core/nav/grid_astar.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -46,11 +47,17 @@ Status ValidateGrid(const TraversabilityGrid& g) {
   if (!g.cost.empty()) {
     if (g.cost.size() != n)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer size != width*height");
-    // Counts the bad values in a double sum, the form GCC vectorizes without -march flags (a
-    // boolean reduction it leaves scalar); NaN fails both comparisons.
-    double bad = 0.0;
-    for (double c : g.cost) bad += c >= 0.0 && c <= std::numeric_limits<double>::max() ? 0.0 : 1.0;
-    if (bad != 0.0)
+    // On the bit patterns, an OR over all cells that GCC vectorizes with SSE2: bit 63 of the
+    // first term is set iff the exponent is all ones (inf, NaN), of the second iff the sign is
+    // set and the magnitude nonzero (negative; -0.0 passes, as 0.0 >= -0.0).
+    std::uint64_t bad = 0;
+    for (double c : g.cost) {
+      const auto b = std::bit_cast<std::uint64_t>(c);
+      const std::uint64_t magnitude = b & 0x7FFFFFFFFFFFFFFFull;
+      bad |= ((b & 0x7FF0000000000000ull) + 0x0010000000000000ull) |
+             (b & (magnitude + 0x7FFFFFFFFFFFFFFFull));
+    }
+    if (bad >> 63)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer values must be finite and >= 0");
   }
   return OkStatus();
