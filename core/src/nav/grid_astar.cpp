@@ -217,6 +217,11 @@ inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, s
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// Two doubles, and the lanes of their comparisons (GCC/Clang vector extensions: SSE2 on x86-64,
+// plain code elsewhere).
+using V2d = double __attribute__((vector_size(16)));
+using V2l = long long __attribute__((vector_size(16)));
+
 // The memory of the searches on one thread, kept between them: grown to the largest grid
 // searched (18 bytes per cell). g[i] is +inf for a cell the search has not reached, -inf once it
 // is expanded, its best cost so far while open: a relaxation is one comparison (ng < g[i]), a
@@ -360,13 +365,26 @@ SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& s
       const double* cc = kHasCost ? cost + ui : gc;
       const double* cn[8] = {cc + 1,     cc - 1,     cc + w,     cc - w,
                              cc + w + 1, cc - w + 1, cc + w - 1, cc - w - 1};
-#pragma GCC unroll 8
-      for (int k = 0; k < 8; ++k) {
-        double edge = length_term[k];
-        if constexpr (kHasCost) edge += cost_factor[k] * (cu + *cn[k]);
-        ng[k] = gu + edge;
-        improved |= static_cast<unsigned>(ng[k] < *gn[k]) << k;
+      // Moves in pairs (k, k + 1), two lanes of one vector: the same operations in the same
+      // order as the scalar loop below, so the same costs. lanes: bit k set where move k
+      // improves.
+      V2l lanes = {0, 0};
+#pragma GCC unroll 4
+      for (int k = 0; k < 8; k += 2) {
+        V2d edge = {length_term[k], length_term[k + 1]};
+        if constexpr (kHasCost) {
+          const V2d cv = {*cn[k], *cn[k + 1]};
+          const V2d factor = {cost_factor[k], cost_factor[k + 1]};
+          edge += factor * (cu + cv);
+        }
+        const V2d ngv = gu + edge;
+        ng[k] = ngv[0];
+        ng[k + 1] = ngv[1];
+        const V2d gv = {*gn[k], *gn[k + 1]};
+        const V2l bits = {1ll << k, 2ll << k};
+        lanes |= (ngv < gv) & bits;
       }
+      improved = static_cast<unsigned>(lanes[0] | lanes[1]);
       improved &= moves;
     } else {
       // A disallowed move reads the expanded cell itself, whose g is -inf.
