@@ -240,6 +240,8 @@ struct Workspace {
   std::vector<std::uint8_t> moves_blocked;
   int moves_width = 0;
   bool moves_corner_cutting = false;
+  // The heuristic's per-column and per-row terms for the current goal.
+  std::vector<double> column_term, row_term;
 
   const std::uint8_t* Moves(const TraversabilityGrid& grid, bool corner_cutting) {
     if (grid.width != moves_width || corner_cutting != moves_corner_cutting ||
@@ -311,10 +313,24 @@ SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& s
   }
   const double h_scale = options.length_weight * res;
   const int gx = goal.x(), gy = goal.y();
+  // Per column and row: the distance to the goal's, in cells (the octile heuristic) or squared
+  // (Euclidean), as the heuristic would compute it.
+  ws.column_term.resize(static_cast<size_t>(w));
+  ws.row_term.resize(static_cast<size_t>(grid.height));
+  for (int c = 0; c < w; ++c) {
+    const double dx = std::abs(c - gx);
+    ws.column_term[c] = kOctile ? dx : dx * dx;
+  }
+  for (int r = 0; r < grid.height; ++r) {
+    const double dy = std::abs(r - gy);
+    ws.row_term[r] = kOctile ? dy : dy * dy;
+  }
+  const double* column_term = ws.column_term.data();
+  const double* row_term = ws.row_term.data();
   auto heuristic = [&](int col, int row) {
-    const double dx = std::abs(col - gx), dy = std::abs(row - gy);
-    if constexpr (kOctile) return h_scale * (std::max(dx, dy) + (kDiag - 1.0) * std::min(dx, dy));
-    return h_scale * std::sqrt(dx * dx + dy * dy);
+    const double a = column_term[col], b = row_term[row];
+    if constexpr (kOctile) return h_scale * (std::max(a, b) + (kDiag - 1.0) * std::min(a, b));
+    return h_scale * std::sqrt(a + b);
   };
   // row = index / w without a division: exact while index < 2^26 (the product's error stays far
   // below the 0.5 / w margin of (index + 0.5) / w from an integer).
