@@ -139,7 +139,9 @@ class OpenList {
 
   size_t Bucket(double f) const {
     const double b = (f - base_) * inv_width_;
-    return b > 0.0 ? (b < 1e18 ? static_cast<size_t>(b) : kNone - 1) : 0;
+    // Clamped without branches: f below base_ by rounding -> 0; f far beyond any ring (a huge
+    // finite cost) -> one overflow bucket, sorted exactly when it is reached.
+    return static_cast<size_t>(std::min(std::max(b, 0.0), 1e18));
   }
   [[gnu::noinline]] void InsertCurrent(const OpenEntry& e) {
     // current_ is sorted so that each entry pops before the ones in front of it.
