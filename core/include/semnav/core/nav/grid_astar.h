@@ -68,8 +68,10 @@ struct GridPath {
 // Optimal path from start to goal. Errors: kInvalidArgument for invalid options, a malformed
 // grid (sizes, resolution, negative/non-finite cost), start or goal out of bounds or blocked;
 // kNotFound when the goal is unreachable. With an empty cost layer the path has minimal length.
-// Each thread keeps its search state between calls (16 bytes per cell of the largest grid it
-// searched), so a call touches only the cells it reaches.
+// Each thread keeps its search state between calls (18 bytes per cell of the largest grid it
+// searched: g, parent and the reached cells, plus the allowed moves of the last blocked mask and
+// a copy of it), so a call touches only the cells it reaches and compares the blocked mask once
+// (the moves are recomputed when it changes).
 Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
                               const Eigen::Vector2i& goal, const GridAStarOptions& options = {});
 
