@@ -86,9 +86,11 @@ struct OpenEntry {
 
 // Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions); among equal
 // f and g the lower cell index (a total order: the same search pops in the same order whatever
-// the bucket width). Branch-free.
+// the bucket width).
 inline bool PopsBefore(const OpenEntry& a, const OpenEntry& b) {
-  return (a.f < b.f) | ((a.f == b.f) & ((a.g > b.g) | ((a.g == b.g) & (a.index < b.index))));
+  if (a.f != b.f) return a.f < b.f;  // nearly always decides (real-valued f)
+  if (a.g != b.g) return a.g > b.g;
+  return a.index < b.index;
 }
 
 // The open list: a bucket queue over f (bucket width `width`, f is non-decreasing in pop order
