@@ -1,6 +1,7 @@
 #include "semnav/core/nav/grid_astar.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -46,10 +47,17 @@ Status ValidateGrid(const TraversabilityGrid& g) {
   if (!g.cost.empty()) {
     if (g.cost.size() != n)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer size != width*height");
-    // Branch-free (vectorized) scan: NaN fails both comparisons.
-    bool ok = true;
-    for (double c : g.cost) ok &= (c >= 0.0) & (c <= std::numeric_limits<double>::max());
-    if (!ok)
+    // On the bit patterns, an OR over all cells that GCC vectorizes with SSE2: bit 63 of the
+    // first term is set iff the exponent is all ones (inf, NaN), of the second iff the sign is
+    // set and the magnitude nonzero (negative; -0.0 passes, as 0.0 >= -0.0).
+    std::uint64_t bad = 0;
+    for (double c : g.cost) {
+      const auto b = std::bit_cast<std::uint64_t>(c);
+      const std::uint64_t magnitude = b & 0x7FFFFFFFFFFFFFFFull;
+      bad |= ((b & 0x7FF0000000000000ull) + 0x0010000000000000ull) |
+             (b & (magnitude + 0x7FFFFFFFFFFFFFFFull));
+    }
+    if (bad >> 63)
       return MakeError(ErrorCode::kInvalidArgument, "cost layer values must be finite and >= 0");
   }
   return OkStatus();
@@ -70,82 +78,33 @@ Status CheckEndpoints(const TraversabilityGrid& grid, const Eigen::Vector2i& sta
 
 const double kDiag = std::sqrt(2.0);
 
-// Per-cell search state. stamp says which search touched the cell and how: open_stamp (reached,
-// g and parent valid), open_stamp + 1 (expanded); any other value: untouched by this search.
-struct Node {
-  double g;
-  std::int32_t parent;
-  std::uint32_t stamp;
-};
-
-struct HeapEntry {
+struct OpenEntry {
   double f;
   double g;
   std::int32_t index;
 };
 
-// Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions). Branch-free.
-inline bool PopsBefore(const HeapEntry& a, const HeapEntry& b) {
-  return (a.f < b.f) | ((a.f == b.f) & (a.g > b.g));
+// Pops first: lower f; among equal f the larger g (deeper nodes, fewer expansions); among equal
+// f and g the lower cell index (a total order: the same search pops in the same order whatever
+// the bucket width).
+inline bool PopsBefore(const OpenEntry& a, const OpenEntry& b) {
+  if (a.f != b.f) return a.f < b.f;  // nearly always decides (real-valued f)
+  if (a.g != b.g) return a.g > b.g;
+  return a.index < b.index;
 }
 
-// Binary min-heap on PopsBefore (duplicates allowed; an expanded cell's later entries are
-// skipped when popped). Pop moves the hole to a leaf along the better children (one comparison
-// per level, no unpredictable branch), then sifts the last entry up from there.
-class OpenHeap {
- public:
-  void Clear() { v_.clear(); }
-  bool Empty() const { return v_.empty(); }
-  void Push(const HeapEntry& e) {
-    size_t i = v_.size();
-    v_.push_back(e);
-    SiftUp(i, e);
-  }
-  HeapEntry Pop() {
-    const HeapEntry top = v_[0];
-    const HeapEntry last = v_.back();
-    v_.pop_back();
-    const size_t n = v_.size();
-    if (n == 0) return top;
-    HeapEntry* v = v_.data();
-    size_t i = 0;
-    for (size_t c = 1; c + 1 < n; c = 2 * i + 1) {
-      c += PopsBefore(v[c + 1], v[c]);
-      v[i] = v[c];
-      i = c;
-    }
-    if (2 * i + 1 < n) {
-      v[i] = v[2 * i + 1];
-      i = 2 * i + 1;
-    }
-    SiftUp(i, last);
-    return top;
-  }
-
- private:
-  void SiftUp(size_t i, const HeapEntry& e) {
-    HeapEntry* v = v_.data();
-    while (i > 0) {
-      const size_t p = (i - 1) / 2;
-      if (!PopsBefore(e, v[p])) break;
-      v[i] = v[p];
-      i = p;
-    }
-    v[i] = e;
-  }
-  std::vector<HeapEntry> v_;
-};
-
 // The open list: a bucket queue over f (bucket width `width`, f is non-decreasing in pop order
-// with a consistent heuristic) whose current bucket is an exact heap, so entries pop in exactly
-// PopsBefore order while a push to a later bucket is an append. Buckets beyond the ring go to an
-// overflow list, moved into the ring when it reaches them.
+// with a consistent heuristic) whose current bucket is kept sorted, popped from its back, so
+// entries pop in exactly PopsBefore order while a push to a later bucket is an append. Buckets
+// are narrow, so a bucket holds a few entries when it becomes current (sorted once, then) and a
+// push into the current bucket (an insertion near its back, f rising) is rare. Buckets beyond
+// the ring go to an overflow list, moved into the ring when it reaches them.
 class OpenList {
  public:
   void Clear(double base, double width) {
     // Buckets below cur_ were emptied by Advance; only (cur_, hi_] can hold entries.
     for (size_t b = cur_ + 1; b <= hi_ && b - cur_ <= kRing; ++b) ring_[b & (kRing - 1)].clear();
-    heap_.Clear();
+    current_.clear();
     overflow_.clear();
     base_ = base;
     inv_width_ = 1.0 / width;
@@ -154,11 +113,11 @@ class OpenList {
     overflow_min_ = kNone;
   }
   bool Empty() const { return count_ == 0; }
-  [[gnu::always_inline]] void Push(const HeapEntry& e) {
+  [[gnu::always_inline]] void Push(const OpenEntry& e) {
     ++count_;
     const size_t b = Bucket(e.f);
     if (b <= cur_) {
-      heap_.Push(e);
+      InsertCurrent(e);
     } else if (b - cur_ < kRing) {
       ring_[b & (kRing - 1)].push_back(e);
       hi_ = std::max(hi_, b);
@@ -167,13 +126,13 @@ class OpenList {
       overflow_min_ = std::min(overflow_min_, b);
     }
   }
-  [[gnu::always_inline]] HeapEntry Pop() {
-    while (heap_.Empty()) {
-      if (count_ == overflow_.size()) cur_ = overflow_min_ - 1;  // ring empty: skip to overflow
-      Advance();
-    }
+  // Precondition: !Empty().
+  [[gnu::always_inline]] OpenEntry Pop() {
+    if (current_.empty()) Advance();
     --count_;
-    return heap_.Pop();
+    const OpenEntry e = current_.back();
+    current_.pop_back();
+    return e;
   }
 
  private:
@@ -182,60 +141,52 @@ class OpenList {
 
   size_t Bucket(double f) const {
     const double b = (f - base_) * inv_width_;
-    return b > 0.0 ? (b < 1e18 ? static_cast<size_t>(b) : kNone - 1) : 0;
+    // Clamped without branches: f below base_ by rounding -> 0; f far beyond any ring (a huge
+    // finite cost) -> one overflow bucket, sorted exactly when it is reached.
+    return static_cast<size_t>(std::min(std::max(b, 0.0), 1e18));
   }
+  [[gnu::noinline]] void InsertCurrent(const OpenEntry& e) {
+    // current_ is sorted so that each entry pops before the ones in front of it.
+    auto at =
+        std::upper_bound(current_.begin(), current_.end(), e,
+                         [](const OpenEntry& a, const OpenEntry& b) { return PopsBefore(b, a); });
+    current_.insert(at, e);
+  }
+  // Makes the next non-empty bucket current. Precondition: current_ empty, count_ > 0.
   [[gnu::noinline]] void Advance() {
-    ++cur_;
-    if (overflow_min_ != kNone && overflow_min_ - cur_ < kRing) {
-      std::vector<HeapEntry> keep;
-      overflow_min_ = kNone;
-      for (const HeapEntry& e : overflow_) {
-        const size_t b = Bucket(e.f);
-        if (b - cur_ < kRing) {
-          ring_[b & (kRing - 1)].push_back(e);
-          hi_ = std::max(hi_, b);
-        } else {
-          keep.push_back(e);
-          overflow_min_ = std::min(overflow_min_, b);
+    for (;;) {
+      if (count_ == overflow_.size()) cur_ = overflow_min_ - 1;  // ring empty: skip to overflow
+      ++cur_;
+      if (overflow_min_ != kNone && overflow_min_ - cur_ < kRing) {
+        std::vector<OpenEntry> keep;
+        overflow_min_ = kNone;
+        for (const OpenEntry& e : overflow_) {
+          const size_t b = Bucket(e.f);
+          if (b - cur_ < kRing) {
+            ring_[b & (kRing - 1)].push_back(e);
+            hi_ = std::max(hi_, b);
+          } else {
+            keep.push_back(e);
+            overflow_min_ = std::min(overflow_min_, b);
+          }
         }
+        overflow_.swap(keep);
       }
-      overflow_.swap(keep);
+      auto& bucket = ring_[cur_ & (kRing - 1)];
+      if (bucket.empty()) continue;
+      current_.swap(bucket);  // the emptied current_ keeps its capacity for the bucket
+      std::sort(current_.begin(), current_.end(),
+                [](const OpenEntry& a, const OpenEntry& b) { return PopsBefore(b, a); });
+      return;
     }
-    auto& bucket = ring_[cur_ & (kRing - 1)];
-    for (const HeapEntry& e : bucket) heap_.Push(e);
-    bucket.clear();
   }
 
-  std::vector<HeapEntry> ring_[kRing];
-  OpenHeap heap_;
-  std::vector<HeapEntry> overflow_;
+  std::vector<OpenEntry> ring_[kRing];
+  std::vector<OpenEntry> current_;
+  std::vector<OpenEntry> overflow_;
   double base_ = 0.0, inv_width_ = 1.0;
   size_t cur_ = 0, hi_ = 0, count_ = 0, overflow_min_ = kNone;
 };
-
-// The memory of the searches on one thread, kept between them: grown to the largest grid
-// searched (16 bytes per cell), never cleared cell by cell (the stamps tell the searches apart).
-struct Workspace {
-  std::vector<Node> nodes;
-  OpenList open;
-  std::uint32_t open_stamp = 0;
-
-  // Readies the nodes of an n-cell grid for a new search.
-  void Begin(size_t n, double f_start, double bucket_width) {
-    if (nodes.size() < n) nodes.resize(n, Node{0.0, -1, 0});
-    if (open_stamp >= std::numeric_limits<std::uint32_t>::max() - 3) {
-      for (Node& x : nodes) x.stamp = 0;
-      open_stamp = 0;
-    }
-    open_stamp += 2;
-    open.Clear(f_start, bucket_width);
-  }
-};
-
-Workspace& ThreadWorkspace() {
-  thread_local Workspace w;
-  return w;
-}
 
 // Moves k = 0..7: E, W, S, N (orthogonal), then SE, NE, SW, NW; a diagonal k needs the
 // orthogonal moves kSide1[k], kSide2[k] free (or one of them with corner cutting).
@@ -243,12 +194,13 @@ constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
 constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
 
 // Bit k set: move k from (col, row) is allowed (target in bounds, free, corner rule met).
+// interior: the cell is not on the grid's border.
 inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, std::int32_t index,
-                             bool corner_cutting) {
+                             bool interior, bool corner_cutting) {
   const int w = grid.width;
   const std::uint8_t* b = grid.blocked.data();
   unsigned f = 0;
-  if (col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height) {
+  if (interior) {
     const std::uint8_t* c = b + index;
     f = (c[1] == 0) | (c[-1] == 0) << 1 | (c[w] == 0) << 2 | (c[-w] == 0) << 3 |
         (c[w + 1] == 0) << 4 | (c[1 - w] == 0) << 5 | (c[w - 1] == 0) << 6 | (c[-w - 1] == 0) << 7;
@@ -267,12 +219,86 @@ inline unsigned AllowedMoves(const TraversabilityGrid& grid, int col, int row, s
   return f & (0x0Fu | se << 4 | ne << 5 | sw << 6 | nw << 7);
 }
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Two doubles, and the lanes of their comparisons (GCC/Clang vector extensions: SSE2 on x86-64,
+// plain code elsewhere).
+using V2d = double __attribute__((vector_size(16)));
+using V2l = long long __attribute__((vector_size(16)));
+
+// The memory of the searches on one thread, kept between them: grown to the largest grid
+// searched (18 bytes per cell). g[i] is +inf for a cell the search has not reached, -inf once it
+// is expanded, its best cost so far while open: a relaxation is one comparison (ng < g[i]), a
+// popped entry is current iff its g equals the cell's. A search resets only the cells the
+// previous one reached (`touched`).
+struct Workspace {
+  std::vector<double> g;
+  std::vector<std::int32_t> parent;   // valid where g is not +inf
+  std::vector<std::int32_t> touched;  // [0, touched_count): the cells whose g is not +inf
+  size_t touched_count = 0;
+  OpenList open;
+  // The allowed moves (AllowedMoves) of every cell of the last blocked mask searched, and a
+  // copy of that mask: recomputed only when the mask (compared by content), its width or the
+  // corner rule changes.
+  std::vector<std::uint8_t> moves;
+  std::vector<std::uint8_t> moves_blocked;
+  int moves_width = 0;
+  bool moves_corner_cutting = false;
+  // The heuristic's per-column and per-row terms for the current goal.
+  std::vector<double> column_term, row_term;
+
+  const std::uint8_t* Moves(const TraversabilityGrid& grid, bool corner_cutting) {
+    if (grid.width != moves_width || corner_cutting != moves_corner_cutting ||
+        grid.blocked != moves_blocked) {
+      moves_blocked = grid.blocked;
+      moves_width = grid.width;
+      moves_corner_cutting = corner_cutting;
+      moves.resize(grid.blocked.size());
+      const int w = grid.width;
+      for (int row = 0; row < grid.height; ++row)
+        for (int col = 0; col < w; ++col) {
+          const auto i = static_cast<std::int32_t>(static_cast<size_t>(row) * w + col);
+          const bool interior = col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height;
+          moves[i] =
+              static_cast<std::uint8_t>(AllowedMoves(grid, col, row, i, interior, corner_cutting));
+        }
+    }
+    return moves.data();
+  }
+
+  // Readies an n-cell grid for a new search.
+  void Begin(size_t n, double f_start, double bucket_width) {
+    for (size_t i = 0; i < touched_count; ++i) g[touched[i]] = kInf;
+    touched_count = 0;
+    if (g.size() < n) {
+      g.resize(n, kInf);
+      parent.resize(n);
+      touched.resize(n);
+    }
+    open.Clear(f_start, bucket_width);
+  }
+};
+
+// Not inlined: the searches then reach the workspace through the returned reference, not through
+// the thread-local's address (a __tls_get_addr call at each use in a shared library).
+[[gnu::noinline]] Workspace& ThreadWorkspace() {
+  thread_local Workspace w;
+  return w;
+}
+
+struct SearchResult {
+  int expansions = 0;
+  bool found = false;  // the goal was expanded
+  double cost = 0.0;   // the goal's g
+};
+
 // A* over the 8-connected grid from start until the goal is expanded (or the open set empties);
-// the result is in ws.nodes. Returns the number of expansions. Instantiated per cost layer
-// (with / without) and heuristic so the inner loop carries no option branches.
+// the path is in ws.parent. Instantiated per cost layer (with / without) and heuristic so the
+// inner loop carries no option branches.
 template <bool kHasCost, bool kOctile>
-int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
+SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                        const Eigen::Vector2i& goal, const GridAStarOptions& options,
+                        Workspace& ws) {
   const int w = grid.width;
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(grid.height);
   const double res = grid.resolution;
@@ -291,10 +317,24 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
   }
   const double h_scale = options.length_weight * res;
   const int gx = goal.x(), gy = goal.y();
+  // Per column and row: the distance to the goal's, in cells (the octile heuristic) or squared
+  // (Euclidean), as the heuristic would compute it.
+  ws.column_term.resize(static_cast<size_t>(w));
+  ws.row_term.resize(static_cast<size_t>(grid.height));
+  for (int c = 0; c < w; ++c) {
+    const double dx = std::abs(c - gx);
+    ws.column_term[c] = kOctile ? dx : dx * dx;
+  }
+  for (int r = 0; r < grid.height; ++r) {
+    const double dy = std::abs(r - gy);
+    ws.row_term[r] = kOctile ? dy : dy * dy;
+  }
+  const double* column_term = ws.column_term.data();
+  const double* row_term = ws.row_term.data();
   auto heuristic = [&](int col, int row) {
-    const double dx = std::abs(col - gx), dy = std::abs(row - gy);
-    if constexpr (kOctile) return h_scale * (std::max(dx, dy) + (kDiag - 1.0) * std::min(dx, dy));
-    return h_scale * std::sqrt(dx * dx + dy * dy);
+    const double a = column_term[col], b = row_term[row];
+    if constexpr (kOctile) return h_scale * (std::max(a, b) + (kDiag - 1.0) * std::min(a, b));
+    return h_scale * std::sqrt(a + b);
   };
   // row = index / w without a division: exact while index < 2^26 (the product's error stays far
   // below the 0.5 / w margin of (index + 0.5) / w from an integer).
@@ -302,43 +342,98 @@ int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
 
   const double h_start = heuristic(start.x(), start.y());
   ws.Begin(n, h_start, options.bucket_width * options.length_weight * res);
-  Node* nodes = ws.nodes.data();
-  const std::uint32_t open_stamp = ws.open_stamp, closed_stamp = open_stamp + 1;
+  const std::uint8_t* allowed_moves = ws.Moves(grid, corner_cutting);
+  double* g = ws.g.data();
+  std::int32_t* parent = ws.parent.data();
+  std::int32_t* touched = ws.touched.data();
+  size_t touched_count = 0;
   const auto si = static_cast<std::int32_t>(grid.Index(start));
   const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  nodes[si] = Node{0.0, -1, open_stamp};
+  g[si] = 0.0;
+  parent[si] = -1;
+  touched[touched_count++] = si;
   ws.open.Push({h_start, 0.0, si});
-  int expansions = 0;
+  SearchResult result;
   while (!ws.open.Empty()) {
-    const HeapEntry top = ws.open.Pop();
+    const OpenEntry top = ws.open.Pop();
     const std::int32_t ui = top.index;
-    if (nodes[ui].stamp == closed_stamp) continue;
-    nodes[ui].stamp = closed_stamp;
-    ++expansions;
-    if (ui == gi) break;
-    const double gu = nodes[ui].g;
+    if (top.g != g[ui]) continue;  // superseded by a cheaper entry, or the cell is expanded
+    const double gu = top.g;
+    g[ui] = -kInf;
+    ++result.expansions;
+    if (ui == gi) {
+      result.found = true;
+      result.cost = gu;
+      break;
+    }
     const int row = n < (size_t{1} << 26) ? static_cast<int>((ui + 0.5) * inv_w) : ui / w;
     const int col = ui - row * w;
     const double cu = kHasCost ? cost[ui] : 0.0;
-    for (unsigned m = AllowedMoves(grid, col, row, ui, corner_cutting); m; m &= m - 1) {
-      const int k = __builtin_ctz(m);
+    // The eight moves are tested without branches, then the improved neighbours written and
+    // pushed in move order. An edge cost overflowing to +inf reaches nothing.
+    const bool interior = col > 0 && row > 0 && col + 1 < w && row + 1 < grid.height;
+    const unsigned moves = allowed_moves[ui];
+    double ng[8];
+    unsigned improved = 0;
+    if (interior) {
+      // All eight neighbours are in the grid: read at fixed offsets from the cell and its rows
+      // above and below, then keep the allowed moves.
+      const double* gc = g + ui;
+      const double* gn[8] = {gc + 1,     gc - 1,     gc + w,     gc - w,
+                             gc + w + 1, gc - w + 1, gc + w - 1, gc - w - 1};
+      // Without a cost layer cc points into g (never read through).
+      const double* cc = kHasCost ? cost + ui : gc;
+      const double* cn[8] = {cc + 1,     cc - 1,     cc + w,     cc - w,
+                             cc + w + 1, cc - w + 1, cc + w - 1, cc - w - 1};
+      // Moves in pairs (k, k + 1), two lanes of one vector: the same operations in the same
+      // order as the scalar loop below, so the same costs. lanes: bit k set where move k
+      // improves.
+      V2l lanes = {0, 0};
+#pragma GCC unroll 4
+      for (int k = 0; k < 8; k += 2) {
+        V2d edge = {length_term[k], length_term[k + 1]};
+        if constexpr (kHasCost) {
+          const V2d cv = {*cn[k], *cn[k + 1]};
+          const V2d factor = {cost_factor[k], cost_factor[k + 1]};
+          edge += factor * (cu + cv);
+        }
+        const V2d ngv = gu + edge;
+        ng[k] = ngv[0];
+        ng[k + 1] = ngv[1];
+        const V2d gv = {*gn[k], *gn[k + 1]};
+        const V2l bits = {1ll << k, 2ll << k};
+        lanes |= (ngv < gv) & bits;
+      }
+      improved = static_cast<unsigned>(lanes[0] | lanes[1]);
+      improved &= moves;
+    } else {
+      // A disallowed move reads the expanded cell itself, whose g is -inf.
+#pragma GCC unroll 8
+      for (int k = 0; k < 8; ++k) {
+        const std::int32_t ni = ui + (d_index[k] & -static_cast<std::int32_t>((moves >> k) & 1u));
+        double edge = length_term[k];
+        if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
+        ng[k] = gu + edge;
+        improved |= static_cast<unsigned>(ng[k] < g[ni]) << k;
+      }
+    }
+    for (; improved; improved &= improved - 1) {
+      const int k = __builtin_ctz(improved);
       const std::int32_t ni = ui + d_index[k];
-      Node& v = nodes[ni];
-      if (v.stamp == closed_stamp) continue;
-      double edge = length_term[k];
-      if constexpr (kHasCost) edge += cost_factor[k] * (cu + cost[ni]);
-      const double ng = gu + edge;
-      // Untouched cells count as g = +inf (an edge cost overflowing to +inf reaches nothing).
-      if (!(ng < (v.stamp == open_stamp ? v.g : std::numeric_limits<double>::infinity()))) continue;
-      v = Node{ng, ui, open_stamp};
-      ws.open.Push({ng + heuristic(col + kDx[k], row + kDy[k]), ng, ni});
+      touched[touched_count] = ni;
+      touched_count += g[ni] == kInf;
+      g[ni] = ng[k];
+      parent[ni] = ui;
+      ws.open.Push({ng[k] + heuristic(col + kDx[k], row + kDy[k]), ng[k], ni});
     }
   }
-  return expansions;
+  ws.touched_count = touched_count;
+  return result;
 }
 
-int SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
-               const Eigen::Vector2i& goal, const GridAStarOptions& options, Workspace& ws) {
+SearchResult SearchGrid(const TraversabilityGrid& grid, const Eigen::Vector2i& start,
+                        const Eigen::Vector2i& goal, const GridAStarOptions& options,
+                        Workspace& ws) {
   const bool has_cost = !grid.cost.empty() && options.cost_weight > 0.0;
   const bool octile = options.heuristic == GridHeuristic::kOctile;
   if (has_cost)
@@ -357,17 +452,17 @@ Result<GridPath> PlanGridPath(const TraversabilityGrid& grid, const Eigen::Vecto
   if (auto s = CheckEndpoints(grid, start, goal); !s) return std::unexpected(s.error());
 
   Workspace& ws = ThreadWorkspace();
-  const int expansions = SearchGrid(grid, start, goal, options, ws);
-  const auto gi = static_cast<std::int32_t>(grid.Index(goal));
-  if (ws.nodes[gi].stamp != ws.open_stamp + 1)
+  const SearchResult r = SearchGrid(grid, start, goal, options, ws);
+  if (!r.found)
     return MakeError(ErrorCode::kNotFound,
                      "no path from " + CellStr(start) + " to " + CellStr(goal));
 
   const int w = grid.width;
   GridPath path;
-  path.cost = ws.nodes[gi].g;
-  path.expansions = expansions;
-  for (std::int32_t i = gi; i != -1; i = ws.nodes[i].parent) path.cells.emplace_back(i % w, i / w);
+  path.cost = r.cost;
+  path.expansions = r.expansions;
+  for (std::int32_t i = static_cast<std::int32_t>(grid.Index(goal)); i != -1; i = ws.parent[i])
+    path.cells.emplace_back(i % w, i / w);
   std::reverse(path.cells.begin(), path.cells.end());
   for (size_t i = 1; i < path.cells.size(); ++i) {
     const Eigen::Vector2i d = path.cells[i] - path.cells[i - 1];
