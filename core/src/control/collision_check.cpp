@@ -136,13 +136,14 @@ CollisionVerdict CheckCommand(const Twist2& command, const Twist2& current,
 
   out.free_length = FreeLength(full, near, limit, options);
   if (!std::isfinite(out.free_length)) return out;
-  auto free = [&](double s) {
+  auto free_length = [&](double s) {
     const Twist2 scaled{s * command.linear, s * command.angular};
-    return !std::isfinite(
-        FreeLength(SimulateBase(scaled, current, limits, options), near, limit, options));
+    return FreeLength(SimulateBase(scaled, current, limits, options), near, limit, options);
   };
+  auto free = [&](double s) { return !std::isfinite(free_length(s)); };
   // The largest free scale, by bisection (1 % of the command's speed).
-  if (!free(0.0)) {
+  out.braking_free_length = free_length(0.0);
+  if (std::isfinite(out.braking_free_length)) {
     out.scale = 0.0;
     return out;
   }

@@ -187,9 +187,7 @@ Twist2 CommandGate::Run(const Twist2& autonomous, double now, const GateSensors*
         if (turn != 0.0) {
           const auto turning =
               CheckCommand({0.0, turn}, current, points, options_.limits, options_.collision);
-          const auto straight =
-              CheckCommand({0.0, 0.0}, current, points, options_.limits, options_.collision);
-          if (turning.free_length >= straight.free_length) out.angular = turn;
+          if (turning.free_length >= v.braking_free_length) out.angular = turn;
         }
         st.scale = 0.0;
       } else {

@@ -70,6 +70,9 @@ struct CollisionVerdict {
   // it).
   double free_length = std::numeric_limits<double>::infinity();
   double stopping_length = 0.0;  // m, the unscaled command's stopping path (reaction + brake)
+  // m, path length that stays free when the base brakes at once (a zero command); set when the
+  // unscaled command's path is not free (infinity: free, or not needed).
+  double braking_free_length = std::numeric_limits<double>::infinity();
   // m, distance from the footprint rim to the nearest obstacle point now (negative: inside).
   double clearance = std::numeric_limits<double>::infinity();
 };
