@@ -11,31 +11,40 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Interval [*lo, *hi] of t where lo_b <= p + t q <= hi_b; false if empty.
-inline bool Slab(double p, double q, double lo_b, double hi_b, double* lo, double* hi) {
-  if (std::abs(q) < 1e-15) return p >= lo_b && p <= hi_b;
-  const double inv = 1.0 / q;
-  double t0 = (lo_b - p) * inv, t1 = (hi_b - p) * inv;
+// Slab with the bounds given minus the origin (lo_b - p, hi_b - p) and the inverse direction
+// (the camera's tiled cast works the bounds out once per frame).
+inline bool SlabFrom(double lo_off, double hi_off, double inv, double* lo, double* hi) {
+  double t0 = lo_off * inv, t1 = hi_off * inv;
   if (t0 > t1) std::swap(t0, t1);
   *lo = std::max(*lo, t0);
   *hi = std::min(*hi, t1);
   return *lo <= *hi;
 }
 
-// Interval of t inside the unit circle for the 2D ray p + t q.
-inline bool UnitCircle(double px, double py, double qx, double qy, double* lo, double* hi) {
+// UnitCircle with the origin's constant term c = px^2 + py^2 - 1 and inside = (c <= 0) given.
+inline bool UnitCircleFrom(double px, double py, double c, bool inside, double qx, double qy,
+                           double* lo, double* hi) {
   const double a = qx * qx + qy * qy;
-  if (a < 1e-24) {
-    return px * px + py * py <= 1.0;  // vertical ray: inside for all t or never
-  }
+  if (a < 1e-24) return inside;
   const double b = px * qx + py * qy;
-  const double c = px * px + py * py - 1.0;
   const double disc = b * b - a * c;
   if (disc < 0) return false;
   const double s = std::sqrt(disc);
   *lo = std::max(*lo, (-b - s) / a);
   *hi = std::min(*hi, (-b + s) / a);
   return *lo <= *hi;
+}
+
+// Interval [*lo, *hi] of t where lo_b <= p + t q <= hi_b; false if empty.
+inline bool Slab(double p, double q, double lo_b, double hi_b, double* lo, double* hi) {
+  if (std::abs(q) < 1e-15) return p >= lo_b && p <= hi_b;
+  return SlabFrom(lo_b - p, hi_b - p, 1.0 / q, lo, hi);
+}
+
+// Interval of t inside the unit circle for the 2D ray p + t q.
+inline bool UnitCircle(double px, double py, double qx, double qy, double* lo, double* hi) {
+  // A vertical ray (qx, qy ~ 0) is inside for all t or never.
+  return UnitCircleFrom(px, py, px * px + py * py - 1.0, px * px + py * py <= 1.0, qx, qy, lo, hi);
 }
 
 // A hit at ray parameter t on `p` replaces `best` when it is nearer.
@@ -564,31 +573,6 @@ FrameCaster::FrameCaster(const Scene& scene, const Eigen::Isometry3d& cam,
   std::vector<int> next(offsets_.begin(), offsets_.end() - 1);
   for (const Entry& e : found) for_tiles(e, [&](size_t t) { entries_[next[t]++] = e; });
 }
-
-namespace {
-// Slab with the bounds given minus the origin (lo_b - p, hi_b - p) and the inverse direction.
-inline bool SlabFrom(double lo_off, double hi_off, double inv, double* lo, double* hi) {
-  double t0 = lo_off * inv, t1 = hi_off * inv;
-  if (t0 > t1) std::swap(t0, t1);
-  *lo = std::max(*lo, t0);
-  *hi = std::min(*hi, t1);
-  return *lo <= *hi;
-}
-
-// UnitCircle with the origin's constant term c = px^2 + py^2 - 1 given.
-inline bool UnitCircleFrom(double px, double py, double c, bool inside, double qx, double qy,
-                           double* lo, double* hi) {
-  const double a = qx * qx + qy * qy;
-  if (a < 1e-24) return inside;
-  const double b = px * qx + py * qy;
-  const double disc = b * b - a * c;
-  if (disc < 0) return false;
-  const double s = std::sqrt(disc);
-  *lo = std::max(*lo, (-b - s) / a);
-  *hi = std::min(*hi, (-b + s) / a);
-  return *lo <= *hi;
-}
-}  // namespace
 
 inline double FrameCaster::Intersect(const Prepared& p, const Eigen::Vector3d& d,
                                      double inv_dz) const {
